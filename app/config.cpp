@@ -1,0 +1,167 @@
+// Configuration loading with a closed schema: every key known, typed and range-checked; see config.h.
+#include "app/config.h"
+
+#include <yaml-cpp/yaml.h>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+
+namespace aumer::app {
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+struct ConfigFailure {
+  std::string message;
+};
+
+// One section's keys: name → reader of that node. Unknown keys are errors.
+using KeyReader = std::function<void(const YAML::Node&, const std::string& key)>;
+
+double read_number(const YAML::Node& node, const std::string& key, double min, double max) {
+  if (!node.IsScalar()) throw ConfigFailure{"'" + key + "' must be a number"};
+  double value;
+  try {
+    value = node.as<double>();
+  } catch (const YAML::Exception&) {
+    throw ConfigFailure{"'" + key + "' must be a number, not '" + node.Scalar() + "'"};
+  }
+  if (!std::isfinite(value) || value < min || value > max) {
+    std::ostringstream text;
+    text << "'" << key << "' = " << node.Scalar() << " is out of range [" << min << ", " << max << "]";
+    throw ConfigFailure{text.str()};
+  }
+  return value;
+}
+
+int read_integer(const YAML::Node& node, const std::string& key, int min, int max) {
+  const double value = read_number(node, key, min, max);
+  if (value != std::floor(value)) throw ConfigFailure{"'" + key + "' must be a whole number"};
+  return static_cast<int>(value);
+}
+
+std::vector<double> read_list(const YAML::Node& node, const std::string& key, size_t min_size, size_t max_size,
+                              double min, double max) {
+  if (!node.IsSequence()) throw ConfigFailure{"'" + key + "' must be a list of numbers"};
+  if (node.size() < min_size || node.size() > max_size) {
+    std::ostringstream text;
+    text << "'" << key << "' must have " << min_size;
+    if (max_size != min_size) text << " to " << max_size;
+    text << " numbers, not " << node.size();
+    throw ConfigFailure{text.str()};
+  }
+  std::vector<double> values;
+  for (size_t i = 0; i < node.size(); ++i)
+    values.push_back(read_number(node[i], key + "[" + std::to_string(i) + "]", min, max));
+  return values;
+}
+
+void read_section(const YAML::Node& root, const std::string& section, const std::map<std::string, KeyReader>& keys) {
+  const YAML::Node node = root[section];
+  if (!node || node.IsNull()) return;
+  if (!node.IsMap()) throw ConfigFailure{"section '" + section + "' must be a mapping of keys"};
+  for (const auto& entry : node) {
+    const std::string key = entry.first.as<std::string>();
+    const auto reader = keys.find(key);
+    if (reader == keys.end()) {
+      std::string known;
+      for (const auto& [name, unused] : keys) known += (known.empty() ? "" : ", ") + name;
+      throw ConfigFailure{"unknown key '" + section + "." + key + "' (known: " + known + ")"};
+    }
+    reader->second(entry.second, section + "." + key);
+  }
+}
+
+AumerConfig parse(const YAML::Node& root) {
+  AumerConfig config;
+  if (!root || root.IsNull()) return config;
+  if (!root.IsMap()) throw ConfigFailure{"the file must be a mapping of sections"};
+  static const std::vector<std::string> kSections = {"camera", "mount", "scene", "estimator"};
+  for (const auto& entry : root) {
+    const std::string name = entry.first.as<std::string>();
+    if (std::find(kSections.begin(), kSections.end(), name) == kSections.end())
+      throw ConfigFailure{"unknown section '" + name + "' (known: camera, mount, scene, estimator)"};
+  }
+  auto& camera = config.camera;
+  read_section(root, "camera",
+               {{"width", [&](auto& n, auto& k) { camera.width = read_integer(n, k, 16, 8192); }},
+                {"height", [&](auto& n, auto& k) { camera.height = read_integer(n, k, 16, 8192); }},
+                {"fx", [&](auto& n, auto& k) { camera.fx = read_number(n, k, 1.0, 1e5); }},
+                {"fy", [&](auto& n, auto& k) { camera.fy = read_number(n, k, 1.0, 1e5); }},
+                {"cx", [&](auto& n, auto& k) { camera.cx = read_number(n, k, -1e4, 1e4); }},
+                {"cy", [&](auto& n, auto& k) { camera.cy = read_number(n, k, -1e4, 1e4); }},
+                {"distortion", [&](auto& n, auto& k) {
+                   const auto values = read_list(n, k, 4, 5, -100.0, 100.0);
+                   camera.distortion = {0, 0, 0, 0, 0};
+                   std::copy(values.begin(), values.end(), camera.distortion.begin());
+                 }}});
+  if (camera.cx < 0 || camera.cx > camera.width - 1 || camera.cy < 0 || camera.cy > camera.height - 1)
+    throw ConfigFailure{"'camera.cx'/'camera.cy' must lie inside the " + std::to_string(camera.width) + "x" +
+                        std::to_string(camera.height) + " image"};
+  auto& mount = config.mount;
+  read_section(root, "mount",
+               {{"position_m", [&](auto& n, auto& k) {
+                   const auto p = read_list(n, k, 3, 3, -5.0, 5.0);
+                   mount.position_m = {p[0], p[1], p[2]};
+                 }},
+                {"pan_deg", [&](auto& n, auto& k) { mount.pan_rad = read_number(n, k, -180, 180) * kDegToRad; }},
+                {"elevation_deg",
+                 [&](auto& n, auto& k) { mount.elevation_rad = read_number(n, k, 1.0, 89.0) * kDegToRad; }}});
+  auto& scene = config.scene;
+  read_section(root, "scene",
+               {{"runner_spacing_m", [&](auto& n, auto& k) { scene.runner_spacing_m = read_number(n, k, 0.05, 20); }},
+                {"ceiling_above_camera_m",
+                 [&](auto& n, auto& k) { scene.ceiling_above_camera_m = read_number(n, k, 0.2, 50); }},
+                {"ceiling_tolerance", [&](auto& n, auto& k) { scene.ceiling_tolerance = read_number(n, k, 0.01, 0.9); }},
+                {"max_runner_width_m",
+                 [&](auto& n, auto& k) { scene.max_runner_width_m = read_number(n, k, 0.001, 0.5); }}});
+  read_section(root, "estimator",
+               {{"method",
+                 [&](auto& n, auto& k) {
+                   if (!n.IsScalar() || !vision::parse_estimator_method(n.Scalar()))
+                     throw ConfigFailure{"'" + k + "' must be 'default' or 'thesis'"};
+                   config.estimator_method = n.Scalar();
+                 }},
+                {"lookahead_m", [&](auto& n, auto& k) { config.lookahead_m = read_number(n, k, 0.05, 20); }},
+                {"elevation_search_deg",
+                 [&](auto& n, auto& k) { config.elevation_search_deg = read_number(n, k, 0.5, 45); }}});
+  return config;
+}
+
+}  // namespace
+
+vision::EstimatorSettings AumerConfig::estimator_settings() const {
+  vision::EstimatorSettings settings;
+  settings.camera = camera;
+  settings.mount = mount;
+  settings.ceiling = scene;
+  settings.lookahead_m = lookahead_m;
+  settings.elevation_search_rad = elevation_search_deg * kDegToRad;
+  return settings;
+}
+
+ConfigResult parse_config(const std::string& yaml_text, const std::string& origin) {
+  ConfigResult result;
+  try {
+    result.config = parse(YAML::Load(yaml_text));
+  } catch (const ConfigFailure& failure) {
+    result.error = origin + ": " + failure.message;
+  } catch (const YAML::Exception& e) {
+    result.error = origin + ": not valid YAML: " + e.what();
+  }
+  return result;
+}
+
+ConfigResult load_config(const std::string& path) {
+  if (path.empty()) return {AumerConfig{}, ""};
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return {std::nullopt, path + ": cannot open the configuration file"};
+  std::ostringstream text;
+  text << file.rdbuf();
+  if (file.bad()) return {std::nullopt, path + ": cannot read the configuration file"};
+  return parse_config(text.str(), path);
+}
+
+}  // namespace aumer::app

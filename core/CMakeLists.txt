@@ -1,0 +1,9 @@
+# core/: pure computation (estimation, control, models). No I/O, threads or GUI.
+add_library(aumer_core STATIC
+  vision/camera_model.cpp
+  vision/ceiling_estimator.cpp
+  vision/thesis_estimator.cpp
+  vision/manhattan.cpp
+  sim/ceiling_renderer.cpp
+)
+target_link_libraries(aumer_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc)

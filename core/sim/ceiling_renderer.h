@@ -1,0 +1,80 @@
+// Synthetic corridor-ceiling camera images: the test oracle of the estimator and the simulated camera of hal/.
+// Ray casting per sub-pixel against a suspended ceiling (main runners, cross tees, light panels, vents, a cable
+// tray), the corridor walls (door frames) and the floor, then the sensor effects of a real USB camera.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <cstdint>
+#include <vector>
+
+#include "core/vision/camera_model.h"
+
+namespace aumer::sim {
+
+// An axis-aligned rectangle on the ceiling, world metres (X right, Y along the corridor).
+struct CeilingRect {
+  double x_min_m, x_max_m, y_min_m, y_max_m;
+  double gray;  // 0–255 before exposure; light panels may exceed 255 (they saturate and bloom)
+};
+
+struct CeilingScene {
+  double runner_spacing_m = 0.91;         // main runners at X = ±spacing/2 (CONVENTIONS.md, §7.2.1)
+  double runner_width_m = 0.012;          // thesis T-bars; real ones are 12–30 mm
+  double runner_gray = 45.0;
+  double ceiling_above_camera_m = 2.006;  // §7.2.1
+  double corridor_width_m = 2.0;          // walls at X = ±width/2
+  double tile_gray = 205.0;
+  double tile_texture_gray = 6.0;         // amplitude of the fissured-tile texture
+  double cross_tee_spacing_m = 0.61;      // perpendicular tees every 2 ft along Y; 0 disables
+  double cross_tee_width_m = 0.012;
+  double cross_tee_gray = 70.0;
+  std::vector<double> extra_parallel_lines_x_m;  // further tile seams parallel to the runners
+  double extra_line_width_m = 0.008;
+  double extra_line_gray = 120.0;
+  std::vector<CeilingRect> rects;  // light panels, vents, signs, cable trays (later ones drawn on top)
+  double wall_gray = 150.0;
+  double wall_ceiling_edge_gray = 110.0;  // a shaded strip where wall meets ceiling
+  double door_spacing_m = 4.0;            // door frames on both walls every … metres along Y; 0 disables
+  double door_width_m = 0.9;
+  double door_frame_width_m = 0.06;
+  double door_frame_gray = 70.0;
+  double floor_gray = 90.0;
+
+  // A typical corridor: 600 × 1200 mm light panels between the runners every 2.44 m.
+  static CeilingScene corridor();
+};
+
+// Camera pose for rendering: position in the world (Z relative to the camera height is what matters: the
+// ceiling is at Z = ceiling_above_camera_m), yaw and elevation of the optical axis, zero roll.
+struct CameraPoseInWorld {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+  double elevation_rad = 0.48695;
+};
+
+// Sensor and optics effects applied after the ideal render.
+struct SensorEffects {
+  int supersampling = 4;            // n × n rays per pixel (area antialiasing)
+  double exposure = 1.0;            // multiplies radiance
+  double gain_offset = 0.0;         // added gray levels (black level)
+  double gradient_per_width = 0.0;  // illumination gradient: factor 1 + g·(u − cx)/width
+  double vignetting = 0.0;          // factor 1 − k·r², r = distance from centre / half diagonal
+  double blur_sigma_px = 0.0;       // optics blur
+  double motion_blur_px = 0.0;      // horizontal motion blur length
+  double bloom_strength = 0.0;      // glow added around saturated areas
+  double noise_sigma = 0.0;         // Gaussian sensor noise, gray levels
+  int jpeg_quality = 0;             // 1–100 re-encodes as JPEG; 0 off
+  std::uint64_t seed = 1;
+
+  static SensorEffects clean();
+  // What a real USB camera looks like (the simulated camera's defaults): noise ~3 gray levels, slight blur,
+  // mild vignetting and blooming lights.
+  static SensorEffects realistic();
+};
+
+// Renders an 8-bit gray image with the intrinsics' size and distortion.
+cv::Mat render_ceiling(const vision::CameraIntrinsics& camera, const CameraPoseInWorld& pose,
+                       const CeilingScene& scene, const SensorEffects& effects);
+
+}  // namespace aumer::sim

@@ -1,0 +1,84 @@
+// Camera model and ceiling geometry; see camera_model.h.
+#include "core/vision/camera_model.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace aumer::vision {
+
+bool CameraIntrinsics::has_distortion() const {
+  for (double k : distortion)
+    if (k != 0.0) return true;
+  return false;
+}
+
+Eigen::Vector2d CameraIntrinsics::distort(const Eigen::Vector2d& p) const {
+  const auto [k1, k2, p1, p2, k3] = distortion;
+  const double x = p.x(), y = p.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));  // eq. 5.3
+  const double dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);  // eq. 5.5 (tangential)
+  const double dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+  return {x * radial + dx, y * radial + dy};
+}
+
+Eigen::Vector2d CameraIntrinsics::pixel_to_normalized(const Eigen::Vector2d& pixel) const {
+  const Eigen::Vector2d distorted((pixel.x() - cx) / fx, (pixel.y() - cy) / fy);
+  if (!has_distortion()) return distorted;
+  // Newton iterations on distort(p) = distorted with a numeric Jacobian; converges in a few steps for any
+  // lens a calibration accepts, and is exact to 1e-12 rather than cv::undistortPoints' fixed 5 iterations.
+  Eigen::Vector2d p = distorted;
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    const Eigen::Vector2d residual = distort(p) - distorted;
+    if (residual.squaredNorm() < 1e-24) break;
+    const double h = 1e-7;
+    Eigen::Matrix2d jacobian;
+    jacobian.col(0) = (distort(p + Eigen::Vector2d(h, 0)) - distort(p - Eigen::Vector2d(h, 0))) / (2 * h);
+    jacobian.col(1) = (distort(p + Eigen::Vector2d(0, h)) - distort(p - Eigen::Vector2d(0, h))) / (2 * h);
+    p -= jacobian.partialPivLu().solve(residual);
+  }
+  return p;
+}
+
+Eigen::Vector2d CameraIntrinsics::normalized_to_pixel(const Eigen::Vector2d& normalized) const {
+  const Eigen::Vector2d d = has_distortion() ? distort(normalized) : normalized;
+  return {cx + fx * d.x(), cy + fy * d.y()};
+}
+
+CameraIntrinsics CameraIntrinsics::scaled(double scale) const {
+  CameraIntrinsics out = *this;
+  out.width = static_cast<int>(std::lround(width * scale));
+  out.height = static_cast<int>(std::lround(height * scale));
+  out.fx = fx * scale;
+  out.fy = fy * scale;
+  out.cx = (cx + 0.5) * scale - 0.5;
+  out.cy = (cy + 0.5) * scale - 0.5;
+  return out;
+}
+
+Eigen::Matrix3d camera_rotation_in_world(double camera_yaw_rad, double elevation_rad) {
+  // Level camera looking along Y_w: x_c = X_w, y_c = −Z_w, z_c = Y_w. Then tilt up about x (elevation) and
+  // turn about Z_w (yaw), the fixed-axes composition of eq. 6.7.
+  Eigen::Matrix3d level_forward;
+  level_forward << 1, 0, 0,  //
+      0, 0, 1,               //
+      0, -1, 0;
+  const Eigen::Matrix3d tilt = Eigen::AngleAxisd(elevation_rad, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(camera_yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return turn * tilt * level_forward;
+}
+
+Eigen::Vector2d runner_vanishing_point(double camera_yaw_rad, double elevation_rad) {
+  return {std::tan(camera_yaw_rad) / std::cos(elevation_rad), std::tan(elevation_rad)};
+}
+
+CameraAngles camera_angles_from_vanishing_direction(const Eigen::Vector3d& d_in) {
+  // Direction of Y_w in the camera frame is (sin θ, cos θ sin e, cos θ cos e); choose the sign that points
+  // forward (cos θ > 0), since a vanishing point fixes a direction only up to sign.
+  Eigen::Vector3d d = d_in.normalized();
+  if (d.z() < 0) d = -d;
+  const double cos_yaw = std::hypot(d.y(), d.z());
+  return {std::atan2(d.x(), cos_yaw), std::atan2(d.y(), d.z())};
+}
+
+}  // namespace aumer::vision

@@ -1,0 +1,61 @@
+// Pinhole camera with OpenCV's radial-tangential distortion (thesis §5.2–5.3, §5.6) and the ceiling geometry
+// shared by the estimator and the renderer (§6.4–6.5). Frames and signs follow CONVENTIONS.md.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+
+namespace aumer::vision {
+
+// Intrinsics in pixels; pixel (0, 0) is the centre of the top-left pixel.
+struct CameraIntrinsics {
+  int width = 320;
+  int height = 240;
+  double fx = 400.35;  // Table 5.1 trial 1, halved for 320 × 240 (§7.2)
+  double fy = 400.35;
+  double cx = 181.35;
+  double cy = 119.05;
+  std::array<double, 5> distortion{0, 0, 0, 0, 0};  // OpenCV order k1 k2 p1 p2 k3 (eqs. 5.3–5.5)
+
+  bool has_distortion() const;
+  // Normalised undistorted image coordinates (x/z, y/z) → distorted normalised coordinates.
+  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const;
+  // Distorted pixel → normalised undistorted coordinates (fixed-point iteration, as cv::undistortPoints).
+  Eigen::Vector2d pixel_to_normalized(const Eigen::Vector2d& pixel) const;
+  // Normalised undistorted coordinates → distorted pixel.
+  Eigen::Vector2d normalized_to_pixel(const Eigen::Vector2d& normalized) const;
+  // Ideal pinhole projection without distortion (for points such as a vanishing point far outside the image).
+  Eigen::Vector2d normalized_to_ideal_pixel(const Eigen::Vector2d& normalized) const {
+    return {cx + fx * normalized.x(), cy + fy * normalized.y()};
+  }
+  // Intrinsics for an image resized by `scale` (e.g. 0.5 for 640×480 → 320×240), exact under the
+  // pixel-centre convention: u' + 0.5 = scale·(u + 0.5).
+  CameraIntrinsics scaled(double scale) const;
+};
+
+// How the camera sits on the vehicle (CONVENTIONS.md "Camera mount").
+struct CameraMount {
+  Eigen::Vector3d position_m{0.0, 0.0, 0.36};  // in the vehicle frame: x right, y forward, z up
+  double pan_rad = 0.0;                        // counter-clockwise about z_r
+  double elevation_rad = 0.48695;              // 27.9° optical axis above the horizontal (§7.4)
+};
+
+// Rotation whose columns are the OpenCV camera axes (x right, y down, z optical) in the world frame, for a
+// camera with zero roll whose optical axis has azimuth `camera_yaw_rad` (CCW from Y_w) and elevation
+// `elevation_rad`. This is the thesis' R_c^w of eq. 6.7 with φ = 0, ψ = 90° − elevation, θ = yaw, converted
+// from its camera frame (K' of eq. 6.14) to OpenCV's.
+Eigen::Matrix3d camera_rotation_in_world(double camera_yaw_rad, double elevation_rad);
+
+// Direction of the world Y axis (the runners) in normalised image coordinates, i.e. the dominant vanishing
+// point: x = tan(yaw)/cos(elevation), y = tan(elevation) (eqs. 6.20–6.21 in OpenCV's frame).
+Eigen::Vector2d runner_vanishing_point(double camera_yaw_rad, double elevation_rad);
+
+// Inverse of runner_vanishing_point (eqs. 6.24–6.25): yaw and elevation from the vanishing direction
+// (any scale, camera frame). Returns false when the direction points away from the ceiling's horizon.
+struct CameraAngles {
+  double yaw_rad = 0.0;
+  double elevation_rad = 0.0;
+};
+CameraAngles camera_angles_from_vanishing_direction(const Eigen::Vector3d& direction_in_camera);
+
+}  // namespace aumer::vision

@@ -1,0 +1,587 @@
+// The team's ceiling pose estimator and the shared pose recovery; see ceiling_estimator.h.
+//
+// Why not the thesis' pipeline (§6.5.1, its weaknesses in §7.4 and §8.3):
+//  - No binarisation: edges come from the image gradient with a threshold set by the image's own noise
+//    level, so exposure, gradients and shadows move nothing.
+//  - Lines through the vanishing point are a one-parameter family (the §8.3.2 "ridge" in Hough space). With
+//    zero camera roll that parameter is the ceiling X/h where a line's plane meets the ceiling, so one 1-D
+//    histogram of edge pixels replaces the 2-D Hough search, and opposite-polarity edge pairs mark dark runners.
+//  - Lines are refined to sub-pixel accuracy from intensity profiles across them (the darkness centroid of
+//    each row is unbiased for area-sampled images), not read off a 1° × 1 px grid.
+//  - The vanishing point is the exact intersection of the two refined runner lines, or a least-squares point
+//    over all edge pixels, never an average of pairwise intersections.
+//  - The runner pair is chosen by the known spacing and the nominal ceiling distance, so tile seams, wall
+//    edges, light panels and cable trays that also point at the vanishing point are not taken for runners.
+#include "core/vision/ceiling_estimator.h"
+
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+
+namespace aumer::vision {
+namespace {
+
+constexpr double kHistogramRange = 1.6;  // |X/h| searched: a 2 m wide corridor at 2 m is ±0.5 plus offsets
+constexpr double kHistogramBin = 0.002;
+constexpr int kHistogramBins = static_cast<int>(2 * kHistogramRange / kHistogramBin);
+constexpr int kMaxEdges = 8000;
+
+Eigen::Vector3d normalized_line(const Eigen::Vector3d& l) { return l / l.head<2>().norm(); }
+
+// Plane of the lines parallel to Y_w through ceiling X/h = r, as an image line in normalised coordinates.
+Eigen::Vector3d line_for_ceiling_x(const Eigen::Matrix3d& camera_in_world, double r) {
+  return normalized_line(camera_in_world.transpose() * Eigen::Vector3d(1.0, 0.0, -r));
+}
+
+// Weighted total-least-squares line through points, with iterative rejection of outliers (signs, fixtures,
+// gaps). Returns the line, the inlier count and the inliers' RMS distance in the units of the points.
+struct LineFit {
+  Eigen::Vector3d line;
+  int inliers;
+  double rms;
+};
+std::optional<LineFit> fit_line_robust(const std::vector<Eigen::Vector2d>& points, const std::vector<double>& weights,
+                                       double min_tolerance) {
+  std::vector<char> inlier(points.size(), 1);
+  LineFit fit{};
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    double wsum = 0;
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (size_t i = 0; i < points.size(); ++i)
+      if (inlier[i]) {
+        wsum += weights[i];
+        mean += weights[i] * points[i];
+      }
+    if (wsum <= 0) return std::nullopt;
+    mean /= wsum;
+    Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+    for (size_t i = 0; i < points.size(); ++i)
+      if (inlier[i]) {
+        const Eigen::Vector2d d = points[i] - mean;
+        scatter += weights[i] * d * d.transpose();
+      }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(scatter);
+    const Eigen::Vector2d normal = solver.eigenvectors().col(0);
+    fit.line = Eigen::Vector3d(normal.x(), normal.y(), -normal.dot(mean));
+    std::vector<double> residuals;
+    residuals.reserve(points.size());
+    for (const auto& p : points) residuals.push_back(std::abs(fit.line.head<2>().dot(p) + fit.line.z()));
+    std::vector<double> sorted;
+    for (size_t i = 0; i < points.size(); ++i)
+      if (inlier[i]) sorted.push_back(residuals[i]);
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double tolerance = std::max(min_tolerance, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
+    int count = 0;
+    double sum_sq = 0;
+    for (size_t i = 0; i < points.size(); ++i) {
+      inlier[i] = residuals[i] <= tolerance;
+      if (inlier[i]) {
+        ++count;
+        sum_sq += residuals[i] * residuals[i];
+      }
+    }
+    if (count < 2) return std::nullopt;
+    fit.inliers = count;
+    fit.rms = std::sqrt(sum_sq / count);
+  }
+  return fit;
+}
+
+}  // namespace
+
+std::optional<EstimatorMethod> parse_estimator_method(const std::string& name) {
+  if (name == "default" || name == "profile") return EstimatorMethod::kDefault;
+  if (name == "thesis") return EstimatorMethod::kThesis;
+  return std::nullopt;
+}
+
+TrackingPrior PoseEstimate::predict(double camera_yaw_change_rad, double camera_lateral_change_m,
+                                    const CeilingModel& ceiling) const {
+  const double h = ceiling_above_camera_m > 0 ? ceiling_above_camera_m : ceiling.ceiling_above_camera_m;
+  const double shift = camera_lateral_change_m / h;
+  return {camera_yaw_rad + camera_yaw_change_rad, elevation_rad, left.ceiling_x_over_h - shift,
+          right.ceiling_x_over_h - shift};
+}
+
+PoseEstimate pose_from_runner_lines(const EstimatorSettings& settings, const RunnerLine& left_in,
+                                    const RunnerLine& right_in, const Eigen::Vector3d& vp_direction) {
+  PoseEstimate pose;
+  const CameraAngles angles = camera_angles_from_vanishing_direction(vp_direction);  // eqs. 6.24–6.25
+  const Eigen::Matrix3d camera_in_world = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
+  RunnerLine left = left_in, right = right_in;
+  // Each line's plane has the world normal R·l ∝ (1, n_y, −X/h); n_y is zero when the line passes through
+  // the vanishing point (always for the default method).
+  auto ceiling_x = [&](const Eigen::Vector3d& line) {
+    const Eigen::Vector3d n = camera_in_world * line;
+    return -n.z() / n.x();
+  };
+  left.ceiling_x_over_h = ceiling_x(left.line);
+  right.ceiling_x_over_h = ceiling_x(right.line);
+  if (left.ceiling_x_over_h > right.ceiling_x_over_h) std::swap(left, right);
+  const double separation = right.ceiling_x_over_h - left.ceiling_x_over_h;
+  const double spacing = settings.ceiling.runner_spacing_m;
+  if (!(separation > 1e-6)) {
+    pose.error = "the two runner lines coincide";
+    return pose;
+  }
+  // §6.5.3 in closed form: X_left − X_c = h·r_left and X_right − X_c = h·r_right with X_right − X_left = d_p.
+  const double ceiling_m = spacing / separation;
+  const double camera_x_m = -0.5 * spacing - ceiling_m * left.ceiling_x_over_h;
+  const double nominal = settings.ceiling.ceiling_above_camera_m;
+  pose.ceiling_above_camera_m = ceiling_m;
+  if (std::abs(ceiling_m / nominal - 1.0) > settings.ceiling.ceiling_tolerance) {
+    char text[160];
+    std::snprintf(text, sizeof text, "runner pair implies a ceiling %.2f m above the camera, nominal %.2f m",
+                  ceiling_m, nominal);
+    pose.error = text;
+    return pose;
+  }
+  // Vehicle from camera (eqs. 6.51–6.54, 6.68): θ = yaw_c − pan; t_r = t_c − R_z(θ)·t_c^r.
+  const CameraMount& mount = settings.mount;
+  const double heading = std::remainder(angles.yaw_rad - mount.pan_rad, 2 * M_PI);
+  pose.ok = true;
+  pose.camera_yaw_rad = angles.yaw_rad;
+  pose.elevation_rad = angles.elevation_rad;
+  pose.heading_rad = heading;
+  pose.camera_lateral_m = camera_x_m;
+  pose.lateral_m = camera_x_m - (std::cos(heading) * mount.position_m.x() - std::sin(heading) * mount.position_m.y());
+  Eigen::Vector3d d = vp_direction;
+  if (d.z() < 0) d = -d;
+  pose.vp_normalized = d.head<2>() / d.z();
+  pose.vp_px = settings.camera.normalized_to_ideal_pixel(pose.vp_normalized);
+  pose.left = left;
+  pose.right = right;
+  pose.lines = 2;
+  // Hypothetical points (§6.5.3): on each runner, lookahead ahead of the camera along Y_w.
+  auto project = [&](double runner_x_m) {
+    const Eigen::Vector3d world(runner_x_m - camera_x_m, settings.lookahead_m, ceiling_m);
+    const Eigen::Vector3d c = camera_in_world.transpose() * world;
+    return settings.camera.normalized_to_pixel(c.head<2>() / c.z());
+  };
+  pose.hypothetical_left_px = project(-0.5 * spacing);
+  pose.hypothetical_right_px = project(0.5 * spacing);
+  return pose;
+}
+
+CeilingEstimator::CeilingEstimator(const EstimatorSettings& settings) : settings_(settings) {
+  const CameraIntrinsics& camera = settings_.camera;
+  normalized_.resize(static_cast<size_t>(camera.width) * camera.height);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector2d q = camera.pixel_to_normalized({double(u), double(v)});
+      normalized_[size_t(v) * camera.width + u] = cv::Vec2f(float(q.x()), float(q.y()));
+    }
+  edges_.reserve(kMaxEdges);
+}
+
+bool CeilingEstimator::extract_edges(const cv::Mat& gray, std::string& error) {
+  cv::GaussianBlur(gray, blurred_, cv::Size(3, 3), 0.8);
+  cv::spatialGradient(blurred_, gradient_x_, gradient_y_, 3);
+  const int width = gray.cols, height = gray.rows;
+  // Noise level from the median gradient: most of a ceiling is flat tile, so the median is the noise.
+  std::array<int, 256> histogram{};
+  int sampled = 0;
+  for (int v = 1; v < height - 1; v += 3) {
+    const short* gx = gradient_x_.ptr<short>(v);
+    const short* gy = gradient_y_.ptr<short>(v);
+    for (int u = 1; u < width - 1; u += 3) {
+      ++histogram[std::min(255, (std::abs(gx[u]) + std::abs(gy[u])) / 4)];
+      ++sampled;
+    }
+  }
+  int median = 0;
+  for (int count = 0; median < 255 && count + histogram[median] < sampled / 2; ++median) count += histogram[median];
+  const double median_l1 = 4.0 * median + 2.0;
+  const double threshold_l1 = std::max(24.0, 4.0 * median_l1);
+  contrast_floor_ = std::max(10.0, 0.3 * median_l1);
+
+  edges_.clear();
+  const auto threshold_sq = static_cast<int>(0.5 * threshold_l1 * threshold_l1);  // L2² ≈ L1²/2 on diagonals
+  for (int v = 2; v < height - 2; ++v) {
+    const short* gx = gradient_x_.ptr<short>(v);
+    const short* gy = gradient_y_.ptr<short>(v);
+    const short* gx_up = gradient_x_.ptr<short>(v - 1);
+    const short* gy_up = gradient_y_.ptr<short>(v - 1);
+    const short* gx_dn = gradient_x_.ptr<short>(v + 1);
+    const short* gy_dn = gradient_y_.ptr<short>(v + 1);
+    for (int u = 2; u < width - 2; ++u) {
+      const int ax = gx[u], ay = gy[u];
+      const int m = ax * ax + ay * ay;
+      if (m < threshold_sq) continue;
+      // Non-maximum suppression across the edge (horizontal, vertical or diagonal neighbours).
+      auto mag = [](int x, int y) { return x * x + y * y; };
+      int m1, m2;
+      const int abs_x = std::abs(ax), abs_y = std::abs(ay);
+      if (abs_x > 2 * abs_y) {
+        m1 = mag(gx[u - 1], gy[u - 1]);
+        m2 = mag(gx[u + 1], gy[u + 1]);
+      } else if (abs_y > 2 * abs_x) {
+        m1 = mag(gx_up[u], gy_up[u]);
+        m2 = mag(gx_dn[u], gy_dn[u]);
+      } else if ((ax > 0) == (ay > 0)) {
+        m1 = mag(gx_up[u - 1], gy_up[u - 1]);
+        m2 = mag(gx_dn[u + 1], gy_dn[u + 1]);
+      } else {
+        m1 = mag(gx_up[u + 1], gy_up[u + 1]);
+        m2 = mag(gx_dn[u - 1], gy_dn[u - 1]);
+      }
+      if (m < m1 || m <= m2) continue;
+      // Directions in normalised coordinates through the local Jacobian of the undistortion table.
+      const size_t i = size_t(v) * width + u;
+      const cv::Vec2f du = 0.5f * (normalized_[i + 1] - normalized_[i - 1]);
+      const cv::Vec2f dv = 0.5f * (normalized_[i + width] - normalized_[i - width]);
+      const float tx_img = -float(ay), ty_img = float(ax);
+      float tx = du[0] * tx_img + dv[0] * ty_img, ty = du[1] * tx_img + dv[1] * ty_img;
+      float gxn = du[0] * float(ax) + dv[0] * float(ay), gyn = du[1] * float(ax) + dv[1] * float(ay);
+      const float tn = std::hypot(tx, ty), gn = std::hypot(gxn, gyn);
+      if (tn <= 0 || gn <= 0) continue;
+      const float magnitude = std::sqrt(float(m));
+      edges_.push_back({normalized_[i][0], normalized_[i][1], tx / tn, ty / tn, gxn / gn, gyn / gn,
+                        std::min(magnitude, float(4.0 * threshold_l1))});
+      if (edges_.size() >= kMaxEdges) break;
+    }
+    if (edges_.size() >= kMaxEdges) break;
+  }
+  if (edges_.size() < 20) {
+    error = "no line features: the image is blank, dark or out of focus";
+    return false;
+  }
+  return true;
+}
+
+std::optional<Eigen::Vector2d> CeilingEstimator::vote_vanishing_point() const {
+  // Accumulator over (elevation, tan yaw): for each elevation bin the vanishing point lies on the row
+  // y = tan(elevation) (eq. 6.21), where each edge's line crosses it at x; tan(yaw) = x·cos(elevation).
+  const double e0 = settings_.mount.elevation_rad;
+  const double e_range = settings_.elevation_search_rad;
+  constexpr double kElevationStep = 0.5 * M_PI / 180.0;
+  const int n_e = 2 * static_cast<int>(std::ceil(e_range / kElevationStep)) + 1;
+  const double tan_max = std::tan(settings_.max_camera_yaw_rad);
+  constexpr double kTanStep = 0.008;
+  const int n_t = 2 * static_cast<int>(std::ceil(tan_max / kTanStep)) + 1;
+  std::vector<float> votes(size_t(n_e) * n_t, 0.0f);
+  std::vector<double> row_y(n_e), row_cos(n_e);
+  for (int k = 0; k < n_e; ++k) {
+    const double e = e0 + (k - n_e / 2) * kElevationStep;
+    row_y[k] = std::tan(e);
+    row_cos[k] = std::cos(e);
+  }
+  for (const Edge& edge : edges_) {
+    if (std::abs(edge.ty) < 0.3f) continue;  // near-horizontal lines cross the horizon row far away
+    const float slope = edge.tx / edge.ty;
+    for (int k = 0; k < n_e; ++k) {
+      const double x = edge.x + (row_y[k] - edge.y) * slope;
+      const double t = x * row_cos[k] / kTanStep + n_t / 2;
+      const int bin = static_cast<int>(std::lround(t));
+      if (bin < 0 || bin >= n_t) continue;
+      votes[size_t(k) * n_t + bin] += edge.weight;
+    }
+  }
+  // Smooth 3 × 3 and take the peak.
+  double best = 0;
+  int best_k = -1, best_t = -1;
+  for (int k = 1; k < n_e - 1; ++k)
+    for (int t = 1; t < n_t - 1; ++t) {
+      double s = 0;
+      for (int dk = -1; dk <= 1; ++dk)
+        for (int dt = -1; dt <= 1; ++dt) s += votes[size_t(k + dk) * n_t + t + dt] * (dk == 0 ? 2 : 1) * (dt == 0 ? 2 : 1);
+      if (s > best) {
+        best = s;
+        best_k = k;
+        best_t = t;
+      }
+    }
+  if (best_k < 0) return std::nullopt;
+  const double tan_yaw = (best_t - n_t / 2) * kTanStep;
+  return Eigen::Vector2d(tan_yaw / row_cos[best_k], row_y[best_k]);
+}
+
+Eigen::Vector2d CeilingEstimator::refine_vanishing_point(Eigen::Vector2d vp, double tolerance_rad) const {
+  // Least squares: minimise Σ w·(angle between each edge's line and the direction to the point)².
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    const double tol = std::sin(tolerance_rad * (iteration < 2 ? 1.0 : 0.6));
+    Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d b = Eigen::Vector2d::Zero();
+    int used = 0;
+    for (const Edge& edge : edges_) {
+      const Eigen::Vector2d p(edge.x, edge.y);
+      const Eigen::Vector2d to_vp = vp - p;
+      const double distance = to_vp.norm();
+      if (distance < 1e-6) continue;
+      const Eigen::Vector2d n(-edge.ty, edge.tx);
+      if (std::abs(n.dot(to_vp)) > tol * distance) continue;
+      const double w = edge.weight / (distance * distance);
+      A += w * n * n.transpose();
+      b += w * n * n.dot(p);
+      ++used;
+    }
+    if (used < 10 || std::abs(A.determinant()) < 1e-18) break;
+    vp = A.ldlt().solve(b);
+  }
+  return vp;
+}
+
+std::vector<CeilingEstimator::Candidate> CeilingEstimator::runner_candidates(const Eigen::Vector2d& vp,
+                                                                             const TrackingPrior* prior) const {
+  const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
+  const Eigen::Matrix3d R = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
+  std::vector<float> negative(kHistogramBins, 0.0f), positive(kHistogramBins, 0.0f);
+  const double tol = std::sin(2.5 * M_PI / 180.0);
+  for (const Edge& edge : edges_) {
+    const Eigen::Vector2d p(edge.x, edge.y);
+    const Eigen::Vector2d to_vp = vp - p;
+    const double distance = to_vp.norm();
+    if (std::abs(-edge.ty * to_vp.x() + edge.tx * to_vp.y()) > tol * distance) continue;
+    const Eigen::Vector3d w = R * Eigen::Vector3d(p.x(), p.y(), 1.0);
+    if (w.z() <= 1e-6) continue;
+    const double r = w.x() / w.z();
+    // Polarity: does intensity rise towards larger X? ∇r = (R0·w_z − R2·w_x) / w_z² (first two columns).
+    const double drx = (R(0, 0) * w.z() - R(2, 0) * w.x()), dry = (R(0, 1) * w.z() - R(2, 1) * w.x());
+    const double rising = drx * edge.gx + dry * edge.gy;
+    const int bin = static_cast<int>(std::floor((r + kHistogramRange) / kHistogramBin));
+    if (bin < 0 || bin >= kHistogramBins) continue;
+    (rising > 0 ? positive : negative)[bin] += edge.weight;
+  }
+  // A dark runner is a falling edge followed, within its width plus the edge spread of thin far rows, by a
+  // rising one: score(c) = min(falling mass in [c − k, c], rising mass in [c, c + k]).
+  const double h = settings_.ceiling.ceiling_above_camera_m;
+  const int k = std::max(3, static_cast<int>(std::ceil((0.5 * settings_.ceiling.max_runner_width_m / h + 0.012) /
+                                                       kHistogramBin)));
+  std::vector<double> neg_prefix(kHistogramBins + 1, 0.0), pos_prefix(kHistogramBins + 1, 0.0);
+  for (int i = 0; i < kHistogramBins; ++i) {
+    neg_prefix[i + 1] = neg_prefix[i] + negative[i];
+    pos_prefix[i + 1] = pos_prefix[i] + positive[i];
+  }
+  std::vector<double> score(kHistogramBins, 0.0);
+  for (int c = k; c < kHistogramBins - k; ++c) {
+    const double falling = neg_prefix[c + 1] - neg_prefix[c - k];
+    const double rising = pos_prefix[c + k + 1] - pos_prefix[c];
+    score[c] = std::min(falling, rising);
+  }
+  std::vector<Candidate> candidates;
+  double best = 0;
+  for (int c = k; c < kHistogramBins - k; ++c) {
+    if (score[c] <= 0) continue;
+    bool peak = true;
+    for (int d = -k; d <= k && peak; ++d)
+      if (d != 0 && (score[c + d] > score[c] || (d < 0 && score[c + d] == score[c]))) peak = false;
+    if (!peak) continue;
+    // The centre: midway between the mass centres of the two edges.
+    double fn = 0, fw = 0, rn = 0, rw = 0;
+    for (int i = c - k; i <= c; ++i) {
+      fn += negative[i] * i;
+      fw += negative[i];
+    }
+    for (int i = c; i <= c + k; ++i) {
+      rn += positive[i] * i;
+      rw += positive[i];
+    }
+    const double centre_bin = 0.5 * (fn / fw + rn / rw) + 0.5;
+    const double r = centre_bin * kHistogramBin - kHistogramRange;
+    if (prior) {
+      const double window = 0.06;
+      if (std::abs(r - prior->left_ceiling_x_over_h) > window && std::abs(r - prior->right_ceiling_x_over_h) > window)
+        continue;
+    }
+    candidates.push_back({r, score[c]});
+    best = std::max(best, score[c]);
+  }
+  std::erase_if(candidates, [&](const Candidate& c) { return c.score < 0.08 * best; });
+  std::sort(candidates.begin(), candidates.end(), [](auto& a, auto& b) { return a.score > b.score; });
+  if (candidates.size() > 10) candidates.resize(10);
+  return candidates;
+}
+
+std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, const Eigen::Matrix3d& R,
+                                                          double r) const {
+  const CameraIntrinsics& camera = settings_.camera;
+  const Eigen::Vector3d line = line_for_ceiling_x(R, r);
+  // Walk the line in normalised coordinates, one pixel at a time, between the image borders.
+  const Eigen::Vector2d direction(-line.y(), line.x());
+  const Eigen::Vector2d origin = -line.z() * line.head<2>();  // closest point to the optical axis
+  const double step = 1.0 / std::max(camera.fx, camera.fy);
+  const double reach = 1.5 * std::hypot(camera.width / camera.fx, camera.height / camera.fy);
+  const double h = settings_.ceiling.ceiling_above_camera_m;
+  std::vector<Eigen::Vector2d> points;
+  std::vector<double> weights;
+  int last_index = -1;
+  const int limit = static_cast<int>(reach / step);
+  // Profiles are read from the lightly blurred image: symmetric smoothing moves no centroid.
+  const cv::Mat& image = blurred_;
+  (void)gray;
+  for (int s = -limit; s <= limit; ++s) {
+    const Eigen::Vector2d q = origin + (s * step) * direction;
+    const Eigen::Vector2d pixel = camera.normalized_to_pixel(q);
+    const Eigen::Vector2d ahead = camera.normalized_to_pixel(q + step * direction);
+    const Eigen::Vector2d tangent = ahead - pixel;
+    const bool along_rows = std::abs(tangent.y()) >= std::abs(tangent.x());  // scan across: rows for steep lines
+    const double scan_index = along_rows ? pixel.y() : pixel.x();
+    const int index = static_cast<int>(std::lround(scan_index));
+    if (index == last_index) continue;
+    const int extent = along_rows ? camera.height : camera.width;
+    if (index < 0 || index >= extent) continue;
+    last_index = index;
+    // Where the line crosses this row (column).
+    const double slope = along_rows ? tangent.x() / tangent.y() : tangent.y() / tangent.x();
+    const double across = (along_rows ? pixel.x() : pixel.y()) + (index - scan_index) * slope;
+    const int across_extent = along_rows ? camera.width : camera.height;
+    // Expected width: runner width over the pixel footprint at this depth, widened by the slant of the scan.
+    const Eigen::Vector3d w = R * Eigen::Vector3d(q.x(), q.y(), 1.0);
+    if (w.z() <= 1e-6) continue;
+    const double depth = h / w.z();  // along the ray, in units where the ray has z_c = 1
+    const double width_px = settings_.ceiling.max_runner_width_m / depth * camera.fx * std::sqrt(1 + slope * slope);
+    const int half = std::clamp(static_cast<int>(std::ceil(0.5 * width_px + 3.0)), 3, 14);
+    auto at = [&](int a) -> double {
+      return along_rows ? image.at<uchar>(index, a) : image.at<uchar>(a, index);
+    };
+    double centre = across;
+    double mass = 0, peak_darkness = 0;
+    bool valid = false;
+    for (int pass = 0; pass < 3; ++pass) {
+      const int c = static_cast<int>(std::lround(centre));
+      const int lo = c - half, hi = c + half;
+      if (lo < 0 || hi >= across_extent) break;
+      const double left_bg = 0.5 * (at(lo) + at(lo + 1)), right_bg = 0.5 * (at(hi) + at(hi - 1));
+      double sum = 0, moment = 0, darkest = 0;
+      for (int a = lo + 2; a <= hi - 2; ++a) {
+        const double background = left_bg + (right_bg - left_bg) * (a - lo) / double(hi - lo);
+        const double darkness = background - at(a);
+        if (darkness <= 0) continue;
+        sum += darkness;
+        moment += darkness * a;
+        darkest = std::max(darkest, darkness);
+      }
+      if (sum <= 0 || darkest < contrast_floor_) break;
+      const double next = moment / sum;
+      if (std::abs(next - across) > half) break;  // wandered off to another feature
+      centre = next;
+      mass = sum;
+      peak_darkness = darkest;
+      valid = true;
+    }
+    if (!valid) continue;
+    // A runner is thin: darkness spread much wider than expected is a sign, vent or shadow over it.
+    if (mass / peak_darkness > width_px + 3.0) continue;
+    const Eigen::Vector2d found_px = along_rows ? Eigen::Vector2d(centre, index) : Eigen::Vector2d(index, centre);
+    points.push_back(camera.pixel_to_normalized(found_px));
+    weights.push_back(std::sqrt(mass));
+  }
+  const int min_samples = std::max(12, camera.height / 12);
+  if (static_cast<int>(points.size()) < min_samples) return std::nullopt;
+  const auto fit = fit_line_robust(points, weights, 0.25 / camera.fx);
+  if (!fit || fit->inliers < min_samples) return std::nullopt;
+  RunnerLine runner;
+  runner.line = normalized_line(fit->line);
+  // The refined line must stay the one searched for (within 3°), not jump to a neighbour.
+  if (std::abs(runner.line.head<2>().dot(line.head<2>())) < std::cos(3.0 * M_PI / 180.0)) return std::nullopt;
+  runner.samples = fit->inliers;
+  runner.rms_px = fit->rms * camera.fx;
+  return runner;
+}
+
+PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d& vp, const TrackingPrior* prior) {
+  PoseEstimate failure;
+  const std::vector<Candidate> candidates = runner_candidates(vp, prior);
+  if (candidates.size() < 2) {
+    failure.error = "fewer than two runner lines found";
+    return failure;
+  }
+  // Pairs whose spacing gives a plausible ceiling distance, best supported first.
+  struct Pair {
+    size_t left, right;
+    double score;
+  };
+  std::vector<Pair> pairs;
+  const double spacing = settings_.ceiling.runner_spacing_m, nominal = settings_.ceiling.ceiling_above_camera_m;
+  for (size_t i = 0; i < candidates.size(); ++i)
+    for (size_t j = 0; j < candidates.size(); ++j) {
+      const double separation = candidates[j].ceiling_x_over_h - candidates[i].ceiling_x_over_h;
+      if (separation <= 0) continue;
+      const double ratio = spacing / separation / nominal;
+      if (std::abs(ratio - 1.0) > 1.25 * settings_.ceiling.ceiling_tolerance) continue;
+      const double closeness = std::exp(-std::pow((ratio - 1.0) / 0.12, 2));
+      pairs.push_back({i, j, std::min(candidates[i].score, candidates[j].score) * closeness});
+    }
+  if (pairs.empty()) {
+    failure.error = "no pair of lines matches the runner spacing at the nominal ceiling distance";
+    return failure;
+  }
+  std::sort(pairs.begin(), pairs.end(), [](auto& a, auto& b) { return a.score > b.score; });
+  if (getenv("AUMER_DEBUG")) { for (auto& c : candidates) fprintf(stderr, "cand r=%.4f score=%.0f\n", c.ceiling_x_over_h, c.score); for (auto& p : pairs) fprintf(stderr, "pair %zu %zu %.0f\n", p.left, p.right, p.score); }
+  const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
+  const Eigen::Matrix3d R = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
+  std::vector<std::optional<std::optional<RunnerLine>>> refined(candidates.size());
+  auto refined_line = [&](size_t i) -> const std::optional<RunnerLine>& {
+    if (!refined[i]) refined[i] = refine_runner(gray, R, candidates[i].ceiling_x_over_h);
+    return *refined[i];
+  };
+  failure.error = "runner lines could not be followed along the image";
+  // Refine the leading pairs and keep the pose whose measured ceiling distance best matches the nominal one,
+  // weighted by support and by how plausible the position is (the camera between the walls, nearer the
+  // centreline): a door lintel or a wall-ceiling edge can pair with a runner at nearly the right spacing.
+  PoseEstimate best;
+  double best_score = 0;
+  const double tolerance = settings_.ceiling.ceiling_tolerance;
+  for (size_t p = 0; p < std::min<size_t>(pairs.size(), 6); ++p) {
+    const auto& left = refined_line(pairs[p].left);
+    const auto& right = refined_line(pairs[p].right);
+    if (!left || !right) continue;
+    const Eigen::Vector3d vp_direction = left->line.cross(right->line);
+    if (vp_direction.norm() < 1e-12) continue;
+    PoseEstimate pose = pose_from_runner_lines(settings_, *left, *right, vp_direction);
+    if (!pose.ok) {
+      failure.error = pose.error;
+      continue;
+    }
+    if (std::abs(pose.elevation_rad - settings_.mount.elevation_rad) > settings_.elevation_search_rad ||
+        std::abs(pose.camera_yaw_rad) > settings_.max_camera_yaw_rad) {
+      failure.error = "runner lines meet outside the expected vanishing-point region";
+      continue;
+    }
+    const double ratio_error = (pose.ceiling_above_camera_m / nominal - 1.0) / (0.5 * tolerance);
+    const double offset = pose.camera_lateral_m / spacing;
+    const double support = std::min(left->samples, right->samples) / std::max(1.0, std::max(left->rms_px, right->rms_px) + 0.05);
+    const double score = support * std::exp(-ratio_error * ratio_error) * std::exp(-offset * offset);
+    if (score > best_score) {
+      best_score = score;
+      best = pose;
+    }
+  }
+  if (best.ok) return best;
+  return failure;
+}
+
+PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior* prior) {
+  PoseEstimate failure;
+  const CameraIntrinsics& camera = settings_.camera;
+  if (gray.empty() || gray.type() != CV_8UC1) {
+    failure.error = "image is not 8-bit gray";
+    return failure;
+  }
+  if (gray.cols != camera.width || gray.rows != camera.height) {
+    failure.error = "image is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
+                    " but the camera is configured for " + std::to_string(camera.width) + "x" +
+                    std::to_string(camera.height);
+    return failure;
+  }
+  if (!extract_edges(gray, failure.error)) return failure;
+  if (prior) {
+    const Eigen::Vector2d predicted = runner_vanishing_point(prior->camera_yaw_rad, prior->elevation_rad);
+    PoseEstimate pose = search(gray, refine_vanishing_point(predicted, 2.0 * M_PI / 180.0), prior);
+    if (pose.ok) {
+      pose.tracked = true;
+      return pose;
+    }
+  }
+  const auto voted = vote_vanishing_point();
+  if (!voted) {
+    failure.error = "no vanishing point: no family of lines converges below the image";
+    return failure;
+  }
+  return search(gray, refine_vanishing_point(*voted, 2.0 * M_PI / 180.0), nullptr);
+}
+
+}  // namespace aumer::vision

@@ -1,0 +1,123 @@
+// Vision pose estimator (thesis §6.5): main runner lines → dominant vanishing point → camera yaw and
+// elevation (eqs. 6.24–6.25) → lateral position from the two runners of known spacing (§6.5.3) → vehicle pose
+// with the camera mount applied (eqs. 6.51–6.68). Two methods: the team's default and the thesis as published.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/vision/camera_model.h"
+
+namespace aumer::vision {
+
+// What the estimator knows of the ceiling (CONVENTIONS.md `scene:`).
+struct CeilingModel {
+  double runner_spacing_m = 0.91;
+  double ceiling_above_camera_m = 2.006;  // nominal: a plausibility check; the estimate comes from the spacing
+  double ceiling_tolerance = 0.15;        // accepted relative deviation of the measured ceiling distance
+  double max_runner_width_m = 0.04;       // T-bar runners are 12–30 mm wide
+};
+
+struct EstimatorSettings {
+  CameraIntrinsics camera;
+  CameraMount mount;
+  CeilingModel ceiling;
+  double elevation_search_rad = 0.1745;  // ± around the mount's nominal elevation
+  double max_camera_yaw_rad = 0.70;      // ±40°: beyond ~±20° the runners leave the view (§7.4)
+  double lookahead_m = 1.2;              // distance of the hypothetical points ahead of the camera (§6.5.3)
+};
+
+enum class EstimatorMethod { kDefault, kThesis };
+std::optional<EstimatorMethod> parse_estimator_method(const std::string& name);
+
+// One image line of a runner, in normalised undistorted image coordinates: line·(x, y, 1) = 0, (a, b) unit.
+struct RunnerLine {
+  Eigen::Vector3d line{0, 0, 0};
+  double ceiling_x_over_h = 0.0;  // (X_runner − X_camera) / ceiling distance: where the line's plane meets it
+  int samples = 0;                // profile rows (or columns) that support the line
+  double rms_px = 0.0;            // residual of those samples about the line
+};
+
+// Where the previous frame and the odometry expect the runners (tracking mode).
+struct TrackingPrior {
+  double camera_yaw_rad = 0.0;
+  double elevation_rad = 0.0;
+  double left_ceiling_x_over_h = 0.0;
+  double right_ceiling_x_over_h = 0.0;
+};
+
+struct PoseEstimate {
+  bool ok = false;
+  std::string error;  // why there is no pose, when !ok
+  bool tracked = false;  // found by the tracking search around a prior (else by the full-image search)
+  double heading_rad = 0.0;    // vehicle heading θ, CCW from Y_w
+  double lateral_m = 0.0;      // vehicle X_w: right of the corridor centreline is positive
+  double elevation_rad = 0.0;  // measured camera elevation above the horizontal
+  double camera_yaw_rad = 0.0;
+  double camera_lateral_m = 0.0;
+  double ceiling_above_camera_m = 0.0;
+  Eigen::Vector2d vp_normalized{0, 0};
+  Eigen::Vector2d vp_px{0, 0};  // ideal pinhole projection of the vanishing direction
+  RunnerLine left, right;
+  int lines = 0;
+  // The hypothetical points of §6.5.3 (one per runner, lookahead ahead of the camera), in distorted pixels.
+  Eigen::Vector2d hypothetical_left_px{0, 0}, hypothetical_right_px{0, 0};
+
+  // The prior the next frame should search around, given how the camera turned and moved sideways since.
+  TrackingPrior predict(double camera_yaw_change_rad, double camera_lateral_change_m,
+                        const CeilingModel& ceiling) const;
+};
+
+// Finishes a pose from two runner lines (normalised coordinates): vanishing point, angles, lateral position,
+// ceiling check and the mount (eqs. 6.24–6.25, 6.51–6.54). `vp_direction` is the vanishing direction to use
+// (the lines' intersection for the default method; the thesis' averaged point for its method).
+PoseEstimate pose_from_runner_lines(const EstimatorSettings& settings, const RunnerLine& left,
+                                    const RunnerLine& right, const Eigen::Vector3d& vp_direction);
+
+// The team's method: gradient edges → vanishing-point vote over (yaw, elevation) → least-squares vanishing
+// point → 1-D search of the lines through it → runner pairs checked by spacing and ceiling distance →
+// sub-pixel centre lines from intensity profiles → pose. Keeps scratch buffers: one instance per thread.
+class CeilingEstimator {
+ public:
+  explicit CeilingEstimator(const EstimatorSettings& settings);
+  const EstimatorSettings& settings() const { return settings_; }
+
+  // `gray` is 8-bit single channel with the configured size. With a prior the search is confined to where
+  // the runners are expected; if that fails, a full search runs.
+  PoseEstimate estimate(const cv::Mat& gray, const TrackingPrior* prior = nullptr);
+
+ private:
+  struct Edge {
+    float x, y;    // normalised undistorted position
+    float tx, ty;  // unit line direction (perpendicular to the gradient) in normalised coordinates
+    float gx, gy;  // image gradient direction, normalised coordinates
+    float weight;
+  };
+  struct Candidate {
+    double ceiling_x_over_h;
+    double score;
+  };
+
+  bool extract_edges(const cv::Mat& gray, std::string& error);
+  std::optional<Eigen::Vector2d> vote_vanishing_point() const;
+  Eigen::Vector2d refine_vanishing_point(Eigen::Vector2d vp, double tolerance_rad) const;
+  std::vector<Candidate> runner_candidates(const Eigen::Vector2d& vp, const TrackingPrior* prior) const;
+  std::optional<RunnerLine> refine_runner(const cv::Mat& gray, const Eigen::Matrix3d& camera_in_world,
+                                          double ceiling_x_over_h) const;
+  PoseEstimate search(const cv::Mat& gray, const Eigen::Vector2d& vp, const TrackingPrior* prior);
+
+  EstimatorSettings settings_;
+  std::vector<cv::Vec2f> normalized_;  // per pixel: undistorted normalised coordinates
+  cv::Mat blurred_, gradient_x_, gradient_y_;
+  std::vector<Edge> edges_;
+  double contrast_floor_ = 10.0;  // minimum runner darkness, from the image's noise level
+};
+
+// The ten steps of §6.5.1 as published, with eqs. 6.24–6.25 and the hypothetical correspondences of
+// eqs. 6.26–6.50: the baseline the default method is measured against.
+PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& gray);
+
+}  // namespace aumer::vision

@@ -1,0 +1,9 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_executable(aumer_tests
+  camera_model_test.cpp
+  ceiling_estimator_test.cpp
+  config_test.cpp
+)
+target_link_libraries(aumer_tests PRIVATE aumer_app GTest::gtest_main)
+gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60)
