@@ -1,14 +1,14 @@
 // `aumer estimate`, `aumer render` and the default demo; see commands.h.
 #include "app/commands.h"
 
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 
 #include "app/config.h"
@@ -23,6 +23,8 @@ namespace aumer::app {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
+// A wide-angle webcam's barrel distortion, for the `distorted` render preset.
+constexpr std::array<double, 5> kTypicalWebcamDistortion{-0.28, 0.09, 0.0008, -0.0005, 0.0};
 
 // Rounds to `decimals` places; dividing by an exact power of ten keeps the JSON free of binary noise.
 double rounded(double value, int decimals) {
@@ -111,7 +113,8 @@ int run_estimate(const EstimateOptions& options) {
     } else {
       estimate = estimator.estimate(gray);
     }
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     std::cout << estimate_json(path, estimate, ms).dump() << "\n";
     previous = estimate;
   }
@@ -128,8 +131,10 @@ int run_render(const RenderOptions& options) {
   std::mt19937 rng(options.seed);
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
   const std::string& preset = options.preset;
-  if (preset != "clean" && preset != "realistic" && preset != "hard" && preset != "corridor" && preset != "distorted") {
-    std::fprintf(stderr, "aumer render: unknown --preset '%s' (clean, realistic, hard, corridor, distorted)\n",
+  if (preset != "clean" && preset != "realistic" && preset != "hard" && preset != "corridor" &&
+      preset != "distorted") {
+    std::fprintf(stderr,
+                 "aumer render: unknown --preset '%s' (clean, realistic, hard, corridor, distorted)\n",
                  preset.c_str());
     return 2;
   }
@@ -141,11 +146,28 @@ int run_render(const RenderOptions& options) {
     return 2;
   }
   truth << "image,heading_deg,lateral_m,elevation_deg,ceiling_above_camera_m\n";
+  {
+    // The configuration the images were rendered with, ready for `aumer estimate --config`.
+    vision::CameraIntrinsics camera = config->camera;
+    if (preset == "distorted" && !camera.has_distortion()) camera.distortion = kTypicalWebcamDistortion;
+    std::ofstream yaml(std::filesystem::path(options.out_dir) / "config.yaml");
+    const auto& d = camera.distortion;
+    const auto& p = config->mount.position_m;
+    yaml << "camera:\n  width: " << camera.width << "\n  height: " << camera.height << "\n  fx: " << camera.fx
+         << "\n  fy: " << camera.fy << "\n  cx: " << camera.cx << "\n  cy: " << camera.cy
+         << "\n  distortion: [" << d[0] << ", " << d[1] << ", " << d[2] << ", " << d[3] << ", " << d[4]
+         << "]\nmount:\n  position_m: [" << p.x() << ", " << p.y() << ", " << p.z()
+         << "]\n  pan_deg: " << config->mount.pan_rad * kRadToDeg
+         << "\n  elevation_deg: " << config->mount.elevation_rad * kRadToDeg
+         << "\nscene:\n  runner_spacing_m: " << config->scene.runner_spacing_m
+         << "\n  ceiling_above_camera_m: " << config->scene.ceiling_above_camera_m << "\n";
+  }
   for (int i = 0; i < options.count; ++i) {
     sim::CeilingScene scene = preset == "clean" ? scenario.scene : sim::CeilingScene::corridor();
     scene.runner_spacing_m = config->scene.runner_spacing_m;
     scene.ceiling_above_camera_m = config->scene.ceiling_above_camera_m;
-    sim::SensorEffects effects = preset == "clean" ? sim::SensorEffects::clean() : sim::SensorEffects::realistic();
+    sim::SensorEffects effects =
+        preset == "clean" ? sim::SensorEffects::clean() : sim::SensorEffects::realistic();
     effects.seed = options.seed * 7919u + i;
     vision::CameraIntrinsics camera = config->camera;
     if (preset == "hard" || preset == "corridor") {
@@ -167,9 +189,7 @@ int run_render(const RenderOptions& options) {
       scene.ceiling_above_camera_m *= uniform(0.9, 1.1);
       scene.rects.push_back({-0.12, 0.12, -5, 30, 35.0});  // a dark cable tray between the runners
     }
-    if (preset == "distorted") {
-      camera.distortion = {uniform(-0.3, 0.1), uniform(-0.1, 0.2), uniform(-0.002, 0.002), uniform(-0.002, 0.002), 0};
-    }
+    if (preset == "distorted" && !camera.has_distortion()) camera.distortion = kTypicalWebcamDistortion;
     sim::CameraPoseInWorld pose;
     const double heading_rad = uniform(-12, 12) / kRadToDeg;
     const double lateral_m = uniform(-0.25, 0.25);
@@ -191,17 +211,19 @@ int run_render(const RenderOptions& options) {
                   pose.elevation_rad * kRadToDeg, scene.ceiling_above_camera_m);
     truth << row;
   }
-  std::fprintf(stderr, "aumer render: wrote %d %s images and truth.csv to %s\n", options.count, preset.c_str(),
-               options.out_dir.c_str());
+  std::fprintf(stderr, "aumer render: wrote %d %s images and truth.csv to %s\n", options.count,
+               preset.c_str(), options.out_dir.c_str());
   return 0;
 }
 
 int run_demo(const std::string& out_dir) {
   const std::filesystem::path media = std::filesystem::path(AUMER_ASSET_DIR) / "media";
-  const auto config = load_or_report((std::filesystem::path(AUMER_ASSET_DIR) / "config" / "aumer.yaml").string(), "demo");
+  const auto config =
+      load_or_report((std::filesystem::path(AUMER_ASSET_DIR) / "config" / "aumer.yaml").string(), "demo");
   if (!config) return 2;
   std::vector<std::filesystem::path> images;
-  for (const auto& entry : std::filesystem::directory_iterator(media, std::filesystem::directory_options::skip_permission_denied))
+  for (const auto& entry :
+       std::filesystem::directory_iterator(media, std::filesystem::directory_options::skip_permission_denied))
     if (entry.path().extension() == ".png") images.push_back(entry.path());
   std::sort(images.begin(), images.end());
   if (images.empty()) {
@@ -210,7 +232,9 @@ int run_demo(const std::string& out_dir) {
   }
   std::filesystem::create_directories(out_dir);
   vision::CeilingEstimator estimator(config->estimator_settings());
-  std::fprintf(stderr, "aumer: estimating the pose from %zu bundled ceiling images (the operator console arrives with a later release)\n",
+  std::fprintf(stderr,
+               "aumer: estimating the pose from %zu bundled ceiling images (the operator console arrives "
+               "with a later release)\n",
                images.size());
   for (const auto& path : images) {
     std::string error;
@@ -221,14 +245,16 @@ int run_demo(const std::string& out_dir) {
     }
     const auto start = std::chrono::steady_clock::now();
     const vision::PoseEstimate e = estimator.estimate(gray);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     std::cout << estimate_json(path.string(), e, ms).dump() << "\n";
     const auto overlay_path = std::filesystem::path(out_dir) / path.filename();
     cv::imwrite(overlay_path.string(), draw_estimate_overlay(gray, config->camera, e));
     if (e.ok)
-      std::fprintf(stderr, "  %-28s heading %+7.2f°  lateral %+7.3f m  elevation %5.2f°  ceiling %.3f m  (%.2f ms)\n",
-                   path.filename().c_str(), e.heading_rad * kRadToDeg, e.lateral_m, e.elevation_rad * kRadToDeg,
-                   e.ceiling_above_camera_m, ms);
+      std::fprintf(stderr,
+                   "  %-28s heading %+7.2f°  lateral %+7.3f m  elevation %5.2f°  ceiling %.3f m  (%.2f ms)\n",
+                   path.filename().c_str(), e.heading_rad * kRadToDeg, e.lateral_m,
+                   e.elevation_rad * kRadToDeg, e.ceiling_above_camera_m, ms);
     else
       std::fprintf(stderr, "  %-28s no pose: %s\n", path.filename().c_str(), e.error.c_str());
   }

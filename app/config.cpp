@@ -42,8 +42,8 @@ int read_integer(const YAML::Node& node, const std::string& key, int min, int ma
   return static_cast<int>(value);
 }
 
-std::vector<double> read_list(const YAML::Node& node, const std::string& key, size_t min_size, size_t max_size,
-                              double min, double max) {
+std::vector<double> read_list(const YAML::Node& node, const std::string& key, size_t min_size,
+                              size_t max_size, double min, double max) {
   if (!node.IsSequence()) throw ConfigFailure{"'" + key + "' must be a list of numbers"};
   if (node.size() < min_size || node.size() > max_size) {
     std::ostringstream text;
@@ -58,7 +58,8 @@ std::vector<double> read_list(const YAML::Node& node, const std::string& key, si
   return values;
 }
 
-void read_section(const YAML::Node& root, const std::string& section, const std::map<std::string, KeyReader>& keys) {
+void read_section(const YAML::Node& root, const std::string& section,
+                  const std::map<std::string, KeyReader>& keys) {
   const YAML::Node node = root[section];
   if (!node || node.IsNull()) return;
   if (!node.IsMap()) throw ConfigFailure{"section '" + section + "' must be a mapping of keys"};
@@ -67,7 +68,8 @@ void read_section(const YAML::Node& root, const std::string& section, const std:
     const auto reader = keys.find(key);
     if (reader == keys.end()) {
       std::string known;
-      for (const auto& [name, unused] : keys) known += (known.empty() ? "" : ", ") + name;
+      for (const auto& [name, unused] : keys)
+        known += (known.empty() ? "" : ", ") + name;
       throw ConfigFailure{"unknown key '" + section + "." + key + "' (known: " + known + ")"};
     }
     reader->second(entry.second, section + "." + key);
@@ -101,22 +103,26 @@ AumerConfig parse(const YAML::Node& root) {
     throw ConfigFailure{"'camera.cx'/'camera.cy' must lie inside the " + std::to_string(camera.width) + "x" +
                         std::to_string(camera.height) + " image"};
   auto& mount = config.mount;
-  read_section(root, "mount",
-               {{"position_m", [&](auto& n, auto& k) {
-                   const auto p = read_list(n, k, 3, 3, -5.0, 5.0);
-                   mount.position_m = {p[0], p[1], p[2]};
-                 }},
-                {"pan_deg", [&](auto& n, auto& k) { mount.pan_rad = read_number(n, k, -180, 180) * kDegToRad; }},
-                {"elevation_deg",
-                 [&](auto& n, auto& k) { mount.elevation_rad = read_number(n, k, 1.0, 89.0) * kDegToRad; }}});
+  read_section(
+      root, "mount",
+      {{"position_m",
+        [&](auto& n, auto& k) {
+          const auto p = read_list(n, k, 3, 3, -5.0, 5.0);
+          mount.position_m = {p[0], p[1], p[2]};
+        }},
+       {"pan_deg", [&](auto& n, auto& k) { mount.pan_rad = read_number(n, k, -180, 180) * kDegToRad; }},
+       {"elevation_deg",
+        [&](auto& n, auto& k) { mount.elevation_rad = read_number(n, k, 1.0, 89.0) * kDegToRad; }}});
   auto& scene = config.scene;
-  read_section(root, "scene",
-               {{"runner_spacing_m", [&](auto& n, auto& k) { scene.runner_spacing_m = read_number(n, k, 0.05, 20); }},
-                {"ceiling_above_camera_m",
-                 [&](auto& n, auto& k) { scene.ceiling_above_camera_m = read_number(n, k, 0.2, 50); }},
-                {"ceiling_tolerance", [&](auto& n, auto& k) { scene.ceiling_tolerance = read_number(n, k, 0.01, 0.9); }},
-                {"max_runner_width_m",
-                 [&](auto& n, auto& k) { scene.max_runner_width_m = read_number(n, k, 0.001, 0.5); }}});
+  read_section(
+      root, "scene",
+      {{"runner_spacing_m", [&](auto& n, auto& k) { scene.runner_spacing_m = read_number(n, k, 0.05, 20); }},
+       {"ceiling_above_camera_m",
+        [&](auto& n, auto& k) { scene.ceiling_above_camera_m = read_number(n, k, 0.2, 50); }},
+       {"ceiling_tolerance",
+        [&](auto& n, auto& k) { scene.ceiling_tolerance = read_number(n, k, 0.01, 0.9); }},
+       {"max_runner_width_m",
+        [&](auto& n, auto& k) { scene.max_runner_width_m = read_number(n, k, 0.001, 0.5); }}});
   read_section(root, "estimator",
                {{"method",
                  [&](auto& n, auto& k) {

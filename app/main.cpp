@@ -11,7 +11,8 @@ int main(int argc, char** argv) {
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
 
   EstimateOptions estimate;
-  auto* estimate_cmd = app.add_subcommand("estimate", "Vision pose estimate from single ceiling images (§6.5)");
+  auto* estimate_cmd =
+      app.add_subcommand("estimate", "Vision pose estimate from single ceiling images (§6.5)");
   estimate_cmd->add_option("--config", estimate.config_path, "Configuration file (YAML)")->required();
   estimate_cmd->add_option("--method", estimate.method, "default | thesis (the ten steps of §6.5.1)");
   estimate_cmd->add_flag("--track", estimate.track, "Treat the images as consecutive video frames and track");
@@ -42,7 +43,8 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::string where = "aumer";
-    for (const auto* sub : app.get_subcommands()) where += " " + sub->get_name();
+    for (const auto* sub : app.get_subcommands())
+      where += " " + sub->get_name();
     std::fprintf(stderr, "%s: %s (see --help)\n", where.c_str(), e.what());
     return 2;
   }

@@ -1,9 +1,9 @@
 // Estimate overlay drawing; see overlay.h.
 #include "app/overlay.h"
 
-#include <opencv2/imgproc.hpp>
 #include <cmath>
 #include <cstdio>
+#include <opencv2/imgproc.hpp>
 
 namespace aumer::app {
 
@@ -22,7 +22,8 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
       std::vector<cv::Point> points;
       for (double s = -1.5; s <= 1.5; s += 0.02) {
         const Eigen::Vector2d p = camera.normalized_to_pixel(origin + s * direction);
-        if (p.x() < -camera.width || p.x() > 2 * camera.width || p.y() < -camera.height || p.y() > 2 * camera.height)
+        if (p.x() < -camera.width || p.x() > 2 * camera.width || p.y() < -camera.height ||
+            p.y() > 2 * camera.height)
           continue;
         points.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
       }
@@ -34,19 +35,21 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
     // The vanishing point usually lies below the image: an arrow from the centre towards it.
     const cv::Point centre(int(camera.cx), int(camera.cy));
     const Eigen::Vector2d to_vp = estimate.vp_px - Eigen::Vector2d(camera.cx, camera.cy);
-    const Eigen::Vector2d tip = Eigen::Vector2d(camera.cx, camera.cy) + to_vp.normalized() * 0.3 * camera.height;
+    const Eigen::Vector2d tip =
+        Eigen::Vector2d(camera.cx, camera.cy) + to_vp.normalized() * 0.3 * camera.height;
     cv::arrowedLine(canvas, centre, cv::Point(int(tip.x()), int(tip.y())), cv::Scalar(255, 80, 0), thickness,
                     cv::LINE_AA, 0, 0.2);
   }
   char text[160];
   if (estimate.ok)
-    std::snprintf(text, sizeof text, "%s heading %+.2f deg  lateral %+.3f m  elev %.2f", estimate.tracked ? "TRACKING ON" : "SEARCH",
-                  estimate.heading_rad * 180 / M_PI, estimate.lateral_m, estimate.elevation_rad * 180 / M_PI);
+    std::snprintf(text, sizeof text, "%s heading %+.2f deg  lateral %+.3f m  elev %.2f",
+                  estimate.tracked ? "TRACKING ON" : "SEARCH", estimate.heading_rad * 180 / M_PI,
+                  estimate.lateral_m, estimate.elevation_rad * 180 / M_PI);
   else
     std::snprintf(text, sizeof text, "NO POSE: %s", estimate.error.c_str());
   const double font = 0.35 * scale;
-  cv::putText(canvas, text, cv::Point(4, int(12 * scale)), cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0),
-              3 * thickness, cv::LINE_AA);
+  cv::putText(canvas, text, cv::Point(4, int(12 * scale)), cv::FONT_HERSHEY_SIMPLEX, font,
+              cv::Scalar(0, 0, 0), 3 * thickness, cv::LINE_AA);
   cv::putText(canvas, text, cv::Point(4, int(12 * scale)), cv::FONT_HERSHEY_SIMPLEX, font,
               estimate.ok ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 0, 255), thickness, cv::LINE_AA);
   return canvas;

@@ -1,11 +1,11 @@
 // `aumer vp`: Manhattan-world vanishing directions and horizon per image (CONVENTIONS.md).
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "app/commands.h"
 #include "app/config.h"
@@ -34,7 +34,8 @@ int run_vp(const VpOptions& options) {
     }
     if (gray.empty()) {
       j["ok"] = false;
-      j["error"] = std::filesystem::exists(path) ? path + ": cannot decode the image" : path + ": no such file";
+      j["error"] =
+          std::filesystem::exists(path) ? path + ": cannot decode the image" : path + ": no such file";
       std::cout << j.dump() << "\n";
       continue;
     }
@@ -49,11 +50,13 @@ int run_vp(const VpOptions& options) {
     const auto start = std::chrono::steady_clock::now();
     const auto segments = vision::detect_line_segments(gray, 0.0);
     const vision::ManhattanFrame frame = vision::estimate_manhattan_frame(segments, camera);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     j["ok"] = frame.ok;
     if (frame.ok) {
       nlohmann::json vps = nlohmann::json::array();
-      for (const auto& d : frame.directions) vps.push_back({round4(d.x()), round4(d.y()), round4(d.z())});
+      for (const auto& d : frame.directions)
+        vps.push_back({round4(d.x()), round4(d.y()), round4(d.z())});
       j["vps"] = vps;
       j["vertical"] = frame.vertical;
       j["horizon"] = {std::round(frame.horizon.x() * 1e6) / 1e6, std::round(frame.horizon.y() * 1e6) / 1e6,

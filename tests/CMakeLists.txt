@@ -6,4 +6,5 @@ add_executable(aumer_tests
   config_test.cpp
 )
 target_link_libraries(aumer_tests PRIVATE aumer_app GTest::gtest_main)
+target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60)

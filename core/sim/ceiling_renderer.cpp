@@ -1,10 +1,10 @@
 // Ray-cast renderer of the corridor ceiling; see ceiling_renderer.h.
 #include "core/sim/ceiling_renderer.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace aumer::sim {
 namespace {
@@ -19,7 +19,8 @@ double distance_to_grid(double value, double period) {
 double tile_texture(double x_m, double y_m) {
   const auto ix = static_cast<std::int64_t>(std::floor(x_m * 100.0));
   const auto iy = static_cast<std::int64_t>(std::floor(y_m * 100.0));
-  std::uint64_t h = static_cast<std::uint64_t>(ix) * 0x9E3779B97F4A7C15ULL ^ static_cast<std::uint64_t>(iy) * 0xC2B2AE3D27D4EB4FULL;
+  std::uint64_t h = static_cast<std::uint64_t>(ix) * 0x9E3779B97F4A7C15ULL ^
+                    static_cast<std::uint64_t>(iy) * 0xC2B2AE3D27D4EB4FULL;
   h ^= h >> 29;
   h *= 0xBF58476D1CE4E5B9ULL;
   h ^= h >> 32;
@@ -38,7 +39,8 @@ double shade_ceiling(const CeilingScene& scene, double x_m, double y_m) {
       gray = r.gray;  // light panels: flush with the tiles
   for (double line_x : scene.extra_parallel_lines_x_m)
     if (std::abs(x_m - line_x) < 0.5 * scene.extra_line_width_m) gray = scene.extra_line_gray;
-  if (scene.cross_tee_spacing_m > 0 && distance_to_grid(y_m, scene.cross_tee_spacing_m) < 0.5 * scene.cross_tee_width_m)
+  if (scene.cross_tee_spacing_m > 0 &&
+      distance_to_grid(y_m, scene.cross_tee_spacing_m) < 0.5 * scene.cross_tee_width_m)
     gray = scene.cross_tee_gray;
   const double half_spacing = 0.5 * scene.runner_spacing_m;
   if (std::abs(std::abs(x_m) - half_spacing) < 0.5 * scene.runner_width_m) gray = scene.runner_gray;
@@ -86,7 +88,9 @@ CeilingScene CeilingScene::corridor() {
   return scene;
 }
 
-SensorEffects SensorEffects::clean() { return SensorEffects{}; }
+SensorEffects SensorEffects::clean() {
+  return SensorEffects{};
+}
 
 SensorEffects SensorEffects::realistic() {
   SensorEffects e;

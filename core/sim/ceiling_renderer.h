@@ -1,10 +1,11 @@
-// Synthetic corridor-ceiling camera images: the test oracle of the estimator and the simulated camera of hal/.
-// Ray casting per sub-pixel against a suspended ceiling (main runners, cross tees, light panels, vents, a cable
-// tray), the corridor walls (door frames) and the floor, then the sensor effects of a real USB camera.
+// Synthetic corridor-ceiling camera images: the test oracle of the estimator and the simulated camera of
+// hal/. Ray casting per sub-pixel against a suspended ceiling (main runners, cross tees, light panels, vents,
+// a cable tray), the corridor walls (door frames) and the floor, then the sensor effects of a real USB
+// camera.
 #pragma once
 
-#include <opencv2/core.hpp>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "core/vision/camera_model.h"
@@ -18,14 +19,14 @@ struct CeilingRect {
 };
 
 struct CeilingScene {
-  double runner_spacing_m = 0.91;         // main runners at X = ±spacing/2 (CONVENTIONS.md, §7.2.1)
-  double runner_width_m = 0.012;          // thesis T-bars; real ones are 12–30 mm
-  double runner_gray = 45.0;
+  double runner_spacing_m = 0.91;  // main runners at X = ±spacing/2 (CONVENTIONS.md, §7.2.1)
+  double runner_width_m = 0.012;   // thesis T-bars; real ones are 12–30 mm
+  double runner_gray = 28.0;  // dark enough for the thesis' 15 % threshold at nominal exposure (Fig. 6.4)
   double ceiling_above_camera_m = 2.006;  // §7.2.1
   double corridor_width_m = 2.0;          // walls at X = ±width/2
   double tile_gray = 205.0;
-  double tile_texture_gray = 6.0;         // amplitude of the fissured-tile texture
-  double cross_tee_spacing_m = 0.61;      // perpendicular tees every 2 ft along Y; 0 disables
+  double tile_texture_gray = 6.0;     // amplitude of the fissured-tile texture
+  double cross_tee_spacing_m = 0.61;  // perpendicular tees every 2 ft along Y; 0 disables
   double cross_tee_width_m = 0.012;
   double cross_tee_gray = 70.0;
   std::vector<double> extra_parallel_lines_x_m;  // further tile seams parallel to the runners

@@ -16,7 +16,7 @@ Eigen::Vector2d CameraIntrinsics::distort(const Eigen::Vector2d& p) const {
   const auto [k1, k2, p1, p2, k3] = distortion;
   const double x = p.x(), y = p.y();
   const double r2 = x * x + y * y;
-  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));  // eq. 5.3
+  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));   // eq. 5.3
   const double dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);  // eq. 5.5 (tangential)
   const double dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
   return {x * radial + dx, y * radial + dy};

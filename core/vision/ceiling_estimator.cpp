@@ -5,7 +5,8 @@
 //    level, so exposure, gradients and shadows move nothing.
 //  - Lines through the vanishing point are a one-parameter family (the §8.3.2 "ridge" in Hough space). With
 //    zero camera roll that parameter is the ceiling X/h where a line's plane meets the ceiling, so one 1-D
-//    histogram of edge pixels replaces the 2-D Hough search, and opposite-polarity edge pairs mark dark runners.
+//    histogram of edge pixels replaces the 2-D Hough search, and opposite-polarity edge pairs mark dark
+//    runners.
 //  - Lines are refined to sub-pixel accuracy from intensity profiles across them (the darkness centroid of
 //    each row is unbiased for area-sampled images), not read off a 1° × 1 px grid.
 //  - The vanishing point is the exact intersection of the two refined runner lines, or a least-squares point
@@ -15,11 +16,11 @@
 #include "core/vision/ceiling_estimator.h"
 
 #include <Eigen/Dense>
-#include <opencv2/imgproc.hpp>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <opencv2/imgproc.hpp>
 
 namespace aumer::vision {
 namespace {
@@ -29,7 +30,9 @@ constexpr double kHistogramBin = 0.002;
 constexpr int kHistogramBins = static_cast<int>(2 * kHistogramRange / kHistogramBin);
 constexpr int kMaxEdges = 8000;
 
-Eigen::Vector3d normalized_line(const Eigen::Vector3d& l) { return l / l.head<2>().norm(); }
+Eigen::Vector3d normalized_line(const Eigen::Vector3d& l) {
+  return l / l.head<2>().norm();
+}
 
 // Plane of the lines parallel to Y_w through ceiling X/h = r, as an image line in normalised coordinates.
 Eigen::Vector3d line_for_ceiling_x(const Eigen::Matrix3d& camera_in_world, double r) {
@@ -43,8 +46,8 @@ struct LineFit {
   int inliers;
   double rms;
 };
-std::optional<LineFit> fit_line_robust(const std::vector<Eigen::Vector2d>& points, const std::vector<double>& weights,
-                                       double min_tolerance) {
+std::optional<LineFit> fit_line_robust(const std::vector<Eigen::Vector2d>& points,
+                                       const std::vector<double>& weights, double min_tolerance) {
   std::vector<char> inlier(points.size(), 1);
   LineFit fit{};
   for (int iteration = 0; iteration < 4; ++iteration) {
@@ -68,7 +71,8 @@ std::optional<LineFit> fit_line_robust(const std::vector<Eigen::Vector2d>& point
     fit.line = Eigen::Vector3d(normal.x(), normal.y(), -normal.dot(mean));
     std::vector<double> residuals;
     residuals.reserve(points.size());
-    for (const auto& p : points) residuals.push_back(std::abs(fit.line.head<2>().dot(p) + fit.line.z()));
+    for (const auto& p : points)
+      residuals.push_back(std::abs(fit.line.head<2>().dot(p) + fit.line.z()));
     std::vector<double> sorted;
     for (size_t i = 0; i < points.size(); ++i)
       if (inlier[i]) sorted.push_back(residuals[i]);
@@ -147,7 +151,8 @@ PoseEstimate pose_from_runner_lines(const EstimatorSettings& settings, const Run
   pose.elevation_rad = angles.elevation_rad;
   pose.heading_rad = heading;
   pose.camera_lateral_m = camera_x_m;
-  pose.lateral_m = camera_x_m - (std::cos(heading) * mount.position_m.x() - std::sin(heading) * mount.position_m.y());
+  pose.lateral_m =
+      camera_x_m - (std::cos(heading) * mount.position_m.x() - std::sin(heading) * mount.position_m.y());
   Eigen::Vector3d d = vp_direction;
   if (d.z() < 0) d = -d;
   pose.vp_normalized = d.head<2>() / d.z();
@@ -193,7 +198,8 @@ bool CeilingEstimator::extract_edges(const cv::Mat& gray, std::string& error) {
     }
   }
   int median = 0;
-  for (int count = 0; median < 255 && count + histogram[median] < sampled / 2; ++median) count += histogram[median];
+  for (int count = 0; median < 255 && count + histogram[median] < sampled / 2; ++median)
+    count += histogram[median];
   const double median_l1 = 4.0 * median + 2.0;
   const double threshold_l1 = std::max(24.0, 4.0 * median_l1);
   contrast_floor_ = std::max(10.0, 0.3 * median_l1);
@@ -287,7 +293,8 @@ std::optional<Eigen::Vector2d> CeilingEstimator::vote_vanishing_point() const {
     for (int t = 1; t < n_t - 1; ++t) {
       double s = 0;
       for (int dk = -1; dk <= 1; ++dk)
-        for (int dt = -1; dt <= 1; ++dt) s += votes[size_t(k + dk) * n_t + t + dt] * (dk == 0 ? 2 : 1) * (dt == 0 ? 2 : 1);
+        for (int dt = -1; dt <= 1; ++dt)
+          s += votes[size_t(k + dk) * n_t + t + dt] * (dk == 0 ? 2 : 1) * (dt == 0 ? 2 : 1);
       if (s > best) {
         best = s;
         best_k = k;
@@ -324,8 +331,8 @@ Eigen::Vector2d CeilingEstimator::refine_vanishing_point(Eigen::Vector2d vp, dou
   return vp;
 }
 
-std::vector<CeilingEstimator::Candidate> CeilingEstimator::runner_candidates(const Eigen::Vector2d& vp,
-                                                                             const TrackingPrior* prior) const {
+std::vector<CeilingEstimator::Candidate> CeilingEstimator::runner_candidates(
+    const Eigen::Vector2d& vp, const TrackingPrior* prior) const {
   const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
   const Eigen::Matrix3d R = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
   std::vector<float> negative(kHistogramBins, 0.0f), positive(kHistogramBins, 0.0f);
@@ -348,8 +355,9 @@ std::vector<CeilingEstimator::Candidate> CeilingEstimator::runner_candidates(con
   // A dark runner is a falling edge followed, within its width plus the edge spread of thin far rows, by a
   // rising one: score(c) = min(falling mass in [c − k, c], rising mass in [c, c + k]).
   const double h = settings_.ceiling.ceiling_above_camera_m;
-  const int k = std::max(3, static_cast<int>(std::ceil((0.5 * settings_.ceiling.max_runner_width_m / h + 0.012) /
-                                                       kHistogramBin)));
+  const int k = std::max(
+      3,
+      static_cast<int>(std::ceil((0.5 * settings_.ceiling.max_runner_width_m / h + 0.012) / kHistogramBin)));
   std::vector<double> neg_prefix(kHistogramBins + 1, 0.0), pos_prefix(kHistogramBins + 1, 0.0);
   for (int i = 0; i < kHistogramBins; ++i) {
     neg_prefix[i + 1] = neg_prefix[i] + negative[i];
@@ -383,7 +391,8 @@ std::vector<CeilingEstimator::Candidate> CeilingEstimator::runner_candidates(con
     const double r = centre_bin * kHistogramBin - kHistogramRange;
     if (prior) {
       const double window = 0.06;
-      if (std::abs(r - prior->left_ceiling_x_over_h) > window && std::abs(r - prior->right_ceiling_x_over_h) > window)
+      if (std::abs(r - prior->left_ceiling_x_over_h) > window &&
+          std::abs(r - prior->right_ceiling_x_over_h) > window)
         continue;
     }
     candidates.push_back({r, score[c]});
@@ -417,7 +426,8 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     const Eigen::Vector2d pixel = camera.normalized_to_pixel(q);
     const Eigen::Vector2d ahead = camera.normalized_to_pixel(q + step * direction);
     const Eigen::Vector2d tangent = ahead - pixel;
-    const bool along_rows = std::abs(tangent.y()) >= std::abs(tangent.x());  // scan across: rows for steep lines
+    const bool along_rows =
+        std::abs(tangent.y()) >= std::abs(tangent.x());  // scan across: rows for steep lines
     const double scan_index = along_rows ? pixel.y() : pixel.x();
     const int index = static_cast<int>(std::lround(scan_index));
     if (index == last_index) continue;
@@ -432,7 +442,8 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     const Eigen::Vector3d w = R * Eigen::Vector3d(q.x(), q.y(), 1.0);
     if (w.z() <= 1e-6) continue;
     const double depth = h / w.z();  // along the ray, in units where the ray has z_c = 1
-    const double width_px = settings_.ceiling.max_runner_width_m / depth * camera.fx * std::sqrt(1 + slope * slope);
+    const double width_px =
+        settings_.ceiling.max_runner_width_m / depth * camera.fx * std::sqrt(1 + slope * slope);
     const int half = std::clamp(static_cast<int>(std::ceil(0.5 * width_px + 3.0)), 3, 14);
     auto at = [&](int a) -> double {
       return along_rows ? image.at<uchar>(index, a) : image.at<uchar>(a, index);
@@ -465,7 +476,8 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     if (!valid) continue;
     // A runner is thin: darkness spread much wider than expected is a sign, vent or shadow over it.
     if (mass / peak_darkness > width_px + 3.0) continue;
-    const Eigen::Vector2d found_px = along_rows ? Eigen::Vector2d(centre, index) : Eigen::Vector2d(index, centre);
+    const Eigen::Vector2d found_px =
+        along_rows ? Eigen::Vector2d(centre, index) : Eigen::Vector2d(index, centre);
     points.push_back(camera.pixel_to_normalized(found_px));
     weights.push_back(std::sqrt(mass));
   }
@@ -482,7 +494,8 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
   return runner;
 }
 
-PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d& vp, const TrackingPrior* prior) {
+PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d& vp,
+                                      const TrackingPrior* prior) {
   PoseEstimate failure;
   const std::vector<Candidate> candidates = runner_candidates(vp, prior);
   if (candidates.size() < 2) {
@@ -495,7 +508,8 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     double score;
   };
   std::vector<Pair> pairs;
-  const double spacing = settings_.ceiling.runner_spacing_m, nominal = settings_.ceiling.ceiling_above_camera_m;
+  const double spacing = settings_.ceiling.runner_spacing_m,
+               nominal = settings_.ceiling.ceiling_above_camera_m;
   for (size_t i = 0; i < candidates.size(); ++i)
     for (size_t j = 0; j < candidates.size(); ++j) {
       const double separation = candidates[j].ceiling_x_over_h - candidates[i].ceiling_x_over_h;
@@ -510,7 +524,12 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     return failure;
   }
   std::sort(pairs.begin(), pairs.end(), [](auto& a, auto& b) { return a.score > b.score; });
-  if (getenv("AUMER_DEBUG")) { for (auto& c : candidates) fprintf(stderr, "cand r=%.4f score=%.0f\n", c.ceiling_x_over_h, c.score); for (auto& p : pairs) fprintf(stderr, "pair %zu %zu %.0f\n", p.left, p.right, p.score); }
+  if (getenv("AUMER_DEBUG")) {
+    for (auto& c : candidates)
+      fprintf(stderr, "cand r=%.4f score=%.0f\n", c.ceiling_x_over_h, c.score);
+    for (auto& p : pairs)
+      fprintf(stderr, "pair %zu %zu %.0f\n", p.left, p.right, p.score);
+  }
   const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
   const Eigen::Matrix3d R = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
   std::vector<std::optional<std::optional<RunnerLine>>> refined(candidates.size());
@@ -543,7 +562,8 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     }
     const double ratio_error = (pose.ceiling_above_camera_m / nominal - 1.0) / (0.5 * tolerance);
     const double offset = pose.camera_lateral_m / spacing;
-    const double support = std::min(left->samples, right->samples) / std::max(1.0, std::max(left->rms_px, right->rms_px) + 0.05);
+    const double support =
+        std::min(left->samples, right->samples) / std::max(1.0, std::max(left->rms_px, right->rms_px) + 0.05);
     const double score = support * std::exp(-ratio_error * ratio_error) * std::exp(-offset * offset);
     if (score > best_score) {
       best_score = score;

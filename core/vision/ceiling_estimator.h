@@ -1,6 +1,7 @@
 // Vision pose estimator (thesis §6.5): main runner lines → dominant vanishing point → camera yaw and
 // elevation (eqs. 6.24–6.25) → lateral position from the two runners of known spacing (§6.5.3) → vehicle pose
-// with the camera mount applied (eqs. 6.51–6.68). Two methods: the team's default and the thesis as published.
+// with the camera mount applied (eqs. 6.51–6.68). Two methods: the team's default and the thesis as
+// published.
 #pragma once
 
 #include <Eigen/Core>
@@ -16,9 +17,10 @@ namespace aumer::vision {
 // What the estimator knows of the ceiling (CONVENTIONS.md `scene:`).
 struct CeilingModel {
   double runner_spacing_m = 0.91;
-  double ceiling_above_camera_m = 2.006;  // nominal: a plausibility check; the estimate comes from the spacing
-  double ceiling_tolerance = 0.15;        // accepted relative deviation of the measured ceiling distance
-  double max_runner_width_m = 0.04;       // T-bar runners are 12–30 mm wide
+  double ceiling_above_camera_m =
+      2.006;                         // nominal: a plausibility check; the estimate comes from the spacing
+  double ceiling_tolerance = 0.15;   // accepted relative deviation of the measured ceiling distance
+  double max_runner_width_m = 0.04;  // T-bar runners are 12–30 mm wide
 };
 
 struct EstimatorSettings {
@@ -51,8 +53,8 @@ struct TrackingPrior {
 
 struct PoseEstimate {
   bool ok = false;
-  std::string error;  // why there is no pose, when !ok
-  bool tracked = false;  // found by the tracking search around a prior (else by the full-image search)
+  std::string error;           // why there is no pose, when !ok
+  bool tracked = false;        // found by the tracking search around a prior (else by the full-image search)
   double heading_rad = 0.0;    // vehicle heading θ, CCW from Y_w
   double lateral_m = 0.0;      // vehicle X_w: right of the corridor centreline is positive
   double elevation_rad = 0.0;  // measured camera elevation above the horizontal

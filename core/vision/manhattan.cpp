@@ -2,10 +2,10 @@
 #include "core/vision/manhattan.h"
 
 #include <Eigen/Dense>
-#include <opencv2/imgproc.hpp>
-#include <opencv2/ximgproc.hpp>
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/ximgproc.hpp>
 #include <random>
 
 namespace aumer::vision {
@@ -35,21 +35,23 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
 }  // namespace
 
 std::vector<LineSegment> detect_line_segments(const cv::Mat& gray, double min_length_px) {
-  const auto detector = cv::ximgproc::createFastLineDetector(static_cast<int>(min_length_px), 1.414f, 50.0, 50.0, 3, true);
+  const auto detector =
+      cv::ximgproc::createFastLineDetector(static_cast<int>(min_length_px), 1.414f, 50.0, 50.0, 3, true);
   std::vector<cv::Vec4f> raw;
   detector->detect(gray, raw);
   std::vector<LineSegment> segments;
   segments.reserve(raw.size());
-  for (const auto& s : raw) segments.push_back({{s[0], s[1]}, {s[2], s[3]}});
+  for (const auto& s : raw)
+    segments.push_back({{s[0], s[1]}, {s[2], s[3]}});
   return segments;
 }
 
-ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments, const CameraIntrinsics& camera,
-                                        const ManhattanSettings& settings) {
+ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments,
+                                        const CameraIntrinsics& camera, const ManhattanSettings& settings) {
   ManhattanFrame frame;
   std::vector<GreatCircle> circles;
-  const double min_length = settings.min_length_px > 0 ? settings.min_length_px
-                                                       : 0.025 * std::hypot(camera.width, camera.height);
+  const double min_length =
+      settings.min_length_px > 0 ? settings.min_length_px : 0.025 * std::hypot(camera.width, camera.height);
   for (const LineSegment& s : segments) {
     const double length = (s.b_px - s.a_px).norm();
     if (length < min_length) continue;
@@ -58,7 +60,8 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     const Eigen::Vector3d pb = Eigen::Vector3d(b.x(), b.y(), 1.0).normalized();
     const Eigen::Vector3d n = pa.cross(pb);
     if (n.norm() < 1e-12) continue;
-    circles.push_back({n.normalized(), (pa + pb).normalized(), length, 0.5 * std::acos(std::min(1.0, pa.dot(pb)))});
+    circles.push_back(
+        {n.normalized(), (pa + pb).normalized(), length, 0.5 * std::acos(std::min(1.0, pa.dot(pb)))});
   }
   if (circles.size() < 6) {
     frame.error = "too few line segments for vanishing points";
@@ -67,18 +70,21 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // Sampling favours long segments.
   std::vector<double> cumulative(circles.size());
   double total = 0;
-  for (size_t i = 0; i < circles.size(); ++i) cumulative[i] = (total += circles[i].weight);
+  for (size_t i = 0; i < circles.size(); ++i)
+    cumulative[i] = (total += circles[i].weight);
   std::mt19937 rng(settings.seed);
   std::uniform_real_distribution<double> pick(0.0, total);
   auto sample = [&] {
-    return static_cast<size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), pick(rng)) - cumulative.begin());
+    return static_cast<size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), pick(rng)) -
+                               cumulative.begin());
   };
   const double tol = settings.inlier_angle_rad;
   auto score_of = [&](const Eigen::Matrix3d& axes) {
     double score = 0;
     for (const GreatCircle& c : circles) {
       double best = tol;
-      for (int k = 0; k < 3; ++k) best = std::min(best, consistency(c, axes.col(k)));
+      for (int k = 0; k < 3; ++k)
+        best = std::min(best, consistency(c, axes.col(k)));
       score += c.weight * (1.0 - best / tol);  // truncated linear kernel
     }
     return score;
@@ -112,7 +118,8 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     Eigen::Matrix3d refined = best_axes;
     std::fill(support.begin(), support.end(), 0);
     std::array<Eigen::Matrix3d, 3> scatter;
-    for (auto& s : scatter) s.setZero();
+    for (auto& s : scatter)
+      s.setZero();
     for (const GreatCircle& c : circles) {
       int owner = -1;
       double best = tol;
@@ -136,7 +143,8 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     }
     // Weight the orthogonalisation by support: keep well-supported directions, adjust weak ones.
     Eigen::Matrix3d weighted = refined;
-    for (int k = 0; k < 3; ++k) weighted.col(k) *= std::sqrt(1.0 + support[k]);
+    for (int k = 0; k < 3; ++k)
+      weighted.col(k) *= std::sqrt(1.0 + support[k]);
     best_axes = nearest_rotation(weighted);
   }
   frame.ok = true;

@@ -35,7 +35,8 @@ struct ManhattanSettings {
 // Segments from OpenCV's fast line detector on an 8-bit gray image.
 std::vector<LineSegment> detect_line_segments(const cv::Mat& gray, double min_length_px);
 
-ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments, const CameraIntrinsics& camera,
+ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments,
+                                        const CameraIntrinsics& camera,
                                         const ManhattanSettings& settings = {});
 
 }  // namespace aumer::vision

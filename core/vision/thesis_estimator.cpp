@@ -1,9 +1,9 @@
 // The thesis' ten-step line extraction (§6.5.1) and pose equations (6.24–6.25, 6.26–6.50), kept faithful as
 // the baseline. Where the published text is ambiguous or garbled the choice made is noted.
-#include <opencv2/imgproc.hpp>
-#include <opencv2/ximgproc.hpp>
 #include <Eigen/Dense>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/ximgproc.hpp>
 #include <vector>
 
 #include "core/vision/ceiling_estimator.h"
@@ -71,10 +71,12 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   const Eigen::Vector2d vp_px = sum / count;
   // Eqs. 6.24–6.25 with zero skew: ψ = atan(α_v / (v_v − v_0)), θ = atan((u_v − u_0)·sin ψ / α_u).
   // In OpenCV's frame the vanishing direction is K⁻¹·(u_v, v_v, 1).
-  const Eigen::Vector3d vp_direction((vp_px.x() - camera.cx) / camera.fx, (vp_px.y() - camera.cy) / camera.fy, 1.0);
+  const Eigen::Vector3d vp_direction((vp_px.x() - camera.cx) / camera.fx, (vp_px.y() - camera.cy) / camera.fy,
+                                     1.0);
   // Pixel lines to normalised lines: l_n = Kᵀ·l_px.
   auto to_normalized = [&](const Eigen::Vector3d& l) {
-    const Eigen::Vector3d n(l.x() * camera.fx, l.y() * camera.fy, l.x() * camera.cx + l.y() * camera.cy + l.z());
+    const Eigen::Vector3d n(l.x() * camera.fx, l.y() * camera.fy,
+                            l.x() * camera.cx + l.y() * camera.cy + l.z());
     return Eigen::Vector3d(n / n.head<2>().norm());
   };
   RunnerLine a, b;

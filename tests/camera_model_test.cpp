@@ -1,0 +1,91 @@
+// Camera model and ceiling geometry against hand-computed values (thesis eqs. 5.3–5.5, 6.7, 6.20–6.25).
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include <cmath>
+
+#include "core/vision/camera_model.h"
+
+namespace aumer::vision {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+TEST(CameraModel, VanishingPointOfTheThesisRigLiesBelowTheImage) {
+  // GIVEN the rig looking 27.9° up and straight down the corridor
+  const CameraIntrinsics camera;
+  const Eigen::Vector2d vp = runner_vanishing_point(0.0, 27.9 * kDeg);
+  // THEN eq. 6.21: v = v0 + α_v·cot ψ = 119.05 + 400.35·tan 27.9° = 331.02 px, and u = u0
+  const Eigen::Vector2d px = camera.normalized_to_ideal_pixel(vp);
+  EXPECT_NEAR(px.x(), 181.35, 1e-9);
+  EXPECT_NEAR(px.y(), 119.05 + 400.35 * 0.529473, 1e-3);
+}
+
+TEST(CameraModel, YawMovesTheVanishingPointAlongTheHorizonRow) {
+  // eq. 6.20: u = u0 + α_u·tan θ / sin ψ, with sin ψ = cos(elevation)
+  const Eigen::Vector2d vp = runner_vanishing_point(10 * kDeg, 30 * kDeg);
+  EXPECT_NEAR(vp.x(), std::tan(10 * kDeg) / std::cos(30 * kDeg), 1e-12);
+  EXPECT_NEAR(vp.y(), std::tan(30 * kDeg), 1e-12);
+}
+
+TEST(CameraModel, AnglesFromVanishingDirectionInvertTheProjection) {
+  for (double yaw : {-35.0, -5.0, 0.0, 12.5, 40.0})
+    for (double elevation : {5.0, 27.9, 60.0}) {
+      const Eigen::Vector2d vp = runner_vanishing_point(yaw * kDeg, elevation * kDeg);
+      const CameraAngles angles = camera_angles_from_vanishing_direction({vp.x(), vp.y(), 1.0});
+      EXPECT_NEAR(angles.yaw_rad, yaw * kDeg, 1e-12);
+      EXPECT_NEAR(angles.elevation_rad, elevation * kDeg, 1e-12);
+      // The sign of a vanishing direction is free: the negated direction gives the same angles.
+      const CameraAngles flipped = camera_angles_from_vanishing_direction({-vp.x(), -vp.y(), -1.0});
+      EXPECT_NEAR(flipped.yaw_rad, yaw * kDeg, 1e-12);
+    }
+}
+
+TEST(CameraModel, RotationPutsTheOpticalAxisAtItsElevationAndYaw) {
+  const Eigen::Matrix3d R = camera_rotation_in_world(20 * kDeg, 27.9 * kDeg);
+  EXPECT_NEAR((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+  const Eigen::Vector3d optical = R.col(2);
+  // Yaw is counter-clockwise seen from above: the axis swings towards −X.
+  EXPECT_NEAR(optical.x(), -std::sin(20 * kDeg) * std::cos(27.9 * kDeg), 1e-12);
+  EXPECT_NEAR(optical.y(), std::cos(20 * kDeg) * std::cos(27.9 * kDeg), 1e-12);
+  EXPECT_NEAR(optical.z(), std::sin(27.9 * kDeg), 1e-12);
+  // Zero roll: the camera x axis stays horizontal, and image "down" points down.
+  EXPECT_NEAR(R.col(0).z(), 0.0, 1e-12);
+  EXPECT_LT(R.col(1).z(), 0.0);
+}
+
+TEST(CameraModel, DistortionRoundTrip) {
+  CameraIntrinsics camera;
+  camera.distortion = {-0.28, 0.09, 0.0008, -0.0005, 0.01};
+  for (double u : {0.0, 60.5, 181.35, 319.0})
+    for (double v : {0.0, 119.05, 239.0}) {
+      const Eigen::Vector2d q = camera.pixel_to_normalized({u, v});
+      const Eigen::Vector2d back = camera.normalized_to_pixel(q);
+      EXPECT_NEAR(back.x(), u, 1e-9);
+      EXPECT_NEAR(back.y(), v, 1e-9);
+    }
+  // Barrel distortion (k1 < 0) pulls an off-centre point towards the centre.
+  const Eigen::Vector2d corner = camera.distort({0.4, 0.3});
+  EXPECT_LT(corner.norm(), Eigen::Vector2d(0.4, 0.3).norm());
+}
+
+TEST(CameraModel, HalvingTheResolutionUsesThePixelCentreConvention) {
+  // §7.2: calibrated at 640 × 480, used at 320 × 240. Pixel centres: u' + 0.5 = (u + 0.5)/2.
+  CameraIntrinsics full;
+  full.width = 640;
+  full.height = 480;
+  full.fx = full.fy = 800.7;
+  full.cx = 363.2;
+  full.cy = 238.6;
+  const CameraIntrinsics half = full.scaled(0.5);
+  EXPECT_EQ(half.width, 320);
+  EXPECT_EQ(half.height, 240);
+  EXPECT_DOUBLE_EQ(half.fx, 400.35);
+  EXPECT_DOUBLE_EQ(half.cx, 181.35);
+  EXPECT_DOUBLE_EQ(half.cy, 119.05);
+}
+
+}  // namespace
+}  // namespace aumer::vision

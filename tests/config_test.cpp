@@ -1,0 +1,88 @@
+// Configuration schema: defaults, the shipped file, and errors that name the key and the file.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "app/config.h"
+
+namespace aumer::app {
+namespace {
+
+TEST(Config, EmptyDocumentGivesTheThesisRig) {
+  const ConfigResult result = parse_config("", "empty.yaml");
+  ASSERT_TRUE(result.config) << result.error;
+  const AumerConfig& c = *result.config;
+  EXPECT_EQ(c.camera.width, 320);
+  EXPECT_DOUBLE_EQ(c.camera.fx, 400.35);
+  EXPECT_DOUBLE_EQ(c.camera.cx, 181.35);
+  EXPECT_DOUBLE_EQ(c.scene.runner_spacing_m, 0.91);
+  EXPECT_DOUBLE_EQ(c.scene.ceiling_above_camera_m, 2.006);
+  EXPECT_NEAR(c.mount.elevation_rad * 180 / M_PI, 27.9, 1e-3);
+}
+
+TEST(Config, ShippedFileDocumentsTheDefaults) {
+  const ConfigResult shipped = load_config(AUMER_SOURCE_DIR "/assets/config/aumer.yaml");
+  ASSERT_TRUE(shipped.config) << shipped.error;
+  const AumerConfig defaults;
+  EXPECT_DOUBLE_EQ(shipped.config->camera.fy, defaults.camera.fy);
+  EXPECT_DOUBLE_EQ(shipped.config->camera.cy, defaults.camera.cy);
+  EXPECT_NEAR(shipped.config->mount.elevation_rad, defaults.mount.elevation_rad, 1e-4);
+  EXPECT_DOUBLE_EQ(shipped.config->mount.position_m.z(), defaults.mount.position_m.z());
+  EXPECT_DOUBLE_EQ(shipped.config->scene.ceiling_tolerance, defaults.scene.ceiling_tolerance);
+  EXPECT_EQ(shipped.config->estimator_method, "default");
+}
+
+TEST(Config, PartialSectionsKeepOtherDefaults) {
+  const ConfigResult result = parse_config("camera:\n  width: 640\n  height: 480\n  fx: 800\n", "cam.yaml");
+  ASSERT_TRUE(result.config) << result.error;
+  EXPECT_EQ(result.config->camera.width, 640);
+  EXPECT_DOUBLE_EQ(result.config->camera.fx, 800);
+  EXPECT_DOUBLE_EQ(result.config->camera.fy, 400.35);
+}
+
+TEST(Config, DistortionAcceptsFourOrFiveCoefficients) {
+  const ConfigResult four = parse_config("camera: {distortion: [-0.2, 0.05, 0.001, 0.002]}", "d.yaml");
+  ASSERT_TRUE(four.config) << four.error;
+  EXPECT_DOUBLE_EQ(four.config->camera.distortion[3], 0.002);
+  EXPECT_DOUBLE_EQ(four.config->camera.distortion[4], 0.0);
+  const ConfigResult three = parse_config("camera: {distortion: [1, 2, 3]}", "d.yaml");
+  EXPECT_FALSE(three.config);
+  EXPECT_NE(three.error.find("camera.distortion"), std::string::npos) << three.error;
+}
+
+struct BadConfig {
+  const char* yaml;
+  const char* must_mention;
+};
+
+class ConfigErrors : public ::testing::TestWithParam<BadConfig> {};
+
+TEST_P(ConfigErrors, NameTheFileAndTheKey) {
+  const ConfigResult result = parse_config(GetParam().yaml, "robot.yaml");
+  EXPECT_FALSE(result.config);
+  EXPECT_EQ(result.error.rfind("robot.yaml: ", 0), 0u) << result.error;
+  EXPECT_NE(result.error.find(GetParam().must_mention), std::string::npos) << result.error;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Schema, ConfigErrors,
+    ::testing::Values(BadConfig{"camera:\n  fxx: 400\n", "camera.fxx"},        // unknown key
+                      BadConfig{"camra:\n  fx: 400\n", "camra"},               // unknown section
+                      BadConfig{"camera:\n  fx: fast\n", "camera.fx"},         // wrong type
+                      BadConfig{"camera:\n  width: -3\n", "camera.width"},     // out of range
+                      BadConfig{"camera:\n  width: 320.5\n", "camera.width"},  // not whole
+                      BadConfig{"mount:\n  position_m: [0, 1]\n", "mount.position_m"},
+                      BadConfig{"mount:\n  elevation_deg: 95\n", "mount.elevation_deg"},
+                      BadConfig{"scene:\n  runner_spacing_m: [1]\n", "scene.runner_spacing_m"},
+                      BadConfig{"estimator:\n  method: magic\n", "estimator.method"},
+                      BadConfig{"camera: [1, 2\n", "not valid YAML"},
+                      BadConfig{"- just\n- a list\n", "mapping"}));
+
+TEST(Config, MissingFileIsNamed) {
+  const ConfigResult result = load_config("/nonexistent/aumer.yaml");
+  EXPECT_FALSE(result.config);
+  EXPECT_NE(result.error.find("/nonexistent/aumer.yaml"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace aumer::app
