@@ -8,3 +8,7 @@ add_executable(aumer_tests
 target_link_libraries(aumer_tests PRIVATE aumer_app GTest::gtest_main)
 target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60)
+
+find_package(benchmark REQUIRED)
+add_executable(aumer_bench bench/estimator_bench.cpp)
+target_link_libraries(aumer_bench PRIVATE aumer_core benchmark::benchmark)

@@ -242,7 +242,7 @@ bool CeilingEstimator::extract_edges(const cv::Mat& gray, std::string& error) {
       const float tx_img = -float(ay), ty_img = float(ax);
       float tx = du[0] * tx_img + dv[0] * ty_img, ty = du[1] * tx_img + dv[1] * ty_img;
       float gxn = du[0] * float(ax) + dv[0] * float(ay), gyn = du[1] * float(ax) + dv[1] * float(ay);
-      const float tn = std::hypot(tx, ty), gn = std::hypot(gxn, gyn);
+      const float tn = std::sqrt(tx * tx + ty * ty), gn = std::sqrt(gxn * gxn + gyn * gyn);
       if (tn <= 0 || gn <= 0) continue;
       const float magnitude = std::sqrt(float(m));
       edges_.push_back({normalized_[i][0], normalized_[i][1], tx / tn, ty / tn, gxn / gn, gyn / gn,
@@ -263,27 +263,31 @@ std::optional<Eigen::Vector2d> CeilingEstimator::vote_vanishing_point() const {
   // y = tan(elevation) (eq. 6.21), where each edge's line crosses it at x; tan(yaw) = x·cos(elevation).
   const double e0 = settings_.mount.elevation_rad;
   const double e_range = settings_.elevation_search_rad;
-  constexpr double kElevationStep = 0.5 * M_PI / 180.0;
+  // Coarse on purpose: the least-squares refinement that follows gives the precision.
+  constexpr double kElevationStep = 1.0 * M_PI / 180.0;
   const int n_e = 2 * static_cast<int>(std::ceil(e_range / kElevationStep)) + 1;
   const double tan_max = std::tan(settings_.max_camera_yaw_rad);
-  constexpr double kTanStep = 0.008;
+  constexpr double kTanStep = 0.012;
   const int n_t = 2 * static_cast<int>(std::ceil(tan_max / kTanStep)) + 1;
   std::vector<float> votes(size_t(n_e) * n_t, 0.0f);
-  std::vector<double> row_y(n_e), row_cos(n_e);
+  std::vector<float> row_y(n_e), row_cos(n_e);
   for (int k = 0; k < n_e; ++k) {
     const double e = e0 + (k - n_e / 2) * kElevationStep;
     row_y[k] = std::tan(e);
     row_cos[k] = std::cos(e);
   }
-  for (const Edge& edge : edges_) {
+  // A vote needs only a sample of the edges: at most ~1500 of them.
+  const size_t stride = std::max<size_t>(1, edges_.size() / 1500);
+  const float half_bins = 0.5f * float(n_t - 1) + 0.5f;  // + 0.5 rounds by truncation below
+  for (size_t i = 0; i < edges_.size(); i += stride) {
+    const Edge& edge = edges_[i];
     if (std::abs(edge.ty) < 0.3f) continue;  // near-horizontal lines cross the horizon row far away
     const float slope = edge.tx / edge.ty;
     for (int k = 0; k < n_e; ++k) {
-      const double x = edge.x + (row_y[k] - edge.y) * slope;
-      const double t = x * row_cos[k] / kTanStep + n_t / 2;
-      const int bin = static_cast<int>(std::lround(t));
-      if (bin < 0 || bin >= n_t) continue;
-      votes[size_t(k) * n_t + bin] += edge.weight;
+      const float x = edge.x + (row_y[k] - edge.y) * slope;
+      const float t = x * row_cos[k] * float(1.0 / kTanStep) + half_bins;
+      if (t < 0.0f || t >= float(n_t)) continue;
+      votes[size_t(k) * n_t + size_t(t)] += edge.weight;
     }
   }
   // Smooth 3 × 3 and take the peak.
@@ -325,7 +329,13 @@ Eigen::Vector2d CeilingEstimator::refine_vanishing_point(Eigen::Vector2d vp, dou
       b += w * n * n.dot(p);
       ++used;
     }
-    if (used < 10 || std::abs(A.determinant()) < 1e-18) break;
+    if (used < 10) break;
+    // A weak prior on the elevation (eq. 6.21: the row y = tan(elevation)): when every supporting line
+    // points the same way (runner, wall edge and door lintel on one side) the point is ill-conditioned
+    // along them, and the nominal elevation settles it; with lines on both sides it moves nothing.
+    const double prior_weight = 0.02 * A.trace();
+    A(1, 1) += prior_weight;
+    b(1) += prior_weight * std::tan(settings_.mount.elevation_rad);
     vp = A.ldlt().solve(b);
   }
   return vp;
@@ -495,7 +505,7 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
 }
 
 PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d& vp,
-                                      const TrackingPrior* prior) {
+                                      const TrackingPrior* prior, std::optional<RunnerLine>* strongest) {
   PoseEstimate failure;
   const std::vector<Candidate> candidates = runner_candidates(vp, prior);
   if (candidates.size() < 2) {
@@ -524,12 +534,6 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     return failure;
   }
   std::sort(pairs.begin(), pairs.end(), [](auto& a, auto& b) { return a.score > b.score; });
-  if (getenv("AUMER_DEBUG")) {
-    for (auto& c : candidates)
-      fprintf(stderr, "cand r=%.4f score=%.0f\n", c.ceiling_x_over_h, c.score);
-    for (auto& p : pairs)
-      fprintf(stderr, "pair %zu %zu %.0f\n", p.left, p.right, p.score);
-  }
   const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
   const Eigen::Matrix3d R = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
   std::vector<std::optional<std::optional<RunnerLine>>> refined(candidates.size());
@@ -571,6 +575,7 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     }
   }
   if (best.ok) return best;
+  if (strongest) *strongest = refined_line(0);
   return failure;
 }
 
@@ -601,7 +606,19 @@ PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior
     failure.error = "no vanishing point: no family of lines converges below the image";
     return failure;
   }
-  return search(gray, refine_vanishing_point(*voted, 2.0 * M_PI / 180.0), nullptr);
+  std::optional<RunnerLine> strongest;
+  PoseEstimate pose = search(gray, refine_vanishing_point(*voted, 2.0 * M_PI / 180.0), nullptr, &strongest);
+  if (pose.ok || !strongest) return pose;
+  // Second chance: when the lines that carry the vote all lie on one side (a wall, its edge and a door
+  // lintel beside one runner) the point slides along them and the far runner is missed. The best refined
+  // runner is accurate, and the vanishing point lies on it: restart from its crossing with the nominal
+  // elevation's row (eq. 6.21).
+  const Eigen::Vector3d& l = strongest->line;
+  const double row = std::tan(settings_.mount.elevation_rad);
+  if (std::abs(l.x()) < 1e-9) return pose;
+  const Eigen::Vector2d restart(-(l.y() * row + l.z()) / l.x(), row);
+  PoseEstimate retry = search(gray, restart, nullptr);
+  return retry.ok ? retry : pose;
 }
 
 }  // namespace aumer::vision

@@ -1,0 +1,124 @@
+// Speed of the ceiling estimator against OpenCV Canny + HoughLines on the same frame, one thread, same
+// process. Target (issue 2): the full estimate in at most half the baseline's time on 320 × 240.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <map>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "core/sim/ceiling_renderer.h"
+#include "core/vision/ceiling_estimator.h"
+
+namespace {
+
+using aumer::vision::CeilingEstimator;
+using aumer::vision::EstimatorSettings;
+
+EstimatorSettings settings_for(int width) {
+  EstimatorSettings settings;
+  if (width != settings.camera.width)
+    settings.camera = settings.camera.scaled(width / double(settings.camera.width));
+  return settings;
+}
+
+const cv::Mat& frame(int width) {
+  static std::map<int, cv::Mat> frames;
+  auto& f = frames[width];
+  if (f.empty()) {
+    aumer::sim::CameraPoseInWorld pose;
+    pose.x_m = 0.07;
+    pose.yaw_rad = 0.09;
+    f = aumer::sim::render_ceiling(settings_for(width).camera, pose, aumer::sim::CeilingScene::corridor(),
+                                   aumer::sim::SensorEffects::realistic());
+  }
+  return f;
+}
+
+void BM_CannyHoughLines(benchmark::State& state) {
+  const cv::Mat& gray = frame(int(state.range(0)));
+  cv::Mat edges;
+  std::vector<cv::Vec2f> lines;
+  for (auto _ : state) {
+    cv::Canny(gray, edges, 50, 150);
+    cv::HoughLines(edges, lines, 1.0, CV_PI / 180.0, gray.rows / 4);
+    benchmark::DoNotOptimize(lines.data());
+  }
+}
+
+void BM_Estimate(benchmark::State& state) {
+  const cv::Mat& gray = frame(int(state.range(0)));
+  CeilingEstimator estimator(settings_for(int(state.range(0))));
+  for (auto _ : state) {
+    auto pose = estimator.estimate(gray);
+    if (!pose.ok) state.SkipWithError(pose.error.c_str());
+    benchmark::DoNotOptimize(pose);
+  }
+}
+
+void BM_EstimateTracked(benchmark::State& state) {
+  const cv::Mat& gray = frame(int(state.range(0)));
+  CeilingEstimator estimator(settings_for(int(state.range(0))));
+  const auto first = estimator.estimate(gray);
+  const auto prior = first.predict(0.0, 0.0, estimator.settings().ceiling);
+  for (auto _ : state) {
+    auto pose = estimator.estimate(gray, &prior);
+    if (!pose.tracked) state.SkipWithError("tracking lost");
+    benchmark::DoNotOptimize(pose);
+  }
+}
+
+void BM_Thesis(benchmark::State& state) {
+  const cv::Mat& gray = frame(int(state.range(0)));
+  const EstimatorSettings settings = settings_for(int(state.range(0)));
+  for (auto _ : state) {
+    auto pose = aumer::vision::estimate_thesis(settings, gray);
+    benchmark::DoNotOptimize(pose);
+  }
+}
+
+BENCHMARK(BM_CannyHoughLines)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Estimate)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_EstimateTracked)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Thesis)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
+
+// Console output plus the ratios the targets are stated in.
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& run : runs)
+      if (!run.error_occurred) seconds_[run.benchmark_name()] = run.GetAdjustedRealTime();
+    ConsoleReporter::ReportRuns(runs);
+  }
+  int summarise() const {
+    int failures = 0;
+    for (const char* size : {"320", "640"}) {
+      const auto baseline = seconds_.find(std::string("BM_CannyHoughLines/") + size);
+      if (baseline == seconds_.end()) continue;
+      for (const char* name : {"BM_Estimate/", "BM_EstimateTracked/", "BM_Thesis/"}) {
+        const auto it = seconds_.find(std::string(name) + size);
+        if (it == seconds_.end()) continue;
+        const double ratio = it->second / baseline->second;
+        const bool target = std::string(name) == "BM_Estimate/" && std::string(size) == "320";
+        std::printf("ratio %s%s / Canny+HoughLines = %.3f%s\n", name, size, ratio,
+                    target ? (ratio <= 0.5 ? "  (target <= 0.5: met)" : "  (target <= 0.5: MISSED)") : "");
+        if (target && ratio > 0.5) ++failures;
+      }
+    }
+    return failures;
+  }
+
+ private:
+  std::map<std::string, double> seconds_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // one thread, for the baseline and the estimator alike
+  benchmark::Initialize(&argc, argv);
+  RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  return reporter.summarise() == 0 ? 0 : 1;
+}
