@@ -48,7 +48,7 @@ int run_vp(const VpOptions& options) {
       continue;
     }
     const auto start = std::chrono::steady_clock::now();
-    const auto segments = vision::detect_line_segments(gray, 0.0);
+    const auto segments = vision::detect_line_segments(gray, 0.025 * std::hypot(gray.cols, gray.rows));
     const vision::ManhattanFrame frame = vision::estimate_manhattan_frame(segments, camera);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

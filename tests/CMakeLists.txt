@@ -4,6 +4,7 @@ add_executable(aumer_tests
   camera_model_test.cpp
   ceiling_estimator_test.cpp
   config_test.cpp
+  manhattan_test.cpp
 )
 target_link_libraries(aumer_tests PRIVATE aumer_app GTest::gtest_main)
 target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -2,10 +2,10 @@
 #include "core/vision/manhattan.h"
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/ximgproc.hpp>
 #include <random>
 
 namespace aumer::vision {
@@ -20,11 +20,13 @@ struct GreatCircle {
 
 // Angle between the segment's great circle and the great circle through its midpoint and the vanishing
 // direction: the usual segment–VP consistency measure, small when the segment points at the VP.
+// Returned as the sine of that angle, which orders the same for the small angles that matter.
 double consistency(const GreatCircle& c, const Eigen::Vector3d& vp) {
   const Eigen::Vector3d n2 = c.mid.cross(vp);
-  const double norm = n2.norm();
-  if (norm < 1e-9) return 0.0;
-  return std::acos(std::min(1.0, std::abs(c.normal.dot(n2 / norm))));
+  const double norm_sq = n2.squaredNorm();
+  if (norm_sq < 1e-18) return 0.0;
+  // |n × n2| / |n2| = sin(angle between the two great circles' normals)
+  return c.normal.cross(n2).norm() / std::sqrt(norm_sq);
 }
 
 Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
@@ -35,14 +37,16 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
 }  // namespace
 
 std::vector<LineSegment> detect_line_segments(const cv::Mat& gray, double min_length_px) {
-  const auto detector =
-      cv::ximgproc::createFastLineDetector(static_cast<int>(min_length_px), 1.414f, 50.0, 50.0, 3, true);
+  // LSD (Grompone von Gioi et al.): sub-pixel segments with an a-contrario false-detection control.
+  const cv::Ptr<cv::LineSegmentDetector> detector = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
   std::vector<cv::Vec4f> raw;
   detector->detect(gray, raw);
   std::vector<LineSegment> segments;
   segments.reserve(raw.size());
-  for (const auto& s : raw)
-    segments.push_back({{s[0], s[1]}, {s[2], s[3]}});
+  for (const auto& s : raw) {
+    LineSegment segment{{s[0], s[1]}, {s[2], s[3]}};
+    if ((segment.b_px - segment.a_px).norm() >= min_length_px) segments.push_back(segment);
+  }
   return segments;
 }
 
@@ -63,6 +67,13 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     circles.push_back(
         {n.normalized(), (pa + pb).normalized(), length, 0.5 * std::acos(std::min(1.0, pa.dot(pb)))});
   }
+  // The longest segments carry the structure; a few hundred of them bound the cost of every hypothesis.
+  constexpr size_t kMaxCircles = 400;
+  if (circles.size() > kMaxCircles) {
+    std::nth_element(circles.begin(), circles.begin() + kMaxCircles, circles.end(),
+                     [](const GreatCircle& a, const GreatCircle& b) { return a.weight > b.weight; });
+    circles.resize(kMaxCircles);
+  }
   if (circles.size() < 6) {
     frame.error = "too few line segments for vanishing points";
     return frame;
@@ -78,7 +89,7 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     return static_cast<size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), pick(rng)) -
                                cumulative.begin());
   };
-  const double tol = settings.inlier_angle_rad;
+  const double tol = std::sin(settings.inlier_angle_rad);
   auto score_of = [&](const Eigen::Matrix3d& axes) {
     double score = 0;
     for (const GreatCircle& c : circles) {
@@ -112,41 +123,43 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     frame.error = "no consistent vanishing points";
     return frame;
   }
-  // Refinement: each direction the least-squares point of its inlier circles, then the nearest rotation.
+  // Refinement of all three directions at once, kept exactly orthogonal: Gauss–Newton on the rotation
+  // whose columns they are, minimising Σ w·(n_i · r_k(i))² (each segment's great circle should contain its
+  // vanishing direction), with Cauchy weights and re-assignment of segments every iteration.
   std::vector<int> support(3, 0);
-  for (int iteration = 0; iteration < 5; ++iteration) {
-    Eigen::Matrix3d refined = best_axes;
+  Eigen::Matrix3d axes = best_axes;
+  const double scale = std::sin(1.0 * M_PI / 180.0);
+  for (int iteration = 0; iteration < 8; ++iteration) {
+    Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d Jtr = Eigen::Vector3d::Zero();
     std::fill(support.begin(), support.end(), 0);
-    std::array<Eigen::Matrix3d, 3> scatter;
-    for (auto& s : scatter)
-      s.setZero();
     for (const GreatCircle& c : circles) {
       int owner = -1;
       double best = tol;
       for (int k = 0; k < 3; ++k) {
-        const double a = consistency(c, best_axes.col(k));
+        const double a = consistency(c, axes.col(k));
         if (a < best) {
           best = a;
           owner = k;
         }
       }
       if (owner < 0) continue;
-      scatter[owner] += c.weight * c.normal * c.normal.transpose();
       ++support[owner];
+      const Eigen::Vector3d r_k = axes.col(owner);
+      const double residual = c.normal.dot(r_k);
+      // r_k + δ × r_k: d(n·r_k)/dδ = r_k × n
+      const Eigen::Vector3d jacobian = r_k.cross(c.normal);
+      const double w = c.weight / (1.0 + std::pow(residual / scale, 2));
+      JtJ += w * jacobian * jacobian.transpose();
+      Jtr += w * jacobian * residual;
     }
-    for (int k = 0; k < 3; ++k) {
-      if (support[k] < 2) continue;
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter[k]);
-      Eigen::Vector3d v = solver.eigenvectors().col(0);
-      if (v.dot(best_axes.col(k)) < 0) v = -v;
-      refined.col(k) = v;
-    }
-    // Weight the orthogonalisation by support: keep well-supported directions, adjust weak ones.
-    Eigen::Matrix3d weighted = refined;
-    for (int k = 0; k < 3; ++k)
-      weighted.col(k) *= std::sqrt(1.0 + support[k]);
-    best_axes = nearest_rotation(weighted);
+    if (JtJ.determinant() < 1e-18) break;
+    const Eigen::Vector3d delta = -JtJ.ldlt().solve(Jtr);
+    const double angle = delta.norm();
+    if (angle > 0) axes = Eigen::AngleAxisd(angle, delta / angle).toRotationMatrix() * axes;
+    if (angle < 1e-7) break;
   }
+  best_axes = nearest_rotation(axes);
   frame.ok = true;
   for (int k = 0; k < 3; ++k) {
     frame.directions.push_back(best_axes.col(k));
@@ -156,8 +169,35 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   frame.vertical = 0;
   for (int k = 1; k < 3; ++k)
     if (std::abs(best_axes(1, k)) > std::abs(best_axes(1, frame.vertical))) frame.vertical = k;
-  // Horizon: the image of the plane orthogonal to the vertical, l = K⁻ᵀ·v.
-  const Eigen::Vector3d v = best_axes.col(frame.vertical);
+  // Horizon: the line through the two horizontal vanishing points (its definition in the YUD ground truth),
+  // each refined on its own inliers without the orthogonality constraint, which real intrinsics only
+  // approximate.
+  std::array<Eigen::Vector3d, 3> free_axes;
+  for (int k = 0; k < 3; ++k) {
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    int count = 0;
+    for (const GreatCircle& c : circles) {
+      int owner = -1;
+      double best = tol;
+      for (int m = 0; m < 3; ++m) {
+        const double a = consistency(c, best_axes.col(m));
+        if (a < best) {
+          best = a;
+          owner = m;
+        }
+      }
+      if (owner != k) continue;
+      scatter += c.weight * c.normal * c.normal.transpose();
+      ++count;
+    }
+    free_axes[k] = best_axes.col(k);
+    if (count >= 3) {
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);
+      const Eigen::Vector3d v = solver.eigenvectors().col(0);
+      if (std::abs(v.dot(best_axes.col(k))) > std::cos(5.0 * M_PI / 180.0)) free_axes[k] = v;
+    }
+  }
+  const Eigen::Vector3d v = free_axes[frame.vertical];  // l = K⁻ᵀ·v
   Eigen::Vector3d l(v.x() / camera.fx, v.y() / camera.fy,
                     v.z() - v.x() * camera.cx / camera.fx - v.y() * camera.cy / camera.fy);
   l /= l.head<2>().norm();

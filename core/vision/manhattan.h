@@ -32,7 +32,7 @@ struct ManhattanSettings {
   unsigned seed = 12345;
 };
 
-// Segments from OpenCV's fast line detector on an 8-bit gray image.
+// Segments from OpenCV's LSD line segment detector on an 8-bit gray image, at least min_length_px long.
 std::vector<LineSegment> detect_line_segments(const cv::Mat& gray, double min_length_px);
 
 ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments,
