@@ -23,14 +23,26 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   // Step 5: morphological thinning to one-pixel strokes.
   cv::Mat thin;
   cv::ximgproc::thinning(features, thin, cv::ximgproc::THINNING_ZHANGSUEN);
-  // Steps 6–7: standard Hough transform, Δθ = 1°, Δρ = 1 px; OpenCV returns local maxima by votes.
-  // The thesis gives no vote threshold; a fifth of the image height keeps runner-length lines only.
+  // Steps 6–7: standard Hough transform, Δθ = 1°, Δρ = 1 px, then its local maxima. The thesis gives no
+  // peak rule; MATLAB's houghpeaks, which its steps follow, keeps peaks above half the strongest and
+  // suppresses a neighbourhood of size(H)/50 around each (here ±8 px × ±2°), which is what is done here.
   std::vector<cv::Vec3f> hough;
-  cv::HoughLines(thin, hough, 1.0, M_PI / 180.0, std::max(20, camera.height / 5));
+  cv::HoughLines(thin, hough, 1.0, M_PI / 180.0, 10);
+  std::vector<cv::Vec3f> peaks;
+  const float strongest = hough.empty() ? 0.0f : hough.front()[2];  // OpenCV sorts by votes
+  for (const cv::Vec3f& h : hough) {
+    if (h[2] < 0.5f * strongest) break;
+    bool suppressed = false;
+    for (const cv::Vec3f& p : peaks) {
+      const double dtheta = std::abs(h[1] - p[1]) * 180.0 / M_PI;
+      if (std::abs(h[0] - p[0]) <= 8.0f && dtheta <= 2.0) suppressed = true;
+    }
+    if (!suppressed) peaks.push_back(h);
+  }
   // Step 8: keep the lines of the dominant direction (closer to the image vertical than to the horizontal).
   std::vector<Eigen::Vector3d> lines_px;  // a·u + b·v + c = 0
   std::vector<double> votes;
-  for (const cv::Vec3f& h : hough) {
+  for (const cv::Vec3f& h : peaks) {
     const double rho = h[0], theta = h[1];
     if (std::abs(std::cos(theta)) < std::cos(M_PI / 4)) continue;  // normal within 45° of horizontal
     lines_px.emplace_back(std::cos(theta), std::sin(theta), -rho);
