@@ -505,13 +505,24 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
 }
 
 PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d& vp,
-                                      const TrackingPrior* prior, std::optional<RunnerLine>* strongest) {
+                                      const TrackingPrior* prior, std::vector<RunnerLine>* strongest) {
   PoseEstimate failure;
   const std::vector<Candidate> candidates = runner_candidates(vp, prior);
-  if (candidates.size() < 2) {
-    failure.error = "fewer than two runner lines found";
+  const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
+  const Eigen::Matrix3d R = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
+  std::vector<std::optional<std::optional<RunnerLine>>> refined(candidates.size());
+  auto refined_line = [&](size_t i) -> const std::optional<RunnerLine>& {
+    if (!refined[i]) refined[i] = refine_runner(gray, R, candidates[i].ceiling_x_over_h);
+    return *refined[i];
+  };
+  auto fail = [&](const std::string& why) {
+    if (strongest)
+      for (size_t i = 0; i < std::min<size_t>(candidates.size(), 3); ++i)
+        if (const auto& line = refined_line(i)) strongest->push_back(*line);
+    failure.error = why;
     return failure;
-  }
+  };
+  if (candidates.size() < 2) return fail("fewer than two runner lines found");
   // Pairs whose spacing gives a plausible ceiling distance, best supported first.
   struct Pair {
     size_t left, right;
@@ -529,18 +540,9 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
       const double closeness = std::exp(-std::pow((ratio - 1.0) / 0.12, 2));
       pairs.push_back({i, j, std::min(candidates[i].score, candidates[j].score) * closeness});
     }
-  if (pairs.empty()) {
-    failure.error = "no pair of lines matches the runner spacing at the nominal ceiling distance";
-    return failure;
-  }
+  if (pairs.empty())
+    return fail("no pair of lines matches the runner spacing at the nominal ceiling distance");
   std::sort(pairs.begin(), pairs.end(), [](auto& a, auto& b) { return a.score > b.score; });
-  const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
-  const Eigen::Matrix3d R = camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad);
-  std::vector<std::optional<std::optional<RunnerLine>>> refined(candidates.size());
-  auto refined_line = [&](size_t i) -> const std::optional<RunnerLine>& {
-    if (!refined[i]) refined[i] = refine_runner(gray, R, candidates[i].ceiling_x_over_h);
-    return *refined[i];
-  };
   failure.error = "runner lines could not be followed along the image";
   // Refine the leading pairs and keep the pose whose measured ceiling distance best matches the nominal one,
   // weighted by support and by how plausible the position is (the camera between the walls, nearer the
@@ -575,8 +577,7 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     }
   }
   if (best.ok) return best;
-  if (strongest) *strongest = refined_line(0);
-  return failure;
+  return fail(failure.error);
 }
 
 PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior* prior) {
@@ -606,19 +607,21 @@ PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior
     failure.error = "no vanishing point: no family of lines converges below the image";
     return failure;
   }
-  std::optional<RunnerLine> strongest;
+  std::vector<RunnerLine> strongest;
   PoseEstimate pose = search(gray, refine_vanishing_point(*voted, 2.0 * M_PI / 180.0), nullptr, &strongest);
-  if (pose.ok || !strongest) return pose;
   // Second chance: when the lines that carry the vote all lie on one side (a wall, its edge and a door
-  // lintel beside one runner) the point slides along them and the far runner is missed. The best refined
-  // runner is accurate, and the vanishing point lies on it: restart from its crossing with the nominal
-  // elevation's row (eq. 6.21).
-  const Eigen::Vector3d& l = strongest->line;
+  // lintel beside one runner) the point slides along them and the far runner is missed. A refined runner is
+  // accurate and the vanishing point lies on it: restart from its crossing with the nominal elevation's row
+  // (eq. 6.21), for each of the strongest lines in turn.
   const double row = std::tan(settings_.mount.elevation_rad);
-  if (std::abs(l.x()) < 1e-9) return pose;
-  const Eigen::Vector2d restart(-(l.y() * row + l.z()) / l.x(), row);
-  PoseEstimate retry = search(gray, restart, nullptr);
-  return retry.ok ? retry : pose;
+  for (const RunnerLine& line : strongest) {
+    if (pose.ok) break;
+    const Eigen::Vector3d& l = line.line;
+    if (std::abs(l.x()) < 1e-9) continue;
+    PoseEstimate retry = search(gray, Eigen::Vector2d(-(l.y() * row + l.z()) / l.x(), row), nullptr);
+    if (retry.ok) pose = retry;
+  }
+  return pose;
 }
 
 }  // namespace aumer::vision

@@ -109,9 +109,9 @@ class CeilingEstimator {
   std::vector<Candidate> runner_candidates(const Eigen::Vector2d& vp, const TrackingPrior* prior) const;
   std::optional<RunnerLine> refine_runner(const cv::Mat& gray, const Eigen::Matrix3d& camera_in_world,
                                           double ceiling_x_over_h) const;
-  // `strongest` receives the refined line of the best-supported candidate, when there is one.
+  // On failure `strongest` receives the refined lines of the best-supported candidates (up to three).
   PoseEstimate search(const cv::Mat& gray, const Eigen::Vector2d& vp, const TrackingPrior* prior,
-                      std::optional<RunnerLine>* strongest = nullptr);
+                      std::vector<RunnerLine>* strongest = nullptr);
 
   EstimatorSettings settings_;
   std::vector<cv::Vec2f> normalized_;  // per pixel: undistorted normalised coordinates
