@@ -5,9 +5,11 @@ add_executable(aumer_tests
   ceiling_estimator_test.cpp
   config_test.cpp
   manhattan_test.cpp
+  cli_test.cpp
 )
 target_link_libraries(aumer_tests PRIVATE aumer_app GTest::gtest_main)
-target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>")
+add_dependencies(aumer_tests aumer)
 gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60)
 
 find_package(benchmark REQUIRED)

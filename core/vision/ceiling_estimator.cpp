@@ -317,7 +317,10 @@ Eigen::Vector2d CeilingEstimator::refine_vanishing_point(Eigen::Vector2d vp, dou
     Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
     Eigen::Vector2d b = Eigen::Vector2d::Zero();
     int used = 0;
-    for (const Edge& edge : edges_) {
+    // A sample of ~2000 edges fixes the point well enough: the runners' own lines give the final one.
+    const size_t stride = std::max<size_t>(1, edges_.size() / 2000);
+    for (size_t i = 0; i < edges_.size(); i += stride) {
+      const Edge& edge = edges_[i];
       const Eigen::Vector2d p(edge.x, edge.y);
       const Eigen::Vector2d to_vp = vp - p;
       const double distance = to_vp.norm();
@@ -431,7 +434,16 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
   // Profiles are read from the lightly blurred image: symmetric smoothing moves no centroid.
   const cv::Mat& image = blurred_;
   (void)gray;
-  for (int s = -limit; s <= limit; ++s) {
+  // Only the stretch inside the image is walked: find it with coarse 8-pixel steps first.
+  int first = limit + 1, last = -limit - 1;
+  for (int s = -limit; s <= limit; s += 8) {
+    const Eigen::Vector2d p = camera.normalized_to_pixel(origin + (s * step) * direction);
+    if (p.x() >= -8 && p.x() < camera.width + 8 && p.y() >= -8 && p.y() < camera.height + 8) {
+      first = std::min(first, s - 8);
+      last = std::max(last, s + 8);
+    }
+  }
+  for (int s = std::max(first, -limit); s <= std::min(last, limit); ++s) {
     const Eigen::Vector2d q = origin + (s * step) * direction;
     const Eigen::Vector2d pixel = camera.normalized_to_pixel(q);
     const Eigen::Vector2d ahead = camera.normalized_to_pixel(q + step * direction);
