@@ -29,6 +29,24 @@ struct RenderOptions {
 };
 int run_render(const RenderOptions& options);
 
+struct CalibrateOptions {
+  std::string board;  // COLSxROWS inner corners
+  double square_m = 0.0;
+  std::string out, camera_info, plots_dir;
+  std::string model = "full";  // trial1 | trial2 | full
+  std::string scale_to;        // WIDTHxHEIGHT of the operating resolution
+  std::vector<std::string> images;
+};
+int run_calibrate(const CalibrateOptions& options);
+
+struct OpticsOptions {
+  double focal_mm = 4.5, f_number = 2.2, pixel_um = 5.6;
+  int width = 640, height = 480;
+  double coc_um = 0.0;     // 0: one pixel
+  double subject_m = 0.0;  // 0: the hyperfocal distance
+};
+int run_optics(const OpticsOptions& options);
+
 // No subcommand: the estimator over the bundled sample images, results printed and overlays written.
 int run_demo(const std::string& out_dir);
 

@@ -31,6 +31,35 @@ int main(int argc, char** argv) {
   render_cmd->add_option("--count", render.count, "Number of images")->check(CLI::Range(1, 100000));
   render_cmd->add_option("--seed", render.seed, "Random seed");
 
+  CalibrateOptions calibrate;
+  auto* calibrate_cmd = app.add_subcommand("calibrate", "Checkerboard camera calibration (§5.7)");
+  calibrate_cmd->add_option("--board", calibrate.board, "Inner corners, COLSxROWS (e.g. 9x6)")->required();
+  calibrate_cmd->add_option("--square", calibrate.square_m, "Square size, metres")
+      ->required()
+      ->check(CLI::PositiveNumber);
+  calibrate_cmd->add_option("--out", calibrate.out, "Write the camera: section of the config here");
+  calibrate_cmd->add_option("--camera-info", calibrate.camera_info, "Write a ROS camera_info YAML here");
+  calibrate_cmd->add_option("--model", calibrate.model,
+                            "trial1 (f, principal point; Table 5.1) | trial2 (+ k1 k2 p1 p2) | full (+ k3)");
+  calibrate_cmd->add_option("--scale-to", calibrate.scale_to,
+                            "Rescale the result to WIDTHxHEIGHT (e.g. 320x240)");
+  calibrate_cmd->add_option("--plots", calibrate.plots_dir,
+                            "Write radial.png, tangential.png, coverage.png here");
+  calibrate_cmd->add_option("images", calibrate.images, "Checkerboard images")->required();
+
+  OpticsOptions optics;
+  auto* optics_cmd =
+      app.add_subcommand("optics", "Lens formulas of §5.4 (defaults: the thesis lens and imager)");
+  optics_cmd->add_option("--focal-mm", optics.focal_mm, "Focal length, mm")->check(CLI::PositiveNumber);
+  optics_cmd->add_option("--f-number", optics.f_number, "Focal ratio N = f/D")->check(CLI::PositiveNumber);
+  optics_cmd->add_option("--pixel-um", optics.pixel_um, "Pixel pitch, µm")->check(CLI::PositiveNumber);
+  optics_cmd->add_option("--width", optics.width, "Imager width, pixels")->check(CLI::PositiveNumber);
+  optics_cmd->add_option("--height", optics.height, "Imager height, pixels")->check(CLI::PositiveNumber);
+  optics_cmd->add_option("--coc-um", optics.coc_um, "Circle of confusion, µm (default: one pixel)")
+      ->check(CLI::NonNegativeNumber);
+  optics_cmd->add_option("--subject-m", optics.subject_m, "Focus distance, m (default: hyperfocal)")
+      ->check(CLI::NonNegativeNumber);
+
   std::string demo_out = "out/demo";
   auto* demo_cmd = app.add_subcommand("demo", "Estimate the bundled sample images and write overlays");
   demo_cmd->add_option("--out", demo_out, "Where to write the overlay images");
@@ -51,5 +80,7 @@ int main(int argc, char** argv) {
   if (estimate_cmd->parsed()) return run_estimate(estimate);
   if (vp_cmd->parsed()) return run_vp(vp);
   if (render_cmd->parsed()) return run_render(render);
+  if (calibrate_cmd->parsed()) return run_calibrate(calibrate);
+  if (optics_cmd->parsed()) return run_optics(optics);
   return run_demo(demo_out);
 }

@@ -5,5 +5,8 @@ add_library(aumer_core STATIC
   vision/thesis_estimator.cpp
   vision/manhattan.cpp
   sim/ceiling_renderer.cpp
+  sim/checkerboard_renderer.cpp
+  calib/calibration.cpp
+  calib/optics.cpp
 )
-target_link_libraries(aumer_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc)
+target_link_libraries(aumer_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc opencv_calib3d)

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "app/config.h"
 #include "core/sim/ceiling_renderer.h"
 
 namespace {
@@ -149,6 +150,75 @@ TEST_F(Cli, VpReportsUnitDirectionsAndANormalisedHorizon) {
   EXPECT_NEAR(std::hypot(h[0].get<double>(), h[1].get<double>()), 1.0, 1e-5);
   EXPECT_GE(lines[0]["vertical"].get<int>(), 0);
   EXPECT_FALSE(lines[1]["ok"]);
+}
+
+}  // namespace
+
+namespace {
+
+TEST_F(Cli, CalibrateWritesConfigCameraInfoPlotsAndSkipsBadImages) {
+  const fs::path data = "/usr/share/doc/opencv-doc/examples/data";
+  if (!fs::exists(data / "left01.jpg")) GTEST_SKIP() << "opencv-doc is not installed";
+  std::string images;
+  for (int i : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14}) {
+    char name[32];
+    std::snprintf(name, sizeof name, "left%02d.jpg", i);
+    images.append(" ").append((data / name).string());  // (not " " + s: GCC 12 -Wrestrict false positive)
+  }
+  const std::string blank = (dir_ / "no_board.png").string();
+  cv::imwrite(blank, cv::Mat(480, 640, CV_8U, cv::Scalar(128)));
+  const std::string out = (dir_ / "camera.yaml").string(), info = (dir_ / "camera_info.yaml").string();
+  const fs::path plots = dir_ / "plots";
+  const CommandResult r = run("calibrate --board 9x6 --square 0.025 --scale-to 320x240 --out " + out +
+                              " --camera-info " + info + " --plots " + plots.string() + images + " " + blank);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto lines = lines_of(r.out);
+  ASSERT_EQ(lines.size(), 1u);
+  const auto& j = lines[0];
+  EXPECT_TRUE(j["ok"]);
+  EXPECT_EQ(j["images_used"], 13);
+  EXPECT_LT(j["rms_px"].get<double>(), 0.5);
+  EXPECT_EQ(j["width"], 320);
+  // §7.2: halving the resolution halves the focal length; the centre moves by the pixel-centre rule.
+  EXPECT_NEAR(j["fx"].get<double>(), 535.9 / 2, 0.01 * 535.9 / 2);
+  ASSERT_EQ(j["skipped"].size(), 1u);
+  EXPECT_EQ(j["skipped"][0]["image"], blank);
+  EXPECT_EQ(j["per_image"].size(), 13u);
+  // The written camera: section is a valid configuration with the same numbers.
+  const auto config = aumer::app::load_config(out);
+  ASSERT_TRUE(config.config) << config.error;
+  EXPECT_EQ(config.config->camera.width, 320);
+  EXPECT_NEAR(config.config->camera.fx, j["fx"].get<double>(), 1e-3);
+  std::ifstream info_file(info);
+  std::stringstream info_text;
+  info_text << info_file.rdbuf();
+  for (const char* key : {"camera_matrix:", "distortion_model: plumb_bob", "distortion_coefficients:",
+                          "rectification_matrix:", "projection_matrix:", "image_width: 320"})
+    EXPECT_NE(info_text.str().find(key), std::string::npos) << key;
+  for (const char* plot : {"radial.png", "tangential.png", "coverage.png"})
+    EXPECT_FALSE(cv::imread((plots / plot).string()).empty()) << plot;
+}
+
+TEST_F(Cli, CalibrateRefusesBadUsageAndReportsTooFewBoards) {
+  EXPECT_EQ(run("calibrate --board 9by6 --square 0.025 x.png").exit_code, 2);
+  EXPECT_EQ(run("calibrate --board 9x6 --square -1 x.png").exit_code, 2);
+  EXPECT_EQ(run("calibrate --board 9x6 --square 0.025 --model trial9 x.png").exit_code, 2);
+  const CommandResult none = run("calibrate --board 9x6 --square 0.025 " + (dir_ / "missing.png").string());
+  EXPECT_EQ(none.exit_code, 1);
+  const auto lines = lines_of(none.out);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_FALSE(lines[0]["ok"]);
+  EXPECT_EQ(lines[0]["skipped"][0]["reason"], "no such file");
+}
+
+TEST_F(Cli, OpticsReproducesTheThesisLens) {
+  const CommandResult r = run("optics");
+  ASSERT_EQ(r.exit_code, 0);
+  const auto j = lines_of(r.out).at(0);
+  EXPECT_NEAR(j["fov_diagonal_deg"].get<double>(), 53.0, 0.1);
+  EXPECT_NEAR(j["angular_resolution_deg"].get<double>(), 0.071, 0.001);
+  EXPECT_NEAR(j["hyperfocal_m"].get<double>(), 1.65, 0.005);
+  EXPECT_TRUE(j["depth_of_field_far_m"].is_null());  // infinite at the hyperfocal distance
 }
 
 }  // namespace

@@ -25,16 +25,20 @@ Eigen::Vector2d CameraIntrinsics::distort(const Eigen::Vector2d& p) const {
 Eigen::Vector2d CameraIntrinsics::pixel_to_normalized(const Eigen::Vector2d& pixel) const {
   const Eigen::Vector2d distorted((pixel.x() - cx) / fx, (pixel.y() - cy) / fy);
   if (!has_distortion()) return distorted;
-  // Newton iterations on distort(p) = distorted with a numeric Jacobian; converges in a few steps for any
-  // lens a calibration accepts, and is exact to 1e-12 rather than cv::undistortPoints' fixed 5 iterations.
+  // Newton iterations on distort(p) = distorted with the analytic Jacobian of eqs. 5.4–5.5: exact to 1e-12
+  // in a few steps for any lens a calibration accepts, unlike cv::undistortPoints' fixed 5 iterations.
+  const auto [k1, k2, p1, p2, k3] = distortion;
   Eigen::Vector2d p = distorted;
   for (int iteration = 0; iteration < 20; ++iteration) {
     const Eigen::Vector2d residual = distort(p) - distorted;
-    if (residual.squaredNorm() < 1e-24) break;
-    const double h = 1e-7;
+    if (residual.squaredNorm() < 1e-26) break;
+    const double x = p.x(), y = p.y(), r2 = x * x + y * y;
+    const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    const double radial_slope = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2);  // dR/d(r²)
+    const double cross = 2.0 * x * y * radial_slope + 2.0 * p1 * x + 2.0 * p2 * y;
     Eigen::Matrix2d jacobian;
-    jacobian.col(0) = (distort(p + Eigen::Vector2d(h, 0)) - distort(p - Eigen::Vector2d(h, 0))) / (2 * h);
-    jacobian.col(1) = (distort(p + Eigen::Vector2d(0, h)) - distort(p - Eigen::Vector2d(0, h))) / (2 * h);
+    jacobian << radial + 2.0 * x * x * radial_slope + 2.0 * p1 * y + 6.0 * p2 * x, cross,  //
+        cross, radial + 2.0 * y * y * radial_slope + 6.0 * p1 * y + 2.0 * p2 * x;
     p -= jacobian.partialPivLu().solve(residual);
   }
   return p;

@@ -88,7 +88,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& run : runs)
-      if (!run.error_occurred) seconds_[run.benchmark_name()] = run.GetAdjustedCPUTime();  // CPU time: immune to other load
+      if (!run.error_occurred)
+        seconds_[run.benchmark_name()] = run.GetAdjustedCPUTime();  // CPU time: immune to other load
     ConsoleReporter::ReportRuns(runs);
   }
   int summarise() const {

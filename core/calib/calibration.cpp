@@ -1,0 +1,115 @@
+// Checkerboard calibration; see calibration.h.
+#include "core/calib/calibration.h"
+
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace aumer::calib {
+
+std::optional<CalibrationModel> parse_calibration_model(const std::string& name) {
+  if (name == "trial1") return CalibrationModel::kTrial1;
+  if (name == "trial2") return CalibrationModel::kTrial2;
+  if (name == "full") return CalibrationModel::kFull;
+  return std::nullopt;
+}
+
+std::optional<std::vector<cv::Point2f>> find_board_corners(const cv::Mat& gray, const BoardSpec& board) {
+  std::vector<cv::Point2f> corners;
+  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
+  if (!cv::findChessboardCorners(gray, board.inner_corners, corners, flags)) return std::nullopt;
+  // The Harris-style sub-pixel refinement the Calibration Toolbox applies (§5.7): an 11 × 11 window.
+  cv::cornerSubPix(gray, corners, cv::Size(11, 11), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
+  return corners;
+}
+
+CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size,
+                                   const BoardSpec& board, CalibrationModel model) {
+  CalibrationResult result;
+  if (views.size() < 3) {
+    result.error = "need at least 3 images with the board found, have " + std::to_string(views.size());
+    return result;
+  }
+  std::vector<cv::Point3f> board_points;
+  for (int row = 0; row < board.inner_corners.height; ++row)
+    for (int col = 0; col < board.inner_corners.width; ++col)
+      board_points.emplace_back(float(col * board.square_m), float(row * board.square_m), 0.0f);
+  const std::vector<std::vector<cv::Point3f>> object_points(views.size(), board_points);
+
+  int flags = 0;
+  switch (model) {
+    case CalibrationModel::kTrial1:
+      flags = cv::CALIB_FIX_ASPECT_RATIO | cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 |
+              cv::CALIB_FIX_K3;
+      break;
+    case CalibrationModel::kTrial2:
+      flags = cv::CALIB_FIX_K3;
+      break;
+    case CalibrationModel::kFull:
+      break;
+  }
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F);  // with FIX_ASPECT_RATIO the ratio fx/fy = 1 is taken from here
+  cv::Mat distortion = cv::Mat::zeros(5, 1, CV_64F);
+  std::vector<cv::Mat> rotations, translations;
+  cv::Mat std_intrinsics, std_extrinsics, per_view;
+  try {
+    result.rms_px = cv::calibrateCamera(object_points, views, image_size, K, distortion, rotations,
+                                        translations, std_intrinsics, std_extrinsics, per_view, flags);
+  } catch (const cv::Exception& e) {
+    result.error = std::string("calibration failed: ") + e.err;
+    return result;
+  }
+  if (!std::isfinite(result.rms_px)) {
+    result.error = "calibration did not converge";
+    return result;
+  }
+  result.ok = true;
+  result.camera.width = image_size.width;
+  result.camera.height = image_size.height;
+  result.camera.fx = K.at<double>(0, 0);
+  result.camera.fy = K.at<double>(1, 1);
+  result.camera.cx = K.at<double>(0, 2);
+  result.camera.cy = K.at<double>(1, 2);
+  for (int i = 0; i < 5; ++i)
+    result.camera.distortion[i] = distortion.at<double>(i);
+  for (int i = 0; i < per_view.rows; ++i)
+    result.per_view_rms_px.push_back(per_view.at<double>(i));
+  for (int i = 0; i < std::min(9, std_intrinsics.rows); ++i)
+    result.parameter_sigma.push_back(std_intrinsics.at<double>(i));
+  return result;
+}
+
+namespace {
+
+template <typename Displacement>
+cv::Mat distortion_map(const vision::CameraIntrinsics& camera, Displacement displacement) {
+  cv::Mat map(camera.height, camera.width, CV_32F);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const double x = (u - camera.cx) / camera.fx, y = (v - camera.cy) / camera.fy;
+      const auto [dx, dy] = displacement(x, y, x * x + y * y);
+      map.at<float>(v, u) = static_cast<float>(std::hypot(dx * camera.fx, dy * camera.fy));
+    }
+  return map;
+}
+
+}  // namespace
+
+cv::Mat radial_distortion_map_px(const vision::CameraIntrinsics& camera) {
+  const auto& k = camera.distortion;
+  return distortion_map(camera, [&](double x, double y, double r2) {
+    const double scale = r2 * (k[0] + r2 * (k[1] + r2 * k[4]));  // eq. 5.4
+    return std::pair{x * scale, y * scale};
+  });
+}
+
+cv::Mat tangential_distortion_map_px(const vision::CameraIntrinsics& camera) {
+  const double p1 = camera.distortion[2], p2 = camera.distortion[3];
+  return distortion_map(camera, [&](double x, double y, double r2) {
+    return std::pair{2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+                     p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};  // eq. 5.5
+  });
+}
+
+}  // namespace aumer::calib
