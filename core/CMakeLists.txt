@@ -8,5 +8,8 @@ add_library(aumer_core STATIC
   sim/checkerboard_renderer.cpp
   calib/calibration.cpp
   calib/optics.cpp
+  model/kinematics.cpp
+  model/drive_train.cpp
+  model/speed_loop.cpp
 )
 target_link_libraries(aumer_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc opencv_calib3d)

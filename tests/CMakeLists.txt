@@ -7,6 +7,7 @@ add_executable(aumer_tests
   manhattan_test.cpp
   cli_test.cpp
   calibration_test.cpp
+  model_test.cpp
 )
 target_link_libraries(aumer_tests PRIVATE aumer_app GTest::gtest_main)
 target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>")
