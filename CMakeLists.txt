@@ -28,6 +28,7 @@ find_package(CLI11 CONFIG QUIET)
 include_directories(${PROJECT_SOURCE_DIR})
 
 add_subdirectory(core)
+add_subdirectory(firmware)
 add_subdirectory(app)
 
 if(AUMER_BUILD_TESTS)

@@ -8,8 +8,9 @@ add_executable(aumer_tests
   cli_test.cpp
   calibration_test.cpp
   model_test.cpp
+  firmware_test.cpp
 )
-target_link_libraries(aumer_tests PRIVATE aumer_app GTest::gtest_main)
+target_link_libraries(aumer_tests PRIVATE aumer_app aumer_firmware_host GTest::gtest_main)
 target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>")
 add_dependencies(aumer_tests aumer)
 gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60)

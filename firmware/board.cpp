@@ -1,0 +1,182 @@
+// Motor-board firmware logic; see board.h.
+#include "firmware/board.h"
+
+namespace aumer::firmware {
+namespace {
+
+constexpr std::int32_t kMaxDuty = 255;
+constexpr std::int32_t kMaxOutputQ8 = kMaxDuty * 256;
+
+std::int32_t clamp32(std::int32_t v, std::int32_t lo, std::int32_t hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
+
+}  // namespace
+
+Board::Board(const BoardConfig& config, BoardPort& port) : config_(config), port_(port) {
+  kc_ = config.default_kc;
+  ki_ = config.default_ki;
+  for (int w = 0; w < 2; ++w)
+    last_counts_[w] = port_.encoder_counts(w);
+  port_.enable_drivers(false);
+  update_battery();
+}
+
+void Board::receive(char byte, std::uint64_t now_us) {
+  const protocol::ParseEvent event = parser_.feed(byte);
+  if (event.kind == protocol::ParseEvent::Kind::kRejected) {
+    reject(event.id, event.reason);
+  } else if (event.kind == protocol::ParseEvent::Kind::kFrame) {
+    handle(parser_.frame(), now_us);
+  }
+}
+
+void Board::reject(char id, protocol::Reject reason) {
+  ++counters_.frames_rejected;
+  char out[protocol::kMaxFrameBytes];
+  send(out, protocol::encode_reject(out, id, reason, check_mode_));
+}
+
+void Board::set_enabled(bool on, std::uint64_t now_us) {
+  enabled_ = on;
+  reference_[0] = reference_[1] = 0;
+  for (int w = 0; w < 2; ++w) {
+    output_q8_[w] = 0;
+    last_error_[w] = 0;
+    duty_[w] = 0;
+    port_.set_drive(w, 0);
+  }
+  last_speed_command_us_ = now_us;
+  port_.enable_drivers(on);
+}
+
+void Board::handle(const protocol::Frame& frame, std::uint64_t now_us) {
+  using protocol::Reject;
+  switch (frame.id) {
+    case 'S': {
+      const std::int16_t left = frame.s16(0), right = frame.s16(4);
+      if (left > protocol::kMaxSpeedRefMradps || left < -protocol::kMaxSpeedRefMradps ||
+          right > protocol::kMaxSpeedRefMradps || right < -protocol::kMaxSpeedRefMradps)
+        return reject('S', Reject::kOutOfRange);
+      if (!enabled_) return reject('S', Reject::kNotEnabled);
+      reference_[0] = left;
+      reference_[1] = right;
+      last_speed_command_us_ = now_us;
+      break;
+    }
+    case 'G':
+      kc_ = static_cast<std::uint8_t>(frame.hex(0, 2));
+      ki_ = static_cast<std::uint8_t>(frame.hex(2, 2));
+      break;
+    case 'E': {
+      const char flag = frame.payload[0];
+      if (flag != '0' && flag != '1') return reject('E', Reject::kOutOfRange);
+      if (flag == '1' && battery_state_ == 'E') return reject('E', Reject::kNotEnabled);
+      set_enabled(flag == '1', now_us);
+      break;
+    }
+    case 'W': {
+      const std::uint32_t ms = frame.hex(0, 4);
+      if (ms < protocol::kMinWatchdogMs || ms > protocol::kMaxWatchdogMs)
+        return reject('W', Reject::kOutOfRange);
+      watchdog_ms_ = static_cast<std::uint16_t>(ms);
+      break;
+    }
+    case 'R': {
+      const std::uint32_t ms = frame.hex(0, 4);
+      if (ms < protocol::kMinTelemetryMs || ms > protocol::kMaxTelemetryMs)
+        return reject('R', Reject::kOutOfRange);
+      telemetry_ms_ = static_cast<std::uint16_t>(ms);
+      next_telemetry_us_ = now_us + std::uint64_t(telemetry_ms_) * 1000;
+      break;
+    }
+    case 'K': {
+      const char flag = frame.payload[0];
+      if (flag != '0' && flag != '1') return reject('K', Reject::kOutOfRange);
+      check_mode_ = flag == '1';
+      parser_.require_check(check_mode_);
+      break;
+    }
+    case 'Q': {
+      char out[protocol::kMaxFrameBytes];
+      send(out, protocol::encode_identity(out, protocol::kVersion,
+                                          protocol::kFeatureWatchdog | protocol::kFeatureCrc, check_mode_));
+      break;
+    }
+    default:
+      return reject(frame.id, Reject::kUnknown);
+  }
+  ++counters_.frames_ok;
+}
+
+void Board::update_battery() {
+  battery_mv_ = port_.battery_millivolts();
+  if (battery_state_ == 'E' && battery_mv_ < config_.empty_release_mv)
+    return;  // stays empty until it recovers
+  if (battery_mv_ < config_.empty_mv)
+    battery_state_ = 'E';
+  else if (battery_mv_ < config_.low_mv)
+    battery_state_ = 'L';
+  else if (battery_mv_ < config_.half_mv)
+    battery_state_ = 'H';
+  else
+    battery_state_ = 'F';
+}
+
+void Board::control_step(std::uint64_t now_us) {
+  update_battery();
+  if (battery_state_ == 'E' && enabled_) set_enabled(false, now_us);
+  // Watchdog: references to zero and brake (the PI drives the wheels to rest) when commands stop.
+  if (enabled_ && (reference_[0] != 0 || reference_[1] != 0) &&
+      now_us - last_speed_command_us_ > std::uint64_t(watchdog_ms_) * 1000) {
+    reference_[0] = reference_[1] = 0;
+    ++counters_.watchdog_stops;
+  }
+  for (int w = 0; w < 2; ++w) {
+    // Speed from the encoder increment over the period, then the sensor lag of eq. 4.46.
+    const std::int32_t counts = port_.encoder_counts(w);
+    const std::int32_t delta = counts - last_counts_[w];
+    last_counts_[w] = counts;
+    const std::int64_t raw =
+        static_cast<std::int64_t>(delta) * 6283185307LL /
+        (static_cast<std::int64_t>(config_.counts_per_wheel_rev) * config_.control_period_us);
+    measured_[w] =
+        static_cast<std::int32_t>((static_cast<std::int64_t>(config_.sensor_alpha_q8) * measured_[w] +
+                                   (256 - config_.sensor_alpha_q8) * raw) /
+                                  256);
+    if (!enabled_) continue;
+    // eq. 4.67: u_k = u_{k−1} + k_c·(e_k − e_{k−1}) + k_i·e_k, gains ÷ 256. Clamping the accumulated output
+    // is the anti-wind-up: the incremental form never integrates past saturation.
+    const std::int32_t error = reference_[w] - measured_[w];
+    output_q8_[w] =
+        clamp32(output_q8_[w] + kc_ * (error - last_error_[w]) + ki_ * error, -kMaxOutputQ8, kMaxOutputQ8);
+    last_error_[w] = error;
+    duty_[w] = static_cast<std::int16_t>(output_q8_[w] / 256);
+    port_.set_drive(w, duty_[w]);
+  }
+}
+
+void Board::send_telemetry() {
+  char out[protocol::kMaxFrameBytes];
+  send(out, protocol::encode_speed(out, static_cast<std::int16_t>(measured_[0]),
+                                   static_cast<std::int16_t>(measured_[1]), check_mode_));
+  // Positions read now, not at the last control period, so P frames are current at any telemetry rate.
+  send(out, protocol::encode_positions(out, port_.encoder_counts(0), port_.encoder_counts(1), check_mode_));
+  send(out, protocol::encode_battery(out, battery_mv_, battery_state_, check_mode_));
+}
+
+void Board::service(std::uint64_t now_us) {
+  if (next_control_us_ == 0) next_control_us_ = now_us + config_.control_period_us;
+  if (next_telemetry_us_ == 0) next_telemetry_us_ = now_us + std::uint64_t(telemetry_ms_) * 1000;
+  while (now_us >= next_control_us_) {
+    control_step(now_us);
+    next_control_us_ += config_.control_period_us;
+  }
+  if (now_us >= next_telemetry_us_) {
+    send_telemetry();
+    next_telemetry_us_ += std::uint64_t(telemetry_ms_) * 1000;
+    if (next_telemetry_us_ <= now_us) next_telemetry_us_ = now_us + std::uint64_t(telemetry_ms_) * 1000;
+  }
+}
+
+}  // namespace aumer::firmware

@@ -1,0 +1,93 @@
+// The motor-board firmware (thesis §3.3.3, Appendix C.1; PROTOCOL.md): two PI wheel-speed loops (eq. 4.67 in
+// fixed point), encoder speed measurement with the velocity-sensor lag (eq. 4.46), the serial protocol,
+// command watchdog, battery supervision. Portable: no heap, no exceptions, no floating point in the loop;
+// the hardware is reached only through BoardPort, implemented by the host port (pty + simulated drive train)
+// and the MCU port.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "firmware/protocol.h"
+
+namespace aumer::firmware {
+
+// The hardware the firmware drives.
+class BoardPort {
+ public:
+  virtual ~BoardPort() = default;
+  virtual std::int32_t encoder_counts(int wheel) = 0;        // 0 left, 1 right; since power-up
+  virtual void set_drive(int wheel, std::int16_t duty) = 0;  // −255…255 of the supply
+  virtual void enable_drivers(bool on) = 0;                  // off: bridges open, wheels coast
+  virtual std::uint16_t battery_millivolts() = 0;
+  virtual void uart_write(const char* data, std::size_t length) = 0;
+};
+
+// Constant configuration (kept apart from the mutable state, as in Zephyr's drivers).
+struct BoardConfig {
+  std::uint32_t control_period_us = 65600;  // T_s, Table 4.2
+  std::uint8_t default_kc = 10;             // direct synthesis for λ = 0.2 s (core/model/speed_loop.h)
+  std::uint8_t default_ki = 6;
+  std::uint8_t sensor_alpha_q8 = 115;      // α_s = 0.45 (eq. 4.46) as 115/256
+  std::uint16_t empty_mv = 11300;          // §3.2.4: MAX8211 threshold
+  std::uint16_t empty_release_mv = 11500;  // hysteresis before leaving E
+  std::uint16_t low_mv = 11800;
+  std::uint16_t half_mv = 12300;
+  std::int32_t counts_per_wheel_rev = protocol::kCountsPerWheelRev;
+};
+
+struct BoardCounters {
+  std::uint32_t frames_ok = 0;
+  std::uint32_t frames_rejected = 0;
+  std::uint32_t watchdog_stops = 0;
+};
+
+class Board {
+ public:
+  Board(const BoardConfig& config, BoardPort& port);
+
+  // Feeds one received byte at time `now_us`.
+  void receive(char byte, std::uint64_t now_us);
+  // Runs what is due: the control period and the telemetry period. Call at least every millisecond.
+  void service(std::uint64_t now_us);
+
+  bool enabled() const { return enabled_; }
+  bool check_mode() const { return check_mode_; }
+  std::int16_t reference_mradps(int wheel) const { return reference_[wheel]; }
+  std::int16_t measured_mradps(int wheel) const { return static_cast<std::int16_t>(measured_[wheel]); }
+  std::int16_t duty(int wheel) const { return duty_[wheel]; }
+  char battery_state() const { return battery_state_; }
+  const BoardCounters& counters() const { return counters_; }
+
+ private:
+  void handle(const protocol::Frame& frame, std::uint64_t now_us);
+  void reject(char id, protocol::Reject reason);
+  void send(const char* data, std::size_t length) { port_.uart_write(data, length); }
+  void control_step(std::uint64_t now_us);
+  void send_telemetry();
+  void set_enabled(bool on, std::uint64_t now_us);
+  void update_battery();
+
+  const BoardConfig& config_;
+  BoardPort& port_;
+  protocol::FrameParser parser_{protocol::Direction::kHostToBoard};
+  bool enabled_ = false;
+  bool check_mode_ = false;
+  std::uint8_t kc_, ki_;
+  std::int16_t reference_[2] = {0, 0};
+  std::int32_t measured_[2] = {0, 0};  // filtered, mrad/s
+  std::int32_t last_counts_[2] = {0, 0};
+  std::int32_t last_error_[2] = {0, 0};
+  std::int32_t output_q8_[2] = {0, 0};  // PI output × 256 (eq. 4.67 accumulates here)
+  std::int16_t duty_[2] = {0, 0};
+  std::uint16_t watchdog_ms_ = protocol::kDefaultWatchdogMs;
+  std::uint16_t telemetry_ms_ = protocol::kDefaultTelemetryMs;
+  std::uint64_t last_speed_command_us_ = 0;
+  std::uint64_t next_control_us_ = 0;
+  std::uint64_t next_telemetry_us_ = 0;
+  std::uint16_t battery_mv_ = 0;
+  char battery_state_ = 'F';
+  BoardCounters counters_;
+};
+
+}  // namespace aumer::firmware
