@@ -29,6 +29,7 @@ include_directories(${PROJECT_SOURCE_DIR})
 
 add_subdirectory(core)
 add_subdirectory(firmware)
+add_subdirectory(hal)
 add_subdirectory(app)
 
 if(AUMER_BUILD_TESTS)

@@ -9,10 +9,12 @@ add_executable(aumer_tests
   calibration_test.cpp
   model_test.cpp
   firmware_test.cpp
+  motor_board_test.cpp
 )
-target_link_libraries(aumer_tests PRIVATE aumer_app aumer_firmware_host GTest::gtest_main)
-target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>")
-add_dependencies(aumer_tests aumer)
+target_link_libraries(aumer_tests PRIVATE aumer_app aumer_hal GTest::gtest_main)
+target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>"
+  AUMER_FIRMWARE_BINARY="$<TARGET_FILE:aumer-firmware>")
+add_dependencies(aumer_tests aumer aumer-firmware)
 gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60)
 
 find_package(benchmark REQUIRED)

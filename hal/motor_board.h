@@ -1,0 +1,62 @@
+// The motor board as the rest of aumer sees it (ros2_control's lifecycle, ArduPilot's backends): a small
+// public API over interchangeable backends — the serial link to a real board or to `aumer-firmware`'s pty,
+// and an in-process board that runs the same firmware code against the simulated drive train.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "firmware/protocol.h"
+
+namespace aumer::hal {
+
+// One telemetry sample (S, P and V frames of one period), stamped when its V frame arrived.
+struct MotorTelemetry {
+  std::uint64_t stamp_us = 0;
+  std::int16_t left_speed_mradps = 0, right_speed_mradps = 0;
+  std::int32_t left_counts = 0, right_counts = 0;
+  std::uint16_t battery_mv = 0;
+  char battery_state = '?';  // F H L E
+};
+
+enum class LinkState { kClosed, kWaiting, kUp, kSilent };
+const char* to_string(LinkState state);
+
+struct LinkStats {
+  std::uint32_t frames_received = 0;
+  std::uint32_t frames_malformed = 0;  // bytes from the board that did not make a valid frame
+  std::uint32_t rejections = 0;        // <N…> answers from the board
+  char last_rejected_id = 0;
+  protocol::Reject last_rejection = protocol::Reject::kNone;
+};
+
+class MotorBoard {
+ public:
+  virtual ~MotorBoard() = default;
+  // Opens the link; false with a reason when it cannot.
+  virtual bool open(std::string& error) = 0;
+  virtual void close() = 0;
+  // Moves bytes both ways and parses telemetry; call every control step with the present time.
+  virtual void poll(std::uint64_t now_us) = 0;
+
+  virtual void send_speed(std::int16_t left_mradps, std::int16_t right_mradps) = 0;
+  virtual void send_gains(std::uint8_t kc, std::uint8_t ki) = 0;
+  virtual void send_enable(bool on) = 0;
+  virtual void send_watchdog(std::uint16_t ms) = 0;
+  virtual void send_check_mode(bool on) = 0;
+  virtual void send_identify() = 0;
+
+  virtual std::optional<MotorTelemetry> latest() const = 0;
+  // kSilent when no telemetry arrived within `silence_us` (a broken cable, a dead board).
+  virtual LinkState link_state(std::uint64_t now_us) const = 0;
+  virtual const LinkStats& stats() const = 0;
+  virtual std::optional<std::uint8_t> identified_version() const = 0;
+};
+
+// Serial backend: termios 8N1 raw on a device path (/dev/ttyUSB0, or the pty link of aumer-firmware).
+std::unique_ptr<MotorBoard> make_serial_motor_board(const std::string& device,
+                                                    unsigned baud = protocol::kDefaultBaud);
+
+}  // namespace aumer::hal

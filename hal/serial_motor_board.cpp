@@ -1,0 +1,144 @@
+// Serial (termios) motor-board backend; see motor_board.h.
+#include <fcntl.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "hal/motor_board.h"
+#include "hal/protocol_link.h"
+
+namespace aumer::hal {
+namespace {
+
+constexpr std::uint64_t kSilenceUs = 500000;  // ~7 telemetry periods at the default 66 ms
+
+speed_t to_speed(unsigned baud) {
+  switch (baud) {
+    case 1200:
+      return B1200;
+    case 2400:
+      return B2400;
+    case 4800:
+      return B4800;
+    case 9600:
+      return B9600;
+    case 19200:
+      return B19200;
+    case 38400:
+      return B38400;
+    case 57600:
+      return B57600;
+    case 115200:
+      return B115200;
+    case 230400:
+      return B230400;
+    default:
+      return 0;
+  }
+}
+
+class SerialMotorBoard final : public MotorBoard {
+ public:
+  SerialMotorBoard(std::string device, unsigned baud) : device_(std::move(device)), baud_(baud) {}
+  ~SerialMotorBoard() override { close(); }
+
+  bool open(std::string& error) override {
+    const speed_t speed = to_speed(baud_);
+    if (speed == 0) {
+      error = "unsupported baud rate " + std::to_string(baud_);
+      return false;
+    }
+    fd_ = ::open(device_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+    if (fd_ < 0) {
+      error = device_ + ": " + std::strerror(errno);
+      return false;
+    }
+    termios tio{};
+    if (tcgetattr(fd_, &tio) != 0) {
+      error = device_ + ": not a serial device (" + std::strerror(errno) + ")";
+      close();
+      return false;
+    }
+    cfmakeraw(&tio);  // 8 data bits, no parity, no echo, no line editing
+    tio.c_cflag &= ~(CSTOPB | CRTSCTS);
+    tio.c_cflag |= CLOCAL | CREAD;
+    cfsetispeed(&tio, speed);
+    cfsetospeed(&tio, speed);
+    if (tcsetattr(fd_, TCSANOW, &tio) != 0) {
+      error =
+          device_ + ": cannot set 8N1 at " + std::to_string(baud_) + " baud (" + std::strerror(errno) + ")";
+      close();
+      return false;
+    }
+    tcflush(fd_, TCIOFLUSH);
+    opened_us_ = 0;
+    return true;
+  }
+
+  void close() override {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+
+  void poll(std::uint64_t now_us) override {
+    if (opened_us_ == 0) opened_us_ = now_us;
+    now_us_ = now_us;
+    if (fd_ < 0) return;
+    char buffer[512];
+    for (;;) {
+      const ssize_t n = ::read(fd_, buffer, sizeof buffer);
+      if (n > 0) {
+        link_.receive(buffer, static_cast<std::size_t>(n), now_us);
+        continue;
+      }
+      if (n < 0 && (errno == EAGAIN || errno == EINTR)) break;
+      // EOF or EIO: the device went away (unplugged adapter, firmware exited).
+      if (n == 0 || errno == EIO || errno == ENXIO) close();
+      break;
+    }
+  }
+
+  void send_speed(std::int16_t l, std::int16_t r) override { write(link_.speed(l, r)); }
+  void send_gains(std::uint8_t kc, std::uint8_t ki) override { write(link_.gains(kc, ki)); }
+  void send_enable(bool on) override { write(link_.flag('E', on)); }
+  void send_watchdog(std::uint16_t ms) override { write(link_.u16('W', ms)); }
+  void send_check_mode(bool on) override {
+    write(link_.flag('K', on));
+    link_.set_check_mode(on);  // the board answers checked from the next frame on
+  }
+  void send_identify() override { write(link_.identify()); }
+
+  std::optional<MotorTelemetry> latest() const override { return link_.latest(); }
+  LinkState link_state(std::uint64_t now_us) const override {
+    if (fd_ < 0) return LinkState::kClosed;
+    const std::uint64_t last = link_.last_frame_us();
+    if (last == 0) return now_us - opened_us_ > kSilenceUs ? LinkState::kSilent : LinkState::kWaiting;
+    return now_us - last > kSilenceUs ? LinkState::kSilent : LinkState::kUp;
+  }
+  const LinkStats& stats() const override { return link_.stats(); }
+  std::optional<std::uint8_t> identified_version() const override { return link_.version(); }
+
+ private:
+  void write(const std::string& frame) {
+    if (fd_ < 0) return;
+    // Frames are short and the kernel buffer is large; a short write means the link is gone.
+    const ssize_t n = ::write(fd_, frame.data(), frame.size());
+    if (n < 0 && errno != EAGAIN) close();
+  }
+
+  std::string device_;
+  unsigned baud_;
+  int fd_ = -1;
+  ProtocolLink link_;
+  std::uint64_t opened_us_ = 0, now_us_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<MotorBoard> make_serial_motor_board(const std::string& device, unsigned baud) {
+  return std::make_unique<SerialMotorBoard>(device, baud);
+}
+
+}  // namespace aumer::hal

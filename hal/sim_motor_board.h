@@ -1,0 +1,52 @@
+// In-process simulated motor board: the real firmware code (firmware/board) and the simulated drive train,
+// stepped in simulated time, the bytes of PROTOCOL.md passing both ways at the line's baud rate. For
+// deterministic, faster-than-real-time runs (`aumer sim`, tests).
+#pragma once
+
+#include <memory>
+
+#include "firmware/board.h"
+#include "firmware/host/sim_port.h"
+#include "hal/motor_board.h"
+#include "hal/protocol_link.h"
+
+namespace aumer::hal {
+
+class SimMotorBoard final : public MotorBoard {
+ public:
+  explicit SimMotorBoard(const model::DriveTrainParams& drive = {}, const model::BatteryParams& battery = {},
+                         unsigned baud = protocol::kDefaultBaud);
+
+  // Advances the board and the plant to `now_us` (1 ms physics steps).
+  void advance_to(std::uint64_t now_us);
+  firmware::SimulatedDriveTrainPort& port() { return port_; }
+  const firmware::Board& board() const { return board_; }
+
+  bool open(std::string&) override;
+  void close() override { open_ = false; }
+  void poll(std::uint64_t now_us) override { advance_to(now_us); }
+  void send_speed(std::int16_t l, std::int16_t r) override { queue(link_.speed(l, r)); }
+  void send_gains(std::uint8_t kc, std::uint8_t ki) override { queue(link_.gains(kc, ki)); }
+  void send_enable(bool on) override { queue(link_.flag('E', on)); }
+  void send_watchdog(std::uint16_t ms) override { queue(link_.u16('W', ms)); }
+  void send_check_mode(bool on) override;
+  void send_identify() override { queue(link_.identify()); }
+  std::optional<MotorTelemetry> latest() const override { return link_.latest(); }
+  LinkState link_state(std::uint64_t now_us) const override;
+  const LinkStats& stats() const override { return link_.stats(); }
+  std::optional<std::uint8_t> identified_version() const override { return link_.version(); }
+
+ private:
+  void queue(const std::string& bytes);
+  firmware::SimulatedDriveTrainPort port_;
+  firmware::BoardConfig config_;
+  firmware::Board board_;
+  ProtocolLink link_;
+  std::string to_board_;
+  bool open_ = false;
+  double bytes_per_us_;
+  double rx_credit_ = 0, tx_credit_ = 0;
+  std::uint64_t now_us_ = 0;
+};
+
+}  // namespace aumer::hal

@@ -1,0 +1,141 @@
+// The hal motor-board backends: the serial backend against the real host firmware over a real pty, and the
+// in-process board (same firmware code) in simulated time.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "hal/motor_board.h"
+#include "hal/sim_motor_board.h"
+
+namespace aumer::hal {
+namespace {
+
+std::uint64_t now_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+class FirmwareProcess {
+ public:
+  explicit FirmwareProcess(const std::string& link) : link_(link) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      execl(AUMER_FIRMWARE_BINARY, AUMER_FIRMWARE_BINARY, "--pty", link.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    for (int i = 0; i < 200 && !std::filesystem::is_symlink(link); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  int terminate() {
+    kill(pid_, SIGTERM);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  ~FirmwareProcess() {
+    if (pid_ > 0) terminate();
+  }
+
+ private:
+  std::string link_;
+  pid_t pid_ = -1;
+};
+
+// Polls the board for `seconds` of wall-clock time.
+void pump(MotorBoard& board, double seconds, std::function<void()> every_100ms = {}) {
+  const std::uint64_t end = now_us() + std::uint64_t(seconds * 1e6);
+  std::uint64_t next = 0;
+  while (now_us() < end) {
+    board.poll(now_us());
+    if (every_100ms && now_us() >= next) {
+      every_100ms();
+      next = now_us() + 100000;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+}
+
+TEST(SerialMotorBoard, DrivesTheHostFirmwareOverAPseudoTerminal) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-fw-" + std::to_string(getpid()))).string();
+  FirmwareProcess firmware(link);
+  ASSERT_TRUE(std::filesystem::is_symlink(link));
+  auto board = make_serial_motor_board(link);
+  std::string error;
+  ASSERT_TRUE(board->open(error)) << error;
+  board->send_identify();
+  pump(*board, 0.3);
+  ASSERT_TRUE(board->identified_version());
+  EXPECT_EQ(*board->identified_version(), 1);
+  EXPECT_EQ(board->link_state(now_us()), LinkState::kUp);
+  ASSERT_TRUE(board->latest());
+  EXPECT_EQ(board->latest()->battery_state, 'F');
+
+  // Enable, drive both wheels at 1 rad/s for 2 s, renewing the command.
+  board->send_enable(true);
+  pump(*board, 2.0, [&] { board->send_speed(1000, 1000); });
+  ASSERT_TRUE(board->latest());
+  EXPECT_NEAR(board->latest()->left_speed_mradps, 1000, 40);
+  EXPECT_NEAR(board->latest()->right_speed_mradps, 1000, 40);
+  const std::int32_t counts = board->latest()->left_counts;
+  EXPECT_GT(counts, 33536 / 8);  // > 1/8 rev after ~1.6 s at speed
+
+  // An out-of-range reference is refused and counted.
+  board->send_speed(20000, 0);
+  pump(*board, 0.2);
+  EXPECT_EQ(board->stats().last_rejected_id, 'S');
+  EXPECT_EQ(board->stats().last_rejection, protocol::Reject::kOutOfRange);
+
+  // Silence: the firmware's watchdog stops the wheels.
+  pump(*board, 1.2);
+  EXPECT_NEAR(board->latest()->left_speed_mradps, 0, 40);
+
+  // CRC mode: both ends switch, telemetry keeps flowing and parses.
+  const auto received_before = board->stats().frames_received;
+  board->send_check_mode(true);
+  pump(*board, 0.4);
+  EXPECT_GT(board->stats().frames_received, received_before + 3);
+  EXPECT_EQ(board->link_state(now_us()), LinkState::kUp);
+
+  // SIGTERM: exit 0, link removed, and the backend sees the link go silent or closed.
+  EXPECT_EQ(firmware.terminate(), 0);
+  EXPECT_FALSE(std::filesystem::exists(link));
+  pump(*board, 0.7);
+  EXPECT_NE(board->link_state(now_us()), LinkState::kUp);
+}
+
+TEST(SerialMotorBoard, MissingDeviceIsNamed) {
+  auto board = make_serial_motor_board("/dev/does-not-exist");
+  std::string error;
+  EXPECT_FALSE(board->open(error));
+  EXPECT_NE(error.find("/dev/does-not-exist"), std::string::npos);
+}
+
+TEST(SimMotorBoard, RunsTheFirmwareInSimulatedTime) {
+  SimMotorBoard board;
+  std::string error;
+  ASSERT_TRUE(board.open(error));
+  std::uint64_t t = 1000;
+  board.send_enable(true);
+  for (int k = 0; k < 30; ++k) {  // 3 s of simulated time, no waiting
+    board.send_speed(1000, -500);
+    t += 100000;
+    board.advance_to(t);
+  }
+  ASSERT_TRUE(board.latest());
+  EXPECT_NEAR(board.latest()->left_speed_mradps, 1000, 30);
+  EXPECT_NEAR(board.latest()->right_speed_mradps, -500, 30);
+  EXPECT_EQ(board.link_state(t), LinkState::kUp);
+  EXPECT_NEAR(board.port().drive_train().left_speed_radps(), 1.0, 0.03);
+}
+
+}  // namespace
+}  // namespace aumer::hal
