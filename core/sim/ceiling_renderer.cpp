@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -17,8 +18,9 @@ double distance_to_grid(double value, double period) {
 
 // Deterministic value noise in [−1, 1] on a 10 mm lattice: the fissures of mineral-fibre tiles.
 double tile_texture(double x_m, double y_m) {
-  const auto ix = static_cast<std::int64_t>(std::floor(x_m * 100.0));
-  const auto iy = static_cast<std::int64_t>(std::floor(y_m * 100.0));
+  // floor by truncation after an offset that keeps any corridor coordinate positive (±10 km)
+  const auto ix = static_cast<std::int64_t>(x_m * 100.0 + 1e6) - 1000000;
+  const auto iy = static_cast<std::int64_t>(y_m * 100.0 + 1e6) - 1000000;
   std::uint64_t h = static_cast<std::uint64_t>(ix) * 0x9E3779B97F4A7C15ULL ^
                     static_cast<std::uint64_t>(iy) * 0xC2B2AE3D27D4EB4FULL;
   h ^= h >> 29;
@@ -124,20 +126,29 @@ cv::Mat render_ceiling(const vision::CameraIntrinsics& camera, const CameraPoseI
     }
   }
 
+  return apply_sensor_effects(radiance, camera, effects);
+}
+
+cv::Mat apply_sensor_effects(cv::Mat& radiance, const vision::CameraIntrinsics& camera,
+                             const SensorEffects& effects) {
   if (effects.bloom_strength > 0) {
     cv::Mat glow;
     cv::threshold(radiance, glow, 250.0, 0.0, cv::THRESH_TOZERO);
     cv::GaussianBlur(glow, glow, cv::Size(), 0.02 * camera.width);
     radiance += effects.bloom_strength * glow;
   }
-  const double half_diagonal = 0.5 * std::hypot(camera.width, camera.height);
+  const float inverse_half_diagonal_sq =
+      4.0f / float(camera.width * camera.width + camera.height * camera.height);
+  const float exposure = float(effects.exposure), vignetting = float(effects.vignetting);
+  const float gradient = float(effects.gradient_per_width / camera.width),
+              offset = float(effects.gain_offset);
   for (int v = 0; v < camera.height; ++v) {
     float* row = radiance.ptr<float>(v);
+    const float dv = float(v - camera.cy);
     for (int u = 0; u < camera.width; ++u) {
-      const double r = std::hypot(u - camera.cx, v - camera.cy) / half_diagonal;
-      const double factor = effects.exposure * (1.0 - effects.vignetting * r * r) *
-                            (1.0 + effects.gradient_per_width * (u - camera.cx) / camera.width);
-      row[u] = static_cast<float>(row[u] * factor + effects.gain_offset);
+      const float du = float(u - camera.cx);
+      const float r2 = (du * du + dv * dv) * inverse_half_diagonal_sq;
+      row[u] = row[u] * exposure * (1.0f - vignetting * r2) * (1.0f + gradient * du) + offset;
     }
   }
   if (effects.blur_sigma_px > 0) cv::GaussianBlur(radiance, radiance, cv::Size(), effects.blur_sigma_px);
@@ -160,6 +171,133 @@ cv::Mat render_ceiling(const vision::CameraIntrinsics& camera, const CameraPoseI
     image = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
   }
   return image;
+}
+
+namespace {
+
+// Fraction of the box [c − h, c + h] inside [lo, hi].
+inline float box_overlap(float c, float h, float lo, float hi) {
+  const float a = std::max(c - h, lo), b = std::min(c + h, hi);
+  return b > a ? (b - a) / (2.0f * h) : 0.0f;
+}
+
+// Fraction of the box covered by lines of width w repeating every `period` (centred on multiples).
+inline float grid_overlap(float c, float h, float w, float period) {
+  const float k = float(std::lrint(c / period));
+  float sum = box_overlap(c, h, k * period - 0.5f * w, k * period + 0.5f * w);
+  if (h > 0.5f * (period - w)) {  // a footprint that reaches the neighbouring lines
+    sum += box_overlap(c, h, (k - 1) * period - 0.5f * w, (k - 1) * period + 0.5f * w);
+    sum += box_overlap(c, h, (k + 1) * period - 0.5f * w, (k + 1) * period + 0.5f * w);
+  }
+  return std::min(sum, 1.0f);
+}
+
+}  // namespace
+
+CeilingRenderer::CeilingRenderer(const vision::CameraIntrinsics& camera, const CeilingScene& scene)
+    : camera_(camera), scene_(scene) {
+  const size_t n = size_t(camera.width) * camera.height;
+  ray_x_.resize(n);
+  ray_y_.resize(n);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector2d q = camera.pixel_to_normalized({double(u), double(v)});
+      ray_x_[size_t(v) * camera.width + u] = float(q.x());
+      ray_y_[size_t(v) * camera.width + u] = float(q.y());
+    }
+}
+
+cv::Mat CeilingRenderer::render(const CameraPoseInWorld& pose, const SensorEffects& effects) {
+  const int W = camera_.width, H = camera_.height;
+  const Eigen::Matrix3f R = vision::camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad).cast<float>();
+  const float h = float(scene_.ceiling_above_camera_m), half_corridor = float(0.5 * scene_.corridor_width_m);
+  const float cam_x = float(pose.x_m), cam_y = float(pose.y_m);
+  hit_x_.create(H, W, CV_32F);
+  hit_y_.create(H, W, CV_32F);
+  world_rays_.resize(size_t(W) * H);
+  radiance_.create(H, W, CV_32F);
+  // Pass 1: where each pixel's ray meets the ceiling plane (NaN if it looks down or level).
+  for (int v = 0; v < H; ++v) {
+    float* hx = hit_x_.ptr<float>(v);
+    float* hy = hit_y_.ptr<float>(v);
+    for (int u = 0; u < W; ++u) {
+      const size_t i = size_t(v) * W + u;
+      const Eigen::Vector3f w = R * Eigen::Vector3f(ray_x_[i], ray_y_[i], 1.0f);
+      world_rays_[i] = w;
+      if (w.z() > 1e-4f) {
+        const float t = h / w.z();
+        hx[u] = cam_x + t * w.x();
+        hy[u] = cam_y + t * w.y();
+      } else {
+        hx[u] = hy[u] = std::numeric_limits<float>::quiet_NaN();
+      }
+    }
+  }
+  // Only the panels and vents ahead of the camera can be in view (it looks forward and up).
+  std::vector<CeilingRect> under, flush;
+  for (const CeilingRect& r : scene_.rects)
+    if (r.y_max_m > pose.y_m - 2.0 && r.y_min_m < pose.y_m + 40.0)
+      (r.gray > 255.0 ? flush : under).push_back(r);
+  // Pass 2: shade with the pixel's footprint, from the differences to its neighbours.
+  const float half_spacing = float(0.5 * scene_.runner_spacing_m),
+              runner_half = float(0.5 * scene_.runner_width_m);
+  for (int v = 0; v < H; ++v) {
+    const float* hx = hit_x_.ptr<float>(v);
+    const float* hy = hit_y_.ptr<float>(v);
+    const float* hx_next = hit_x_.ptr<float>(std::min(v + 1, H - 1));
+    const float* hy_next = hit_y_.ptr<float>(std::min(v + 1, H - 1));
+    const float* hx_prev = hit_x_.ptr<float>(std::max(v - 1, 0));
+    const float* hy_prev = hit_y_.ptr<float>(std::max(v - 1, 0));
+    float* out = radiance_.ptr<float>(v);
+    for (int u = 0; u < W; ++u) {
+      const float X = hx[u], Y = hy[u];
+      const Eigen::Vector3f& w = world_rays_[size_t(v) * W + u];
+      auto wall_shade = [&]() {
+        if (std::abs(w.x()) < 1e-6f) return float(scene_.floor_gray);
+        const float t = ((w.x() > 0 ? half_corridor : -half_corridor) - cam_x) / w.x();
+        const float z = t * w.z();
+        if (t <= 0 || z < -0.6f) return float(scene_.floor_gray);
+        return float(shade_wall(scene_, cam_y + t * w.y(), z));
+      };
+      if (!(std::abs(X) < 1e9f)) {
+        out[u] = wall_shade();
+        continue;
+      }
+      const int ul = std::max(u - 1, 0), ur = std::min(u + 1, W - 1);
+      float dxu = 0.5f * (hx[ur] - hx[ul]), dyu = 0.5f * (hy[ur] - hy[ul]);
+      float dxv = 0.5f * (hx_next[u] - hx_prev[u]), dyv = 0.5f * (hy_next[u] - hy_prev[u]);
+      if (!(std::abs(dxu) < 1e9f)) dxu = dyu = 0;
+      if (!(std::abs(dxv) < 1e9f)) dxv = dyv = 0;
+      const float fx = std::max(0.5f * (std::abs(dxu) + std::abs(dxv)), 1e-5f);
+      const float fy = std::max(0.5f * (std::abs(dyu) + std::abs(dyv)), 1e-5f);
+      float gray = float(scene_.tile_gray + scene_.tile_texture_gray * tile_texture(X, Y));
+      auto paint = [&](float coverage, float value) { gray += coverage * (value - gray); };
+      for (const auto* group : {&under, &flush})
+        for (const CeilingRect& r : *group) {
+          if (X + fx < r.x_min_m || X - fx > r.x_max_m || Y + fy < r.y_min_m || Y - fy > r.y_max_m) continue;
+          paint(box_overlap(X, fx, float(r.x_min_m), float(r.x_max_m)) *
+                    box_overlap(Y, fy, float(r.y_min_m), float(r.y_max_m)),
+                float(r.gray));
+        }
+      for (double line_x : scene_.extra_parallel_lines_x_m)
+        paint(box_overlap(X, fx, float(line_x - 0.5 * scene_.extra_line_width_m),
+                          float(line_x + 0.5 * scene_.extra_line_width_m)),
+              float(scene_.extra_line_gray));
+      if (scene_.cross_tee_spacing_m > 0)
+        paint(grid_overlap(Y, fy, float(scene_.cross_tee_width_m), float(scene_.cross_tee_spacing_m)),
+              float(scene_.cross_tee_gray));
+      paint(std::min(1.0f, box_overlap(X, fx, -half_spacing - runner_half, -half_spacing + runner_half) +
+                               box_overlap(X, fx, half_spacing - runner_half, half_spacing + runner_half)),
+            float(scene_.runner_gray));
+      // The shaded strip where wall meets ceiling, then the walls themselves.
+      paint(1.0f - box_overlap(X, fx, -half_corridor + 0.03f, half_corridor - 0.03f),
+            float(scene_.wall_ceiling_edge_gray));
+      const float inside = box_overlap(X, fx, -half_corridor, half_corridor);
+      if (inside < 1.0f) gray = inside * gray + (1.0f - inside) * wall_shade();
+      out[u] = gray;
+    }
+  }
+  return apply_sensor_effects(radiance_, camera_, effects);
 }
 
 }  // namespace aumer::sim

@@ -4,6 +4,7 @@
 // camera.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -74,8 +75,31 @@ struct SensorEffects {
   static SensorEffects realistic();
 };
 
-// Renders an 8-bit gray image with the intrinsics' size and distortion.
+// Renders an 8-bit gray image with the intrinsics' size and distortion: the reference renderer, n × n rays
+// per pixel (SensorEffects::supersampling).
 cv::Mat render_ceiling(const vision::CameraIntrinsics& camera, const CameraPoseInWorld& pose,
                        const CeilingScene& scene, const SensorEffects& effects);
+
+// The simulated camera's renderer: one ray per pixel with analytic area antialiasing — each pixel's
+// footprint on the ceiling is a box whose overlap with runners, tees and panels is computed exactly — and
+// the ray table (with the lens distortion) computed once. Keeps buffers: one instance per thread.
+class CeilingRenderer {
+ public:
+  CeilingRenderer(const vision::CameraIntrinsics& camera, const CeilingScene& scene);
+  const vision::CameraIntrinsics& camera() const { return camera_; }
+  const CeilingScene& scene() const { return scene_; }
+  cv::Mat render(const CameraPoseInWorld& pose, const SensorEffects& effects);
+
+ private:
+  vision::CameraIntrinsics camera_;
+  CeilingScene scene_;
+  std::vector<float> ray_x_, ray_y_;  // normalised undistorted direction of each pixel centre
+  std::vector<Eigen::Vector3f> world_rays_;
+  cv::Mat radiance_, hit_x_, hit_y_;
+};
+
+// Exposure, vignetting, gradient, bloom, blur, noise and JPEG on a float radiance image → 8-bit gray.
+cv::Mat apply_sensor_effects(cv::Mat& radiance, const vision::CameraIntrinsics& camera,
+                             const SensorEffects& effects);
 
 }  // namespace aumer::sim
