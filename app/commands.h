@@ -47,6 +47,18 @@ struct OpticsOptions {
 };
 int run_optics(const OpticsOptions& options);
 
+struct SimOptions {
+  std::string config_path, out_dir;
+  double distance_m = 13.2, speed_mps = 0.23;   // the thesis experiment (§7.3)
+  double tension_m = 1.524, lookahead_m = 1.2;  // Cardinal-spline tracker (§6.6; used once it lands)
+  double lateral_target_m = 0.0, start_lateral_m = 0.0, start_heading_deg = 0.0;
+  double camera_rate_hz = 2.0, latency_s = 0.5;  // the thesis' camera: 2 frames/s, ~0.5 s (§7.2, §7.3.2)
+  unsigned seed = 1;
+  // Odometry error model (§2.2.1, §7.3.1): right/left wheel radius difference, wheelbase error, slip.
+  double radius_error = 0.002, wheelbase_error = 0.005, slip = 0.003;
+};
+int run_sim(const SimOptions& options);
+
 // No subcommand: the estimator over the bundled sample images, results printed and overlays written.
 int run_demo(const std::string& out_dir);
 

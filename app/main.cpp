@@ -60,6 +60,25 @@ int main(int argc, char** argv) {
   optics_cmd->add_option("--subject-m", optics.subject_m, "Focus distance, m (default: hyperfocal)")
       ->check(CLI::NonNegativeNumber);
 
+  SimOptions simo;
+  auto* sim_cmd =
+      app.add_subcommand("sim", "Headless closed-loop run of the simulated robot (faster than real time)");
+  sim_cmd->add_option("--config", simo.config_path, "Configuration file (YAML)")->required();
+  sim_cmd->add_option("--out", simo.out_dir, "Output directory (trajectory.csv, summary.json)")->required();
+  sim_cmd->add_option("--distance", simo.distance_m, "Distance to drive, m (13.2)");
+  sim_cmd->add_option("--speed", simo.speed_mps, "Driving speed, m/s (0.23)");
+  sim_cmd->add_option("--tension", simo.tension_m, "Cardinal-spline tension, m (1.524)");
+  sim_cmd->add_option("--lookahead", simo.lookahead_m, "Look-ahead distance, m (1.2)");
+  sim_cmd->add_option("--lateral-target", simo.lateral_target_m, "Desired lateral position, m (0)");
+  sim_cmd->add_option("--start-lateral", simo.start_lateral_m, "Initial lateral position, m (0)");
+  sim_cmd->add_option("--start-heading", simo.start_heading_deg, "Initial heading, degrees (0)");
+  sim_cmd->add_option("--camera-rate", simo.camera_rate_hz, "Camera frames per second (2, the thesis' rate)");
+  sim_cmd->add_option("--latency", simo.latency_s, "Capture-to-delivery latency, s (0.5, the thesis')");
+  sim_cmd->add_option("--seed", simo.seed, "Random seed (1)");
+  sim_cmd->add_option("--radius-error", simo.radius_error, "Right minus left wheel radius, relative (0.002)");
+  sim_cmd->add_option("--wheelbase-error", simo.wheelbase_error, "Wheelbase error, relative (0.005)");
+  sim_cmd->add_option("--slip", simo.slip, "Wheel slip, standard deviation of the fraction lost (0.003)");
+
   std::string demo_out = "out/demo";
   auto* demo_cmd = app.add_subcommand("demo", "Estimate the bundled sample images and write overlays");
   demo_cmd->add_option("--out", demo_out, "Where to write the overlay images");
@@ -82,5 +101,6 @@ int main(int argc, char** argv) {
   if (render_cmd->parsed()) return run_render(render);
   if (calibrate_cmd->parsed()) return run_calibrate(calibrate);
   if (optics_cmd->parsed()) return run_optics(optics);
+  if (sim_cmd->parsed()) return run_sim(simo);
   return run_demo(demo_out);
 }

@@ -11,5 +11,6 @@ add_library(aumer_core STATIC
   model/kinematics.cpp
   model/drive_train.cpp
   model/speed_loop.cpp
+  odometry/odometry.cpp
 )
 target_link_libraries(aumer_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc opencv_calib3d)

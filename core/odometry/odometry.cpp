@@ -1,0 +1,72 @@
+// Dead reckoning and the thesis' fusion schemes; see odometry.h.
+#include "core/odometry/odometry.h"
+
+#include <cmath>
+
+namespace aumer::odometry {
+
+void EncoderOdometry::update(std::int32_t left_counts, std::int32_t right_counts) {
+  if (last_left_) {
+    const double metres_per_count =
+        2.0 * M_PI * geometry_.wheel_radius_m / geometry_.counts_per_wheel_rev;  // C_m
+    // Counter differences wrap like the 32-bit counters they come from.
+    const double du_left =
+        metres_per_count * static_cast<std::int32_t>(static_cast<std::uint32_t>(left_counts) -
+                                                     static_cast<std::uint32_t>(*last_left_));
+    const double du_right =
+        metres_per_count * static_cast<std::int32_t>(static_cast<std::uint32_t>(right_counts) -
+                                                     static_cast<std::uint32_t>(*last_right_));
+    const double dU = 0.5 * (du_left + du_right);                                    // eq. 4.91
+    pose_.heading_rad += (du_right - du_left) / (2.0 * geometry_.half_wheelbase_m);  // eqs. 4.87, 4.92
+    pose_.x_m += -dU * std::sin(pose_.heading_rad);                                  // eq. 4.88 (θ from Y_w)
+    pose_.y_m += dU * std::cos(pose_.heading_rad);                                   // eq. 4.89
+  }
+  last_left_ = left_counts;
+  last_right_ = right_counts;
+}
+
+void VelocityOdometry::update(double left_radps, double right_radps, double dt_s) {
+  const double v = 0.5 * geometry_.wheel_radius_m * (left_radps + right_radps);
+  const double omega =
+      0.5 * geometry_.wheel_radius_m / geometry_.half_wheelbase_m * (right_radps - left_radps);
+  const double theta = pose_.heading_rad;
+  if (std::abs(omega) > 1e-9) {
+    const double next = theta + omega * dt_s;  // eq. 4.81
+    // eqs. 4.82–4.83 with θ from Y_w: the velocity is (−v sin θ, v cos θ).
+    pose_.x_m += v / omega * (std::cos(next) - std::cos(theta));
+    pose_.y_m += v / omega * (std::sin(next) - std::sin(theta));
+    pose_.heading_rad = next;
+  } else {
+    pose_.x_m += -v * std::sin(theta) * dt_s;  // eqs. 4.84–4.86
+    pose_.y_m += v * std::cos(theta) * dt_s;
+  }
+}
+
+FusionScheme::FusionScheme(std::string name, bool from_encoders, VisionUse use, const OdometryGeometry& g)
+    : name_(std::move(name)), from_encoders_(from_encoders), use_(use), encoder_(g), velocity_(g) {}
+
+void FusionScheme::reset(const Pose2& pose) {
+  encoder_.reset(pose);
+  velocity_.reset(pose);
+}
+
+void FusionScheme::on_telemetry(std::int32_t left_counts, std::int32_t right_counts, double left_radps,
+                                double right_radps, double dt_s) {
+  if (from_encoders_)
+    encoder_.update(left_counts, right_counts);
+  else
+    velocity_.update(left_radps, right_radps, dt_s);
+}
+
+void FusionScheme::on_vision(double heading_rad, double lateral_m) {
+  if (use_ == VisionUse::kNone) return;
+  Pose2& pose = from_encoders_ ? encoder_.mutable_pose() : velocity_.mutable_pose();
+  pose.heading_rad = heading_rad;
+  if (use_ == VisionUse::kHeadingAndLateral) pose.x_m = lateral_m;
+}
+
+const Pose2& FusionScheme::pose() const {
+  return from_encoders_ ? encoder_.pose() : velocity_.pose();
+}
+
+}  // namespace aumer::odometry

@@ -1,0 +1,65 @@
+// Cameras behind one interface (libcamera's model: the USB camera and a virtual camera fed by a frame
+// generator are peers). Frames carry the time they were captured; a frame is handed out only once its
+// transfer latency has passed.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <random>
+#include <string>
+
+#include "core/sim/ceiling_renderer.h"
+
+namespace aumer::hal {
+
+struct CameraFrame {
+  cv::Mat gray;                  // 8-bit, the configured size
+  std::uint64_t capture_us = 0;  // when the exposure happened
+  std::uint64_t sequence = 0;
+};
+
+class Camera {
+ public:
+  virtual ~Camera() = default;
+  virtual bool open(std::string& error) = 0;
+  virtual void close() = 0;
+  // The oldest frame that has arrived by `now_us`, if any (never blocks).
+  virtual std::optional<CameraFrame> grab(std::uint64_t now_us) = 0;
+  virtual std::string describe() const = 0;
+};
+
+struct SimCameraSettings {
+  double rate_hz = 30.0;
+  double latency_s = 0.033;  // capture to delivery: one frame of transfer
+  sim::SensorEffects effects = sim::SensorEffects::realistic();
+  double exposure_drift = 0.08;  // relative amplitude of the slow auto-exposure wander
+};
+
+// Renders the corridor ceiling from the camera pose that `pose_at` gives for a capture time.
+class SimCamera final : public Camera {
+ public:
+  using PoseSource = std::function<sim::CameraPoseInWorld(std::uint64_t capture_us)>;
+  SimCamera(const vision::CameraIntrinsics& intrinsics, const sim::CeilingScene& scene,
+            const SimCameraSettings& settings, PoseSource pose_at, std::uint64_t seed = 1);
+
+  bool open(std::string& error) override;
+  void close() override { open_ = false; }
+  std::optional<CameraFrame> grab(std::uint64_t now_us) override;
+  std::string describe() const override;
+
+ private:
+  sim::CeilingRenderer renderer_;
+  SimCameraSettings settings_;
+  PoseSource pose_at_;
+  std::mt19937_64 rng_;
+  bool open_ = false;
+  std::uint64_t next_capture_us_ = 0, sequence_ = 0;
+  double exposure_phase_ = 0.0;
+  std::deque<CameraFrame> in_flight_;
+};
+
+}  // namespace aumer::hal
