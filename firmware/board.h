@@ -15,12 +15,14 @@ namespace aumer::firmware {
 // The hardware the firmware drives.
 class BoardPort {
  public:
-  virtual ~BoardPort() = default;
   virtual std::int32_t encoder_counts(int wheel) = 0;        // 0 left, 1 right; since power-up
   virtual void set_drive(int wheel, std::int16_t duty) = 0;  // −255…255 of the supply
   virtual void enable_drivers(bool on) = 0;                  // off: bridges open, wheels coast
   virtual std::uint16_t battery_millivolts() = 0;
   virtual void uart_write(const char* data, std::size_t length) = 0;
+
+ protected:
+  ~BoardPort() = default;  // never owned through this interface (and no heap on the MCU)
 };
 
 // Constant configuration (kept apart from the mutable state, as in Zephyr's drivers).

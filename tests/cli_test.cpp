@@ -222,3 +222,64 @@ TEST_F(Cli, OpticsReproducesTheThesisLens) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string read_text(const fs::path& path) {
+  std::ifstream file(path);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+TEST_F(Cli, SimIsDeterministicForASeedAndWritesTheContractFiles) {
+  const std::string args =
+      "sim --config " + config_ + " --distance 3 --seed 7 --camera-rate 5 --latency 0.1 --out ";
+  const CommandResult first = run(args + (dir_ / "a").string());
+  const CommandResult second = run(args + (dir_ / "b").string());
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_EQ(read_text(dir_ / "a" / "trajectory.csv"), read_text(dir_ / "b" / "trajectory.csv"));
+  auto summary = nlohmann::json::parse(read_text(dir_ / "a" / "summary.json"));
+  auto other = nlohmann::json::parse(read_text(dir_ / "b" / "summary.json"));
+  for (auto* s : {&summary, &other}) {
+    s->erase("wall_s");
+    s->erase("real_time_factor");
+  }
+  EXPECT_EQ(summary, other);
+  EXPECT_TRUE(summary["ok"]);
+  EXPECT_FALSE(summary["failed"]);
+  EXPECT_NEAR(summary["distance_m"].get<double>(), 3.0, 0.01);
+  for (const char* key :
+       {"enc", "enc_heading", "enc_heading_lateral", "vel", "vel_heading", "vel_heading_lateral"})
+    EXPECT_TRUE(summary["J_m2"].contains(key)) << key;
+  for (const char* key :
+       {"duration_s", "max_abs_heading_deg", "final_lateral_m", "vision_ok_fraction", "tracking_J_m2"})
+    EXPECT_TRUE(summary.contains(key)) << key;
+  const std::string csv = read_text(dir_ / "a" / "trajectory.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  for (const char* column : {"t_s", "x_true_m", "y_true_m", "heading_true_deg", "x_enc_m", "heading_enc_deg",
+                             "x_enc_heading_m", "x_vel_heading_lateral_m"})
+    EXPECT_NE(header.find(column), std::string::npos) << column;
+  // A different seed gives a different run (slip and sensor noise are random).
+  ASSERT_EQ(run("sim --config " + config_ + " --distance 3 --seed 8 --camera-rate 5 --latency 0.1 --out " +
+                (dir_ / "c").string())
+                .exit_code,
+            0);
+  EXPECT_NE(read_text(dir_ / "a" / "trajectory.csv"), read_text(dir_ / "c" / "trajectory.csv"));
+}
+
+TEST_F(Cli, SimThesisRunShowsOdometryDriftThatVisionRemoves) {
+  // The thesis experiment with its defaults: 13.2 m at 0.23 m/s, 2 Hz camera, 0.5 s latency.
+  const CommandResult r = run("sim --config " + config_ + " --out " + (dir_ / "thesis").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "thesis" / "summary.json"));
+  EXPECT_NEAR(summary["distance_m"].get<double>(), 13.2, 0.01);
+  EXPECT_GT(summary["vision_ok_fraction"].get<double>(), 0.95);
+  const auto& J = summary["J_m2"];
+  EXPECT_GT(J["enc"].get<double>(), 10 * J["enc_heading"].get<double>());
+  EXPECT_GT(J["vel"].get<double>(), 10 * J["vel_heading"].get<double>());
+  EXPECT_EQ(run("sim --config " + config_ + " --distance -1 --out " + (dir_ / "x").string()).exit_code, 2);
+}
+
+}  // namespace
