@@ -28,8 +28,8 @@ class BoardPort {
 // Constant configuration (kept apart from the mutable state, as in Zephyr's drivers).
 struct BoardConfig {
   std::uint32_t control_period_us = 65600;  // T_s, Table 4.2
-  std::uint8_t default_kc = 10;             // direct synthesis for λ = 0.2 s (core/model/speed_loop.h)
-  std::uint8_t default_ki = 6;
+  std::uint8_t default_kc = 8;              // direct synthesis for λ = 0.2 s (core/model/speed_loop.h)
+  std::uint8_t default_ki = 5;
   std::uint8_t sensor_alpha_q8 = 115;      // α_s = 0.45 (eq. 4.46) as 115/256
   std::uint16_t empty_mv = 11300;          // §3.2.4: MAX8211 threshold
   std::uint16_t empty_release_mv = 11500;  // hysteresis before leaving E

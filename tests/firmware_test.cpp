@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/model/speed_loop.h"
 #include "firmware/board.h"
 #include "firmware/host/sim_port.h"
 #include "firmware/protocol.h"
@@ -90,6 +91,15 @@ TEST(Protocol, HostParsesTelemetryFrames) {
   ASSERT_EQ(events.size(), 5u);
   for (const auto& e : events)
     EXPECT_EQ(e.kind, ParseEvent::Kind::kFrame);
+}
+
+TEST(BoardConfig, DefaultGainsAreTheDirectSynthesisDesign) {
+  const auto design = model::to_firmware_gains(
+      model::direct_synthesis_gains(model::derive({}), model::kDefaultLambdaS, model::kControlPeriodS), 12.0);
+  const firmware::BoardConfig config;
+  EXPECT_EQ(config.default_kc, design.kc);
+  EXPECT_EQ(config.default_ki, design.ki);
+  EXPECT_EQ(config.control_period_us, 65600u);
 }
 
 // The board in simulated time against the simulated drive train.

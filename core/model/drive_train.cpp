@@ -12,7 +12,8 @@ DriveTrainDerived derive(const DriveTrainParams& p) {
   d.mean_efficiency = p.max_efficiency / 2.0;  // eq. 4.49
   // J_0: the chassis as a uniform 360 × 420 mm plate of the mass not in the battery, m(w² + l²)/12, plus the
   // battery as a compact block at the centre (its own (w² + l²)/12 over a 150 × 65 mm footprint is
-  // negligible). With 17.3 kg of plate: 0.44 kg·m², to which the wheels at ±b add 2·m_w·b².
+  // negligible). 16.8 kg of plate give 0.428 kg·m²; the battery adds 0.006 and the wheels at ±b 2·m_w·b² =
+  // 0.021, in all 0.456 kg·m².
   const double plate_mass = p.mass_kg - p.battery_mass_kg - 2 * p.wheel_mass_kg;
   d.body_inertia =
       plate_mass * (p.chassis_width_m * p.chassis_width_m + p.chassis_length_m * p.chassis_length_m) / 12.0 +
