@@ -55,7 +55,7 @@ struct SimOptions {
   double camera_rate_hz = 2.0, latency_s = 0.5;  // the thesis' camera: 2 frames/s, ~0.5 s (§7.2, §7.3.2)
   unsigned seed = 1;
   // Odometry error model (§2.2.1, §7.3.1): right/left wheel radius difference, wheelbase error, slip.
-  double radius_error = 0.002, wheelbase_error = 0.005, slip = 0.003;
+  double radius_error = 0.002, wheelbase_error = 0.005, slip = 0.003, encoder_noise_counts = 1.0;
 };
 int run_sim(const SimOptions& options);
 

@@ -78,6 +78,7 @@ int main(int argc, char** argv) {
   sim_cmd->add_option("--radius-error", simo.radius_error, "Right minus left wheel radius, relative (0.002)");
   sim_cmd->add_option("--wheelbase-error", simo.wheelbase_error, "Wheelbase error, relative (0.005)");
   sim_cmd->add_option("--slip", simo.slip, "Wheel slip, standard deviation of the fraction lost (0.003)");
+  sim_cmd->add_option("--encoder-noise", simo.encoder_noise_counts, "Encoder read jitter, counts (1)");
 
   std::string demo_out = "out/demo";
   auto* demo_cmd = app.add_subcommand("demo", "Estimate the bundled sample images and write overlays");

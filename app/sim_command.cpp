@@ -61,6 +61,7 @@ int run_sim(const SimOptions& o) {
   errors.slip_fraction_stddev = o.slip;
   errors.seed = o.seed;
   hal::SimMotorBoard board(drive);
+  board.port().set_encoder_noise(o.encoder_noise_counts, o.seed * 31 + 7);
   model::VehicleBody body(drive, errors);
   body.set_pose(o.start_lateral_m, 0.0, o.start_heading_deg / kRadToDeg);
 

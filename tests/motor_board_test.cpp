@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "hal/motor_board.h"
+#include "hal/power_monitor.h"
 #include "hal/sim_motor_board.h"
 
 namespace aumer::hal {
@@ -135,6 +136,30 @@ TEST(SimMotorBoard, RunsTheFirmwareInSimulatedTime) {
   EXPECT_NEAR(board.latest()->right_speed_mradps, -500, 30);
   EXPECT_EQ(board.link_state(t), LinkState::kUp);
   EXPECT_NEAR(board.port().drive_train().left_speed_radps(), 1.0, 0.03);
+}
+
+TEST(PowerMonitor, ReportsTheBoardsBatteryAndRefusesDrivingWhenEmpty) {
+  SimMotorBoard board;
+  std::string error;
+  ASSERT_TRUE(board.open(error));
+  const PowerMonitor monitor(board);
+  EXPECT_FALSE(monitor.status(1000).known);  // no telemetry yet
+  board.advance_to(300000);
+  PowerStatus status = monitor.status(300000);
+  ASSERT_TRUE(status.known);
+  EXPECT_EQ(status.state, 'F');
+  EXPECT_GT(status.voltage_v, 12.0);
+  EXPECT_TRUE(status.may_drive);
+  EXPECT_FALSE(status.warning);
+  board.port().battery().set_state_of_charge(0.0);
+  board.advance_to(600000);
+  status = monitor.status(600000);
+  EXPECT_EQ(status.state, 'E');
+  EXPECT_TRUE(status.warning);
+  EXPECT_FALSE(status.may_drive);
+  EXPECT_NE(status.describe().find("EMPTY"), std::string::npos);
+  // Telemetry older than a second is not trusted.
+  EXPECT_FALSE(monitor.status(5000000).known);
 }
 
 }  // namespace

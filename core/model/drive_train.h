@@ -123,6 +123,7 @@ struct OdometryErrors {
   double right_radius_scale = 1.0;
   double wheelbase_scale = 1.0;       // true wheelbase / nominal
   double slip_fraction_stddev = 0.0;  // random loss of each step's wheel travel (floor, carpet joints)
+  double encoder_noise_counts = 0.0;  // standard deviation of read jitter (electrical noise, edge timing)
   std::uint64_t seed = 1;
 };
 

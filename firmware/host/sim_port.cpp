@@ -14,7 +14,15 @@ SimulatedDriveTrainPort::SimulatedDriveTrainPort(const model::DriveTrainParams& 
 
 std::int32_t SimulatedDriveTrainPort::encoder_counts(int wheel) {
   const double angle = wheel == 0 ? drive_.left_angle_rad() : drive_.right_angle_rad();
-  return model::encoder_counts(angle, drive_.derived().counts_per_wheel_rev) + encoder_offset_[wheel];
+  const std::int32_t counts = model::encoder_counts(angle, drive_.derived().counts_per_wheel_rev);
+  if (encoder_noise_counts_ <= 0) return counts;
+  return counts + static_cast<std::int32_t>(
+                      std::lround(std::normal_distribution<double>(0, encoder_noise_counts_)(rng_)));
+}
+
+void SimulatedDriveTrainPort::set_encoder_noise(double stddev_counts, std::uint64_t seed) {
+  encoder_noise_counts_ = stddev_counts;
+  rng_.seed(seed);
 }
 
 std::uint16_t SimulatedDriveTrainPort::battery_millivolts() {

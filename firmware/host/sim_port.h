@@ -3,7 +3,7 @@
 #pragma once
 
 #include <cstdint>
-#include <deque>
+#include <random>
 #include <string>
 
 #include "core/model/drive_train.h"
@@ -33,15 +33,16 @@ class SimulatedDriveTrainPort : public BoardPort {
   model::Battery& battery() { return battery_; }
   bool drivers_enabled() const { return enabled_; }
   std::int16_t duty(int wheel) const { return duty_[wheel]; }
-  // Encoder noise: counts of jitter added to each read (an odometry error source), 0 = exact.
-  void set_encoder_offset(int wheel, std::int32_t counts) { encoder_offset_[wheel] = counts; }
+  // Sensor noise (an odometry error source): Gaussian jitter of each encoder read, counts; 0 = exact.
+  void set_encoder_noise(double stddev_counts, std::uint64_t seed);
 
  private:
   model::DriveTrain drive_;
   model::Battery battery_;
   bool enabled_ = false;
   std::int16_t duty_[2] = {0, 0};
-  std::int32_t encoder_offset_[2] = {0, 0};
+  double encoder_noise_counts_ = 0.0;
+  std::mt19937_64 rng_{1};
   std::string tx_;
 };
 
