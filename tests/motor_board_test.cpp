@@ -143,7 +143,7 @@ TEST(PowerMonitor, ReportsTheBoardsBatteryAndRefusesDrivingWhenEmpty) {
   std::string error;
   ASSERT_TRUE(board.open(error));
   const PowerMonitor monitor(board);
-  board.advance_to(1000);  // starts the simulated clock
+  board.advance_to(1000);                    // starts the simulated clock
   EXPECT_FALSE(monitor.status(1000).known);  // no telemetry yet
   board.advance_to(300000);
   PowerStatus status = monitor.status(300000);
