@@ -28,7 +28,7 @@ namespace {
 constexpr double kHistogramRange = 1.6;  // |X/h| searched: a 2 m wide corridor at 2 m is ±0.5 plus offsets
 constexpr double kHistogramBin = 0.002;
 constexpr int kHistogramBins = static_cast<int>(2 * kHistogramRange / kHistogramBin);
-constexpr int kMaxEdges = 8000;
+constexpr int kReservedEdges = 16000;  // a typical 640 × 480 frame; the vector grows beyond
 
 Eigen::Vector3d normalized_line(const Eigen::Vector3d& l) {
   return l / l.head<2>().norm();
@@ -179,7 +179,7 @@ CeilingEstimator::CeilingEstimator(const EstimatorSettings& settings) : settings
       const Eigen::Vector2d q = camera.pixel_to_normalized({double(u), double(v)});
       normalized_[size_t(v) * camera.width + u] = cv::Vec2f(float(q.x()), float(q.y()));
     }
-  edges_.reserve(kMaxEdges);
+  edges_.reserve(kReservedEdges);
 }
 
 bool CeilingEstimator::extract_edges(const cv::Mat& gray, std::string& error) {
@@ -247,9 +247,7 @@ bool CeilingEstimator::extract_edges(const cv::Mat& gray, std::string& error) {
       const float magnitude = std::sqrt(float(m));
       edges_.push_back({normalized_[i][0], normalized_[i][1], tx / tn, ty / tn, gxn / gn, gyn / gn,
                         std::min(magnitude, float(4.0 * threshold_l1))});
-      if (edges_.size() >= kMaxEdges) break;
     }
-    if (edges_.size() >= kMaxEdges) break;
   }
   if (edges_.size() < 20) {
     error = "no line features: the image is blank, dark or out of focus";
