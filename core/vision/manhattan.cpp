@@ -29,6 +29,20 @@ double consistency(const GreatCircle& c, const Eigen::Vector3d& vp) {
   return c.normal.cross(n2).norm() / std::sqrt(norm_sq);
 }
 
+// The direction (column of `axes`) a segment is consistent with, or −1 when none is within `tol`.
+int owning_direction(const GreatCircle& c, const Eigen::Matrix3d& axes, double tol) {
+  int owner = -1;
+  double best = tol;
+  for (int k = 0; k < 3; ++k) {
+    const double a = consistency(c, axes.col(k));
+    if (a < best) {
+      best = a;
+      owner = k;
+    }
+  }
+  return owner;
+}
+
 Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
   return svd.matrixU() * svd.matrixV().transpose();
@@ -134,15 +148,7 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     Eigen::Vector3d Jtr = Eigen::Vector3d::Zero();
     std::fill(support.begin(), support.end(), 0);
     for (const GreatCircle& c : circles) {
-      int owner = -1;
-      double best = tol;
-      for (int k = 0; k < 3; ++k) {
-        const double a = consistency(c, axes.col(k));
-        if (a < best) {
-          best = a;
-          owner = k;
-        }
-      }
+      const int owner = owning_direction(c, axes, tol);
       if (owner < 0) continue;
       ++support[owner];
       const Eigen::Vector3d r_k = axes.col(owner);
@@ -177,15 +183,7 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
     int count = 0;
     for (const GreatCircle& c : circles) {
-      int owner = -1;
-      double best = tol;
-      for (int m = 0; m < 3; ++m) {
-        const double a = consistency(c, best_axes.col(m));
-        if (a < best) {
-          best = a;
-          owner = m;
-        }
-      }
+      const int owner = owning_direction(c, best_axes, tol);
       if (owner != k) continue;
       scatter += c.weight * c.normal * c.normal.transpose();
       ++count;
