@@ -56,6 +56,8 @@ struct SimOptions {
   unsigned seed = 1;
   // Odometry error model (§2.2.1, §7.3.1): right/left wheel radius difference, wheelbase error, slip.
   double radius_error = 0.002, wheelbase_error = 0.005, slip = 0.003, encoder_noise_counts = 1.0;
+  std::string controller = "spline";  // spline (§6.6) | pure-pursuit
+  std::string feedback = "ekf";  // ekf (the team's filter) | vision (the last frame's pose, as the thesis)
 };
 int run_sim(const SimOptions& options);
 

@@ -79,6 +79,9 @@ int main(int argc, char** argv) {
   sim_cmd->add_option("--wheelbase-error", simo.wheelbase_error, "Wheelbase error, relative (0.005)");
   sim_cmd->add_option("--slip", simo.slip, "Wheel slip, standard deviation of the fraction lost (0.003)");
   sim_cmd->add_option("--encoder-noise", simo.encoder_noise_counts, "Encoder read jitter, counts (1)");
+  sim_cmd->add_option("--controller", simo.controller, "spline (Cardinal spline, §6.6) | pure-pursuit");
+  sim_cmd->add_option("--feedback", simo.feedback,
+                      "ekf (default) | vision (the last frame's pose, as the thesis)");
 
   std::string demo_out = "out/demo";
   auto* demo_cmd = app.add_subcommand("demo", "Estimate the bundled sample images and write overlays");

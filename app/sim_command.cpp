@@ -1,6 +1,6 @@
 // `aumer sim`: the closed loop camera → estimator → controller → motor board → physics, headless, in
 // simulated time (deterministic for a seed, faster than real time). CONVENTIONS.md fixes the options and
-// the output files. Until the pose-tracking controller lands, the robot is driven straight.
+// the output files. The pose tracker steers from the EKF (or, as the thesis did, from the last frame's pose).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +12,11 @@
 
 #include "app/commands.h"
 #include "app/config.h"
+#include "core/control/navigator.h"
+#include "core/control/pose_tracker.h"
+#include "core/fusion/pose_filter.h"
 #include "core/model/drive_train.h"
+#include "core/model/kinematics.h"
 #include "core/odometry/odometry.h"
 #include "core/vision/ceiling_estimator.h"
 #include "hal/camera.h"
@@ -37,6 +41,18 @@ int run_sim(const SimOptions& o) {
     return 2;
   }
   const AumerConfig& config = *loaded.config;
+  if (o.controller != "spline" && o.controller != "pure-pursuit") {
+    std::fprintf(stderr, "aumer sim: --controller must be spline or pure-pursuit\n");
+    return 2;
+  }
+  if (o.feedback != "ekf" && o.feedback != "vision") {
+    std::fprintf(stderr, "aumer sim: --feedback must be ekf or vision\n");
+    return 2;
+  }
+  if (!(o.tension_m > 0) || !(o.lookahead_m > 0)) {
+    std::fprintf(stderr, "aumer sim: --tension and --lookahead must be positive\n");
+    return 2;
+  }
   if (!(o.distance_m > 0) || !(o.speed_mps > 0) || !(o.camera_rate_hz > 0) || o.latency_s < 0) {
     std::fprintf(
         stderr,
@@ -104,35 +120,106 @@ int run_sim(const SimOptions& o) {
   const odometry::Pose2 start{o.start_lateral_m, 0.0, o.start_heading_deg / kRadToDeg};
   for (auto& s : schemes)
     s.reset(start);
-  std::vector<double> J(schemes.size(), 0.0);
+  std::vector<double> J(schemes.size() + 1, 0.0);  // the six schemes, then the EKF
+  fusion::PoseFilter filter;
+  bool filter_started = false;
+  std::optional<std::pair<std::int32_t, std::int32_t>> last_counts;
+  control::NavigatorSettings nav_settings;
+  nav_settings.cruise_speed_mps = o.speed_mps;
+  // A frame is "late" only after the camera's own period and latency have passed.
+  nav_settings.features_grace_s = std::max(0.6, 1.0 / o.camera_rate_hz + o.latency_s + 0.3);
+  nav_settings.features_stop_s = nav_settings.features_grace_s + 2.0;
+  control::Navigator navigator(nav_settings);
+  const model::DriveGeometry drive_geometry{drive.wheel_radius_m, drive.half_wheelbase_m, 2.94};
+  std::uint64_t last_vision_capture_us = 0;
+  double latency_sum = 0, latency_max = 0;
+  int latency_count = 0, degenerate_splines = 0;
+  double cmd_v = 0, cmd_omega = 0;
+  double stopped_since_s = -1;
 
   trajectory << "t_s,x_true_m,y_true_m,heading_true_deg,cmd_v_mps,cmd_omega_radps,vision_ok,x_vision_m,"
                 "heading_vision_deg";
   for (const auto& s : schemes)
     trajectory << ",x_" << s.name() << "_m,heading_" << s.name() << "_deg";
-  trajectory << "\n";
+  trajectory << ",x_ekf_m,heading_ekf_deg,sigma_x_ekf_m,sigma_heading_ekf_deg\n";
 
-  const double r = drive.wheel_radius_m;
-  const auto wheel_ref = static_cast<std::int16_t>(std::lround(o.speed_mps / r * 1000.0));
   std::uint64_t t_us = 1000;
   board.advance_to(t_us);
   board.send_enable(true);
+  {
+    std::string refused;
+    control::NavigatorInputs in;
+    navigator.start(in, refused);
+  }
+  std::optional<vision::PoseEstimate> last_estimate;
+  bool failed = false;
+  std::string failure;
+  // One control decision: navigator speed, tracker curvature, scaling, wheel references (eqs. 6.82, 4.11).
+  auto command = [&](std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
+    control::NavigatorInputs in;
+    in.now_us = now_us;
+    in.last_vision_us = last_vision_capture_us;
+    control::TrackerPose pose;
+    if (o.feedback == "ekf" && filter_started) {
+      const auto& m = filter.state().mean;
+      pose = {m.x(), m.y(), m.z()};
+      in.pose_valid = true;
+    } else if (o.feedback == "vision" && last_estimate && last_estimate->ok) {
+      pose = {last_estimate->lateral_m, schemes[0].pose().y_m, last_estimate->heading_rad};
+      in.pose_valid = true;
+    }
+    in.heading_rad = pose.heading_rad;
+    const auto telemetry = board.latest();
+    in.battery_empty = telemetry && telemetry->battery_state == 'E';
+    in.link_up = board.link_state(now_us) == hal::LinkState::kUp;
+    const control::NavigatorOutput nav = navigator.step(in);
+    double v = 0, omega = 0;
+    if (nav.drive) {
+      const control::SteeringCommand steer =
+          o.controller == "spline"
+              ? control::cardinal_spline_steering(pose, o.lateral_target_m, o.lookahead_m, o.tension_m)
+              : control::pure_pursuit_steering(pose, o.lateral_target_m, o.lookahead_m);
+      degenerate_splines += steer.spline_degenerate;
+      const model::BodyVelocity scaled = model::scale_to_wheel_limits(
+          drive_geometry, {nav.speed_mps, steer.curvature_per_m * nav.speed_mps});
+      v = scaled.v_mps;
+      omega = scaled.omega_radps;
+    }
+    cmd_v = v;
+    cmd_omega = omega;
+    const model::WheelSpeeds w = model::inverse_kinematics(drive_geometry, {v, omega});
+    auto to_mradps = [](double radps) {
+      return static_cast<std::int16_t>(std::clamp<long>(
+          std::lround(radps * 1000.0), -protocol::kMaxSpeedRefMradps, protocol::kMaxSpeedRefMradps));
+    };
+    board.send_speed(to_mradps(w.left_radps), to_mradps(w.right_radps));
+    if (caused_by_capture_us) {
+      // Capture → command on the wire: the frame's latency, then the 10-byte S frame at 9600 8N1.
+      const double latency = (now_us - caused_by_capture_us) * 1e-6 + 10 * 10 / 9600.0;
+      latency_sum += latency;
+      latency_max = std::max(latency_max, latency);
+      ++latency_count;
+    }
+    if (!nav.drive && !nav.reason.empty()) {
+      if (stopped_since_s < 0) stopped_since_s = now_us * 1e-6;
+      failure = nav.reason;
+    } else {
+      stopped_since_s = -1;
+    }
+  };
   double previous_left = 0, previous_right = 0, previous_y = body.y_m();
   std::uint64_t last_command_us = 0, last_row_us = 0, last_telemetry_stamp = 0;
   int frames = 0, frames_ok = 0;
   double max_abs_heading = 0, tracking_J = 0;
-  std::optional<vision::PoseEstimate> last_estimate;
   odometry::Pose2 odometry_at_last_frame = start;
-  bool failed = false;
-  std::string failure;
   const double limit_s = 3.0 * o.distance_m / o.speed_mps + 10.0;
   const double half_corridor = 1.0;
   while (body.y_m() - start.y_m < o.distance_m) {
     t_us += 1000;
     const double t_s = t_us * 1e-6;
-    // Host: renew the wheel command every telemetry period (drive straight for now).
+    // Host: a command every telemetry period, and at once after each frame (below).
     if (t_us - last_command_us >= 66000) {
-      board.send_speed(wheel_ref, wheel_ref);
+      command(t_us, 0);
       last_command_us = t_us;
     }
     board.advance_to(t_us);
@@ -147,6 +234,13 @@ int run_sim(const SimOptions& o) {
       for (auto& s : schemes)
         s.on_telemetry(telemetry->left_counts, telemetry->right_counts, telemetry->left_speed_mradps * 1e-3,
                        telemetry->right_speed_mradps * 1e-3, dt);
+      if (last_counts && filter_started) {
+        const double metres_per_count = 2 * M_PI * geometry.wheel_radius_m / geometry.counts_per_wheel_rev;
+        const double dl = (telemetry->left_counts - last_counts->first) * metres_per_count;
+        const double dr = (telemetry->right_counts - last_counts->second) * metres_per_count;
+        filter.predict(telemetry->stamp_us, 0.5 * (dl + dr), (dr - dl) / (2 * geometry.half_wheelbase_m));
+      }
+      last_counts = std::make_pair(telemetry->left_counts, telemetry->right_counts);
       if (telemetry->battery_state == 'E') {
         failed = true;
         failure = "battery empty";
@@ -166,18 +260,31 @@ int run_sim(const SimOptions& o) {
         estimate = estimator.estimate(frame->gray);
       }
       odometry_at_last_frame = odo;
+      last_estimate = estimate;
       if (estimate.ok) {
         ++frames_ok;
         for (auto& s : schemes)
           s.on_vision(estimate.heading_rad, estimate.lateral_m);
+        if (!filter_started) {
+          // The first frame fixes x and θ; y starts with the odometry's.
+          filter.reset(last_telemetry_stamp ? last_telemetry_stamp : t_us,
+                       Eigen::Vector3d(estimate.lateral_m, schemes[0].pose().y_m, estimate.heading_rad),
+                       Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal().toDenseMatrix());
+          filter_started = true;
+        } else {
+          filter.correct(frame->capture_us, estimate.heading_rad, estimate.lateral_m);
+        }
+        last_vision_capture_us = frame->capture_us;
+        command(t_us, frame->capture_us);
+        last_command_us = t_us;
       }
-      last_estimate = estimate;
     }
     // Performance indices, eq. 7.1: ∫|x_est − x_true| dy.
     const double dy = std::abs(body.y_m() - previous_y);
     previous_y = body.y_m();
     for (size_t i = 0; i < schemes.size(); ++i)
       J[i] += std::abs(schemes[i].pose().x_m - body.x_m()) * dy;
+    if (filter_started) J.back() += std::abs(filter.state().mean.x() - body.x_m()) * dy;
     tracking_J += std::abs(body.x_m() - o.lateral_target_m) * dy;
     max_abs_heading = std::max(max_abs_heading, std::abs(body.heading_rad()));
     if (t_us - last_row_us >= 50000) {
@@ -185,7 +292,7 @@ int run_sim(const SimOptions& o) {
       char row[256];
       const bool vision_ok = last_estimate && last_estimate->ok;
       std::snprintf(row, sizeof row, "%.3f,%.5f,%.5f,%.4f,%.4f,%.5f,%d,%.5f,%.4f", t_s, body.x_m(),
-                    body.y_m(), body.heading_rad() * kRadToDeg, o.speed_mps, 0.0, vision_ok ? 1 : 0,
+                    body.y_m(), body.heading_rad() * kRadToDeg, cmd_v, cmd_omega, vision_ok ? 1 : 0,
                     vision_ok ? last_estimate->lateral_m : NAN,
                     vision_ok ? last_estimate->heading_rad * kRadToDeg : NAN);
       trajectory << row;
@@ -193,11 +300,18 @@ int run_sim(const SimOptions& o) {
         std::snprintf(row, sizeof row, ",%.5f,%.4f", s.pose().x_m, s.pose().heading_rad * kRadToDeg);
         trajectory << row;
       }
-      trajectory << "\n";
+      const auto& f = filter.state();
+      std::snprintf(row, sizeof row, ",%.5f,%.4f,%.5f,%.4f\n", filter_started ? f.mean.x() : NAN,
+                    filter_started ? f.mean.z() * kRadToDeg : NAN, std::sqrt(f.covariance(0, 0)),
+                    std::sqrt(f.covariance(2, 2)) * kRadToDeg);
+      trajectory << row;
     }
     if (std::abs(body.x_m()) > half_corridor - drive.half_wheelbase_m) {
       failed = true;
       failure = "left the corridor: the robot reached the wall";
+    }
+    if (stopped_since_s >= 0 && t_s - stopped_since_s > 5.0) {
+      failed = true;  // `failure` holds the navigator's reason
     }
     if (t_s > limit_s) {
       failed = true;
@@ -208,6 +322,7 @@ int run_sim(const SimOptions& o) {
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const double duration_s = t_us * 1e-6;
 
+  if (!failed) failure.clear();
   nlohmann::ordered_json summary;
   summary["ok"] = !failed;
   summary["distance_m"] = round_to(body.y_m() - start.y_m, 4);
@@ -220,13 +335,22 @@ int run_sim(const SimOptions& o) {
   nlohmann::ordered_json j_m2;
   for (size_t i = 0; i < schemes.size(); ++i)
     j_m2[schemes[i].name()] = round_to(J[i], 5);
+  j_m2["ekf"] = round_to(J.back(), 5);
   summary["J_m2"] = j_m2;
   summary["tracking_J_m2"] = round_to(tracking_J, 5);
   summary["frames"] = frames;
   summary["camera_rate_hz"] = o.camera_rate_hz;
   summary["latency_s"] = o.latency_s;
   summary["seed"] = o.seed;
-  summary["controller"] = "straight";
+  summary["controller"] = o.controller;
+  summary["feedback"] = o.feedback;
+  summary["tension_m"] = o.tension_m;
+  summary["lookahead_m"] = o.lookahead_m;
+  summary["degenerate_splines"] = degenerate_splines;
+  summary["ekf_gated"] = filter.gated();
+  summary["capture_to_command_latency_s"] = {
+      {"mean", round_to(latency_count ? latency_sum / latency_count : 0.0, 4)},
+      {"max", round_to(latency_max, 4)}};
   summary["wall_s"] = round_to(wall_s, 3);
   summary["real_time_factor"] = round_to(duration_s / std::max(wall_s, 1e-9), 1);
   std::ofstream(std::filesystem::path(o.out_dir) / "summary.json") << summary.dump(2) << "\n";

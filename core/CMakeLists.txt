@@ -12,5 +12,8 @@ add_library(aumer_core STATIC
   model/drive_train.cpp
   model/speed_loop.cpp
   odometry/odometry.cpp
+  control/pose_tracker.cpp
+  control/navigator.cpp
+  fusion/pose_filter.cpp
 )
 target_link_libraries(aumer_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc opencv_calib3d)

@@ -1,0 +1,82 @@
+// Navigation modes; see navigator.h.
+#include "core/control/navigator.h"
+
+#include <cmath>
+
+namespace aumer::control {
+
+const char* to_string(Mode mode) {
+  return mode == Mode::kAuto ? "auto" : "manual";
+}
+
+const char* to_string(AutoState state) {
+  switch (state) {
+    case AutoState::kIdle:
+      return "idle";
+    case AutoState::kTracking:
+      return "tracking";
+    case AutoState::kSlowing:
+      return "slowing";
+    case AutoState::kStopped:
+      return "stopped";
+  }
+  return "?";
+}
+
+bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
+  if (in.battery_empty) {
+    reason = "battery empty: autonomous driving refused";
+    return false;
+  }
+  if (!in.link_up) {
+    reason = "motor board link down";
+    return false;
+  }
+  mode_ = Mode::kAuto;
+  state_ = AutoState::kTracking;
+  return true;
+}
+
+void Navigator::stop() {
+  mode_ = Mode::kManual;
+  state_ = AutoState::kIdle;
+}
+
+NavigatorOutput Navigator::step(const NavigatorInputs& in) {
+  NavigatorOutput out;
+  if (mode_ != Mode::kAuto) return out;
+  if (in.battery_empty) {
+    state_ = AutoState::kStopped;
+    out.reason = "battery empty";
+    stop();
+    return out;
+  }
+  if (!in.link_up) {
+    state_ = AutoState::kStopped;
+    out.reason = "motor board link down";
+    return out;
+  }
+  const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
+  const bool features = in.pose_valid && since_vision_s < settings_.features_grace_s &&
+                        std::abs(in.heading_rad) < settings_.max_heading_rad;
+  if (features) {
+    state_ = AutoState::kTracking;
+    out.drive = true;
+    out.speed_mps = settings_.cruise_speed_mps;
+    return out;
+  }
+  if (since_vision_s < settings_.features_stop_s && std::abs(in.heading_rad) < settings_.max_heading_rad) {
+    state_ = AutoState::kSlowing;
+    out.drive = true;
+    out.speed_mps = settings_.slow_factor * settings_.cruise_speed_mps;
+    out.reason = "ceiling features lost: slowing";
+    return out;
+  }
+  state_ = AutoState::kStopped;
+  out.reason = std::abs(in.heading_rad) >= settings_.max_heading_rad
+                   ? "heading beyond ±20°: the runners are out of view; stopped"
+                   : "ceiling features lost: stopped until they return";
+  return out;
+}
+
+}  // namespace aumer::control

@@ -1,0 +1,55 @@
+// Navigation modes (thesis §6.2.3, §7.4): manual and autonomous driving, Start and Stop, and the safe
+// reactions — features lost (beyond about ±20° the runners leave the view) slow the robot and then stop it,
+// with the reason shown, resuming when the features return; an empty battery stops it and refuses Start.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace aumer::control {
+
+enum class Mode { kManual, kAuto };
+enum class AutoState { kIdle, kTracking, kSlowing, kStopped };
+const char* to_string(Mode mode);
+const char* to_string(AutoState state);
+
+struct NavigatorSettings {
+  double cruise_speed_mps = 0.23;
+  double slow_factor = 0.5;       // speed while features are missing
+  double features_grace_s = 0.6;  // no valid pose this long → slow down
+  double features_stop_s = 2.0;   // … this long → stop
+  double max_heading_rad = 0.35;  // ±20°: past this the runners leave the view (§7.4)
+};
+
+struct NavigatorInputs {
+  std::uint64_t now_us = 0;
+  bool pose_valid = false;           // a fresh vision-corrected pose
+  std::uint64_t last_vision_us = 0;  // capture time of the last accepted frame
+  double heading_rad = 0.0;
+  bool battery_empty = false;
+  bool link_up = true;
+};
+
+struct NavigatorOutput {
+  double speed_mps = 0.0;  // driving speed to use; steering comes from the pose tracker
+  bool drive = false;      // false: command zero
+  std::string reason;      // why it is not tracking, for the operator
+};
+
+class Navigator {
+ public:
+  explicit Navigator(const NavigatorSettings& settings = {}) : settings_(settings) {}
+  // Operator requests; Start is refused (false, with reason) when the battery is empty or the link is down.
+  bool start(const NavigatorInputs& in, std::string& reason);
+  void stop();
+  Mode mode() const { return mode_; }
+  AutoState state() const { return state_; }
+  NavigatorOutput step(const NavigatorInputs& in);
+
+ private:
+  NavigatorSettings settings_;
+  Mode mode_ = Mode::kManual;
+  AutoState state_ = AutoState::kIdle;
+};
+
+}  // namespace aumer::control
