@@ -61,6 +61,9 @@ struct SimOptions {
 };
 int run_sim(const SimOptions& options);
 
+// The §7.3 figures of an `aumer sim` output directory: trajectory.png and heading.png.
+int run_plot(const std::string& dir);
+
 // No subcommand: the estimator over the bundled sample images, results printed and overlays written.
 int run_demo(const std::string& out_dir);
 

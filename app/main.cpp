@@ -83,6 +83,10 @@ int main(int argc, char** argv) {
   sim_cmd->add_option("--feedback", simo.feedback,
                       "ekf (default) | vision (the last frame's pose, as the thesis)");
 
+  std::string plot_dir;
+  auto* plot_cmd = app.add_subcommand("plot", "Write trajectory.png and heading.png for an aumer sim run");
+  plot_cmd->add_option("dir", plot_dir, "The --out directory of aumer sim")->required();
+
   std::string demo_out = "out/demo";
   auto* demo_cmd = app.add_subcommand("demo", "Estimate the bundled sample images and write overlays");
   demo_cmd->add_option("--out", demo_out, "Where to write the overlay images");
@@ -106,5 +110,6 @@ int main(int argc, char** argv) {
   if (calibrate_cmd->parsed()) return run_calibrate(calibrate);
   if (optics_cmd->parsed()) return run_optics(optics);
   if (sim_cmd->parsed()) return run_sim(simo);
+  if (plot_cmd->parsed()) return run_plot(plot_dir);
   return run_demo(demo_out);
 }

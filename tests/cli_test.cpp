@@ -283,3 +283,25 @@ TEST_F(Cli, SimThesisRunShowsOdometryDriftThatVisionRemoves) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, PlotWritesTheFiguresOfASimRun) {
+  const fs::path run_dir = dir_ / "run";
+  ASSERT_EQ(run("sim --config " + config_ + " --distance 2 --start-lateral 0.1 --out " + run_dir.string())
+                .exit_code,
+            0);
+  const auto summary = nlohmann::json::parse(read_text(run_dir / "summary.json"));
+  EXPECT_TRUE(summary["J_m2"].contains("ekf"));
+  EXPECT_GT(summary["capture_to_command_latency_s"]["mean"].get<double>(), 0.0);
+  ASSERT_EQ(run("plot " + run_dir.string()).exit_code, 0);
+  for (const char* png : {"trajectory.png", "heading.png"}) {
+    const cv::Mat image = cv::imread((run_dir / png).string());
+    ASSERT_FALSE(image.empty()) << png;
+    EXPECT_GT(image.cols, 500);
+  }
+  EXPECT_EQ(run("plot " + (dir_ / "nothing-here").string()).exit_code, 2);
+  EXPECT_EQ(run("sim --config " + config_ + " --controller magic --out " + run_dir.string()).exit_code, 2);
+}
+
+}  // namespace

@@ -1,0 +1,224 @@
+// Pose tracking (§6.6), the navigator (§6.2.3), odometry (§4.5.2) and the team's filter: hand-checked values,
+// the spline's endpoint conditions, the curvature sign, the loop guard, and the stable (tension, look-ahead)
+// region on the linearised loop.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "core/control/navigator.h"
+#include "core/control/pose_tracker.h"
+#include "core/fusion/pose_filter.h"
+#include "core/odometry/odometry.h"
+
+namespace aumer {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+TEST(CardinalSpline, MeetsItsEndpointPositionsAndTangents) {
+  const control::TrackerPose pose{0.2, 3.0, 10 * kDeg};
+  const control::CardinalSpline s = control::make_tracking_spline(pose, 0.0, 1.2, 1.524);
+  EXPECT_TRUE(s.position(0).isApprox(Eigen::Vector2d(0.2, 3.0)));
+  EXPECT_TRUE(
+      s.position(1).isApprox(Eigen::Vector2d(0.0, 4.2)));  // eq. 6.76: the target on the line, 1.2 m on
+  // eqs. 6.77–6.78: tangents of length s along the current and desired headings.
+  EXPECT_TRUE(
+      s.first_derivative(0).isApprox(1.524 * Eigen::Vector2d(-std::sin(10 * kDeg), std::cos(10 * kDeg))));
+  EXPECT_TRUE(s.first_derivative(1).isApprox(Eigen::Vector2d(0.0, 1.524)));
+}
+
+TEST(CardinalSpline, CurvatureAtTheOriginByHand) {
+  // On the line, heading 0, offset e: S'(0) = (0, s), S''(0) = 6(p1 − p0) − 4T0 − 2T1 = (6e, 6L − 6s), so
+  // κ(0) = (S'_x S''_y − S'_y S''_x)/|S'|³ = −6e/s².
+  const double s = 1.524, L = 1.2, e = -0.1;  // the target 0.1 m to the left
+  const control::CardinalSpline spline = control::make_tracking_spline({0.1, 0.0, 0.0}, 0.0, L, s);
+  EXPECT_NEAR(spline.curvature(0), -6 * e / (s * s), 1e-12);
+  // Positive curvature turns left: a target to the left gives κ > 0, to the right κ < 0.
+  EXPECT_GT(control::cardinal_spline_steering({0.1, 0.0, 0.0}, 0.0, L, s).curvature_per_m, 0.0);
+  EXPECT_LT(control::cardinal_spline_steering({-0.1, 0.0, 0.0}, 0.0, L, s).curvature_per_m, 0.0);
+  // Nose left of the line direction (θ > 0) steers right.
+  EXPECT_LT(control::cardinal_spline_steering({0.0, 0.0, 5 * kDeg}, 0.0, L, s).curvature_per_m, 0.0);
+}
+
+TEST(PurePursuit, ArcThroughTheGoal) {
+  // Goal 0.2 m left and 1.2 m ahead: κ = 2·0.2/(0.2² + 1.2²).
+  const auto c = control::pure_pursuit_steering({0.2, 0.0, 0.0}, 0.0, 1.2);
+  EXPECT_NEAR(c.curvature_per_m, 2 * 0.2 / (0.04 + 1.44), 1e-12);
+  EXPECT_NEAR(control::pure_pursuit_steering({0.0, 0.0, 0.0}, 0.0, 1.2).curvature_per_m, 0.0, 1e-12);
+}
+
+TEST(CardinalSpline, LoopingSplineFallsBackToPurePursuit) {
+  // Fig. 7.9's case: a long tension against a short look-ahead with the vehicle turned away makes the spline
+  // run backwards; the command must still turn towards the line.
+  const control::TrackerPose turned_away{0.0, 0.0, 60 * kDeg};  // nose far to the left
+  const auto c = control::cardinal_spline_steering(turned_away, 0.0, 0.4, 3.0);
+  EXPECT_TRUE(c.spline_degenerate);
+  EXPECT_LT(c.curvature_per_m, 0.0);  // turn right, back to the line
+  EXPECT_FALSE(control::cardinal_spline_steering({0.05, 0.0, 2 * kDeg}, 0.0, 1.2, 1.524).spline_degenerate);
+}
+
+// Closed loop of the kinematic vehicle at 0.23 m/s with the controller every 66 ms: converges from 0.3 m?
+struct LoopResult {
+  bool converged;
+  bool looped;
+  double overshoot_m;
+};
+LoopResult run_loop(double tension, double lookahead) {
+  control::TrackerPose pose{0.3, 0.0, 0.0};
+  const double v = 0.23, dt = 0.066;
+  bool looped = false, crossed = false;
+  double overshoot = 0;
+  for (int k = 0; k < 1300; ++k) {  // 86 s, 20 m
+    const auto c = control::cardinal_spline_steering(pose, 0.0, lookahead, tension);
+    looped |= c.spline_degenerate;
+    const double omega = c.curvature_per_m * v;
+    pose.heading_rad += omega * dt;
+    pose.x_m += -v * std::sin(pose.heading_rad) * dt;
+    pose.y_m += v * std::cos(pose.heading_rad) * dt;
+    if (pose.x_m < 0) crossed = true;
+    if (crossed) overshoot = std::max(overshoot, -pose.x_m);
+    if (std::abs(pose.heading_rad) > 40 * kDeg) return {false, looped, overshoot};
+  }
+  return {std::abs(pose.x_m) < 0.02 && std::abs(pose.heading_rad) < 1 * kDeg, looped, overshoot};
+}
+
+TEST(CardinalSpline, StableRegionOfTensionAndLookahead) {
+  // The map of §7.4's open question, printed for the record; the thesis settings lie inside it.
+  std::string map = "tension\\lookahead";
+  const double lookaheads[] = {0.4, 0.8, 1.2, 1.6, 2.0, 2.4};
+  for (double L : lookaheads)
+    map += "  " + std::to_string(L).substr(0, 3);
+  map += "\n";
+  int stable = 0;
+  for (double s : {0.5, 1.0, 1.524, 1.905, 2.286, 3.0, 4.0, 5.0}) {
+    char label[16];
+    std::snprintf(label, sizeof label, "%5.3f         ", s);
+    map += label;
+    for (double L : lookaheads) {
+      const LoopResult r = run_loop(s, L);
+      map += r.converged ? (r.looped ? "   p " : r.overshoot_m > 0.03 ? "   ~ " : "   + ") : "   x ";
+      stable += r.converged;
+    }
+    map += "\n";
+  }
+  std::printf(
+      "From 0.3 m off the line at 0.23 m/s, 66 ms steps, 20 m: + converges (overshoot < 3 cm), ~ converges "
+      "with\n"
+      "more overshoot, p converges only through the pure-pursuit fallback (the spline looped), x does "
+      "not:\n%s",
+      map.c_str());
+  RecordProperty("stable_cells", stable);
+  for (double s : {1.524, 1.905, 2.286})
+    EXPECT_TRUE(run_loop(s, 1.2).converged) << s;
+  // Tension well beyond 3× the look-ahead flips the heading term of κ(0) = ((2s − 6L)θ − 6e)/s²: the spline
+  // loops, and only the guard keeps the robot on course.
+  EXPECT_TRUE(run_loop(5.0, 0.8).looped);
+  EXPECT_FALSE(run_loop(1.524, 1.2).looped);
+}
+
+TEST(Navigator, SlowsThenStopsWhenFeaturesAreLostAndResumes) {
+  control::Navigator nav;
+  control::NavigatorInputs in;
+  in.now_us = 1'000'000;
+  std::string reason;
+  ASSERT_TRUE(nav.start(in, reason));
+  in.pose_valid = true;
+  in.last_vision_us = in.now_us;
+  EXPECT_TRUE(nav.step(in).drive);
+  EXPECT_EQ(nav.state(), control::AutoState::kTracking);
+  in.now_us += 1'000'000;  // 1 s without a frame
+  auto out = nav.step(in);
+  EXPECT_EQ(nav.state(), control::AutoState::kSlowing);
+  EXPECT_LT(out.speed_mps, 0.23);
+  EXPECT_FALSE(out.reason.empty());
+  in.now_us += 2'000'000;
+  out = nav.step(in);
+  EXPECT_FALSE(out.drive);
+  EXPECT_EQ(nav.state(), control::AutoState::kStopped);
+  EXPECT_NE(out.reason.find("lost"), std::string::npos);
+  in.last_vision_us = in.now_us;  // features return
+  EXPECT_TRUE(nav.step(in).drive);
+  // Beyond ±20° the runners leave the view: stop and say so.
+  in.heading_rad = 25 * kDeg;
+  out = nav.step(in);
+  EXPECT_FALSE(out.drive);
+  EXPECT_NE(out.reason.find("20"), std::string::npos);
+}
+
+TEST(Navigator, EmptyBatteryStopsAndRefusesStart) {
+  control::Navigator nav;
+  control::NavigatorInputs in;
+  std::string reason;
+  ASSERT_TRUE(nav.start(in, reason));
+  in.battery_empty = true;
+  EXPECT_FALSE(nav.step(in).drive);
+  EXPECT_EQ(nav.mode(), control::Mode::kManual);
+  EXPECT_FALSE(nav.start(in, reason));
+  EXPECT_NE(reason.find("battery"), std::string::npos);
+  nav.stop();
+  EXPECT_EQ(nav.mode(), control::Mode::kManual);
+}
+
+TEST(Odometry, EncoderCountsToPoseByHand) {
+  odometry::EncoderOdometry odo;
+  odo.update(0, 0);
+  // 33 536 counts = one wheel revolution = 2π·0.088 m on each wheel: straight ahead.
+  odo.update(33536, 33536);
+  EXPECT_NEAR(odo.pose().y_m, 2 * M_PI * 0.088, 1e-9);
+  EXPECT_NEAR(odo.pose().x_m, 0.0, 1e-12);
+  // Right wheel only, a quarter turn of the wheel: Δθ = Δu_r/(2b) (eq. 4.92), to the left.
+  odometry::EncoderOdometry turn;
+  turn.update(0, 0);
+  turn.update(0, 33536 / 4);
+  EXPECT_NEAR(turn.pose().heading_rad, 0.25 * 2 * M_PI * 0.088 / (2 * 0.2064), 1e-9);
+  EXPECT_LT(turn.pose().x_m, 0.0);  // moved to the left
+}
+
+TEST(Odometry, VelocityIntegrationOnAnArc) {
+  odometry::VelocityOdometry odo;
+  // ω = r(φ̇_r − φ̇_l)/(2b), v = r(φ̇_r + φ̇_l)/2; a quarter circle of radius v/ω ends at (−R, R).
+  const double left = 1.0, right = 2.0;
+  const double v = 0.088 * 1.5, omega = 0.088 * 1.0 / (2 * 0.2064), R = v / omega;
+  odo.update(left, right, (M_PI / 2) / omega);
+  EXPECT_NEAR(odo.pose().heading_rad, M_PI / 2, 1e-9);
+  EXPECT_NEAR(odo.pose().x_m, -R, 1e-9);
+  EXPECT_NEAR(odo.pose().y_m, R, 1e-9);
+}
+
+TEST(PoseFilter, DelayedMeasurementsAreAppliedAtTheirCaptureTime) {
+  // GIVEN odometry that believes it drives straight while the vehicle turns 0.005 rad per metre
+  fusion::PoseFilter filter;
+  filter.reset(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(1e-6, 1e-6, 1e-6).asDiagonal().toDenseMatrix());
+  const double step_m = 0.015, bias = 0.005;
+  double true_heading = 0, true_x = 0;
+  std::vector<std::pair<std::uint64_t, std::pair<double, double>>> captured;
+  for (int k = 1; k <= 900; ++k) {  // 13.5 m in 66 ms steps
+    const std::uint64_t t = std::uint64_t(k) * 66000;
+    true_heading += bias * step_m;
+    true_x += -step_m * std::sin(true_heading);
+    filter.predict(t, step_m, 0.0);
+    if (k % 8 == 0) captured.push_back({t, {true_heading, true_x}});
+    // Each frame arrives 0.5 s (8 steps) after its capture.
+    if (!captured.empty() && t >= captured.front().first + 500000) {
+      EXPECT_EQ(filter.correct(captured.front().first, captured.front().second.first,
+                               captured.front().second.second),
+                fusion::PoseFilter::Update::kApplied);
+      captured.erase(captured.begin());
+    }
+  }
+  // THEN the filter has learnt the bias and predicts through the latency without lag
+  EXPECT_NEAR(filter.state().mean(3), bias, 0.001);
+  EXPECT_NEAR(filter.state().mean(2), true_heading, 0.3 * kDeg);
+  EXPECT_NEAR(filter.state().mean(0), true_x, 0.01);
+  EXPECT_LT(std::sqrt(filter.state().covariance(0, 0)), 0.02);
+  // AND an outlier is gated, not applied
+  const auto before = filter.state().mean;
+  EXPECT_EQ(filter.correct(filter.state().stamp_us, 0.5, 1.0), fusion::PoseFilter::Update::kGated);
+  EXPECT_TRUE(filter.state().mean.isApprox(before));
+  EXPECT_EQ(filter.gated(), 1u);
+  EXPECT_EQ(filter.correct(1, 0, 0), fusion::PoseFilter::Update::kTooOld);
+}
+
+}  // namespace
+}  // namespace aumer
