@@ -2,11 +2,15 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
+#include <opencv2/core.hpp>
 
 #include "app/commands.h"
 
 int main(int argc, char** argv) {
   using namespace aumer::app;
+  // aumer's images are small (320 × 240): OpenCV's thread pool costs more in hand-offs and spinning than
+  // it saves, and the engine owns its threads. One thread for OpenCV everywhere.
+  cv::setNumThreads(1);
   CLI::App app{"aumer: vision-guided indoor mobile robot (ceiling-line localisation)"};
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
 

@@ -26,7 +26,7 @@ double tile_texture(double x_m, double y_m) {
   h ^= h >> 29;
   h *= 0xBF58476D1CE4E5B9ULL;
   h ^= h >> 32;
-  return static_cast<double>(h & 0xFFFF) / 32767.5 - 1.0;
+  return static_cast<double>(h & 0xFFFF) * (1.0 / 32767.5) - 1.0;
 }
 
 double shade_ceiling(const CeilingScene& scene, double x_m, double y_m) {
@@ -126,16 +126,20 @@ cv::Mat render_ceiling(const vision::CameraIntrinsics& camera, const CameraPoseI
     }
   }
 
-  return apply_sensor_effects(radiance, camera, effects);
+  EffectsScratch scratch;
+  return apply_sensor_effects(radiance, camera, effects, scratch);
 }
 
 cv::Mat apply_sensor_effects(cv::Mat& radiance, const vision::CameraIntrinsics& camera,
-                             const SensorEffects& effects) {
+                             const SensorEffects& effects, EffectsScratch& scratch) {
   if (effects.bloom_strength > 0) {
-    cv::Mat glow;
-    cv::threshold(radiance, glow, 250.0, 0.0, cv::THRESH_TOZERO);
-    cv::GaussianBlur(glow, glow, cv::Size(), 0.02 * camera.width);
-    radiance += effects.bloom_strength * glow;
+    // The glow is smooth (σ = 2 % of the width): blurred at a quarter of the resolution, then enlarged, it
+    // costs a sixteenth of a full-size blur and looks the same.
+    cv::threshold(radiance, scratch.glow, 250.0, 0.0, cv::THRESH_TOZERO);
+    cv::resize(scratch.glow, scratch.small, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+    cv::GaussianBlur(scratch.small, scratch.small, cv::Size(), 0.005 * camera.width);
+    cv::resize(scratch.small, scratch.glow, radiance.size(), 0, 0, cv::INTER_LINEAR);
+    cv::scaleAdd(scratch.glow, effects.bloom_strength, radiance, radiance);
   }
   const float inverse_half_diagonal_sq =
       4.0f / float(camera.width * camera.width + camera.height * camera.height);
@@ -151,17 +155,21 @@ cv::Mat apply_sensor_effects(cv::Mat& radiance, const vision::CameraIntrinsics& 
       row[u] = row[u] * exposure * (1.0f - vignetting * r2) * (1.0f + gradient * du) + offset;
     }
   }
-  if (effects.blur_sigma_px > 0) cv::GaussianBlur(radiance, radiance, cv::Size(), effects.blur_sigma_px);
+  if (effects.blur_sigma_px > 0) {
+    cv::GaussianBlur(radiance, scratch.filtered, cv::Size(), effects.blur_sigma_px);
+    std::swap(radiance, scratch.filtered);
+  }
   if (effects.motion_blur_px >= 1.0) {
     const int length = static_cast<int>(std::lround(effects.motion_blur_px));
     const cv::Mat kernel = cv::Mat::ones(1, length, CV_32F) / static_cast<float>(length);
-    cv::filter2D(radiance, radiance, -1, kernel);
+    cv::filter2D(radiance, scratch.filtered, -1, kernel);
+    std::swap(radiance, scratch.filtered);
   }
   if (effects.noise_sigma > 0) {
-    cv::Mat noise(radiance.size(), CV_32F);
+    scratch.noise.create(radiance.size(), CV_32F);
     cv::RNG rng(effects.seed);
-    rng.fill(noise, cv::RNG::NORMAL, 0.0, effects.noise_sigma);
-    radiance += noise;
+    rng.fill(scratch.noise, cv::RNG::NORMAL, 0.0, effects.noise_sigma);
+    cv::add(radiance, scratch.noise, radiance);
   }
   cv::Mat image;
   radiance.convertTo(image, CV_8U);  // rounds and saturates to 0–255
@@ -234,7 +242,7 @@ cv::Mat CeilingRenderer::render(const CameraPoseInWorld& pose, const SensorEffec
     }
   }
   // Only the panels and vents ahead of the camera can be in view (it looks forward and up).
-  std::vector<CeilingRect> under, flush;
+  std::vector<CeilingRect> under, flush, row_under, row_flush;
   for (const CeilingRect& r : scene_.rects)
     if (r.y_max_m > pose.y_m - 2.0 && r.y_min_m < pose.y_m + 40.0)
       (r.gray > 255.0 ? flush : under).push_back(r);
@@ -249,6 +257,18 @@ cv::Mat CeilingRenderer::render(const CameraPoseInWorld& pose, const SensorEffec
     const float* hx_prev = hit_x_.ptr<float>(std::max(v - 1, 0));
     const float* hy_prev = hit_y_.ptr<float>(std::max(v - 1, 0));
     float* out = radiance_.ptr<float>(v);
+    // The panels and vents this row can touch: a row spans a narrow band of the corridor.
+    float row_min_y = INFINITY, row_max_y = -INFINITY;
+    for (int u = 0; u < W; ++u)
+      if (std::abs(hy[u]) < 1e9f)
+        row_min_y = std::min(row_min_y, hy[u]), row_max_y = std::max(row_max_y, hy[u]);
+    const float margin = 0.5f * (row_max_y - row_min_y) + 0.5f;
+    row_under.clear();
+    row_flush.clear();
+    for (const auto* group : {&under, &flush})
+      for (const CeilingRect& r : *group)
+        if (r.y_max_m > row_min_y - margin && r.y_min_m < row_max_y + margin)
+          (group == &under ? row_under : row_flush).push_back(r);
     for (int u = 0; u < W; ++u) {
       const float X = hx[u], Y = hy[u];
       const Eigen::Vector3f& w = world_rays_[size_t(v) * W + u];
@@ -272,7 +292,7 @@ cv::Mat CeilingRenderer::render(const CameraPoseInWorld& pose, const SensorEffec
       const float fy = std::max(0.5f * (std::abs(dyu) + std::abs(dyv)), 1e-5f);
       float gray = float(scene_.tile_gray + scene_.tile_texture_gray * tile_texture(X, Y));
       auto paint = [&](float coverage, float value) { gray += coverage * (value - gray); };
-      for (const auto* group : {&under, &flush})
+      for (const auto* group : {&row_under, &row_flush})
         for (const CeilingRect& r : *group) {
           if (X + fx < r.x_min_m || X - fx > r.x_max_m || Y + fy < r.y_min_m || Y - fy > r.y_max_m) continue;
           paint(box_overlap(X, fx, float(r.x_min_m), float(r.x_max_m)) *
@@ -297,7 +317,7 @@ cv::Mat CeilingRenderer::render(const CameraPoseInWorld& pose, const SensorEffec
       out[u] = gray;
     }
   }
-  return apply_sensor_effects(radiance_, camera_, effects);
+  return apply_sensor_effects(radiance_, camera_, effects, scratch_);
 }
 
 }  // namespace aumer::sim

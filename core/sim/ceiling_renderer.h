@@ -80,6 +80,12 @@ struct SensorEffects {
 cv::Mat render_ceiling(const vision::CameraIntrinsics& camera, const CameraPoseInWorld& pose,
                        const CeilingScene& scene, const SensorEffects& effects);
 
+// Buffers reused from frame to frame by apply_sensor_effects (large ones would otherwise be mapped and
+// unmapped by the allocator every frame).
+struct EffectsScratch {
+  cv::Mat glow, small, noise, filtered;
+};
+
 // The simulated camera's renderer: one ray per pixel with analytic area antialiasing — each pixel's
 // footprint on the ceiling is a box whose overlap with runners, tees and panels is computed exactly — and
 // the ray table (with the lens distortion) computed once. Keeps buffers: one instance per thread.
@@ -96,10 +102,11 @@ class CeilingRenderer {
   std::vector<float> ray_x_, ray_y_;  // normalised undistorted direction of each pixel centre
   std::vector<Eigen::Vector3f> world_rays_;
   cv::Mat radiance_, hit_x_, hit_y_;
+  EffectsScratch scratch_;
 };
 
-// Exposure, vignetting, gradient, bloom, blur, noise and JPEG on a float radiance image → 8-bit gray.
+// Exposure, vignetting, gradient, bloom, blur, noise and JPEG on a float radiance image → a new 8-bit image.
 cv::Mat apply_sensor_effects(cv::Mat& radiance, const vision::CameraIntrinsics& camera,
-                             const SensorEffects& effects);
+                             const SensorEffects& effects, EffectsScratch& scratch);
 
 }  // namespace aumer::sim
