@@ -1,0 +1,108 @@
+// See pty_firmware.h.
+#include "firmware/host/pty_firmware.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <ctime>
+
+namespace aumer::firmware {
+
+std::uint64_t monotonic_us() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::uint64_t(ts.tv_sec) * 1000000u + std::uint64_t(ts.tv_nsec) / 1000u;
+}
+
+PtyFirmware::PtyFirmware(long baud, const model::DriveTrainParams& drive, const model::BatteryParams& battery)
+    : port_(drive, battery), board_(config_, port_), bytes_per_us_(baud / 10.0 / 1e6) {}  // 8N1: 10 bits
+
+PtyFirmware::~PtyFirmware() {
+  if (!link_.empty()) unlink(link_.c_str());
+  if (slave_ >= 0) ::close(slave_);
+  if (master_ >= 0) ::close(master_);
+}
+
+bool PtyFirmware::open(const std::string& link, std::string& error) {
+  master_ = posix_openpt(O_RDWR | O_NOCTTY);
+  if (master_ < 0 || grantpt(master_) != 0 || unlockpt(master_) != 0) {
+    error = std::string("cannot create a pseudo-terminal: ") + std::strerror(errno);
+    return false;
+  }
+  device_ = ptsname(master_);
+  // Hold the slave open in raw mode: no echo or line editing may turn telemetry into input.
+  slave_ = ::open(device_.c_str(), O_RDWR | O_NOCTTY);
+  termios tio{};
+  if (slave_ < 0 || tcgetattr(slave_, &tio) != 0) {
+    error = "cannot open " + device_ + ": " + std::strerror(errno);
+    return false;
+  }
+  cfmakeraw(&tio);
+  tcsetattr(slave_, TCSANOW, &tio);
+  fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
+  if (!link.empty()) {
+    struct stat existing {};
+    if (lstat(link.c_str(), &existing) == 0) {
+      if (!S_ISLNK(existing.st_mode)) {
+        error = link + " exists and is not a symbolic link";
+        return false;
+      }
+      unlink(link.c_str());
+    }
+    if (symlink(device_.c_str(), link.c_str()) != 0) {
+      error = "cannot create the link " + link + ": " + std::strerror(errno);
+      return false;
+    }
+    link_ = link;
+  }
+  last_us_ = monotonic_us();
+  return true;
+}
+
+void PtyFirmware::tick(std::uint64_t now_us) {
+  const double elapsed_us = now_us > last_us_ ? double(now_us - last_us_) : 0.0;
+  last_us_ = std::max(last_us_, now_us);
+  // A byte takes its bit times on the line: credit accrues with time, capped at a few bytes of burst.
+  rx_credit_ = std::min(rx_credit_ + elapsed_us * bytes_per_us_, 64.0);
+  tx_credit_ = std::min(tx_credit_ + elapsed_us * bytes_per_us_, 64.0);
+  const bool cut = line_cut_;
+  while (!cut && rx_credit_ >= 1.0) {
+    char byte;
+    if (read(master_, &byte, 1) != 1) break;
+    rx_credit_ -= 1.0;
+    board_.receive(byte, now_us);
+  }
+  board_.service(now_us);
+  port_.step_physics(elapsed_us * 1e-6);
+  if (cut) {
+    port_.take_transmit(port_.transmit_pending());  // lost on the cut line
+  } else if (tx_credit_ >= 1.0 && port_.transmit_pending() > 0) {
+    const std::string out = port_.take_transmit(static_cast<std::size_t>(tx_credit_));
+    const ssize_t written = write(master_, out.data(), out.size());
+    if (written > 0) tx_credit_ -= double(written);
+  }
+}
+
+void PtyFirmware::run(const std::function<bool()>& stop,
+                      const std::function<void(std::uint64_t)>& after_tick) {
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  while (!stop()) {
+    const std::uint64_t now = monotonic_us();
+    tick(now);
+    if (after_tick) after_tick(now);
+    next.tv_nsec += 1000000;
+    if (next.tv_nsec >= 1000000000) {
+      next.tv_nsec -= 1000000000;
+      ++next.tv_sec;
+    }
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+  }
+}
+
+}  // namespace aumer::firmware

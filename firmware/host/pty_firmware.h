@@ -1,0 +1,56 @@
+// The host build of the motor-board firmware on a pseudo-terminal (Zephyr's native_sim model): the real board
+// code against the simulated drive train, bytes paced at the line's baud rate. `aumer-firmware` runs it as a
+// process; the console's simulated robot runs it on a thread so the rendered camera can see the body move.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "firmware/board.h"
+#include "firmware/host/sim_port.h"
+
+namespace aumer::firmware {
+
+class PtyFirmware {
+ public:
+  explicit PtyFirmware(long baud = protocol::kDefaultBaud, const model::DriveTrainParams& drive = {},
+                       const model::BatteryParams& battery = {});
+  ~PtyFirmware();
+  PtyFirmware(const PtyFirmware&) = delete;
+  PtyFirmware& operator=(const PtyFirmware&) = delete;
+
+  // Creates the pty (raw mode, held open so clients may come and go). With a non-empty `link`, also makes it
+  // a symbolic link to the device (replacing a stale link, never a regular file). False with a reason.
+  bool open(const std::string& link, std::string& error);
+  const std::string& device() const { return device_; }
+
+  // One tick at `now_us` (monotonic): bytes in at the baud rate, the board's service, physics over the time
+  // since the last tick, bytes out.
+  void tick(std::uint64_t now_us);
+  // Ticks every millisecond of wall-clock time until `stop()` returns true; `after_tick` runs after each.
+  void run(const std::function<bool()>& stop,
+           const std::function<void(std::uint64_t now_us)>& after_tick = {});
+
+  // Fault injection: a cut line moves no bytes either way (the board keeps running, so its watchdog acts).
+  void set_line_cut(bool cut) { line_cut_ = cut; }
+
+  SimulatedDriveTrainPort& port() { return port_; }
+  const Board& board() const { return board_; }
+
+ private:
+  SimulatedDriveTrainPort port_;
+  BoardConfig config_;
+  Board board_;
+  double bytes_per_us_;
+  double rx_credit_ = 0, tx_credit_ = 0;
+  std::uint64_t last_us_ = 0;
+  std::atomic<bool> line_cut_{false};
+  int master_ = -1, slave_ = -1;
+  std::string device_, link_;
+};
+
+std::uint64_t monotonic_us();
+
+}  // namespace aumer::firmware
