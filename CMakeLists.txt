@@ -18,11 +18,12 @@ if(AUMER_WERROR)
   add_compile_options(-Werror)
 endif()
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d ximgproc)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d ximgproc)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG QUIET)
+find_package(Threads REQUIRED)
 
 # Every include is spelled from the repository root: #include "core/vision/camera_model.h".
 include_directories(${PROJECT_SOURCE_DIR})

@@ -30,7 +30,28 @@ class Camera {
   // The oldest frame that has arrived by `now_us`, if any (never blocks).
   virtual std::optional<CameraFrame> grab(std::uint64_t now_us) = 0;
   virtual std::string describe() const = 0;
+  // Why the camera delivers nothing (device gone, end of a recording); empty while it works.
+  virtual std::string fault() const { return {}; }
 };
+
+struct CaptureSettings {
+  double rate_hz = 30.0;
+  double transfer_s = 0.033;  // capture stamp = arrival − this (V4L2); files: none
+  double exposure = -1.0;     // driver units; < 0: automatic
+  double gain = -1.0;         // driver units; < 0: untouched
+  bool loop = false;          // files: start again at the end
+};
+
+// A V4L2 camera through OpenCV (`device` is an index such as "0" or a path such as /dev/video0). Frames are
+// converted to 8-bit gray and must come at the configured size (the driver is asked for it). A device that
+// stops delivering is reported by fault() and reopened every second.
+std::unique_ptr<Camera> make_v4l2_camera(const std::string& device,
+                                         const vision::CameraIntrinsics& intrinsics,
+                                         const CaptureSettings& settings);
+// A recording: a video file OpenCV can decode, or a folder of images (sorted by name), played at rate_hz.
+// Frames of another size with the same aspect ratio are resized to the configured size.
+std::unique_ptr<Camera> make_file_camera(const std::string& path, const vision::CameraIntrinsics& intrinsics,
+                                         const CaptureSettings& settings);
 
 struct SimCameraSettings {
   double rate_hz = 30.0;
@@ -38,6 +59,10 @@ struct SimCameraSettings {
   sim::SensorEffects effects = sim::SensorEffects::realistic();
   double exposure_drift = 0.08;  // relative amplitude of the slow auto-exposure wander
 };
+
+// Where the camera is when the vehicle axle midpoint is at (x, y) with heading θ (the mount applied).
+sim::CameraPoseInWorld camera_pose_for_vehicle(double x_m, double y_m, double heading_rad,
+                                               const vision::CameraMount& mount);
 
 // Renders the corridor ceiling from the camera pose that `pose_at` gives for a capture time.
 class SimCamera final : public Camera {

@@ -44,6 +44,18 @@ std::optional<CameraFrame> SimCamera::grab(std::uint64_t now_us) {
   return frame;
 }
 
+sim::CameraPoseInWorld camera_pose_for_vehicle(double x_m, double y_m, double heading_rad,
+                                               const vision::CameraMount& mount) {
+  sim::CameraPoseInWorld pose;
+  pose.x_m =
+      x_m + std::cos(heading_rad) * mount.position_m.x() - std::sin(heading_rad) * mount.position_m.y();
+  pose.y_m =
+      y_m + std::sin(heading_rad) * mount.position_m.x() + std::cos(heading_rad) * mount.position_m.y();
+  pose.yaw_rad = heading_rad + mount.pan_rad;
+  pose.elevation_rad = mount.elevation_rad;
+  return pose;
+}
+
 std::string SimCamera::describe() const {
   char text[96];
   std::snprintf(text, sizeof text, "sim: rendered ceiling %dx%d at %.1f Hz, %.0f ms latency",

@@ -1,0 +1,245 @@
+// Real cameras: V4L2 through OpenCV's capture, and recordings (video files, image folders); see camera.h.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <vector>
+
+#include "hal/camera.h"
+
+namespace aumer::hal {
+namespace {
+
+// 8-bit gray at the configured size; an empty Mat with `error` set when the frame cannot be used.
+cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics& camera, std::string& error) {
+  if (frame.empty()) {
+    error = "empty frame";
+    return {};
+  }
+  cv::Mat gray;
+  if (frame.channels() == 3)
+    cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+  else if (frame.channels() == 4)
+    cv::cvtColor(frame, gray, cv::COLOR_BGRA2GRAY);
+  else
+    gray = frame;
+  if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U, gray.depth() == CV_16U ? 1.0 / 256 : 1.0);
+  if (gray.cols == camera.width && gray.rows == camera.height) return gray;
+  // Same aspect ratio: the intrinsics scale with the image, so resizing keeps them valid.
+  if (std::abs(double(gray.cols) * camera.height - double(gray.rows) * camera.width) > gray.rows) {
+    error = "frame is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) + ", the camera is " +
+            std::to_string(camera.width) + "x" + std::to_string(camera.height) + " (another aspect ratio)";
+    return {};
+  }
+  cv::Mat resized;
+  cv::resize(gray, resized, cv::Size(camera.width, camera.height), 0, 0, cv::INTER_AREA);
+  return resized;
+}
+
+class V4l2Camera final : public Camera {
+ public:
+  V4l2Camera(std::string device, const vision::CameraIntrinsics& intrinsics, const CaptureSettings& settings)
+      : device_(std::move(device)), intrinsics_(intrinsics), settings_(settings) {}
+
+  bool open(std::string& error) override {
+    const bool is_index = !device_.empty() && std::all_of(device_.begin(), device_.end(), ::isdigit);
+    const bool opened =
+        is_index ? capture_.open(std::stoi(device_), cv::CAP_V4L2) : capture_.open(device_, cv::CAP_V4L2);
+    if (!opened || !capture_.isOpened()) {
+      error = "camera v4l2:" + device_ + " cannot be opened (no such device, or busy)";
+      fault_ = error;
+      return false;
+    }
+    capture_.set(cv::CAP_PROP_FRAME_WIDTH, intrinsics_.width);
+    capture_.set(cv::CAP_PROP_FRAME_HEIGHT, intrinsics_.height);
+    capture_.set(cv::CAP_PROP_FPS, settings_.rate_hz);
+    capture_.set(cv::CAP_PROP_BUFFERSIZE, 1);  // the newest frame, not a queue of old ones
+    if (settings_.exposure >= 0) {
+      capture_.set(cv::CAP_PROP_AUTO_EXPOSURE, 1);  // V4L2 manual mode
+      capture_.set(cv::CAP_PROP_EXPOSURE, settings_.exposure);
+    }
+    if (settings_.gain >= 0) capture_.set(cv::CAP_PROP_GAIN, settings_.gain);
+    fault_.clear();
+    open_ = true;
+    return true;
+  }
+  void close() override {
+    capture_.release();
+    open_ = false;
+  }
+
+  std::optional<CameraFrame> grab(std::uint64_t now_us) override {
+    if (!open_) {
+      // Unplugged or never there: try again once a second, without blocking the engine longer than open().
+      if (now_us - last_retry_us_ < 1000000) return std::nullopt;
+      last_retry_us_ = now_us;
+      std::string error;
+      if (!open(error)) return std::nullopt;
+    }
+    std::vector<int> ready;
+    std::vector<cv::VideoCapture> streams{capture_};
+    try {
+      if (!cv::VideoCapture::waitAny(streams, ready, 0) || ready.empty()) {
+        if (last_frame_us_ && now_us - last_frame_us_ > 2000000) lose("no frame for 2 s", now_us);
+        return std::nullopt;
+      }
+    } catch (const cv::Exception&) {
+      lose("the device stopped answering", now_us);
+      return std::nullopt;
+    }
+    cv::Mat frame;
+    if (!capture_.retrieve(frame)) {
+      lose("the device returned no image", now_us);
+      return std::nullopt;
+    }
+    std::string error;
+    CameraFrame out;
+    out.gray = to_configured_gray(frame, intrinsics_, error);
+    if (out.gray.empty()) {
+      fault_ = "camera v4l2:" + device_ + ": " + error;
+      return std::nullopt;
+    }
+    fault_.clear();
+    last_frame_us_ = now_us;
+    const auto transfer_us = static_cast<std::uint64_t>(settings_.transfer_s * 1e6);
+    out.capture_us = now_us > transfer_us ? now_us - transfer_us : 0;
+    out.sequence = sequence_++;
+    return out;
+  }
+  std::string describe() const override { return "v4l2:" + device_; }
+  std::string fault() const override { return fault_; }
+
+ private:
+  void lose(const std::string& why, std::uint64_t now_us) {
+    fault_ = "camera v4l2:" + device_ + " lost: " + why;
+    capture_.release();
+    open_ = false;
+    last_retry_us_ = now_us;
+  }
+  std::string device_;
+  vision::CameraIntrinsics intrinsics_;
+  CaptureSettings settings_;
+  cv::VideoCapture capture_;
+  bool open_ = false;
+  std::string fault_;
+  std::uint64_t last_retry_us_ = 0, last_frame_us_ = 0, sequence_ = 0;
+};
+
+class FileCamera final : public Camera {
+ public:
+  FileCamera(std::string path, const vision::CameraIntrinsics& intrinsics, const CaptureSettings& settings)
+      : path_(std::move(path)), intrinsics_(intrinsics), settings_(settings) {}
+
+  bool open(std::string& error) override {
+    std::error_code ec;
+    images_.clear();
+    if (std::filesystem::is_directory(path_, ec)) {
+      for (const auto& entry : std::filesystem::directory_iterator(path_, ec)) {
+        std::string ext = entry.path().extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+        if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".bmp" ||
+            ext == ".tif")
+          images_.push_back(entry.path().string());
+      }
+      std::sort(images_.begin(), images_.end());
+      if (images_.empty()) {
+        error = path_ + ": the folder holds no images (png, jpg, pgm, bmp, tif)";
+        return false;
+      }
+    } else if (!std::filesystem::exists(path_, ec)) {
+      error = path_ + ": no such file or folder";
+      return false;
+    } else if (!(video_.open(path_, cv::CAP_FFMPEG) && video_.isOpened()) &&
+               !(video_.open(path_, cv::CAP_OPENCV_MJPEG) && video_.isOpened())) {
+      // FFmpeg reads what webcams record; OpenCV's own MJPEG reader covers builds without it.
+      error = path_ + ": not a video OpenCV can decode";
+      return false;
+    }
+    next_ = 0;
+    next_due_us_ = 0;
+    fault_.clear();
+    open_ = true;
+    return true;
+  }
+  void close() override {
+    video_.release();
+    open_ = false;
+  }
+
+  std::optional<CameraFrame> grab(std::uint64_t now_us) override {
+    if (!open_) return std::nullopt;
+    if (next_due_us_ == 0) next_due_us_ = now_us;
+    if (now_us < next_due_us_) return std::nullopt;
+    next_due_us_ += static_cast<std::uint64_t>(1e6 / settings_.rate_hz);
+    if (next_due_us_ < now_us) next_due_us_ = now_us;  // a slow reader skips the backlog, not the frames
+    cv::Mat frame;
+    std::string source;
+    if (!images_.empty()) {
+      if (next_ >= images_.size()) {
+        if (!settings_.loop) return end();
+        next_ = 0;
+      }
+      source = images_[next_++];
+      frame = cv::imread(source, cv::IMREAD_UNCHANGED);
+      if (frame.empty()) {
+        fault_ = source + ": unreadable image (skipped)";
+        return std::nullopt;
+      }
+    } else {
+      source = path_ + " frame " + std::to_string(next_);
+      if (!video_.read(frame) || frame.empty()) {
+        if (!settings_.loop || next_ == 0) return end();
+        video_.set(cv::CAP_PROP_POS_FRAMES, 0);
+        next_ = 0;
+        if (!video_.read(frame) || frame.empty()) return end();
+      }
+      ++next_;
+    }
+    std::string error;
+    CameraFrame out;
+    out.gray = to_configured_gray(frame, intrinsics_, error);
+    if (out.gray.empty()) {
+      fault_ = source + ": " + error;
+      return std::nullopt;
+    }
+    fault_.clear();
+    out.capture_us = now_us;
+    out.sequence = sequence_++;
+    return out;
+  }
+  std::string describe() const override { return "file:" + path_; }
+  std::string fault() const override { return fault_; }
+
+ private:
+  std::optional<CameraFrame> end() {
+    fault_ = "file:" + path_ + ": end of the recording";
+    open_ = false;
+    return std::nullopt;
+  }
+  std::string path_;
+  vision::CameraIntrinsics intrinsics_;
+  CaptureSettings settings_;
+  cv::VideoCapture video_;
+  std::vector<std::string> images_;
+  std::size_t next_ = 0;
+  bool open_ = false;
+  std::string fault_;
+  std::uint64_t next_due_us_ = 0, sequence_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Camera> make_v4l2_camera(const std::string& device,
+                                         const vision::CameraIntrinsics& intrinsics,
+                                         const CaptureSettings& settings) {
+  return std::make_unique<V4l2Camera>(device, intrinsics, settings);
+}
+
+std::unique_ptr<Camera> make_file_camera(const std::string& path, const vision::CameraIntrinsics& intrinsics,
+                                         const CaptureSettings& settings) {
+  return std::make_unique<FileCamera>(path, intrinsics, settings);
+}
+
+}  // namespace aumer::hal
