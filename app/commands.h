@@ -58,6 +58,8 @@ struct SimOptions {
   double radius_error = 0.002, wheelbase_error = 0.005, slip = 0.003, encoder_noise_counts = 1.0;
   std::string controller = "spline";  // spline (§6.6) | pure-pursuit
   std::string feedback = "ekf";  // ekf (the team's filter) | vision (the last frame's pose, as the thesis)
+  std::string camera =
+      "realistic";  // realistic (webcam effects, lit corridor) | clean (even light: the thesis' lab)
 };
 int run_sim(const SimOptions& options);
 

@@ -83,21 +83,23 @@ int run_sim(const SimOptions& o) {
 
   // The camera sees the ceiling from wherever the body is.
   const vision::CameraMount& mount = config.mount;
-  sim::CeilingScene scene = sim::CeilingScene::corridor();
+  if (o.camera != "realistic" && o.camera != "clean") {
+    std::fprintf(stderr, "aumer sim: --camera must be realistic or clean\n");
+    return 2;
+  }
+  sim::CeilingScene scene = o.camera == "clean" ? sim::CeilingScene{} : sim::CeilingScene::corridor();
   scene.runner_spacing_m = config.scene.runner_spacing_m;
   scene.ceiling_above_camera_m = config.scene.ceiling_above_camera_m;
   auto camera_pose = [&](std::uint64_t) {
-    const double th = body.heading_rad();
-    sim::CameraPoseInWorld pose;
-    pose.x_m = body.x_m() + std::cos(th) * mount.position_m.x() - std::sin(th) * mount.position_m.y();
-    pose.y_m = body.y_m() + std::sin(th) * mount.position_m.x() + std::cos(th) * mount.position_m.y();
-    pose.yaw_rad = th + mount.pan_rad;
-    pose.elevation_rad = mount.elevation_rad;
-    return pose;
+    return hal::camera_pose_for_vehicle(body.x_m(), body.y_m(), body.heading_rad(), mount);
   };
   hal::SimCameraSettings camera_settings;
   camera_settings.rate_hz = o.camera_rate_hz;
   camera_settings.latency_s = o.latency_s;
+  if (o.camera == "clean") {
+    camera_settings.effects = sim::SensorEffects::clean();
+    camera_settings.exposure_drift = 0.0;
+  }
   camera_settings.effects.seed = o.seed;
   hal::SimCamera camera(config.camera, scene, camera_settings, camera_pose, o.seed);
   std::string error;
@@ -106,6 +108,7 @@ int run_sim(const SimOptions& o) {
     return 2;
   }
   vision::CeilingEstimator estimator(config.estimator_settings());
+  const bool thesis_method = config.estimator_method == "thesis";  // estimator.method in the config
 
   // The thesis' six fusion schemes (Tables 7.1, 7.2).
   const odometry::OdometryGeometry geometry{drive.wheel_radius_m, drive.half_wheelbase_m,
@@ -251,7 +254,9 @@ int run_sim(const SimOptions& o) {
       ++frames;
       const odometry::Pose2& odo = schemes[0].pose();
       vision::PoseEstimate estimate;
-      if (last_estimate && last_estimate->ok) {
+      if (thesis_method) {
+        estimate = vision::estimate_thesis(config.estimator_settings(), frame->gray);  // §6.5.1, no tracking
+      } else if (last_estimate && last_estimate->ok) {
         const vision::TrackingPrior prior =
             last_estimate->predict(odo.heading_rad - odometry_at_last_frame.heading_rad,
                                    odo.x_m - odometry_at_last_frame.x_m, config.scene);
@@ -344,6 +349,8 @@ int run_sim(const SimOptions& o) {
   summary["seed"] = o.seed;
   summary["controller"] = o.controller;
   summary["feedback"] = o.feedback;
+  summary["estimator"] = config.estimator_method;
+  summary["camera"] = o.camera;
   summary["tension_m"] = o.tension_m;
   summary["lookahead_m"] = o.lookahead_m;
   summary["degenerate_splines"] = degenerate_splines;
