@@ -2,9 +2,11 @@
 #include "app/config.h"
 
 #include <yaml-cpp/yaml.h>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <sstream>
 
@@ -58,6 +60,18 @@ std::vector<double> read_list(const YAML::Node& node, const std::string& key, si
   return values;
 }
 
+std::string read_string(const YAML::Node& node, const std::string& key) {
+  if (!node.IsScalar() || node.Scalar().empty()) throw ConfigFailure{"'" + key + "' must be a text value"};
+  return node.Scalar();
+}
+
+bool read_bool(const YAML::Node& node, const std::string& key) {
+  const std::string text = node.IsScalar() ? node.Scalar() : "";
+  if (text == "true") return true;
+  if (text == "false") return false;
+  throw ConfigFailure{"'" + key + "' must be true or false"};
+}
+
 void read_section(const YAML::Node& root, const std::string& section,
                   const std::map<std::string, KeyReader>& keys) {
   const YAML::Node node = root[section];
@@ -80,15 +94,33 @@ AumerConfig parse(const YAML::Node& root) {
   AumerConfig config;
   if (!root || root.IsNull()) return config;
   if (!root.IsMap()) throw ConfigFailure{"the file must be a mapping of sections"};
-  static const std::vector<std::string> kSections = {"camera", "mount", "scene", "estimator"};
+  static const std::vector<std::string> kSections = {"camera",    "mount",       "scene",
+                                                     "estimator", "motor_board", "control"};
   for (const auto& entry : root) {
     const std::string name = entry.first.as<std::string>();
     if (std::find(kSections.begin(), kSections.end(), name) == kSections.end())
-      throw ConfigFailure{"unknown section '" + name + "' (known: camera, mount, scene, estimator)"};
+      throw ConfigFailure{"unknown section '" + name +
+                          "' (known: camera, mount, scene, estimator, motor_board, control)"};
   }
   auto& camera = config.camera;
+  auto& source = config.camera_source;
   read_section(root, "camera",
-               {{"width", [&](auto& n, auto& k) { camera.width = read_integer(n, k, 16, 8192); }},
+               {{"source",
+                 [&](auto& n, auto& k) {
+                   const std::string value = read_string(n, k);
+                   if (value != "sim" && value.rfind("v4l2:", 0) != 0 && value.rfind("file:", 0) != 0)
+                     throw ConfigFailure{"'" + k +
+                                         "' must be sim, v4l2:INDEX, v4l2:/dev/videoN or file:PATH, not '" +
+                                         value + "'"};
+                   if (value.size() <= 5 && value != "sim")
+                     throw ConfigFailure{"'" + k + "' names no device or file after the colon"};
+                   source.source = value;
+                 }},
+                {"rate_hz", [&](auto& n, auto& k) { source.rate_hz = read_number(n, k, 0.1, 240); }},
+                {"latency_s", [&](auto& n, auto& k) { source.latency_s = read_number(n, k, 0.0, 5.0); }},
+                {"exposure", [&](auto& n, auto& k) { source.exposure = read_number(n, k, -1, 1e6); }},
+                {"gain", [&](auto& n, auto& k) { source.gain = read_number(n, k, -1, 1e6); }},
+                {"width", [&](auto& n, auto& k) { camera.width = read_integer(n, k, 16, 8192); }},
                 {"height", [&](auto& n, auto& k) { camera.height = read_integer(n, k, 16, 8192); }},
                 {"fx", [&](auto& n, auto& k) { camera.fx = read_number(n, k, 1.0, 1e5); }},
                 {"fy", [&](auto& n, auto& k) { camera.fy = read_number(n, k, 1.0, 1e5); }},
@@ -133,6 +165,42 @@ AumerConfig parse(const YAML::Node& root) {
                 {"lookahead_m", [&](auto& n, auto& k) { config.lookahead_m = read_number(n, k, 0.05, 20); }},
                 {"elevation_search_deg",
                  [&](auto& n, auto& k) { config.elevation_search_deg = read_number(n, k, 0.5, 45); }}});
+  auto& board = config.motor_board;
+  read_section(root, "motor_board",
+               {{"port",
+                 [&](auto& n, auto& k) {
+                   board.port = read_string(n, k);
+                   if (board.port != "sim" && board.port.rfind("/", 0) != 0)
+                     throw ConfigFailure{"'" + k + "' must be sim or a device path such as /dev/ttyUSB0"};
+                 }},
+                {"baud",
+                 [&](auto& n, auto& k) {
+                   const int baud = read_integer(n, k, 1200, 230400);
+                   static const int kRates[] = {1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400};
+                   if (std::find(std::begin(kRates), std::end(kRates), baud) == std::end(kRates))
+                     throw ConfigFailure{"'" + k + "' must be a standard rate (1200 … 230400)"};
+                   board.baud = static_cast<unsigned>(baud);
+                 }},
+                {"check_mode", [&](auto& n, auto& k) { board.check_mode = read_bool(n, k); }},
+                {"watchdog_s", [&](auto& n, auto& k) { board.watchdog_s = read_number(n, k, 0.05, 10); }}});
+  auto& control = config.control;
+  read_section(
+      root, "control",
+      {{"controller",
+        [&](auto& n, auto& k) {
+          control.controller = read_string(n, k);
+          if (control.controller != "spline" && control.controller != "pure-pursuit")
+            throw ConfigFailure{"'" + k + "' must be spline or pure-pursuit"};
+        }},
+       {"speed_mps", [&](auto& n, auto& k) { control.speed_mps = read_number(n, k, 0.01, 1.0); }},
+       {"tension_m", [&](auto& n, auto& k) { control.tension_m = read_number(n, k, 0.05, 10); }},
+       {"lookahead_m", [&](auto& n, auto& k) { control.lookahead_m = read_number(n, k, 0.1, 10); }},
+       {"lateral_target_m", [&](auto& n, auto& k) { control.lateral_target_m = read_number(n, k, -5, 5); }},
+       {"rate_hz", [&](auto& n, auto& k) { control.rate_hz = read_number(n, k, 5, 1000); }},
+       {"manual_speed_mps",
+        [&](auto& n, auto& k) { control.manual_speed_mps = read_number(n, k, 0.01, 1.0); }},
+       {"manual_radius_m", [&](auto& n, auto& k) { control.manual_radius_m = read_number(n, k, 0.05, 20); }},
+       {"drive_lease_s", [&](auto& n, auto& k) { control.drive_lease_s = read_number(n, k, 0.1, 2.0); }}});
   return config;
 }
 

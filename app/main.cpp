@@ -5,6 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include "app/commands.h"
+#include "app/console_command.h"
 
 int main(int argc, char** argv) {
   using namespace aumer::app;
@@ -86,10 +87,28 @@ int main(int argc, char** argv) {
   sim_cmd->add_option("--controller", simo.controller, "spline (Cardinal spline, §6.6) | pure-pursuit");
   sim_cmd->add_option("--feedback", simo.feedback,
                       "ekf (default) | vision (the last frame's pose, as the thesis)");
+  sim_cmd->add_option(
+      "--camera", simo.camera,
+      "realistic (default: webcam noise, blur, lights) | clean (even light, as the thesis' lab)");
 
   std::string plot_dir;
   auto* plot_cmd = app.add_subcommand("plot", "Write trajectory.png and heading.png for an aumer sim run");
   plot_cmd->add_option("dir", plot_dir, "The --out directory of aumer sim")->required();
+
+  ConsoleOptions console;
+  auto* console_cmd = app.add_subcommand(
+      "console",
+      "The operator console (GLFW + Dear ImGui); with no hardware configured, the simulated robot");
+  console_cmd->add_option("--config", console.config_path,
+                          "Configuration file (YAML; default: the thesis rig)");
+  console_cmd->add_option("--log", console.log_dir, "Write session.csv and session.mcap here");
+  console_cmd->add_flag("--headless", console.headless, "Run the engine without a window");
+  console_cmd->add_option(
+      "--script", console.script_path,
+      "Scripted operator input: lines of 'TIME_S ACTION [ARGS]' (key-down up, start, ...)");
+  console_cmd->add_option("--duration", console.duration_s, "Quit after this many seconds")
+      ->check(CLI::NonNegativeNumber);
+  console_cmd->add_flag("--auto", console.start_auto, "Start autonomous driving once the pose is known");
 
   std::string demo_out = "out/demo";
   auto* demo_cmd = app.add_subcommand("demo", "Estimate the bundled sample images and write overlays");
@@ -115,5 +134,6 @@ int main(int argc, char** argv) {
   if (optics_cmd->parsed()) return run_optics(optics);
   if (sim_cmd->parsed()) return run_sim(simo);
   if (plot_cmd->parsed()) return run_plot(plot_dir);
+  if (console_cmd->parsed()) return run_console(console);
   return run_demo(demo_out);
 }

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
@@ -302,6 +303,129 @@ TEST_F(Cli, PlotWritesTheFiguresOfASimRun) {
   }
   EXPECT_EQ(run("plot " + (dir_ / "nothing-here").string()).exit_code, 2);
   EXPECT_EQ(run("sim --config " + config_ + " --controller magic --out " + run_dir.string()).exit_code, 2);
+}
+
+}  // namespace
+
+namespace {
+
+std::vector<std::map<std::string, std::string>> read_csv(const fs::path& path) {
+  std::ifstream file(path);
+  std::string line;
+  std::vector<std::string> header;
+  std::vector<std::map<std::string, std::string>> rows;
+  auto split = [](const std::string& text) {
+    std::vector<std::string> cells;
+    std::stringstream stream(text);
+    for (std::string cell; std::getline(stream, cell, ',');)
+      cells.push_back(cell);
+    return cells;
+  };
+  if (std::getline(file, line)) header = split(line);
+  while (std::getline(file, line)) {
+    const auto cells = split(line);
+    std::map<std::string, std::string> row;
+    for (size_t i = 0; i < header.size() && i < cells.size(); ++i)
+      row[header[i]] = cells[i];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
+  const fs::path script = dir_ / "drive.txt";
+  std::ofstream(script) << "# hold Up for a second, then autonomous, then Stop\n"
+                           "1.0 key-hold up 1.0\n"
+                           "2.5 start\n"
+                           "4.0 stop\n"
+                           "4.5 quit\n";
+  const fs::path log = dir_ / "log";
+  const CommandResult r = run("console --headless --script " + script.string() + " --log " + log.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(summary["ok"].get<bool>());
+  const auto rows = read_csv(log / "session.csv");
+  ASSERT_GT(rows.size(), 300u);  // 4.5 s at 100 Hz
+  int forward_manual = 0, auto_rows = 0, after_stop_moving = 0;
+  for (const auto& row : rows) {
+    const double t = std::stod(row.at("t_s")), v = std::stod(row.at("cmd_v_mps"));
+    if (row.at("mode") == "manual" && v > 0.15) ++forward_manual;
+    if (row.at("mode") == "auto") ++auto_rows;
+    if (t > 4.1 && v != 0.0) ++after_stop_moving;
+    EXPECT_TRUE(row.at("mode") == "manual" || row.at("mode") == "auto");
+  }
+  EXPECT_GT(forward_manual, 80) << "the held Up arrow commands forward speed for about a second";
+  EXPECT_GT(auto_rows, 100);
+  EXPECT_EQ(after_stop_moving, 0) << "Stop returns to manual with the robot stopped";
+  const std::string mcap = read_text(log / "session.mcap");
+  EXPECT_EQ(mcap.substr(0, 8), std::string("\x89MCAP0\r\n", 8));
+  EXPECT_EQ(mcap.substr(mcap.size() - 8), std::string("\x89MCAP0\r\n", 8));
+}
+
+TEST_F(Cli, ConsoleWithoutADisplaySaysSoInOneLine) {
+  const fs::path err = dir_ / "nodisplay.txt";
+  const int status = std::system(
+      ("env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(AUMER_BINARY) + " console 2>" + err.string())
+          .c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::string text = read_text(err);
+  EXPECT_NE(text.find("no display"), std::string::npos) << text;
+  EXPECT_NE(text.find("--headless"), std::string::npos) << text;
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
+  EXPECT_EQ(run("console --headless --script /nonexistent.txt").exit_code, 2);
+  std::ofstream(dir_ / "bad.yaml") << "motor_board: {port: COM3}\n";
+  const CommandResult bad = run("console --headless --config " + (dir_ / "bad.yaml").string());
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("motor_board.port"), std::string::npos) << bad.err;
+}
+
+TEST_F(Cli, HeadlessConsoleQuitsCleanlyOnSigterm) {
+  const fs::path log = dir_ / "term";
+  const std::string command = std::string(AUMER_BINARY) + " console --headless --auto --log " + log.string() +
+                              " >" + (dir_ / "out.json").string() + " 2>" + (dir_ / "err.txt").string() +
+                              " & pid=$!; sleep 3; kill -TERM $pid; wait $pid";
+  const int status = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << read_text(dir_ / "err.txt");
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "out.json"));
+  EXPECT_EQ(summary["mode"], "manual") << "the engine stopped the robot on the way out";
+  const auto rows = read_csv(log / "session.csv");
+  EXPECT_GT(rows.size(), 200u);
+  int auto_rows = 0;
+  for (const auto& row : rows)
+    auto_rows += row.at("mode") == "auto";
+  EXPECT_GT(auto_rows, 50) << "--auto started autonomous driving once the pose was known\n"
+                           << read_text(dir_ / "err.txt");
+}
+
+TEST_F(Cli, ConsoleWindowUnderXvfbDrivesWithTheUpArrowAndShowsEveryArea) {
+  // A real window on a virtual display, looked at through x11vnc, keys pressed with xdotool.
+  const fs::path out = dir_ / "window";
+  const std::string command = "AUMER=" + std::string(AUMER_BINARY) +
+                              " " AUMER_SOURCE_DIR "/tools/console-under-xvfb " + out.string() + " >" +
+                              (dir_ / "xvfb.txt").string() + " 2>&1";
+  const int status = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0) << read_text(dir_ / "xvfb.txt");
+  int forward = 0;
+  for (const auto& row : read_csv(out / "session.csv"))
+    forward += row.at("mode") == "manual" && std::stod(row.at("cmd_v_mps")) > 0.15;
+  EXPECT_GT(forward, 50) << "the Up arrow produced a forward speed command";
+  for (const char* name : {"console.png", "idle.png", "vnc.png"}) {
+    const cv::Mat shot = cv::imread((out / name).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(shot.empty()) << name;
+    EXPECT_EQ(shot.cols, 1280);
+    // Every area is drawn: the video (bright ceiling) top left, dark panels elsewhere, text everywhere.
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(shot(cv::Rect(20, 40, 600, 440)), mean, stddev);
+    EXPECT_GT(mean[0], 90) << name << ": the camera image";
+    for (const cv::Rect area : {cv::Rect(660, 40, 600, 360), cv::Rect(660, 430, 600, 330),
+                                cv::Rect(0, 775, 1280, 25), cv::Rect(10, 545, 620, 200)}) {
+      cv::meanStdDev(shot(area), mean, stddev);
+      EXPECT_GT(stddev[0], 8) << name << ": an empty area at " << area;
+    }
+  }
 }
 
 }  // namespace

@@ -30,6 +30,13 @@ TEST(Config, ShippedFileDocumentsTheDefaults) {
   EXPECT_DOUBLE_EQ(shipped.config->mount.position_m.z(), defaults.mount.position_m.z());
   EXPECT_DOUBLE_EQ(shipped.config->scene.ceiling_tolerance, defaults.scene.ceiling_tolerance);
   EXPECT_EQ(shipped.config->estimator_method, "default");
+  EXPECT_EQ(shipped.config->camera_source.source, defaults.camera_source.source);
+  EXPECT_DOUBLE_EQ(shipped.config->camera_source.rate_hz, defaults.camera_source.rate_hz);
+  EXPECT_EQ(shipped.config->motor_board.port, defaults.motor_board.port);
+  EXPECT_DOUBLE_EQ(shipped.config->motor_board.watchdog_s, defaults.motor_board.watchdog_s);
+  EXPECT_DOUBLE_EQ(shipped.config->control.tension_m, defaults.control.tension_m);
+  EXPECT_DOUBLE_EQ(shipped.config->control.drive_lease_s, defaults.control.drive_lease_s);
+  EXPECT_DOUBLE_EQ(shipped.config->control.rate_hz, defaults.control.rate_hz);
 }
 
 TEST(Config, PartialSectionsKeepOtherDefaults) {
@@ -82,6 +89,36 @@ TEST(Config, MissingFileIsNamed) {
   const ConfigResult result = load_config("/nonexistent/aumer.yaml");
   EXPECT_FALSE(result.config);
   EXPECT_NE(result.error.find("/nonexistent/aumer.yaml"), std::string::npos);
+}
+
+
+TEST(Config, DeviceAndControlSectionsAreCheckedByName) {
+  const ConfigResult ok = parse_config(
+      "camera: {source: v4l2:0, rate_hz: 15}\nmotor_board: {port: /dev/ttyUSB0, baud: 115200}\n"
+      "control: {controller: pure-pursuit, tension_m: 1.905}\n",
+      "robot.yaml");
+  ASSERT_TRUE(ok.config) << ok.error;
+  EXPECT_EQ(ok.config->camera_source.source, "v4l2:0");
+  EXPECT_EQ(ok.config->motor_board.port, "/dev/ttyUSB0");
+  EXPECT_EQ(ok.config->motor_board.baud, 115200u);
+  EXPECT_DOUBLE_EQ(ok.config->control.tension_m, 1.905);
+  const AumerConfig defaults;
+  EXPECT_EQ(defaults.camera_source.source, "sim") << "nothing configured: the simulated robot";
+  EXPECT_EQ(defaults.motor_board.port, "sim");
+  for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
+           {"camera: {source: usb}", "camera.source"},
+           {"camera: {source: 'file:'}", "camera.source"},
+           {"motor_board: {baud: 1000}", "motor_board.baud"},
+           {"motor_board: {baud: 14400}", "motor_board.baud"},
+           {"motor_board: {check_mode: maybe}", "motor_board.check_mode"},
+           {"control: {controller: pid}", "control.controller"},
+           {"control: {drive_lease_s: 9}", "control.drive_lease_s"},
+           {"control: {speed: 1}", "control.speed"}}) {
+    const ConfigResult bad = parse_config(text, "robot.yaml");
+    EXPECT_FALSE(bad.config) << text;
+    EXPECT_NE(bad.error.find(key), std::string::npos) << text << " -> " << bad.error;
+    EXPECT_EQ(bad.error.rfind("robot.yaml: ", 0), 0u) << bad.error;
+  }
 }
 
 }  // namespace

@@ -9,6 +9,11 @@ camera:
   cx: 181.35            # principal point, pixels; pixel (0, 0) is the centre of the top-left pixel
   cy: 119.05
   distortion: [0, 0, 0, 0, 0]   # OpenCV order k1 k2 p1 p2 k3 (4 or 5 numbers)
+  source: sim           # sim (rendered ceiling) | v4l2:0 | v4l2:/dev/video0 | file:recording.avi | file:folder/
+  rate_hz: 30           # sim and file playback frame rate; requested from a V4L2 camera
+  latency_s: 0.033      # sim: capture to delivery; v4l2: transfer time assumed for the capture stamp
+  exposure: -1          # v4l2 exposure in driver units; -1 keeps the driver's automatic exposure
+  gain: -1              # v4l2 gain in driver units; -1 leaves it alone
 
 mount:
   position_m: [0.0, 0.0, 0.36]  # camera position in the vehicle frame (x right, y forward, z up), metres
@@ -25,3 +30,20 @@ estimator:
   method: default               # default (the team's) | thesis (the ten steps of §6.5.1)
   lookahead_m: 1.2              # hypothetical points this far ahead of the camera (§6.5.3)
   elevation_search_deg: 10.0    # vanishing-point search: ± this around mount.elevation_deg
+
+motor_board:
+  port: sim                     # sim (the firmware on a pseudo-terminal, simulated drive train) | /dev/ttyUSB0
+  baud: 9600                    # 8N1 (PROTOCOL.md)
+  check_mode: false             # CRC-checked frames both ways
+  watchdog_s: 0.5               # the board stops the wheels when commands stop for this long
+
+control:
+  controller: spline            # spline (Cardinal spline, §6.6) | pure-pursuit
+  speed_mps: 0.23               # autonomous cruise speed (§7.3)
+  tension_m: 1.524              # Cardinal-spline tangent length (the thesis' 60 in)
+  lookahead_m: 1.2              # look-ahead distance along the desired line (48 in)
+  lateral_target_m: 0.0         # desired lateral position, right of the centreline positive
+  rate_hz: 100                  # engine control steps per second
+  manual_speed_mps: 0.2         # arrow-key driving speed
+  manual_radius_m: 0.5          # arrow-key turning radius
+  drive_lease_s: 0.5            # manual driving stops this long after the last key or gamepad event

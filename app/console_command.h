@@ -1,0 +1,35 @@
+// `aumer console [--config FILE] [--log DIR] [--headless] [--script FILE] [--duration S] [--auto]`: the
+// operator console (a GLFW + Dear ImGui window) or, with --headless, the same engine without a window.
+#pragma once
+
+#include <string>
+
+#include "app/config.h"
+#include "app/console_controller.h"
+#include "app/robot.h"
+
+namespace aumer::app {
+
+struct ConsoleOptions {
+  std::string config_path, log_dir, script_path;
+  bool headless = false;
+  bool start_auto = false;  // Start autonomous driving as soon as the pose is known
+  double duration_s = 0.0;  // quit after this long (0: until SIGTERM/SIGINT or the window closes)
+};
+
+int run_console(const ConsoleOptions& options);
+
+// The windowed console: returns the exit code. Defined in console_window.cpp.
+struct ConsoleSession {
+  const AumerConfig& config;
+  Robot& robot;
+  EngineRunner& runner;
+  ConsoleController& controller;
+  const ConsoleOptions& options;
+};
+int run_console_window(ConsoleSession& session);
+
+// Set by SIGTERM/SIGINT: the console loops quit cleanly (robot stopped, log closed).
+bool console_stop_requested();
+
+}  // namespace aumer::app

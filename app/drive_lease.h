@@ -1,0 +1,54 @@
+// Manual driving as a lease (teleop practice: teleop_twist_joy's enable button, ROS cmd_vel timeouts): each
+// input event renews it, and the robot stops on key-up, on focus loss, when a text field takes the keyboard,
+// and when no event has come for `lease_s`. Remote-desktop clients send auto-repeat as press/release pairs
+// (each pair nets out within a UI frame) and may lose a key-up on disconnect (the lease then runs out).
+// Pure logic on the caller's clock, so the console's rules are tested without a window.
+#pragma once
+
+#include <cstdint>
+
+namespace aumer::app {
+
+enum class DriveKey { kForward, kBackward, kLeft, kRight };
+
+struct GamepadSample {
+  bool connected = false;
+  bool enable_held = false;  // the dead-man button
+  double forward = 0.0;      // −1 … 1 (stick up positive)
+  double turn = 0.0;         // −1 … 1 (stick left positive: counter-clockwise)
+};
+
+struct ManualRequest {
+  double v_mps = 0.0, omega_radps = 0.0;
+  bool active = false;  // false: the lease is not held; command zero
+};
+
+class DriveLease {
+ public:
+  DriveLease(double lease_s, double speed_mps, double radius_m)
+      : lease_us_(static_cast<std::uint64_t>(lease_s * 1e6)), speed_mps_(speed_mps), radius_m_(radius_m) {}
+
+  void set_speed(double speed_mps) { speed_mps_ = speed_mps; }
+  void set_radius(double radius_m) { radius_m_ = radius_m; }
+  double speed() const { return speed_mps_; }
+  double radius() const { return radius_m_; }
+
+  // A key press or an auto-repeat renews the lease; a release drops that key.
+  void key(DriveKey key, bool down, std::uint64_t now_us);
+  // Focus lost or a text field took the keyboard: everything released, the robot stops.
+  void release_all();
+  // Polled every UI frame; renews the lease only while the dead-man button is held.
+  void gamepad(const GamepadSample& sample, std::uint64_t now_us);
+
+  ManualRequest request(std::uint64_t now_us) const;
+
+ private:
+  std::uint64_t lease_us_;
+  double speed_mps_, radius_m_;
+  bool held_[4] = {false, false, false, false};
+  std::uint64_t last_event_us_ = 0;
+  GamepadSample pad_;
+  std::uint64_t pad_us_ = 0;
+};
+
+}  // namespace aumer::app

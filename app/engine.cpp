@@ -1,0 +1,265 @@
+// The engine's control step; see engine.h.
+#include "app/engine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/model/drive_train.h"
+#include "core/model/kinematics.h"
+
+namespace aumer::app {
+namespace {
+
+constexpr std::uint64_t kCommandPeriodUs = 66000;  // one S frame per telemetry period (T_s = 65.6 ms)
+
+std::int16_t to_mradps(double radps) {
+  return static_cast<std::int16_t>(std::clamp<long>(
+      std::lround(radps * 1000.0), -protocol::kMaxSpeedRefMradps, protocol::kMaxSpeedRefMradps));
+}
+
+odometry::OdometryGeometry rig_geometry() {
+  const model::DriveTrainParams drive;
+  return {drive.wheel_radius_m, drive.half_wheelbase_m, model::derive(drive).counts_per_wheel_rev};
+}
+
+}  // namespace
+
+Engine::Engine(const AumerConfig& config, hal::MotorBoard& board, hal::Camera& camera)
+    : config_(config),
+      board_(board),
+      camera_(camera),
+      power_(board),
+      estimator_(config.estimator_settings()),
+      geometry_(rig_geometry()),
+      dead_reckoning_("enc", true, odometry::VisionUse::kNone, geometry_) {
+  control::NavigatorSettings nav;
+  nav.cruise_speed_mps = config.control.speed_mps;
+  // A frame is late only after the camera's own period and latency have passed.
+  nav.features_grace_s =
+      std::max(0.6, 1.0 / config.camera_source.rate_hz + config.camera_source.latency_s + 0.3);
+  nav.features_stop_s = nav.features_grace_s + 2.0;
+  navigator_ = control::Navigator(nav);
+  snapshot_.tuning = {config.control.lateral_target_m, config.control.lookahead_m, config.control.tension_m};
+  snapshot_.camera_name = camera.describe();
+}
+
+bool Engine::open(std::uint64_t now_us, std::string& error) {
+  if (!board_.open(error)) return false;
+  std::string camera_error;
+  if (!camera_.open(camera_error)) snapshot_.camera_fault = camera_error;
+  board_.poll(now_us);
+  board_.send_check_mode(config_.motor_board.check_mode);
+  board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
+  board_.send_gains(snapshot_.kc, snapshot_.ki);
+  board_.send_enable(true);
+  board_.send_speed(0, 0);
+  last_command_us_ = now_us;
+  // Until the first frame the pose is dead reckoning from the origin, with a wide covariance.
+  filter_.reset(now_us, Eigen::Vector3d::Zero(),
+                Eigen::Vector3d(0.25, 1.0, 0.1).asDiagonal().toDenseMatrix());
+  return true;
+}
+
+void Engine::shutdown(std::uint64_t now_us) {
+  navigator_.stop();
+  snapshot_.mode = navigator_.mode();
+  snapshot_.auto_state = navigator_.state();
+  snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;
+  snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
+  snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
+  board_.send_speed(0, 0);
+  board_.send_enable(false);
+  board_.poll(now_us);
+}
+
+void Engine::set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us) {
+  manual_stamp_us_ = stamp_us;
+  manual_changed_ |= v_mps != snapshot_.manual_v_mps || omega_radps != snapshot_.manual_omega_radps;
+  snapshot_.manual_v_mps = v_mps;
+  snapshot_.manual_omega_radps = omega_radps;
+}
+
+bool Engine::start_auto(std::string& reason) {
+  const bool started = navigator_.start(navigator_inputs(snapshot_.now_us), reason);
+  snapshot_.reason = started ? "" : reason;
+  if (started) snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;
+  return started;
+}
+
+void Engine::stop_auto() {
+  navigator_.stop();
+  snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;
+  snapshot_.reason = "stopped by the operator";
+  command(snapshot_.now_us, 0);  // the stop goes out now, not at the next period
+}
+
+void Engine::set_tuning(const TrackerTuning& tuning) {
+  snapshot_.tuning = tuning;
+}
+
+void Engine::set_gains(std::uint8_t kc, std::uint8_t ki) {
+  snapshot_.kc = kc;
+  snapshot_.ki = ki;
+  board_.send_gains(kc, ki);
+}
+
+void Engine::set_motors_enabled(bool on) {
+  snapshot_.motors_enabled = on;
+  board_.send_enable(on);
+  if (!on) navigator_.stop();
+}
+
+control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
+  control::NavigatorInputs in;
+  in.now_us = now_us;
+  in.last_vision_us = last_vision_capture_us_;
+  in.pose_valid = snapshot_.pose_known;
+  in.heading_rad = snapshot_.pose.heading_rad;
+  in.battery_empty = snapshot_.power.known && snapshot_.power.state == 'E';
+  in.link_up = board_.link_state(now_us) == hal::LinkState::kUp;
+  return in;
+}
+
+void Engine::step(std::uint64_t now_us) {
+  const auto started = std::chrono::steady_clock::now();
+  snapshot_.now_us = now_us;
+  ++snapshot_.steps;
+  board_.poll(now_us);
+  if (const auto telemetry = board_.latest(); telemetry && telemetry->stamp_us != last_telemetry_stamp_)
+    on_telemetry(*telemetry);
+  bool commanded = false;
+  if (auto frame = camera_.grab(now_us)) {
+    const std::uint64_t capture_us = frame->capture_us;
+    on_frame(std::move(*frame), now_us);
+    if (snapshot_.estimate && snapshot_.estimate->ok) {
+      command(now_us, capture_us);  // a new pose acts at once
+      commanded = true;
+    }
+  }
+  snapshot_.camera_fault = camera_.fault();
+  snapshot_.link = board_.link_state(now_us);
+  snapshot_.link_stats = board_.stats();
+  snapshot_.power = power_.status(now_us);
+  if (!commanded && (manual_changed_ || now_us - last_command_us_ >= kCommandPeriodUs)) command(now_us, 0);
+  manual_changed_ = false;
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  snapshot_.worst_step_s = std::max(snapshot_.worst_step_s, took);
+}
+
+void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
+  const double dt = last_telemetry_stamp_ ? (telemetry.stamp_us - last_telemetry_stamp_) * 1e-6 : 0.0;
+  last_telemetry_stamp_ = telemetry.stamp_us;
+  snapshot_.telemetry = telemetry;
+  dead_reckoning_.on_telemetry(telemetry.left_counts, telemetry.right_counts,
+                               telemetry.left_speed_mradps * 1e-3, telemetry.right_speed_mradps * 1e-3, dt);
+  if (last_counts_) {
+    const double metres_per_count = 2 * M_PI * geometry_.wheel_radius_m / geometry_.counts_per_wheel_rev;
+    const double dl = (telemetry.left_counts - last_counts_->first) * metres_per_count;
+    const double dr = (telemetry.right_counts - last_counts_->second) * metres_per_count;
+    filter_.predict(telemetry.stamp_us, 0.5 * (dl + dr), (dr - dl) / (2 * geometry_.half_wheelbase_m));
+  }
+  last_counts_ = std::make_pair(telemetry.left_counts, telemetry.right_counts);
+  const auto& mean = filter_.state().mean;
+  snapshot_.pose = {mean.x(), mean.y(), mean.z()};
+}
+
+void Engine::on_frame(hal::CameraFrame&& frame, std::uint64_t now_us) {
+  ++snapshot_.frames;
+  if (previous_frame_capture_us_ && frame.capture_us > previous_frame_capture_us_) {
+    const double rate = 1e6 / double(frame.capture_us - previous_frame_capture_us_);
+    snapshot_.frame_rate_hz = snapshot_.frame_rate_hz > 0 ? 0.9 * snapshot_.frame_rate_hz + 0.1 * rate : rate;
+  }
+  previous_frame_capture_us_ = frame.capture_us;
+  const auto started = std::chrono::steady_clock::now();
+  const odometry::Pose2& odo = dead_reckoning_.pose();
+  vision::PoseEstimate estimate;
+  if (config_.estimator_method == "thesis") {
+    estimate = vision::estimate_thesis(config_.estimator_settings(), frame.gray);  // §6.5.1, no tracking
+  } else if (snapshot_.estimate && snapshot_.estimate->ok) {
+    const vision::TrackingPrior prior =
+        snapshot_.estimate->predict(odo.heading_rad - dead_reckoned_at_frame_.heading_rad,
+                                    odo.x_m - dead_reckoned_at_frame_.x_m, config_.scene);
+    estimate = estimator_.estimate(frame.gray, &prior);
+  } else {
+    estimate = estimator_.estimate(frame.gray);
+  }
+  snapshot_.estimate_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  dead_reckoned_at_frame_ = odo;
+  if (estimate.ok) {
+    ++snapshot_.frames_ok;
+    if (!snapshot_.pose_known) {
+      // The first frame fixes x and θ; y keeps the odometry's.
+      filter_.reset(std::max(last_telemetry_stamp_, frame.capture_us),
+                    Eigen::Vector3d(estimate.lateral_m, filter_.state().mean.y(), estimate.heading_rad),
+                    Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal().toDenseMatrix());
+      snapshot_.pose_known = true;
+    } else {
+      filter_.correct(std::min(frame.capture_us, filter_.state().stamp_us), estimate.heading_rad,
+                      estimate.lateral_m);
+    }
+    last_vision_capture_us_ = frame.capture_us;
+    const auto& mean = filter_.state().mean;
+    snapshot_.pose = {mean.x(), mean.y(), mean.z()};
+  }
+  (void)now_us;
+  snapshot_.frame = frame.gray;
+  snapshot_.frame_sequence = frame.sequence;
+  snapshot_.frame_capture_us = frame.capture_us;
+  snapshot_.estimate = std::move(estimate);
+}
+
+void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
+  last_command_us_ = now_us;
+  const model::DriveTrainParams drive;
+  const model::DriveGeometry geometry{drive.wheel_radius_m, drive.half_wheelbase_m, 2.94};
+  const auto& cov = filter_.state().covariance;
+  snapshot_.sigma_x_m = std::sqrt(cov(0, 0));
+  snapshot_.sigma_heading_rad = std::sqrt(cov(2, 2));
+  const control::NavigatorOutput nav = navigator_.step(navigator_inputs(now_us));
+  snapshot_.mode = navigator_.mode();
+  snapshot_.auto_state = navigator_.state();
+  model::BodyVelocity desired{0.0, 0.0};
+  snapshot_.spline_valid = false;
+  if (snapshot_.mode == control::Mode::kAuto) {
+    if (!nav.reason.empty() || nav.drive) snapshot_.reason = nav.reason;
+    if (nav.drive) {
+      const TrackerTuning& t = snapshot_.tuning;
+      const control::SteeringCommand steer =
+          config_.control.controller == "spline"
+              ? control::cardinal_spline_steering(snapshot_.pose, t.lateral_target_m, t.lookahead_m,
+                                                  t.tension_m)
+              : control::pure_pursuit_steering(snapshot_.pose, t.lateral_target_m, t.lookahead_m);
+      snapshot_.spline =
+          control::make_tracking_spline(snapshot_.pose, t.lateral_target_m, t.lookahead_m, t.tension_m);
+      snapshot_.spline_valid = true;
+      snapshot_.spline_degenerate = steer.spline_degenerate;
+      desired = {nav.speed_mps, steer.curvature_per_m * nav.speed_mps};  // eq. 6.82: ω = κ(0)·v
+    }
+  } else {
+    if (!nav.reason.empty()) snapshot_.reason = nav.reason;  // e.g. the battery stopped an autonomous run
+    const bool link_up = board_.link_state(now_us) == hal::LinkState::kUp;
+    const auto lease_us = static_cast<std::uint64_t>(config_.control.drive_lease_s * 1e6);
+    const bool fresh = manual_stamp_us_ && now_us <= manual_stamp_us_ + lease_us;
+    if (!fresh) snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;
+    if (link_up && fresh) desired = {snapshot_.manual_v_mps, snapshot_.manual_omega_radps};
+  }
+  if (!snapshot_.motors_enabled) desired = {0.0, 0.0};
+  const model::BodyVelocity scaled = model::scale_to_wheel_limits(geometry, desired);  // §4.2.1
+  const model::WheelSpeeds wheels = model::inverse_kinematics(geometry, scaled);
+  snapshot_.cmd_v_mps = scaled.v_mps;
+  snapshot_.cmd_omega_radps = scaled.omega_radps;
+  snapshot_.cmd_left_mradps = to_mradps(wheels.left_radps);
+  snapshot_.cmd_right_mradps = to_mradps(wheels.right_radps);
+  // A board that stopped answering gets nothing: commanding into a dead link is how runaways start.
+  if (board_.link_state(now_us) != hal::LinkState::kSilent)
+    board_.send_speed(snapshot_.cmd_left_mradps, snapshot_.cmd_right_mradps);
+  if (caused_by_capture_us && now_us >= caused_by_capture_us) {
+    // Capture → command on the wire: the frame's age, then the 10-byte S frame at the line's rate (8N1).
+    snapshot_.capture_to_command_s =
+        (now_us - caused_by_capture_us) * 1e-6 + 10 * 10.0 / double(config_.motor_board.baud);
+  }
+}
+
+}  // namespace aumer::app

@@ -1,0 +1,118 @@
+// See session_log.h.
+#include "app/session_log.h"
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+namespace aumer::app {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+constexpr std::uint64_t kFlushUs = 500000;  // twice a second: a crash loses under a second
+
+const char* kStateSchema = R"({"type":"object","properties":{"t_s":{"type":"number"},"mode":{"type":"string"},
+"cmd_v_mps":{"type":"number"},"cmd_omega_radps":{"type":"number"},"pose":{"type":"object"},
+"wheels":{"type":"object"},"battery":{"type":"object"}}})";
+const char* kVisionSchema = R"({"type":"object","properties":{"t_s":{"type":"number"},"ok":{"type":"boolean"},
+"heading_deg":{"type":"number"},"lateral_m":{"type":"number"},"error":{"type":"string"}}})";
+
+}  // namespace
+
+SessionLog::~SessionLog() {
+  close();
+}
+
+bool SessionLog::open(const std::string& dir, std::string& error) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  const std::string csv_path = (std::filesystem::path(dir) / "session.csv").string();
+  csv_ = std::fopen(csv_path.c_str(), "w");
+  if (ec || !csv_) {
+    error = "--log: cannot write to '" + dir + "'";
+    return false;
+  }
+  std::fputs(
+      "t_s,mode,cmd_v_mps,cmd_omega_radps,auto_state,cmd_left_radps,cmd_right_radps,left_speed_radps,"
+      "right_speed_radps,left_counts,right_counts,battery_v,battery_state,x_m,y_m,heading_deg,sigma_x_m,"
+      "sigma_heading_deg,vision_ok,vision_lateral_m,vision_heading_deg,frames,link,reason\n",
+      csv_);
+  std::fflush(csv_);
+  if (!mcap_.open((std::filesystem::path(dir) / "session.mcap").string(), error)) return false;
+  state_channel_ = mcap_.add_channel("/aumer/state", "aumer.State", kStateSchema);
+  vision_channel_ = mcap_.add_channel("/aumer/vision", "aumer.Vision", kVisionSchema);
+  return true;
+}
+
+void SessionLog::write(const EngineSnapshot& s) {
+  if (!csv_) return;
+  if (!first_us_) first_us_ = s.now_us;
+  const double t_s = (s.now_us - first_us_) * 1e-6;
+  const bool vision_ok = s.estimate && s.estimate->ok;
+  const double left = s.telemetry ? s.telemetry->left_speed_mradps * 1e-3 : NAN;
+  const double right = s.telemetry ? s.telemetry->right_speed_mradps * 1e-3 : NAN;
+  std::string reason = s.reason;
+  for (char& c : reason)
+    if (c == ',' || c == '\n' || c == '"') c = ';';
+  std::fprintf(csv_,
+               "%.3f,%s,%.4f,%.5f,%s,%.3f,%.3f,%.3f,%.3f,%d,%d,%.3f,%c,%.5f,%.5f,%.4f,%.5f,%.4f,%d,%.5f,%.4f,"
+               "%llu,%s,%s\n",
+               t_s, control::to_string(s.mode), s.cmd_v_mps, s.cmd_omega_radps,
+               control::to_string(s.auto_state), s.cmd_left_mradps * 1e-3, s.cmd_right_mradps * 1e-3, left,
+               right, s.telemetry ? s.telemetry->left_counts : 0, s.telemetry ? s.telemetry->right_counts : 0,
+               s.power.voltage_v, s.power.state, s.pose.x_m, s.pose.y_m, s.pose.heading_rad * kRadToDeg,
+               s.sigma_x_m, s.sigma_heading_rad * kRadToDeg, vision_ok ? 1 : 0,
+               vision_ok ? s.estimate->lateral_m : NAN, vision_ok ? s.estimate->heading_rad * kRadToDeg : NAN,
+               static_cast<unsigned long long>(s.frames), hal::to_string(s.link), reason.c_str());
+  const std::uint64_t log_ns = s.now_us * 1000;
+  nlohmann::json state = {
+      {"t_s", t_s},
+      {"mode", control::to_string(s.mode)},
+      {"auto_state", control::to_string(s.auto_state)},
+      {"cmd_v_mps", s.cmd_v_mps},
+      {"cmd_omega_radps", s.cmd_omega_radps},
+      {"pose",
+       {{"x_m", s.pose.x_m},
+        {"y_m", s.pose.y_m},
+        {"heading_deg", s.pose.heading_rad * kRadToDeg},
+        {"sigma_x_m", s.sigma_x_m}}},
+      {"wheels",
+       {{"cmd_left_radps", s.cmd_left_mradps * 1e-3}, {"cmd_right_radps", s.cmd_right_mradps * 1e-3}}},
+      {"battery", {{"voltage_v", s.power.voltage_v}, {"state", std::string(1, s.power.state)}}},
+      {"link", hal::to_string(s.link)},
+      {"reason", s.reason}};
+  if (s.telemetry) {
+    state["wheels"]["left_radps"] = left;
+    state["wheels"]["right_radps"] = right;
+    state["wheels"]["left_counts"] = s.telemetry->left_counts;
+    state["wheels"]["right_counts"] = s.telemetry->right_counts;
+  }
+  mcap_.write(state_channel_, log_ns, state.dump());
+  if (s.estimate && s.frame_sequence != last_frame_logged_) {
+    last_frame_logged_ = s.frame_sequence;
+    nlohmann::json vision = {{"t_s", t_s}, {"ok", vision_ok}, {"ms", s.estimate_ms}};
+    if (vision_ok) {
+      vision["heading_deg"] = s.estimate->heading_rad * kRadToDeg;
+      vision["lateral_m"] = s.estimate->lateral_m;
+      vision["tracked"] = s.estimate->tracked;
+    } else {
+      vision["error"] = s.estimate->error;
+    }
+    mcap_.write(vision_channel_, log_ns, vision.dump());
+  }
+  if (s.now_us - last_flush_us_ >= kFlushUs) {
+    last_flush_us_ = s.now_us;
+    std::fflush(csv_);
+    mcap_.flush_chunk();
+  }
+}
+
+void SessionLog::close() {
+  if (csv_) {
+    std::fclose(csv_);
+    csv_ = nullptr;
+  }
+  mcap_.close();
+}
+
+}  // namespace aumer::app
