@@ -66,6 +66,9 @@ int run_sim(const SimOptions& options);
 // The §7.3 figures of an `aumer sim` output directory: trajectory.png and heading.png.
 int run_plot(const std::string& dir);
 
+// `aumer devices [--watch S]`: one JSON line per USB camera or serial bridge, then arrival/removal events.
+int run_devices(double watch_s);
+
 // No subcommand: the estimator over the bundled sample images, results printed and overlays written.
 int run_demo(const std::string& out_dir);
 

@@ -113,6 +113,10 @@ int run_console(const ConsoleOptions& options) {
                           : config.motor_board.port.c_str(),
                robot->camera->describe().c_str(), options.headless ? ", headless" : "");
 
+  hal::UsbWatcher usb;
+  std::string usb_status = usb.open(error) ? (usb.hotplug() ? "USB hot-plug" : "USB polled") : error;
+  if (!usb_status.empty() && usb_status.rfind("USB ", 0) != 0)
+    std::fprintf(stderr, "aumer console: %s\n", usb_status.c_str());
   int code = 0;
   if (options.headless) {
     const std::uint64_t begin_us = firmware::monotonic_us();
@@ -129,12 +133,14 @@ int run_console(const ConsoleOptions& options) {
         if (!controller.start(reason))
           std::fprintf(stderr, "aumer console: Start refused: %s\n", reason.c_str());
       }
+      for (const hal::UsbEvent& event : usb.poll(now_us))
+        std::fprintf(stderr, "aumer console: %s\n", controller.usb_event(event, config).c_str());
       controller.update(now_us);
       if (options.duration_s > 0 && elapsed_s >= options.duration_s) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
   } else {
-    ConsoleSession session{config, *robot, runner, controller, options};
+    ConsoleSession session{config, *robot, runner, controller, options, usb, usb_status};
     code = run_console_window(session);
   }
   runner.stop();

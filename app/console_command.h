@@ -26,6 +26,8 @@ struct ConsoleSession {
   EngineRunner& runner;
   ConsoleController& controller;
   const ConsoleOptions& options;
+  hal::UsbWatcher& usb;
+  std::string usb_status;  // "hot-plug", "polling" or why there is no USB
 };
 int run_console_window(ConsoleSession& session);
 

@@ -2,6 +2,7 @@
 #include "app/console_controller.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -20,10 +21,10 @@ bool ConsoleController::start(std::string& reason) {
   return runner_.with([&](Engine& e) { return e.start_auto(reason); });
 }
 
-void ConsoleController::stop() {
+void ConsoleController::stop(const std::string& reason) {
   lease_.release_all();
-  runner_.with([](Engine& e) {
-    e.stop_auto();
+  runner_.with([&](Engine& e) {
+    e.stop_auto(reason);
     return 0;
   });
 }
@@ -57,6 +58,36 @@ void ConsoleController::update(std::uint64_t now_us) {
     return 0;
   });
   last_ = request;
+}
+
+namespace {
+// /dev/serial/by-id/… and other links name the same node as the kernel's /dev/ttyUSB0.
+std::string resolved(const std::string& path) {
+  std::error_code ec;
+  const auto canonical = std::filesystem::canonical(path, ec);
+  return ec ? path : canonical.string();
+}
+}  // namespace
+
+std::string ConsoleController::usb_event(const hal::UsbEvent& event, const AumerConfig& config) {
+  const std::string& node = event.device.node;
+  std::string text = std::string(event.arrived ? "arrived: " : "removed: ") + event.device.describe();
+  if (event.arrived || node.empty()) return text;
+  const std::string& source = config.camera_source.source;
+  std::string camera_node;
+  if (source.rfind("v4l2:", 0) == 0) {
+    const std::string device = source.substr(5);
+    camera_node =
+        std::all_of(device.begin(), device.end(), ::isdigit) ? "/dev/video" + device : resolved(device);
+  }
+  const std::string board_node = config.motor_board.port == "sim" ? "" : resolved(config.motor_board.port);
+  if (node == camera_node || node == board_node) {
+    const bool was_auto = runner_.snapshot().mode == control::Mode::kAuto;
+    text = (node == camera_node ? "camera " : "motor board ") + node + " unplugged" +
+           (was_auto ? ": autonomous driving stopped" : "");
+    stop(text);
+  }
+  return text;
 }
 
 bool parse_console_script(const std::string& path, std::vector<ScriptStep>& steps, std::string& error) {

@@ -10,6 +10,7 @@
 
 #include "app/drive_lease.h"
 #include "app/engine_runner.h"
+#include "hal/usb_devices.h"
 
 namespace aumer::app {
 
@@ -23,11 +24,14 @@ class ConsoleController {
   void text_focus(bool taken);
   void gamepad(const GamepadSample& sample, std::uint64_t now_us) { lease_.gamepad(sample, now_us); }
   bool start(std::string& reason);
-  void stop();
+  void stop(const std::string& reason = "stopped by the operator");
   void set_tuning(const TrackerTuning& tuning);
   void set_gains(int kc, int ki);
   void set_motors_enabled(bool on);
   DriveLease& lease() { return lease_; }
+  // A USB arrival or removal: removing the configured camera or motor board stops autonomous driving.
+  // Returns the line to show the operator.
+  std::string usb_event(const hal::UsbEvent& event, const AumerConfig& config);
 
   // Once per UI frame (and at least every 100 ms): the lease's request to the engine.
   void update(std::uint64_t now_us);

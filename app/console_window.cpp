@@ -438,8 +438,9 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
   ImGui::TextColored(s.camera_fault.empty() ? ImVec4(0.4f, 1, 0.4f, 1) : ImVec4(1, 0.4f, 0.3f, 1),
                      "   camera %s", s.camera_fault.empty() ? s.camera_name.c_str() : s.camera_fault.c_str());
   ImGui::SameLine();
-  ImGui::Text("   estimator %.0f%% of %llu frames  malformed %u", 100 * ok_fraction,
-              static_cast<unsigned long long>(s.frames), s.link_stats.frames_malformed);
+  ImGui::Text("   estimator %.0f%% of %llu frames  malformed %u   %s", 100 * ok_fraction,
+              static_cast<unsigned long long>(s.frames), s.link_stats.frames_malformed,
+              session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status.c_str() : "no USB");
 }
 
 }  // namespace
@@ -518,6 +519,8 @@ int run_console_window(ConsoleSession& session) {
     session.controller.gamepad(pad, t_us);
     session.controller.text_focus(ImGui::GetIO().WantTextInput);
     session.controller.update(t_us);
+    for (const hal::UsbEvent& event : session.usb.poll(t_us))
+      ui.notice = session.controller.usb_event(event, session.config);
     // At most 30 frames a second.
     if (t_s - last_draw_s < 1.0 / 30 - 1e-3) continue;
     if (!moving && s.steps == last_steps_drawn) continue;

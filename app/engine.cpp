@@ -87,10 +87,10 @@ bool Engine::start_auto(std::string& reason) {
   return started;
 }
 
-void Engine::stop_auto() {
+void Engine::stop_auto(const std::string& reason) {
   navigator_.stop();
   snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;
-  snapshot_.reason = "stopped by the operator";
+  snapshot_.reason = reason;
   command(snapshot_.now_us, 0);  // the stop goes out now, not at the next period
 }
 

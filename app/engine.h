@@ -82,7 +82,7 @@ class Engine {
   // renews it every UI frame), so a hung UI cannot leave the robot driving.
   void set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us);
   bool start_auto(std::string& reason);
-  void stop_auto();
+  void stop_auto(const std::string& reason = "stopped by the operator");
   void set_tuning(const TrackerTuning& tuning);
   void set_gains(std::uint8_t kc, std::uint8_t ki);
   void set_motors_enabled(bool on);

@@ -6,6 +6,7 @@
 
 #include "app/commands.h"
 #include "app/console_command.h"
+#include "hal/usb_devices.h"
 
 int main(int argc, char** argv) {
   using namespace aumer::app;
@@ -110,6 +111,13 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   console_cmd->add_flag("--auto", console.start_auto, "Start autonomous driving once the pose is known");
 
+  double devices_watch_s = 0;
+  auto* devices_cmd =
+      app.add_subcommand("devices", "USB cameras and USB-serial bridges, with their device nodes");
+  devices_cmd
+      ->add_option("--watch", devices_watch_s, "Then report arrivals and removals for this many seconds")
+      ->check(CLI::NonNegativeNumber);
+
   std::string demo_out = "out/demo";
   auto* demo_cmd = app.add_subcommand("demo", "Estimate the bundled sample images and write overlays");
   demo_cmd->add_option("--out", demo_out, "Where to write the overlay images");
@@ -135,5 +143,6 @@ int main(int argc, char** argv) {
   if (sim_cmd->parsed()) return run_sim(simo);
   if (plot_cmd->parsed()) return run_plot(plot_dir);
   if (console_cmd->parsed()) return run_console(console);
+  if (devices_cmd->parsed()) return run_devices(devices_watch_s);
   return run_demo(demo_out);
 }

@@ -91,7 +91,6 @@ TEST(Config, MissingFileIsNamed) {
   EXPECT_NE(result.error.find("/nonexistent/aumer.yaml"), std::string::npos);
 }
 
-
 TEST(Config, DeviceAndControlSectionsAreCheckedByName) {
   const ConfigResult ok = parse_config(
       "camera: {source: v4l2:0, rate_hz: 15}\nmotor_board: {port: /dev/ttyUSB0, baud: 115200}\n"

@@ -13,6 +13,7 @@
 #include "hal/motor_board.h"
 #include "hal/power_monitor.h"
 #include "hal/sim_motor_board.h"
+#include "hal/usb_devices.h"
 
 namespace aumer::hal {
 namespace {
@@ -161,6 +162,35 @@ TEST(PowerMonitor, ReportsTheBoardsBatteryAndRefusesDrivingWhenEmpty) {
   EXPECT_NE(status.describe().find("EMPTY"), std::string::npos);
   // Telemetry older than a second is not trusted.
   EXPECT_FALSE(monitor.status(5000000).known);
+}
+
+}  // namespace
+}  // namespace aumer::hal
+
+namespace aumer::hal {
+namespace {
+
+TEST(UsbDevices, ClassifiesCamerasAndSerialBridges) {
+  EXPECT_EQ(classify_usb(0x046D, 0xEF, {0x0E, 0x0E, 0x01}), UsbKind::kCamera);  // a UVC webcam with audio
+  EXPECT_EQ(classify_usb(0x2341, 0x02, {0x02, 0x0A}), UsbKind::kSerial);        // CDC ACM (an Arduino)
+  EXPECT_EQ(classify_usb(0x0403, 0x00, {0xFF}), UsbKind::kSerial);              // FTDI FT232R
+  EXPECT_EQ(classify_usb(0x10C4, 0x00, {0xFF}), UsbKind::kSerial);              // CP2102
+  EXPECT_EQ(classify_usb(0x1234, 0x00, {0xFF}), UsbKind::kOther);               // some vendor-class gadget
+  EXPECT_EQ(classify_usb(0x046D, 0x00, {0x03}), UsbKind::kOther);               // a mouse
+}
+
+TEST(UsbDevices, FindsTheDeviceNodeInSysfs) {
+  namespace fs = std::filesystem;
+  const fs::path sysfs = fs::path(testing::TempDir()) / "sysfs_usb";
+  fs::remove_all(sysfs);
+  fs::create_directories(sysfs / "1-1.2" / "1-1.2:1.0" / "video4linux" / "video2");
+  fs::create_directories(sysfs / "1-1.2" / "1-1.2:1.0" / "video4linux" / "video3");
+  fs::create_directories(sysfs / "1-3" / "1-3:1.0" / "ttyUSB0" / "tty" / "ttyUSB0");
+  fs::create_directories(sysfs / "2-1" / "2-1:1.0" / "tty" / "ttyACM1");
+  EXPECT_EQ(usb_device_node(sysfs.string(), "1-1.2", UsbKind::kCamera), "/dev/video2");
+  EXPECT_EQ(usb_device_node(sysfs.string(), "1-3", UsbKind::kSerial), "/dev/ttyUSB0");
+  EXPECT_EQ(usb_device_node(sysfs.string(), "2-1", UsbKind::kSerial), "/dev/ttyACM1");
+  EXPECT_EQ(usb_device_node(sysfs.string(), "9-9", UsbKind::kSerial), "");
 }
 
 }  // namespace
