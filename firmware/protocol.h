@@ -210,6 +210,17 @@ class FrameParser {
                                ((frame_.id == 'V' && i == 4) || (frame_.id == 'N' && i == 0));
       if (!letter_slot && hex_value(frame_.payload[i]) < 0) return reject(frame_.id, Reject::kMalformed);
     }
+    // The letter slots hold only what PROTOCOL.md allows (found by tools/fuzz: `<V3070Q>` was accepted).
+    if (direction_ == Direction::kBoardToHost && frame_.id == 'V') {
+      const char state = frame_.payload[4];
+      if (state != 'F' && state != 'H' && state != 'L' && state != 'E')
+        return reject('V', Reject::kMalformed);
+    }
+    if (direction_ == Direction::kBoardToHost && frame_.id == 'N') {
+      const char id = frame_.payload[0];
+      if (!((id >= 'A' && id <= 'Z') || (id >= 'a' && id <= 'z') || id == '?'))
+        return reject('N', Reject::kMalformed);
+    }
     if (require_check_ && !frame_.checked) return reject(frame_.id, Reject::kCheckFailed);
     return {ParseEvent::Kind::kFrame, Reject::kNone, frame_.id};
   }

@@ -37,9 +37,11 @@ UsbDevice describe_device(libusb_device* device) {
   out.kind = classify_usb(descriptor.idVendor, descriptor.bDeviceClass, classes);
   std::uint8_t ports[8];
   const int depth = libusb_get_port_numbers(device, ports, sizeof ports);
-  out.port_path = std::to_string(out.bus) + "-";
-  for (int i = 0; i < depth; ++i)
-    out.port_path += (i ? "." : "") + std::to_string(ports[i]);
+  char path[64];
+  int used = std::snprintf(path, sizeof path, "%u-", unsigned(out.bus));
+  for (int i = 0; i < depth && used < int(sizeof path) - 5; ++i)
+    used += std::snprintf(path + used, sizeof path - used, i ? ".%u" : "%u", unsigned(ports[i]));
+  out.port_path = path;
   if (out.kind != UsbKind::kOther)
     out.node = usb_device_node("/sys/bus/usb/devices", out.port_path, out.kind);
   return out;
@@ -91,7 +93,7 @@ std::string usb_device_node(const std::string& sysfs_usb, const std::string& por
     }
     const std::string name = it->path().filename().string();
     if (kind == UsbKind::kCamera ? std::regex_match(name, video) : std::regex_match(name, tty))
-      found.push_back("/dev/" + name);
+      found.push_back(std::string("/dev/").append(name));
     if (it->is_symlink(ec)) it.disable_recursion_pending();  // sysfs links loop back up the tree
   }
   std::sort(found.begin(), found.end());  // a UVC camera's first node is the capture one

@@ -93,6 +93,18 @@ TEST(Protocol, HostParsesTelemetryFrames) {
     EXPECT_EQ(e.kind, ParseEvent::Kind::kFrame);
 }
 
+TEST(Protocol, HostRejectsLetterSlotsProtocolMdDoesNotAllow) {
+  // Found by tools/fuzz (link target): a battery state 'Q' made a telemetry sample.
+  FrameParser parser(Direction::kBoardToHost);
+  const auto events = parse_all(parser, "<V3070Q><V3070f><N15><V3070L><N?1>");
+  ASSERT_EQ(events.size(), 5u);
+  EXPECT_EQ(events[0].kind, ParseEvent::Kind::kRejected);
+  EXPECT_EQ(events[1].kind, ParseEvent::Kind::kRejected);
+  EXPECT_EQ(events[2].kind, ParseEvent::Kind::kRejected);
+  EXPECT_EQ(events[3].kind, ParseEvent::Kind::kFrame);
+  EXPECT_EQ(events[4].kind, ParseEvent::Kind::kFrame);
+}
+
 TEST(BoardConfig, DefaultGainsAreTheDirectSynthesisDesign) {
   const auto design = model::to_firmware_gains(
       model::direct_synthesis_gains(model::derive({}), model::kDefaultLambdaS, model::kControlPeriodS), 12.0);

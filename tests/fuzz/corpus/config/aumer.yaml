@@ -1,0 +1,49 @@
+# aumer configuration: the thesis rig (CONVENTIONS.md). Every key may be omitted; omitted keys take these
+# built-in defaults. Unknown keys, wrong types and out-of-range values are errors naming the key and file.
+
+camera:
+  width: 320            # pixels (§7.2: 320 × 240, 8-bit gray)
+  height: 240
+  fx: 400.35            # focal length, pixels (Table 5.1 trial 1, halved for 320 × 240)
+  fy: 400.35
+  cx: 181.35            # principal point, pixels; pixel (0, 0) is the centre of the top-left pixel
+  cy: 119.05
+  distortion: [0, 0, 0, 0, 0]   # OpenCV order k1 k2 p1 p2 k3 (4 or 5 numbers)
+  source: sim           # sim (rendered ceiling) | v4l2:0 | v4l2:/dev/video0 | file:recording.avi | file:folder/
+  rate_hz: 30           # sim and file playback frame rate; requested from a V4L2 camera
+  latency_s: 0.033      # sim: capture to delivery; v4l2: transfer time assumed for the capture stamp
+  exposure: -1          # v4l2 exposure in driver units; -1 keeps the driver's automatic exposure
+  gain: -1              # v4l2 gain in driver units; -1 leaves it alone
+
+mount:
+  position_m: [0.0, 0.0, 0.36]  # camera position in the vehicle frame (x right, y forward, z up), metres
+  pan_deg: 0.0                  # counter-clockwise about z_r
+  elevation_deg: 27.9           # optical axis above the horizontal, nominal; the estimator measures it
+
+scene:
+  runner_spacing_m: 0.91        # distance between the two main ceiling runners
+  ceiling_above_camera_m: 2.006 # nominal; a plausibility check, the estimate comes from the spacing
+  ceiling_tolerance: 0.15       # accepted relative deviation of the measured ceiling distance
+  max_runner_width_m: 0.04      # widest runner the estimator accepts (T-bars are 12–30 mm)
+
+estimator:
+  method: default               # default (the team's) | thesis (the ten steps of §6.5.1)
+  lookahead_m: 1.2              # hypothetical points this far ahead of the camera (§6.5.3)
+  elevation_search_deg: 10.0    # vanishing-point search: ± this around mount.elevation_deg
+
+motor_board:
+  port: sim                     # sim (the firmware on a pseudo-terminal, simulated drive train) | /dev/ttyUSB0
+  baud: 9600                    # 8N1 (PROTOCOL.md)
+  check_mode: false             # CRC-checked frames both ways
+  watchdog_s: 0.5               # the board stops the wheels when commands stop for this long
+
+control:
+  controller: spline            # spline (Cardinal spline, §6.6) | pure-pursuit
+  speed_mps: 0.23               # autonomous cruise speed (§7.3)
+  tension_m: 1.524              # Cardinal-spline tangent length (the thesis' 60 in)
+  lookahead_m: 1.2              # look-ahead distance along the desired line (48 in)
+  lateral_target_m: 0.0         # desired lateral position, right of the centreline positive
+  rate_hz: 100                  # engine control steps per second
+  manual_speed_mps: 0.2         # arrow-key driving speed
+  manual_radius_m: 0.5          # arrow-key turning radius
+  drive_lease_s: 0.5            # manual driving stops this long after the last key or gamepad event
