@@ -21,7 +21,8 @@ struct CameraSourceConfig {
 struct MotorBoardConfig {
   std::string port = "sim";  // sim | a serial device such as /dev/ttyUSB0
   unsigned baud = 9600;
-  bool check_mode = false;  // CRC-checked frames (PROTOCOL.md)
+  bool check_mode =
+      true;  // CRC-checked frames (PROTOCOL.md): on, since a noisy line otherwise applies wrong speeds
   double watchdog_s = 0.5;  // the board stops the wheels when no command arrives for this long
 };
 

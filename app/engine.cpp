@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "core/control/drive_command.h"
 #include "core/model/drive_train.h"
 #include "core/model/kinematics.h"
 
@@ -12,11 +13,6 @@ namespace aumer::app {
 namespace {
 
 constexpr std::uint64_t kCommandPeriodUs = 66000;  // one S frame per telemetry period (T_s = 65.6 ms)
-
-std::int16_t to_mradps(double radps) {
-  return static_cast<std::int16_t>(std::clamp<long>(
-      std::lround(radps * 1000.0), -protocol::kMaxSpeedRefMradps, protocol::kMaxSpeedRefMradps));
-}
 
 odometry::OdometryGeometry rig_geometry() {
   const model::DriveTrainParams drive;
@@ -49,16 +45,20 @@ bool Engine::open(std::uint64_t now_us, std::string& error) {
   std::string camera_error;
   if (!camera_.open(camera_error)) snapshot_.camera_fault = camera_error;
   board_.poll(now_us);
-  board_.send_check_mode(config_.motor_board.check_mode);
-  board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
-  board_.send_gains(snapshot_.kc, snapshot_.ki);
-  board_.send_enable(true);
+  configure_board();
   board_.send_speed(0, 0);
-  last_command_us_ = now_us;
+  last_command_us_ = last_reconfigure_us_ = now_us;
   // Until the first frame the pose is dead reckoning from the origin, with a wide covariance.
   filter_.reset(now_us, Eigen::Vector3d::Zero(),
                 Eigen::Vector3d(0.25, 1.0, 0.1).asDiagonal().toDenseMatrix());
   return true;
+}
+
+void Engine::configure_board() {
+  board_.send_check_mode(config_.motor_board.check_mode);
+  board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
+  board_.send_gains(snapshot_.kc, snapshot_.ki);
+  board_.send_enable(snapshot_.motors_enabled);
 }
 
 void Engine::shutdown(std::uint64_t now_us) {
@@ -139,6 +139,15 @@ void Engine::step(std::uint64_t now_us) {
   }
   snapshot_.camera_fault = camera_.fault();
   snapshot_.link = board_.link_state(now_us);
+  // A board that was reset or unplugged has forgotten its settings, and a lost <K1> leaves the two ends
+  // disagreeing on checks: while the link is down, say them again every second; once more when it is back.
+  const bool up = snapshot_.link == hal::LinkState::kUp;
+  if ((up && previous_link_ == hal::LinkState::kSilent) ||
+      (!up && now_us - last_reconfigure_us_ >= 1000000)) {
+    configure_board();
+    last_reconfigure_us_ = now_us;
+  }
+  previous_link_ = snapshot_.link;
   snapshot_.link_stats = board_.stats();
   snapshot_.power = power_.status(now_us);
   if (!commanded && (manual_changed_ || now_us - last_command_us_ >= kCommandPeriodUs)) command(now_us, 0);
@@ -226,11 +235,10 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     if (!nav.reason.empty() || nav.drive) snapshot_.reason = nav.reason;
     if (nav.drive) {
       const TrackerTuning& t = snapshot_.tuning;
+      control::Controller controller = control::Controller::kSpline;
+      control::parse_controller(config_.control.controller, controller);  // validated with the config
       const control::SteeringCommand steer =
-          config_.control.controller == "spline"
-              ? control::cardinal_spline_steering(snapshot_.pose, t.lateral_target_m, t.lookahead_m,
-                                                  t.tension_m)
-              : control::pure_pursuit_steering(snapshot_.pose, t.lateral_target_m, t.lookahead_m);
+          control::steer(controller, snapshot_.pose, t.lateral_target_m, t.lookahead_m, t.tension_m);
       snapshot_.spline =
           control::make_tracking_spline(snapshot_.pose, t.lateral_target_m, t.lookahead_m, t.tension_m);
       snapshot_.spline_valid = true;
@@ -246,12 +254,12 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     if (link_up && fresh) desired = {snapshot_.manual_v_mps, snapshot_.manual_omega_radps};
   }
   if (!snapshot_.motors_enabled) desired = {0.0, 0.0};
-  const model::BodyVelocity scaled = model::scale_to_wheel_limits(geometry, desired);  // §4.2.1
-  const model::WheelSpeeds wheels = model::inverse_kinematics(geometry, scaled);
-  snapshot_.cmd_v_mps = scaled.v_mps;
-  snapshot_.cmd_omega_radps = scaled.omega_radps;
-  snapshot_.cmd_left_mradps = to_mradps(wheels.left_radps);
-  snapshot_.cmd_right_mradps = to_mradps(wheels.right_radps);
+  const control::WheelCommand wheels =
+      control::wheel_command(geometry, desired.v_mps, desired.omega_radps, protocol::kMaxSpeedRefMradps);
+  snapshot_.cmd_v_mps = wheels.v_mps;
+  snapshot_.cmd_omega_radps = wheels.omega_radps;
+  snapshot_.cmd_left_mradps = wheels.left_mradps;
+  snapshot_.cmd_right_mradps = wheels.right_mradps;
   // A board that stopped answering gets nothing: commanding into a dead link is how runaways start.
   if (board_.link_state(now_us) != hal::LinkState::kSilent)
     board_.send_speed(snapshot_.cmd_left_mradps, snapshot_.cmd_right_mradps);

@@ -109,6 +109,9 @@ class Engine {
   odometry::FusionScheme dead_reckoning_;  // encoder odometry alone: the tracking prior between frames
   odometry::Pose2 dead_reckoned_at_frame_;
   std::uint64_t previous_frame_capture_us_ = 0;
+  void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
+  hal::LinkState previous_link_ = hal::LinkState::kClosed;
+  std::uint64_t last_reconfigure_us_ = 0;
   std::uint64_t manual_stamp_us_ = 0;
   bool manual_changed_ = false;  // a new request goes out at the next step, not the next period
   EngineSnapshot snapshot_;

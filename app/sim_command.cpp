@@ -12,6 +12,7 @@
 
 #include "app/commands.h"
 #include "app/config.h"
+#include "core/control/drive_command.h"
 #include "core/control/navigator.h"
 #include "core/control/pose_tracker.h"
 #include "core/fusion/pose_filter.h"
@@ -41,7 +42,8 @@ int run_sim(const SimOptions& o) {
     return 2;
   }
   const AumerConfig& config = *loaded.config;
-  if (o.controller != "spline" && o.controller != "pure-pursuit") {
+  control::Controller controller = control::Controller::kSpline;
+  if (!control::parse_controller(o.controller, controller)) {
     std::fprintf(stderr, "aumer sim: --controller must be spline or pure-pursuit\n");
     return 2;
   }
@@ -179,23 +181,16 @@ int run_sim(const SimOptions& o) {
     double v = 0, omega = 0;
     if (nav.drive) {
       const control::SteeringCommand steer =
-          o.controller == "spline"
-              ? control::cardinal_spline_steering(pose, o.lateral_target_m, o.lookahead_m, o.tension_m)
-              : control::pure_pursuit_steering(pose, o.lateral_target_m, o.lookahead_m);
+          control::steer(controller, pose, o.lateral_target_m, o.lookahead_m, o.tension_m);
       degenerate_splines += steer.spline_degenerate;
-      const model::BodyVelocity scaled = model::scale_to_wheel_limits(
-          drive_geometry, {nav.speed_mps, steer.curvature_per_m * nav.speed_mps});
-      v = scaled.v_mps;
-      omega = scaled.omega_radps;
+      v = nav.speed_mps;
+      omega = steer.curvature_per_m * nav.speed_mps;  // eq. 6.82: ω = κ(0)·v
     }
-    cmd_v = v;
-    cmd_omega = omega;
-    const model::WheelSpeeds w = model::inverse_kinematics(drive_geometry, {v, omega});
-    auto to_mradps = [](double radps) {
-      return static_cast<std::int16_t>(std::clamp<long>(
-          std::lround(radps * 1000.0), -protocol::kMaxSpeedRefMradps, protocol::kMaxSpeedRefMradps));
-    };
-    board.send_speed(to_mradps(w.left_radps), to_mradps(w.right_radps));
+    const control::WheelCommand w =
+        control::wheel_command(drive_geometry, v, omega, protocol::kMaxSpeedRefMradps);
+    cmd_v = w.v_mps;
+    cmd_omega = w.omega_radps;
+    board.send_speed(w.left_mradps, w.right_mradps);
     if (caused_by_capture_us) {
       // Capture → command on the wire: the frame's latency, then the 10-byte S frame at 9600 8N1.
       const double latency = (now_us - caused_by_capture_us) * 1e-6 + 10 * 10 / 9600.0;

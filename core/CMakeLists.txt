@@ -14,6 +14,7 @@ add_library(aumer_core STATIC
   odometry/odometry.cpp
   control/pose_tracker.cpp
   control/navigator.cpp
+  control/drive_command.cpp
   fusion/pose_filter.cpp
 )
 target_link_libraries(aumer_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc opencv_calib3d)

@@ -75,8 +75,12 @@ class SimCamera final : public Camera {
   void close() override { open_ = false; }
   std::optional<CameraFrame> grab(std::uint64_t now_us) override;
   std::string describe() const override;
+  std::string fault() const override { return unplugged_ ? "camera sim: unplugged (fault injection)" : ""; }
+  // Fault injection: an unplugged camera delivers nothing (frames in flight are lost) until plugged back.
+  void set_unplugged(bool unplugged) { unplugged_ = unplugged; }
 
  private:
+  bool unplugged_ = false;
   sim::CeilingRenderer renderer_;
   SimCameraSettings settings_;
   PoseSource pose_at_;

@@ -74,18 +74,30 @@ class SerialMotorBoard final : public MotorBoard {
     }
     tcflush(fd_, TCIOFLUSH);
     opened_us_ = 0;
+    wanted_ = true;
     return true;
   }
 
   void close() override {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
+    wanted_ = false;
+    drop();
   }
 
   void poll(std::uint64_t now_us) override {
     if (opened_us_ == 0) opened_us_ = now_us;
     now_us_ = now_us;
-    if (fd_ < 0) return;
+    if (fd_ < 0) {
+      // Unplugged (or the firmware restarted): try the device again every second, recovering without a
+      // restart.
+      if (!wanted_ || now_us - last_retry_us_ < 1000000) return;
+      last_retry_us_ = now_us;
+      std::string error;
+      if (!open(error)) {
+        wanted_ = true;
+        return;
+      }
+      opened_us_ = now_us;
+    }
     char buffer[512];
     for (;;) {
       const ssize_t n = ::read(fd_, buffer, sizeof buffer);
@@ -95,7 +107,7 @@ class SerialMotorBoard final : public MotorBoard {
       }
       if (n < 0 && (errno == EAGAIN || errno == EINTR)) break;
       // EOF or EIO: the device went away (unplugged adapter, firmware exited).
-      if (n == 0 || errno == EIO || errno == ENXIO) close();
+      if (n == 0 || errno == EIO || errno == ENXIO) drop();
       break;
     }
   }
@@ -112,7 +124,7 @@ class SerialMotorBoard final : public MotorBoard {
 
   std::optional<MotorTelemetry> latest() const override { return link_.latest(); }
   LinkState link_state(std::uint64_t now_us) const override {
-    if (fd_ < 0) return LinkState::kClosed;
+    if (fd_ < 0) return wanted_ ? LinkState::kSilent : LinkState::kClosed;  // lost, being retried
     const std::uint64_t last = link_.last_frame_us();
     if (last == 0) return now_us - opened_us_ > kSilenceUs ? LinkState::kSilent : LinkState::kWaiting;
     return now_us - last > kSilenceUs ? LinkState::kSilent : LinkState::kUp;
@@ -125,14 +137,20 @@ class SerialMotorBoard final : public MotorBoard {
     if (fd_ < 0) return;
     // Frames are short and the kernel buffer is large; a short write means the link is gone.
     const ssize_t n = ::write(fd_, frame.data(), frame.size());
-    if (n < 0 && errno != EAGAIN) close();
+    if (n < 0 && errno != EAGAIN) drop();
+  }
+  // The device went away; poll() reopens it while it is wanted.
+  void drop() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
   }
 
   std::string device_;
   unsigned baud_;
   int fd_ = -1;
   ProtocolLink link_;
-  std::uint64_t opened_us_ = 0, now_us_ = 0;
+  std::uint64_t opened_us_ = 0, now_us_ = 0, last_retry_us_ = 0;
+  bool wanted_ = false;  // opened by the user and not closed: a lost device is retried
 };
 
 }  // namespace

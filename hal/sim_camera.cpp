@@ -22,6 +22,11 @@ bool SimCamera::open(std::string& error) {
 
 std::optional<CameraFrame> SimCamera::grab(std::uint64_t now_us) {
   if (!open_) return std::nullopt;
+  if (unplugged_) {
+    in_flight_.clear();
+    next_capture_us_ = 0;  // capture restarts when plugged back
+    return std::nullopt;
+  }
   const auto period_us = static_cast<std::uint64_t>(std::llround(1e6 / settings_.rate_hz));
   if (next_capture_us_ == 0) next_capture_us_ = now_us;
   while (now_us >= next_capture_us_) {

@@ -7,7 +7,9 @@ namespace aumer::hal {
 
 SimMotorBoard::SimMotorBoard(const model::DriveTrainParams& drive, const model::BatteryParams& battery,
                              unsigned baud)
-    : port_(drive, battery), board_(config_, port_), bytes_per_us_(baud / 10.0 / 1e6) {}
+    : port_(drive, battery),
+      board_(std::make_unique<firmware::Board>(config_, port_)),
+      bytes_per_us_(baud / 10.0 / 1e6) {}
 
 bool SimMotorBoard::open(std::string&) {
   open_ = true;
@@ -32,16 +34,17 @@ void SimMotorBoard::advance_to(std::uint64_t now_us) {
     tx_credit_ = std::min(tx_credit_ + 1000 * bytes_per_us_, 64.0);
     std::size_t sent = 0;
     while (rx_credit_ >= 1.0 && sent < to_board_.size()) {
-      board_.receive(to_board_[sent++], now_us_);
+      if (!line_cut_) board_->receive(to_board_[sent], now_us_);
+      ++sent;
       rx_credit_ -= 1.0;
     }
     to_board_.erase(0, sent);
-    board_.service(now_us_);
+    board_->service(now_us_);
     port_.step_physics(1e-3);
     if (tx_credit_ >= 1.0) {
       const std::string bytes = port_.take_transmit(static_cast<std::size_t>(tx_credit_));
       tx_credit_ -= double(bytes.size());
-      if (open_) link_.receive(bytes.data(), bytes.size(), now_us_);
+      if (open_ && !line_cut_) link_.receive(bytes.data(), bytes.size(), now_us_);
     }
   }
 }

@@ -20,7 +20,11 @@ class SimMotorBoard final : public MotorBoard {
   // Advances the board and the plant to `now_us` (1 ms physics steps).
   void advance_to(std::uint64_t now_us);
   firmware::SimulatedDriveTrainPort& port() { return port_; }
-  const firmware::Board& board() const { return board_; }
+  const firmware::Board& board() const { return *board_; }
+  // Fault injection: a cut line carries no bytes either way; a power cycle restarts the firmware from its
+  // power-up state (disabled, default watchdog and gains, no check mode).
+  void set_line_cut(bool cut) { line_cut_ = cut; }
+  void power_cycle_board() { board_ = std::make_unique<firmware::Board>(config_, port_); }
 
   bool open(std::string&) override;
   void close() override { open_ = false; }
@@ -40,7 +44,8 @@ class SimMotorBoard final : public MotorBoard {
   void queue(const std::string& bytes);
   firmware::SimulatedDriveTrainPort port_;
   firmware::BoardConfig config_;
-  firmware::Board board_;
+  std::unique_ptr<firmware::Board> board_;
+  bool line_cut_ = false;
   ProtocolLink link_;
   std::string to_board_;
   bool open_ = false;

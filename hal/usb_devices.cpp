@@ -5,9 +5,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <mutex>
-#include <regex>
 
 namespace aumer::hal {
 namespace {
@@ -83,7 +83,12 @@ std::string usb_device_node(const std::string& sysfs_usb, const std::string& por
   std::error_code ec;
   if (!fs::is_directory(root, ec)) return {};
   // Interfaces are the device's children ("1-1.2:1.0"); their video4linux/videoN or ttyUSBN / tty/ttyACMN.
-  static const std::regex video("video[0-9]+"), tty("tty(USB|ACM)[0-9]+");
+  // "video" + digits, or "ttyUSB"/"ttyACM" + digits.
+  const auto prefix_and_number = [](const std::string& name, const char* prefix) {
+    const std::size_t n = std::strlen(prefix);
+    return name.size() > n && name.compare(0, n, prefix) == 0 &&
+           std::all_of(name.begin() + n, name.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
   std::vector<std::string> found;
   for (auto it = fs::recursive_directory_iterator(root, fs::directory_options::skip_permission_denied, ec);
        it != fs::recursive_directory_iterator(); it.increment(ec)) {
@@ -92,8 +97,10 @@ std::string usb_device_node(const std::string& sysfs_usb, const std::string& por
       continue;
     }
     const std::string name = it->path().filename().string();
-    if (kind == UsbKind::kCamera ? std::regex_match(name, video) : std::regex_match(name, tty))
-      found.push_back(std::string("/dev/").append(name));
+    const bool match = kind == UsbKind::kCamera
+                           ? prefix_and_number(name, "video")
+                           : prefix_and_number(name, "ttyUSB") || prefix_and_number(name, "ttyACM");
+    if (match) found.push_back(std::string("/dev/").append(name));
     if (it->is_symlink(ec)) it.disable_recursion_pending();  // sysfs links loop back up the tree
   }
   std::sort(found.begin(), found.end());  // a UVC camera's first node is the capture one

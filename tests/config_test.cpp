@@ -1,6 +1,8 @@
 // Configuration schema: defaults, the shipped file, and errors that name the key and the file.
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <cmath>
 
 #include "app/config.h"
@@ -89,6 +91,14 @@ TEST(Config, MissingFileIsNamed) {
   const ConfigResult result = load_config("/nonexistent/aumer.yaml");
   EXPECT_FALSE(result.config);
   EXPECT_NE(result.error.find("/nonexistent/aumer.yaml"), std::string::npos);
+}
+
+TEST(Config, TruncatedFilesAreNamed) {
+  const std::string path = testing::TempDir() + "/truncated.yaml";
+  std::ofstream(path) << "camera: {width: 320, height: 24";
+  const ConfigResult result = load_config(path);
+  EXPECT_FALSE(result.config);
+  EXPECT_EQ(result.error.rfind(path + ": not valid YAML", 0), 0u) << result.error;
 }
 
 TEST(Config, DeviceAndControlSectionsAreCheckedByName) {

@@ -117,6 +117,11 @@ class ConsoleStack : public ::testing::Test {
 TEST_F(ConsoleStack, UpArrowDrivesForwardAndKeyUpStops) {
   controller_->key(DriveKey::kForward, true, now());
   frames_for(800ms, {DriveKey::kForward});
+  // Under a sanitizer everything is slower: keep holding until the wheels answer (at most 2 s more).
+  for (int i = 0;
+       i < 60 && !(runner_->snapshot().telemetry && runner_->snapshot().telemetry->left_speed_mradps > 1500);
+       ++i)
+    frames_for(33ms, {DriveKey::kForward});
   EngineSnapshot s = runner_->snapshot();
   EXPECT_NEAR(s.cmd_v_mps, config_.control.manual_speed_mps, 1e-9);
   EXPECT_GT(s.cmd_left_mradps, 2000);  // 0.2 m/s on 88 mm wheels: 2.27 rad/s

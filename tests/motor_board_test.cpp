@@ -14,42 +14,13 @@
 #include "hal/power_monitor.h"
 #include "hal/sim_motor_board.h"
 #include "hal/usb_devices.h"
+#include "tests/support.h"
 
 namespace aumer::hal {
 namespace {
 
-std::uint64_t now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
-class FirmwareProcess {
- public:
-  explicit FirmwareProcess(const std::string& link) : link_(link) {
-    pid_ = fork();
-    if (pid_ == 0) {
-      execl(AUMER_FIRMWARE_BINARY, AUMER_FIRMWARE_BINARY, "--pty", link.c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    for (int i = 0; i < 200 && !std::filesystem::is_symlink(link); ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  int terminate() {
-    kill(pid_, SIGTERM);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  ~FirmwareProcess() {
-    if (pid_ > 0) terminate();
-  }
-
- private:
-  std::string link_;
-  pid_t pid_ = -1;
-};
+using test::FirmwareProcess;
+using test::now_us;
 
 // Polls the board for `seconds` of wall-clock time.
 void pump(MotorBoard& board, double seconds, std::function<void()> every_100ms = {}) {
@@ -112,6 +83,28 @@ TEST(SerialMotorBoard, DrivesTheHostFirmwareOverAPseudoTerminal) {
   EXPECT_FALSE(std::filesystem::exists(link));
   pump(*board, 0.7);
   EXPECT_NE(board->link_state(now_us()), LinkState::kUp);
+}
+
+TEST(SerialMotorBoard, AdapterUnpluggedAndPluggedBackRecoversWithoutARestart) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-replug-" + std::to_string(getpid()))).string();
+  auto board = make_serial_motor_board(link);
+  std::string error;
+  {
+    FirmwareProcess first(link);
+    ASSERT_TRUE(board->open(error)) << error;
+    pump(*board, 0.4);
+    ASSERT_EQ(board->link_state(now_us()), LinkState::kUp);
+    EXPECT_EQ(first.terminate(), 0);  // the device disappears, as an unplugged USB-serial adapter does
+  }
+  pump(*board, 0.8);
+  EXPECT_EQ(board->link_state(now_us()), LinkState::kSilent) << "lost, not closed: it is being retried";
+  FirmwareProcess second(link);  // plugged back (a new pty behind the same name)
+  pump(*board, 2.0);
+  EXPECT_EQ(board->link_state(now_us()), LinkState::kUp);
+  board->send_identify();
+  pump(*board, 0.3);
+  EXPECT_TRUE(board->identified_version());
 }
 
 TEST(SerialMotorBoard, MissingDeviceIsNamed) {

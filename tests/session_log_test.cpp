@@ -16,6 +16,7 @@
 #include "core/sim/ceiling_renderer.h"
 #include "core/vision/ceiling_estimator.h"
 #include "hal/camera.h"
+#include "tests/support.h"
 
 namespace aumer::app {
 namespace {
@@ -29,54 +30,8 @@ std::string read_all(const fs::path& path) {
   return text.str();
 }
 
-template <class T>
-T get(const std::string& data, std::size_t at) {
-  T value = 0;
-  for (std::size_t i = 0; i < sizeof(T); ++i)
-    value |= T(static_cast<unsigned char>(data[at + i])) << (8 * i);
-  return value;
-}
-
-struct McapSummary {
-  bool magic_ok = false, footer_ok = false;
-  int schemas = 0, channels = 0, chunks = 0, messages = 0, bad_chunk_crcs = 0;
-  std::vector<std::string> payloads;
-};
-
-// Reads records until the data ends or a record is cut short (what a streaming reader does).
-McapSummary read_mcap(const std::string& data) {
-  McapSummary out;
-  out.magic_ok = data.size() >= 8 && data.compare(0, 8, std::string("\x89MCAP0\r\n", 8)) == 0;
-  std::size_t at = 8;
-  auto scan = [&](const std::string& bytes, std::size_t pos, std::size_t end, auto& self) -> void {
-    while (pos + 9 <= end) {
-      const auto opcode = static_cast<unsigned char>(bytes[pos]);
-      const auto length = get<std::uint64_t>(bytes, pos + 1);
-      if (pos + 9 + length > end) return;  // truncated
-      const std::size_t body = pos + 9;
-      if (opcode == 0x03) ++out.schemas;
-      if (opcode == 0x04) ++out.channels;
-      if (opcode == 0x05) {
-        ++out.messages;
-        out.payloads.push_back(bytes.substr(body + 22, length - 22));
-      }
-      if (opcode == 0x06) {
-        ++out.chunks;
-        const auto crc = get<std::uint32_t>(bytes, body + 24);
-        const auto compression_length = get<std::uint32_t>(bytes, body + 28);
-        const std::size_t records_at = body + 32 + compression_length + 8;
-        const auto records_length = get<std::uint64_t>(bytes, body + 32 + compression_length);
-        if (crc32(bytes.data() + records_at, records_length) != crc) ++out.bad_chunk_crcs;
-        self(bytes, records_at, records_at + records_length, self);
-      }
-      if (opcode == 0x02)
-        out.footer_ok = end >= 8 && bytes.compare(end - 8, 8, std::string("\x89MCAP0\r\n", 8)) == 0;
-      pos = body + length;
-    }
-  };
-  scan(data, at, data.size(), scan);
-  return out;
-}
+using test::McapSummary;
+using test::read_mcap;
 
 TEST(Mcap, Crc32MatchesTheStandardCheckValue) {
   EXPECT_EQ(crc32("123456789", 9), 0xCBF43926u);  // the CRC-32/ISO-HDLC check value
@@ -172,6 +127,26 @@ TEST(FileCamera, ReplaysARecordedVideoIntoTheEstimator) {
   EXPECT_EQ(frames, 20);
   EXPECT_GE(ok, 18);
   EXPECT_NE(source->fault().find("end of the recording"), std::string::npos);
+}
+
+TEST(FileCamera, TruncatedVideoEndsWithAReasonNotACrash) {
+  const fs::path video = fs::path(testing::TempDir()) / "ceiling.avi";
+  ASSERT_TRUE(fs::exists(video)) << "written by ReplaysARecordedVideoIntoTheEstimator";
+  const std::string bytes = read_all(video);
+  const fs::path cut = fs::path(testing::TempDir()) / "cut.avi";
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 3);
+  const vision::CameraIntrinsics camera;
+  auto source = hal::make_file_camera(cut.string(), camera, {});
+  std::string error;
+  if (!source->open(error)) {
+    EXPECT_NE(error.find("cut.avi"), std::string::npos) << error;
+    return;
+  }
+  int frames = 0;
+  for (std::uint64_t t = 1'000'000; t < 3'000'000; t += 10'000)
+    frames += source->grab(t).has_value();
+  EXPECT_LT(frames, 20);
+  EXPECT_NE(source->fault().find("cut.avi"), std::string::npos) << source->fault();
 }
 
 TEST(FileCamera, BadSourcesAreNamed) {

@@ -34,7 +34,7 @@ estimator:
 motor_board:
   port: sim                     # sim (the firmware on a pseudo-terminal, simulated drive train) | /dev/ttyUSB0
   baud: 9600                    # 8N1 (PROTOCOL.md)
-  check_mode: false             # CRC-checked frames both ways
+  check_mode: true              # CRC-checked frames both ways (off: 1 % byte errors let wrong speeds through)
   watchdog_s: 0.5               # the board stops the wheels when commands stop for this long
 
 control:

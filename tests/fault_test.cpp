@@ -1,0 +1,367 @@
+// Faults, as a robot meets them: a noisy serial line (a shim on the pseudo-terminal flipping, dropping and
+// duplicating bytes), the host process killed mid-drive, the camera unplugged and plugged back, the session
+// log killed at a random moment, and ten simulated minutes at full rate.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <termios.h>
+
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "app/engine.h"
+#include "core/model/drive_train.h"
+#include "firmware/host/pty_firmware.h"
+#include "hal/camera.h"
+#include "hal/motor_board.h"
+#include "hal/protocol_link.h"
+#include "hal/sim_motor_board.h"
+#include "tests/support.h"
+
+namespace aumer {
+namespace {
+
+using test::now_us;
+
+// A serial line with faults between two file descriptors: each byte is, at the set rates, bit-flipped
+// (one random bit), dropped, or sent twice.
+class FaultyLine {
+ public:
+  FaultyLine(int host_side, int board_side, double rate, std::uint64_t seed)
+      : fds_{host_side, board_side}, rate_(rate), rng_(seed) {}
+  void relay() {
+    for (int from = 0; from < 2; ++from) {
+      char buffer[256];
+      const ssize_t n = read(fds_[from], buffer, sizeof buffer);
+      if (n <= 0) continue;
+      std::string out;
+      for (ssize_t i = 0; i < n; ++i) {
+        char c = buffer[i];
+        ++bytes;
+        if (enabled && chance()) {
+          c = static_cast<char>(c ^ (1 << std::uniform_int_distribution<int>(0, 7)(rng_)));
+          ++flips;
+        }
+        if (enabled && chance()) {
+          ++drops;
+          continue;
+        }
+        out.push_back(c);
+        if (enabled && chance()) {
+          out.push_back(c);
+          ++duplicates;
+        }
+      }
+      if (!out.empty() && write(fds_[1 - from], out.data(), out.size()) < 0) ++write_failures;
+    }
+  }
+  bool enabled = false;
+  std::uint64_t bytes = 0, flips = 0, drops = 0, duplicates = 0, write_failures = 0;
+
+ private:
+  bool chance() { return std::uniform_real_distribution<double>(0, 1)(rng_) < rate_; }
+  int fds_[2];
+  double rate_;
+  std::mt19937_64 rng_;
+};
+
+struct NoisyLineResult {
+  std::uint64_t commands = 0, applied_changes = 0, wrong_applied = 0, faults = 0, bytes = 0;
+  std::uint32_t host_malformed = 0;
+};
+
+// Host (serial backend) → shim → firmware (PtyFirmware), all on real pseudo-terminals, stepped on one thread
+// for `seconds` of line time. Commands are drawn from a small set; a speed the board applies that the host
+// never sent is a wrong speed.
+NoisyLineResult run_noisy_line(bool check_mode, double fault_rate, double seconds, std::uint64_t seed) {
+  NoisyLineResult result;
+  firmware::PtyFirmware firmware;
+  std::string error;
+  EXPECT_TRUE(firmware.open("", error)) << error;
+  const int board_side = open(firmware.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  termios tio{};
+  tcgetattr(board_side, &tio);
+  cfmakeraw(&tio);
+  tcsetattr(board_side, TCSANOW, &tio);
+  const int host_master = posix_openpt(O_RDWR | O_NOCTTY);
+  grantpt(host_master);
+  unlockpt(host_master);
+  fcntl(host_master, F_SETFL, fcntl(host_master, F_GETFL) | O_NONBLOCK);
+  const std::string host_device = ptsname(host_master);
+  auto host = hal::make_serial_motor_board(host_device);
+  EXPECT_TRUE(host->open(error)) << error;
+  FaultyLine line(host_master, board_side, fault_rate, seed);
+  std::mt19937_64 rng(seed * 7 + 1);
+  std::set<std::pair<std::int16_t, std::int16_t>> sent;
+  std::pair<std::int16_t, std::int16_t> applied{0, 0};
+  std::uint64_t t = now_us();
+  const std::uint64_t start = t, end = t + static_cast<std::uint64_t>(seconds * 1e6);
+  std::uint64_t last_command = 0;
+  bool configured = false;
+  while (t < end) {
+    t += 1000;
+    if (!configured && t - start > 20000) {
+      host->send_check_mode(check_mode);  // before the faults start
+      host->send_enable(true);
+      configured = true;
+    }
+    line.enabled = t - start > 300000;
+    if (configured && t - last_command >= 66000) {
+      last_command = t;
+      const std::pair<std::int16_t, std::int16_t> command{
+          static_cast<std::int16_t>(250 * std::uniform_int_distribution<int>(-8, 8)(rng)),
+          static_cast<std::int16_t>(250 * std::uniform_int_distribution<int>(-8, 8)(rng))};
+      sent.insert(command);
+      host->send_speed(command.first, command.second);
+      ++result.commands;
+      if (line.enabled && t - start > 400000 && (t / 66000) % 45 == 0)
+        host->send_enable(true);  // as the engine
+    }
+    host->poll(t);
+    line.relay();
+    firmware.tick(t);
+    line.relay();
+    const std::pair<std::int16_t, std::int16_t> now{firmware.board().reference_mradps(0),
+                                                    firmware.board().reference_mradps(1)};
+    if (now != applied) {
+      ++result.applied_changes;
+      if ((now.first != 0 || now.second != 0) && !sent.count(now)) ++result.wrong_applied;
+      applied = now;
+    }
+  }
+  result.faults = line.flips + line.drops + line.duplicates;
+  result.bytes = line.bytes;
+  result.host_malformed = host->stats().frames_malformed;
+  host->close();
+  close(board_side);
+  close(host_master);
+  return result;
+}
+
+TEST(NoisyLine, WithCrcNoWrongSpeedIsEverApplied) {
+  // 1 % of bytes each flipped, dropped or duplicated, both ways, for 120 s of line time.
+  const NoisyLineResult r = run_noisy_line(true, 0.01, 120.0, 11);
+  std::printf(
+      "CRC on: %llu commands, %llu bytes through the shim, %llu faults, %llu speed changes applied, "
+      "%llu wrong, %u malformed frames seen by the host\n",
+      (unsigned long long)r.commands, (unsigned long long)r.bytes, (unsigned long long)r.faults,
+      (unsigned long long)r.applied_changes, (unsigned long long)r.wrong_applied, r.host_malformed);
+  EXPECT_GT(r.faults, 500u);
+  EXPECT_GT(r.applied_changes, 500u) << "most commands still get through";
+  EXPECT_EQ(r.wrong_applied, 0u);
+}
+
+TEST(NoisyLine, WithoutCrcWrongSpeedsGetThrough) {
+  // The same line without checks: why check_mode is on by default.
+  const NoisyLineResult r = run_noisy_line(false, 0.01, 120.0, 11);
+  std::printf("CRC off: %llu commands, %llu faults, %llu speed changes applied, %llu wrong\n",
+              (unsigned long long)r.commands, (unsigned long long)r.faults,
+              (unsigned long long)r.applied_changes, (unsigned long long)r.wrong_applied);
+  EXPECT_GT(r.wrong_applied, 0u);
+}
+
+TEST(Watchdog, HostKilledMidDriveTheFirmwareStopsTheWheels) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-kill-" + std::to_string(getpid()))).string();
+  test::FirmwareProcess firmware(link);
+  ASSERT_TRUE(std::filesystem::is_symlink(link));
+  auto observer = hal::make_serial_motor_board(link);  // reads telemetry, never sends
+  std::string error;
+  ASSERT_TRUE(observer->open(error)) << error;
+  // The host: enables and drives at 2 rad/s, renewing every 50 ms, until it is killed.
+  const pid_t host = fork();
+  if (host == 0) {
+    const int fd = open(link.c_str(), O_WRONLY | O_NOCTTY);
+    char frame[protocol::kMaxFrameBytes];
+    const std::size_t n = protocol::encode_flag(frame, 'E', true, false);
+    if (fd < 0 || write(fd, frame, n) < 0) _exit(1);
+    for (;;) {
+      const std::size_t m = protocol::encode_speed(frame, 2000, 2000, false);
+      if (write(fd, frame, m) < 0) _exit(1);
+      usleep(50000);
+    }
+  }
+  const auto pump_until = [&](std::uint64_t until) {
+    while (now_us() < until) {
+      observer->poll(now_us());
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  };
+  pump_until(now_us() + 1500000);
+  ASSERT_TRUE(observer->latest());
+  EXPECT_GT(observer->latest()->left_speed_mradps, 1800) << "driving before the kill";
+  const std::uint64_t killed_at = now_us();
+  kill(host, SIGKILL);
+  waitpid(host, nullptr, 0);
+  const double cruising = observer->latest()->left_speed_mradps;
+  std::uint64_t braking_at = 0, stopped_at = 0;
+  while (now_us() < killed_at + 3000000 && !stopped_at) {
+    observer->poll(now_us());
+    const auto t = observer->latest();
+    if (t && t->stamp_us > killed_at && !braking_at && t->left_speed_mradps < 0.9 * cruising)
+      braking_at = t->stamp_us;
+    if (t && t->stamp_us > killed_at && std::abs(t->left_speed_mradps) < 50 &&
+        std::abs(t->right_speed_mradps) < 50)
+      stopped_at = t->stamp_us;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_NE(braking_at, 0u) << "the wheels never slowed";
+  ASSERT_NE(stopped_at, 0u) << "the wheels never stopped";
+  const double brake_s = (braking_at - killed_at) * 1e-6, stop_s = (stopped_at - killed_at) * 1e-6;
+  std::printf(
+      "host killed mid-drive at 2 rad/s: braking %.3f s later (watchdog 0.5 s), wheels still %.3f s later\n",
+      brake_s, stop_s);
+  // The watchdog fires 0.5 s after the last command (sent ≤ 50 ms before the kill), checked every control
+  // period (66 ms) and seen in the next telemetry (66 ms, measured through the 54 ms sensor lag).
+  EXPECT_LT(brake_s, 0.5 + 0.066 + 0.066 + 0.17);  // and slack for a loaded machine
+  // The PI (λ = 0.2 s) then brakes 2 rad/s to under 50 mrad/s in about 0.75 s.
+  EXPECT_LT(stop_s, brake_s + 1.0);
+}
+
+// The simulated robot in simulated time: the in-process firmware board, the body, the rendered camera.
+struct SimulatedRig {
+  SimulatedRig()
+      : body(drive, errors),
+        camera(config.camera, sim::CeilingScene::corridor(), hal::SimCameraSettings{},
+               [this](std::uint64_t) {
+                 return hal::camera_pose_for_vehicle(body.x_m(), body.y_m(), body.heading_rad(),
+                                                     config.mount);
+               }),
+        engine(config, board, camera) {}
+  void step_to(std::uint64_t t) {
+    engine.step(t);
+    auto& d = board.port().drive_train();
+    body.step(d.left_angle_rad() - left, d.right_angle_rad() - right);
+    left = d.left_angle_rad();
+    right = d.right_angle_rad();
+  }
+  app::AumerConfig config;
+  model::DriveTrainParams drive;
+  model::OdometryErrors errors;
+  hal::SimMotorBoard board{drive};
+  model::VehicleBody body;
+  hal::SimCamera camera;
+  app::Engine engine;
+  double left = 0, right = 0;
+};
+
+TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
+  SimulatedRig rig;
+  std::string error;
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(rig.engine.open(t, error)) << error;
+  for (; t < 1000000; t += 10000)
+    rig.step_to(t);  // 1 s: link up, pose known
+  std::string reason;
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  for (; t < 4000000; t += 10000)
+    rig.step_to(t);
+  ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
+  rig.camera.set_unplugged(true);
+  const std::uint64_t unplugged_at = t;
+  std::uint64_t slowing_at = 0, stopped_at = 0, wheels_still_at = 0;
+  for (; t < unplugged_at + 5000000; t += 10000) {
+    rig.step_to(t);
+    const auto& s = rig.engine.snapshot();
+    if (!slowing_at && s.auto_state == control::AutoState::kSlowing) slowing_at = t;
+    if (!stopped_at && s.auto_state == control::AutoState::kStopped) stopped_at = t;
+    if (stopped_at && !wheels_still_at && s.telemetry && std::abs(s.telemetry->left_speed_mradps) < 50 &&
+        std::abs(s.telemetry->right_speed_mradps) < 50)
+      wheels_still_at = t;
+  }
+  ASSERT_NE(slowing_at, 0u);
+  ASSERT_NE(stopped_at, 0u);
+  ASSERT_NE(wheels_still_at, 0u);
+  const auto& s = rig.engine.snapshot();
+  EXPECT_EQ(s.cmd_v_mps, 0.0);
+  EXPECT_NE(s.reason.find("features lost"), std::string::npos) << s.reason;
+  EXPECT_NE(s.camera_fault.find("unplugged"), std::string::npos) << s.camera_fault;
+  std::printf(
+      "camera unplugged at 0.23 m/s: slowing after %.2f s, stopped after %.2f s, wheels still after %.2f s\n",
+      (slowing_at - unplugged_at) * 1e-6, (stopped_at - unplugged_at) * 1e-6,
+      (wheels_still_at - unplugged_at) * 1e-6);
+  EXPECT_LE((stopped_at - unplugged_at) * 1e-6, 3.2);  // features_grace_s + 2 s at the default camera
+  rig.camera.set_unplugged(false);
+  const std::uint64_t plugged_at = t;
+  for (; t < plugged_at + 2000000; t += 10000)
+    rig.step_to(t);
+  EXPECT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking)
+      << "resumes when the frames return";
+  EXPECT_GT(rig.engine.snapshot().cmd_v_mps, 0.2);
+  EXPECT_TRUE(rig.engine.snapshot().camera_fault.empty());
+}
+
+TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
+  SimulatedRig rig;
+  std::string error;
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(rig.engine.open(t, error)) << error;
+  for (; t < 1000000; t += 10000)
+    rig.step_to(t);
+  ASSERT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);
+  // The cable pulled, and the board power-cycled meanwhile: it forgets enable, watchdog, gains and checks.
+  rig.board.set_line_cut(true);
+  rig.board.power_cycle_board();
+  for (; t < 2000000; t += 10000)
+    rig.step_to(t);
+  EXPECT_EQ(rig.engine.snapshot().link, hal::LinkState::kSilent);
+  EXPECT_EQ(rig.engine.snapshot().cmd_v_mps, 0.0);
+  std::string reason;
+  EXPECT_FALSE(rig.engine.start_auto(reason)) << "no autonomous start on a dead link";
+  EXPECT_NE(reason.find("link"), std::string::npos) << reason;
+  EXPECT_FALSE(rig.board.board().enabled());
+  rig.board.set_line_cut(false);
+  for (; t < 3500000; t += 10000)
+    rig.step_to(t);
+  EXPECT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);
+  EXPECT_TRUE(rig.board.board().enabled()) << "configured again once the link was back";
+}
+
+TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {
+  // Memory is the assertion here; the step times are measured and printed (the speed itself is a benchmark's
+  // business, not a test's).
+  auto rss_kb = [] {
+    std::ifstream statm("/proc/self/statm");
+    long pages = 0, resident = 0;
+    statm >> pages >> resident;
+    return resident * (sysconf(_SC_PAGESIZE) / 1024);
+  };
+  SimulatedRig rig;
+  std::string error;
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(rig.engine.open(t, error)) << error;
+  for (; t < 1000000; t += 10000)
+    rig.step_to(t);
+  std::string reason;
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  long rss_after_warmup = 0;
+  double worst_step_s = 0;
+  std::uint64_t over_deadline = 0, steps = 0;
+  const std::uint64_t end = t + 600000000ull;
+  for (; t < end; t += 10000) {
+    const auto started = std::chrono::steady_clock::now();
+    rig.step_to(t);
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    worst_step_s = std::max(worst_step_s, took);
+    over_deadline += took > 0.010;
+    ++steps;
+    if (steps == 6000) rss_after_warmup = rss_kb();  // after one minute
+  }
+  const long rss_end = rss_kb();
+  const auto& s = rig.engine.snapshot();
+  std::printf(
+      "10 simulated minutes: %llu steps, %llu frames (%llu with a pose), worst step %.2f ms, "
+      "%llu steps over the 10 ms period, RSS %ld -> %ld kB, %.1f m driven\n",
+      (unsigned long long)steps, (unsigned long long)s.frames, (unsigned long long)s.frames_ok,
+      worst_step_s * 1e3, (unsigned long long)over_deadline, rss_after_warmup, rss_end, rig.body.y_m());
+  EXPECT_LT(rss_end - rss_after_warmup, 8 * 1024) << "memory grows with time";
+  EXPECT_EQ(s.mode, control::Mode::kAuto);
+  EXPECT_GT(s.frames_ok, 0.98 * s.frames);
+  EXPECT_GT(rig.body.y_m(), 100.0) << "it drove the whole time";
+  EXPECT_LT(std::abs(rig.body.x_m()), 0.05);
+}
+
+}  // namespace
+}  // namespace aumer
