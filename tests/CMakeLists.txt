@@ -19,7 +19,10 @@ target_link_libraries(aumer_tests PRIVATE aumer_app aumer_hal GTest::gtest_main)
 target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>"
   AUMER_FIRMWARE_BINARY="$<TARGET_FILE:aumer-firmware>")
 add_dependencies(aumer_tests aumer aumer-firmware)
-gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(aumer_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-EngineLoad.*")
+# Ten simulated minutes at full rate: alone, so its step times are not other tests' load (and theirs not its).
+add_test(NAME EngineLoad COMMAND aumer_tests --gtest_filter=EngineLoad.*)
+set_tests_properties(EngineLoad PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
 
 find_package(benchmark REQUIRED)
 add_executable(aumer_bench bench/estimator_bench.cpp)
