@@ -313,8 +313,10 @@ void draw_map(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& sess
   if (sigma_px > 1)
     draw->AddCircle(to_screen(s.pose.x_m, s.pose.y_m), sigma_px, IM_COL32(120, 200, 255, 120));
   draw->AddText(ImVec2(origin.x + 6, origin.y + 4), IM_COL32(220, 220, 220, 255),
-                session.robot.sim ? "estimate (blue)  true pose (grey)  spline (amber)  desired line (green)"
-                                  : "estimate (blue)  spline (amber)  desired line (green)");
+                session.robot.sim ? "estimate (blue)  true (grey)  spline (amber)  target line (green)"
+                                  : "estimate (blue)  spline (amber)  target line (green)");
+  draw->AddText(ImVec2(origin.x + 6, origin.y + size.y - 18), IM_COL32(150, 150, 150, 255),
+                "wheel: zoom   drag: pan");
   draw->PopClipRect();
 }
 
@@ -342,7 +344,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   if (ImGui::SliderFloat("speed m/s", &speed, 0.02f, 0.4f, "%.2f")) c.lease().set_speed(speed);
   if (ImGui::SliderFloat("radius m", &radius, 0.1f, 3.0f, "%.2f")) c.lease().set_radius(radius);
   ImGui::PopItemWidth();
-  ImGui::TextUnformatted("arrows drive (held); gamepad: hold LB");
+  ImGui::TextUnformatted("hold arrows; gamepad: hold LB");
   ImGui::Text("v %+.2f m/s  omega %+.2f rad/s", s.cmd_v_mps, s.cmd_omega_radps);
   // Autonomous.
   section("Autonomous");
@@ -436,9 +438,11 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
                      session.robot.sim ? " (sim)" : "");
   ImGui::SameLine();
   ImGui::TextColored(s.camera_fault.empty() ? ImVec4(0.4f, 1, 0.4f, 1) : ImVec4(1, 0.4f, 0.3f, 1),
-                     "   camera %s", s.camera_fault.empty() ? s.camera_name.c_str() : s.camera_fault.c_str());
+                     "   camera %s",
+                     s.camera_fault.empty() ? s.camera_name.substr(0, s.camera_name.find(',')).c_str()
+                                            : s.camera_fault.c_str());
   ImGui::SameLine();
-  ImGui::Text("   estimator %.0f%% of %llu frames  malformed %u   %s", 100 * ok_fraction,
+  ImGui::Text("   vision %.0f%% of %llu  bad frames %u  %s", 100 * ok_fraction,
               static_cast<unsigned long long>(s.frames), s.link_stats.frames_malformed,
               session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status.c_str() : "no USB");
 }
@@ -567,7 +571,7 @@ int run_console_window(ConsoleSession& session) {
     ImGui::Begin("Map", nullptr, fixed);
     ImGui::Checkbox("follow", &ui.map.follow);
     ImGui::SameLine();
-    ImGui::Text("x %+.3f m  y %.2f m  heading %+.2f deg   (wheel: zoom, drag: pan)", s.pose.x_m, s.pose.y_m,
+    ImGui::Text("x %+.3f m  y %.2f m  heading %+.2f deg", s.pose.x_m, s.pose.y_m,
                 s.pose.heading_rad * kRadToDeg);
     draw_map(ui, s, session, ImGui::GetContentRegionAvail());
     ImGui::End();
