@@ -230,6 +230,15 @@ struct SimulatedRig {
                                                      config.mount);
                }),
         engine(config, board, camera) {}
+  // Opens the devices and runs one simulated second (link up, pose known); returns the time reached.
+  std::uint64_t settle() {
+    std::string error;
+    std::uint64_t t = 1000;
+    EXPECT_TRUE(engine.open(t, error)) << error;
+    for (; t < 1000000; t += 10000)
+      step_to(t);
+    return t;
+  }
   void step_to(std::uint64_t t) {
     engine.step(t);
     auto& d = board.port().drive_train();
@@ -249,11 +258,7 @@ struct SimulatedRig {
 
 TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
   SimulatedRig rig;
-  std::string error;
-  std::uint64_t t = 1000;
-  ASSERT_TRUE(rig.engine.open(t, error)) << error;
-  for (; t < 1000000; t += 10000)
-    rig.step_to(t);  // 1 s: link up, pose known
+  std::uint64_t t = rig.settle();
   std::string reason;
   ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
   for (; t < 4000000; t += 10000)
@@ -295,11 +300,7 @@ TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
 
 TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
   SimulatedRig rig;
-  std::string error;
-  std::uint64_t t = 1000;
-  ASSERT_TRUE(rig.engine.open(t, error)) << error;
-  for (; t < 1000000; t += 10000)
-    rig.step_to(t);
+  std::uint64_t t = rig.settle();
   ASSERT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);
   // The cable pulled, and the board power-cycled meanwhile: it forgets enable, watchdog, gains and checks.
   rig.board.set_line_cut(true);
@@ -329,11 +330,7 @@ TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {
     return resident * (sysconf(_SC_PAGESIZE) / 1024);
   };
   SimulatedRig rig;
-  std::string error;
-  std::uint64_t t = 1000;
-  ASSERT_TRUE(rig.engine.open(t, error)) << error;
-  for (; t < 1000000; t += 10000)
-    rig.step_to(t);
+  std::uint64_t t = rig.settle();
   std::string reason;
   ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
   long rss_after_warmup = 0;
