@@ -1,6 +1,7 @@
 // Estimate overlay drawing; see overlay.h.
 #include "app/overlay.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
@@ -29,9 +30,20 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
       }
       cv::polylines(canvas, points, false, cv::Scalar(0, 200, 0), thickness, cv::LINE_AA);
     }
-    for (const auto& p : {estimate.hypothetical_left_px, estimate.hypothetical_right_px})
-      cv::circle(canvas, cv::Point(int(p.x()), int(p.y())), 4 * thickness, cv::Scalar(0, 140, 255), thickness,
-                 cv::LINE_AA);
+    // The hypothetical points of §6.5.3; with the rig's 28° elevation they lie above the frame, so a point
+    // outside is marked where it leaves the image, as an arrowhead pointing to it.
+    for (const auto& p : {estimate.hypothetical_left_px, estimate.hypothetical_right_px}) {
+      const cv::Point at(int(std::lround(p.x())), int(std::lround(p.y())));
+      if (at.inside(cv::Rect(0, 0, canvas.cols, canvas.rows))) {
+        cv::circle(canvas, at, 4 * thickness, cv::Scalar(0, 140, 255), thickness, cv::LINE_AA);
+        continue;
+      }
+      const cv::Point edge(std::clamp(at.x, 6, canvas.cols - 7), std::clamp(at.y, 6, canvas.rows - 7));
+      const cv::Point2d away = cv::Point2d(at - edge) * (1.0 / std::max(1.0, cv::norm(at - edge)));
+      const cv::Point tip = edge + cv::Point(int(std::lround(5 * away.x)), int(std::lround(5 * away.y)));
+      cv::arrowedLine(canvas, edge - cv::Point(int(std::lround(6 * away.x)), int(std::lround(6 * away.y))),
+                      tip, cv::Scalar(0, 140, 255), thickness, cv::LINE_AA, 0, 0.6);
+    }
     // The vanishing point usually lies below the image: an arrow from the centre towards it.
     const cv::Point centre(int(camera.cx), int(camera.cy));
     const Eigen::Vector2d to_vp = estimate.vp_px - Eigen::Vector2d(camera.cx, camera.cy);
