@@ -18,6 +18,7 @@
 #include "hal/motor_board.h"
 #include "hal/protocol_link.h"
 #include "hal/sim_motor_board.h"
+#include "tests/sim_rig.h"
 #include "tests/support.h"
 
 namespace aumer {
@@ -220,45 +221,12 @@ TEST(Watchdog, HostKilledMidDriveTheFirmwareStopsTheWheels) {
   EXPECT_LT(stop_s, brake_s + 1.0);
 }
 
-// The simulated robot in simulated time: the in-process firmware board, the body, the rendered camera.
-struct SimulatedRig {
-  SimulatedRig()
-      : body(drive, errors),
-        camera(config.camera, sim::CeilingScene::corridor(), hal::SimCameraSettings{},
-               [this](std::uint64_t) {
-                 return hal::camera_pose_for_vehicle(body.x_m(), body.y_m(), body.heading_rad(),
-                                                     config.mount);
-               }),
-        engine(config, board, camera) {}
-  // Opens the devices and runs one simulated second (link up, pose known); returns the time reached.
-  std::uint64_t settle() {
-    std::string error;
-    std::uint64_t t = 1000;
-    EXPECT_TRUE(engine.open(t, error)) << error;
-    for (; t < 1000000; t += 10000)
-      step_to(t);
-    return t;
-  }
-  void step_to(std::uint64_t t) {
-    engine.step(t);
-    auto& d = board.port().drive_train();
-    body.step(d.left_angle_rad() - left, d.right_angle_rad() - right);
-    left = d.left_angle_rad();
-    right = d.right_angle_rad();
-  }
-  app::AumerConfig config;
-  model::DriveTrainParams drive;
-  model::OdometryErrors errors;
-  hal::SimMotorBoard board{drive};
-  model::VehicleBody body;
-  hal::SimCamera camera;
-  app::Engine engine;
-  double left = 0, right = 0;
-};
+using test::SimulatedRig;
 
 TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
   SimulatedRig rig;
   std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
   std::string reason;
   ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
   for (; t < 4000000; t += 10000)
@@ -301,6 +269,7 @@ TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
 TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
   SimulatedRig rig;
   std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
   ASSERT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);
   // The cable pulled, and the board power-cycled meanwhile: it forgets enable, watchdog, gains and checks.
   rig.board.set_line_cut(true);
@@ -321,8 +290,8 @@ TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
 }
 
 TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {
-  // Memory is the assertion here; the step times are measured and printed (the speed itself is a benchmark's
-  // business, not a test's).
+  // Memory is the assertion here; the engine's step times (wall clock, the plant's rendering excluded) are
+  // printed. The deadline itself is checked by build/tests/aumer_engine_bench on thread CPU time.
   auto rss_kb = [] {
     std::ifstream statm("/proc/self/statm");
     long pages = 0, resident = 0;
@@ -331,6 +300,7 @@ TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {
   };
   SimulatedRig rig;
   std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
   std::string reason;
   ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
   long rss_after_warmup = 0;
@@ -338,9 +308,11 @@ TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {
   std::uint64_t over_deadline = 0, steps = 0;
   const std::uint64_t end = t + 600000000ull;
   for (; t < end; t += 10000) {
+    rig.prerendered.render_until(t);  // the plant's rendering, outside the engine's step
     const auto started = std::chrono::steady_clock::now();
-    rig.step_to(t);
+    rig.engine.step(t);
     const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    rig.move_body();
     worst_step_s = std::max(worst_step_s, took);
     over_deadline += took > 0.010;
     ++steps;
