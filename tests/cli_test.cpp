@@ -349,16 +349,25 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   EXPECT_TRUE(summary["ok"].get<bool>());
   const auto rows = read_csv(log / "session.csv");
   ASSERT_GT(rows.size(), 200u);  // 4.5 s at 100 Hz, less when a sanitizer slows the steps
-  int forward_manual = 0, auto_rows = 0, after_stop_moving = 0;
+  // Spans of time rather than row counts: a sanitizer build runs fewer steps per second.
+  double forward_from = 1e9, forward_to = -1, auto_from = 1e9, auto_to = -1;
+  int after_stop_moving = 0;
   for (const auto& row : rows) {
     const double t = std::stod(row.at("t_s")), v = std::stod(row.at("cmd_v_mps"));
-    if (row.at("mode") == "manual" && v > 0.15) ++forward_manual;
-    if (row.at("mode") == "auto") ++auto_rows;
+    if (row.at("mode") == "manual" && v > 0.15) {
+      forward_from = std::min(forward_from, t);
+      forward_to = std::max(forward_to, t);
+    }
+    if (row.at("mode") == "auto") {
+      auto_from = std::min(auto_from, t);
+      auto_to = std::max(auto_to, t);
+    }
     if (t > 4.1 && v != 0.0) ++after_stop_moving;
     EXPECT_TRUE(row.at("mode") == "manual" || row.at("mode") == "auto");
   }
-  EXPECT_GT(forward_manual, 50) << "the held Up arrow commands forward speed for about a second";
-  EXPECT_GT(auto_rows, 70);
+  EXPECT_GT(forward_to - forward_from, 0.8) << "the held Up arrow commands forward speed for about a second";
+  EXPECT_LT(forward_to - forward_from, 1.2);
+  EXPECT_GT(auto_to - auto_from, 1.2) << "Start at 2.5 s, Stop at 4.0 s";
   EXPECT_EQ(after_stop_moving, 0) << "Stop returns to manual with the robot stopped";
   const std::string mcap = read_text(log / "session.mcap");
   EXPECT_EQ(mcap.substr(0, 8), std::string("\x89MCAP0\r\n", 8));
