@@ -1,6 +1,7 @@
 // See session_log.h.
 #include "app/session_log.h"
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -64,7 +65,16 @@ void SessionLog::write(const EngineSnapshot& s) {
                s.sigma_x_m, s.sigma_heading_rad * kRadToDeg, vision_ok ? 1 : 0,
                vision_ok ? s.estimate->lateral_m : NAN, vision_ok ? s.estimate->heading_rad * kRadToDeg : NAN,
                static_cast<unsigned long long>(s.frames), hal::to_string(s.link), reason.c_str());
-  const std::uint64_t log_ns = s.now_us * 1000;
+  // MCAP times are nanoseconds since the Unix epoch (Foxglove shows them as dates): the monotonic step times,
+  // shifted once by the wall clock at the first row.
+  if (!epoch_offset_ns_) {
+    const auto wall_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+    epoch_offset_ns_ = static_cast<std::int64_t>(wall_ns) - static_cast<std::int64_t>(s.now_us * 1000);
+  }
+  const auto log_ns =
+      static_cast<std::uint64_t>(static_cast<std::int64_t>(s.now_us * 1000) + epoch_offset_ns_);
   nlohmann::json state = {
       {"t_s", t_s},
       {"mode", control::to_string(s.mode)},

@@ -25,6 +25,7 @@ class SessionLog {
   McapWriter mcap_;
   std::uint16_t state_channel_ = 0, vision_channel_ = 0;
   std::uint64_t first_us_ = 0, last_flush_us_ = 0, last_frame_logged_ = ~0ull;
+  std::int64_t epoch_offset_ns_ = 0;
 };
 
 }  // namespace aumer::app
