@@ -137,11 +137,13 @@ TEST_F(ConsoleStack, UpArrowDrivesForwardAndKeyUpStops) {
 }
 
 TEST_F(ConsoleStack, LostKeyUpStopsWhenTheLeaseRunsOut) {
+  const auto pressed = std::chrono::steady_clock::now();
   controller_->key(DriveKey::kForward, true, now());  // pressed once, then nothing: the key-up was lost
-  frames_for(200ms);
-  EXPECT_GT(runner_->snapshot().cmd_v_mps, 0.1);
-  frames_for(500ms);
-  EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0);
+  EXPECT_TRUE(wait_for([](const EngineSnapshot& x) { return x.cmd_v_mps > 0.1; }, 400ms));
+  EXPECT_TRUE(wait_for([](const EngineSnapshot& x) { return x.cmd_v_mps == 0.0; }, 1000ms));
+  const double stopped_after_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - pressed).count();
+  EXPECT_GT(stopped_after_s, 0.45) << "the lease holds for its 0.5 s";
 }
 
 TEST_F(ConsoleStack, FocusLossAndTextFocusStop) {
