@@ -57,7 +57,6 @@ void ConsoleController::update(std::uint64_t now_us) {
     e.set_manual(request.active ? request.v_mps : 0.0, request.active ? request.omega_radps : 0.0, now_us);
     return 0;
   });
-  last_ = request;
 }
 
 namespace {

@@ -40,7 +40,6 @@ class ConsoleController {
   EngineRunner& runner_;
   DriveLease lease_;
   bool text_focus_ = false;
-  ManualRequest last_{};
 };
 
 // One line of a console script: "TIME_S ACTION [ARGS]" (# starts a comment). Actions: key-down KEY,

@@ -131,7 +131,7 @@ void Engine::step(std::uint64_t now_us) {
   bool commanded = false;
   if (auto frame = camera_.grab(now_us)) {
     const std::uint64_t capture_us = frame->capture_us;
-    on_frame(std::move(*frame), now_us);
+    on_frame(std::move(*frame));
     if (snapshot_.estimate && snapshot_.estimate->ok) {
       command(now_us, capture_us);  // a new pose acts at once
       commanded = true;
@@ -173,7 +173,7 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
   snapshot_.pose = {mean.x(), mean.y(), mean.z()};
 }
 
-void Engine::on_frame(hal::CameraFrame&& frame, std::uint64_t now_us) {
+void Engine::on_frame(hal::CameraFrame&& frame) {
   ++snapshot_.frames;
   if (previous_frame_capture_us_ && frame.capture_us > previous_frame_capture_us_) {
     const double rate = 1e6 / double(frame.capture_us - previous_frame_capture_us_);
@@ -212,7 +212,6 @@ void Engine::on_frame(hal::CameraFrame&& frame, std::uint64_t now_us) {
     const auto& mean = filter_.state().mean;
     snapshot_.pose = {mean.x(), mean.y(), mean.z()};
   }
-  (void)now_us;
   snapshot_.frame = frame.gray;
   snapshot_.frame_sequence = frame.sequence;
   snapshot_.frame_capture_us = frame.capture_us;

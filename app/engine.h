@@ -91,7 +91,7 @@ class Engine {
 
  private:
   void on_telemetry(const hal::MotorTelemetry& telemetry);
-  void on_frame(hal::CameraFrame&& frame, std::uint64_t now_us);
+  void on_frame(hal::CameraFrame&& frame);
   void command(std::uint64_t now_us, std::uint64_t caused_by_capture_us);
   control::NavigatorInputs navigator_inputs(std::uint64_t now_us) const;
 
