@@ -310,7 +310,7 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
   EXPECT_EQ(summary["estimator"], "thesis");
   EXPECT_EQ(summary["controller"], "thesis-spline");
   EXPECT_EQ(summary["feedback"], "vision");
-  EXPECT_EQ(summary["camera"], "clean");
+  EXPECT_EQ(summary["camera"], "lab");
   EXPECT_EQ(summary["gains"]["kc"], 2);
   EXPECT_EQ(summary["gains"]["ki"], 1);
   EXPECT_EQ(summary["camera_rate_hz"], 2.0);
@@ -329,6 +329,20 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
             0);
   EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "aumer" / "summary.json"))["preset"], "aumer");
   EXPECT_EQ(run("sim --config " + config_ + " --preset fast --out " + (dir_ / "x").string()).exit_code, 2);
+}
+
+TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {
+  // GIVEN the thesis experiment as it ran, with nothing overridden: 13.2 m at 0.23 m/s
+  const CommandResult r =
+      run("sim --config " + config_ + " --preset thesis --out " + (dir_ / "full").string());
+  // THEN it completes, and its summary names the preset, on poses the listing's estimator gave
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "full" / "summary.json"));
+  EXPECT_EQ(summary["preset"], "thesis");
+  EXPECT_FALSE(summary["failed"].get<bool>());
+  EXPECT_NEAR(summary["distance_m"].get<double>(), 13.2, 0.01);
+  EXPECT_GT(summary["vision_ok_fraction"].get<double>(), 0.5);
+  EXPECT_LT(summary["max_abs_heading_deg"].get<double>(), 20.0);
 }
 
 TEST_F(Cli, PlotWritesTheFiguresOfASimRun) {

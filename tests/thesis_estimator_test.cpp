@@ -5,10 +5,13 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "core/control/drive_command.h"
 #include "core/control/pose_tracker.h"
+#include "core/sim/ceiling_renderer.h"
 #include "core/vision/camera_model.h"
 #include "core/vision/ceiling_estimator.h"
 
@@ -144,6 +147,52 @@ TEST(ThesisListing, OneLineAndTheCeilingDistanceGiveTheLateralPosition) {
   EXPECT_NEAR(runner_offset_from_camera(R * in_camera, 1.2, h), dx, 1e-12);
   // The known ceiling distance scales the answer: the same line read with 1 m gives half of it.
   EXPECT_NEAR(runner_offset_from_camera(n, 1.2, 1.0), dx / 2, 1e-12);
+}
+
+struct ListingTally {
+  int frames = 0, answered = 0, wrong = 0;
+  double heading_sq_deg2 = 0.0;
+  double heading_rms_deg() const { return answered ? std::sqrt(heading_sq_deg2 / answered) : NAN; }
+};
+
+// The listing on clean renders of `scene` at the render presets' poses: heading ±12°, lateral ±0.25 m, the
+// mount's elevation ±1.5°, anywhere along 10 m of corridor.
+ListingTally run_listing_on(const sim::CeilingScene& scene, int frames) {
+  const EstimatorSettings settings;
+  sim::CeilingRenderer renderer(settings.camera, scene);
+  std::mt19937 rng(11);
+  auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  ListingTally tally;
+  for (int i = 0; i < frames; ++i) {
+    const VehiclePose truth{uniform(-0.25, 0.25), uniform(0, 10), uniform(-12, 12) * kDeg};
+    CameraMount mount = settings.mount;
+    mount.elevation_rad += uniform(-1.5, 1.5) * kDeg;
+    const PoseEstimate e = estimate_thesis(
+        settings, renderer.render(camera_in_world(truth, mount), sim::SensorEffects::clean()));
+    ++tally.frames;
+    if (!e.ok) continue;
+    ++tally.answered;
+    const double heading_error_deg = (e.heading_rad - truth.heading_rad) / kDeg;
+    tally.heading_sq_deg2 += heading_error_deg * heading_error_deg;
+    tally.wrong += std::abs(heading_error_deg) > 1.0 || std::abs(e.lateral_m - truth.x_m) > 0.05;
+  }
+  return tally;
+}
+
+TEST(ThesisListing, AnswersMostFramesOfTheThesisLabWithinTwoDegrees) {
+  // GIVEN the thesis' lab (light walls and doors: at the listing's 0.55 only the runners, the cross tees,
+  // the wall-ceiling strips and the door frames are dark, as §7.4 describes its images)
+  const ListingTally lab = run_listing_on(sim::CeilingScene::thesis_lab(), 60);
+  std::printf("listing on the thesis lab: %d of %d answered, heading RMS %.3f°, %d off by > 1° or 50 mm\n",
+              lab.answered, lab.frames, lab.heading_rms_deg(), lab.wrong);
+  // THEN most frames are answered, with the heading RMS within 2°
+  EXPECT_GT(lab.answered, lab.frames / 2);
+  EXPECT_LT(lab.heading_rms_deg(), 2.0);
+  // …while the default scene's mid-grey door leaves (112 gray levels, under the threshold) are blobs whose
+  // Hough peaks outvote the runners: the door frames and shadows §7.4 names as the listing's artifacts
+  const ListingTally grey_doors = run_listing_on(sim::CeilingScene{}, 60);
+  std::printf("listing with mid-grey doors: %d of %d answered\n", grey_doors.answered, grey_doors.frames);
+  EXPECT_LT(grey_doors.answered, lab.answered);
 }
 
 TEST(ThesisController, KappaZeroWithTheListingsRadiusClampAndNoLoopGuard) {

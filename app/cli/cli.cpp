@@ -101,7 +101,7 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.render = app.add_subcommand("render", "Render synthetic ceiling images with their true poses");
   s.render->add_option("--config", render.config_path, "Configuration file (camera, mount, scene)");
   s.render->add_option("--out", render.out_dir, "Output directory")->required();
-  s.render->add_option("--preset", render.preset, "clean | realistic | hard | corridor | distorted");
+  s.render->add_option("--preset", render.preset, "clean | lab | realistic | hard | corridor | distorted");
   number(s.render, "--count", render.count, "Number of images", {1, 100000});
   number(s.render, "--seed", render.seed, "Random seed", kSeed);
 
@@ -164,13 +164,14 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.sim
       ->add_option("--preset", simo.preset,
                    "aumer (default) | thesis: the thesis experiment as it ran (its estimator, controller and "
-                   "gains, vision feedback, the clean lab camera, 2 Hz, 0.5 s); other options override it")
+                   "gains, vision feedback, the lab camera, 2 Hz, 0.5 s); other options override it")
       ->check(CLI::IsMember({"aumer", "thesis"}));
   s.sim->add_option("--feedback", simo.feedback,
                     "ekf (default) | vision (the last frame's pose, as the thesis)");
-  s.sim->add_option(
-      "--camera", simo.camera,
-      "realistic (default: webcam noise, blur, lights) | clean (even light, as the thesis' lab)");
+  s.sim->add_option("--camera", simo.camera,
+                    "realistic (default: webcam noise, blur, lights) | clean (even light) | lab (even light "
+                    "and light walls, "
+                    "as the thesis' lab)");
 
   SweepOptions& sweep = line.sweep;
   s.sweep = app.add_subcommand(
@@ -192,8 +193,8 @@ Subcommands build(CLI::App& app, CommandLine& line) {
           {-180, 180, false, "degrees"});
   numbers(s.sweep, "--seeds", sweep.seeds, "Random seeds, a comma-separated list (default: 1)", kSeed);
   number(s.sweep, "--distance", sweep.distance_m, "Distance each run drives, m (13.2)", {0, 1000, true, "m"});
-  s.sweep->add_option("--camera", sweep.camera, "realistic | clean (as aumer sim)")
-      ->check(CLI::IsMember({"realistic", "clean"}));
+  s.sweep->add_option("--camera", sweep.camera, "realistic | clean | lab (as aumer sim)")
+      ->check(CLI::IsMember({"realistic", "clean", "lab"}));
   s.sweep->add_option("--feedback", sweep.feedback, "ekf | vision (as aumer sim)")
       ->check(CLI::IsMember({"ekf", "vision"}));
   s.sweep

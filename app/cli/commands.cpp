@@ -118,10 +118,10 @@ int run_render(const RenderOptions& options) {
   std::mt19937 rng(options.seed);
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
   const std::string& preset = options.preset;
-  if (preset != "clean" && preset != "realistic" && preset != "hard" && preset != "corridor" &&
-      preset != "distorted") {
+  if (preset != "clean" && preset != "lab" && preset != "realistic" && preset != "hard" &&
+      preset != "corridor" && preset != "distorted") {
     std::fprintf(stderr,
-                 "aumer render: unknown --preset '%s' (clean, realistic, hard, corridor, distorted)\n",
+                 "aumer render: unknown --preset '%s' (clean, lab, realistic, hard, corridor, distorted)\n",
                  preset.c_str());
     return 2;
   }
@@ -155,11 +155,13 @@ int run_render(const RenderOptions& options) {
     }
   }
   for (int i = 0; i < options.count; ++i) {
-    sim::CeilingScene scene = preset == "clean" ? scenario.scene : sim::CeilingScene::corridor();
+    sim::CeilingScene scene = preset == "clean" ? scenario.scene
+                              : preset == "lab" ? sim::CeilingScene::thesis_lab()
+                                                : sim::CeilingScene::corridor();
     scene.runner_spacing_m = config->scene.runner_spacing_m;
     scene.ceiling_above_camera_m = config->scene.ceiling_above_camera_m;
     sim::SensorEffects effects =
-        preset == "clean" ? sim::SensorEffects::clean() : sim::SensorEffects::realistic();
+        preset == "clean" || preset == "lab" ? sim::SensorEffects::clean() : sim::SensorEffects::realistic();
     effects.seed = options.seed * 7919u + i;
     vision::CameraIntrinsics camera = config->camera;
     if (preset == "hard" || preset == "corridor") {

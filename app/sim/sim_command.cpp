@@ -43,7 +43,7 @@ void apply_thesis_preset(SimOptions& o, AumerConfig& config) {
   unless_given("--lookahead", o.lookahead_m, 1.2);  // 48 in
   unless_given("--controller", o.controller, std::string("thesis-spline"));
   unless_given("--feedback", o.feedback, std::string("vision"));  // Homography.m's pose drove the spline
-  unless_given("--camera", o.camera, std::string("clean"));       // the evenly lit lab
+  unless_given("--camera", o.camera, std::string("lab"));         // the evenly lit lab, light walls
   config.estimator_method = vision::EstimatorMethod::kThesis;
   config.motor_board.kc = kThesisGains.kc;
   config.motor_board.ki = kThesisGains.ki;
@@ -74,8 +74,8 @@ int run_sim(const SimOptions& options) {
     std::fprintf(stderr, "aumer sim: --feedback must be ekf or vision\n");
     return 2;
   }
-  if (o.camera != "realistic" && o.camera != "clean") {
-    std::fprintf(stderr, "aumer sim: --camera must be realistic or clean\n");
+  if (o.camera != "realistic" && o.camera != "clean" && o.camera != "lab") {
+    std::fprintf(stderr, "aumer sim: --camera must be realistic, clean or lab\n");
     return 2;
   }
   // Ranges and finiteness of the numeric options are checked where they are parsed (app/cli.cpp).
@@ -104,8 +104,9 @@ int run_sim(const SimOptions& options) {
   setup.errors.encoder_noise_counts = o.encoder_noise_counts;
   setup.seed = o.seed;
   setup.start = {o.start_lateral_m, 0.0, o.start_heading_deg / kRadToDeg};
-  if (o.camera == "clean") {
-    setup.scene = sim::CeilingScene{};  // the thesis' evenly lit lab
+  if (o.camera == "clean" || o.camera == "lab") {
+    // Even light and no sensor effects; `lab` is also the thesis' light-walled corridor (thesis_lab).
+    setup.scene = o.camera == "lab" ? sim::CeilingScene::thesis_lab() : sim::CeilingScene{};
     setup.scene.runner_spacing_m = config.scene.runner_spacing_m;
     setup.scene.ceiling_above_camera_m = config.scene.ceiling_above_camera_m;
     setup.camera.effects = sim::SensorEffects::clean();

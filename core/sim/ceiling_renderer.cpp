@@ -90,6 +90,12 @@ CeilingScene CeilingScene::corridor() {
   return scene;
 }
 
+CeilingScene CeilingScene::thesis_lab() {
+  CeilingScene scene;
+  scene.wall_gray = 200.0;  // door leaves 0.75 × 200 = 150, above the listing's 140
+  return scene;
+}
+
 SensorEffects SensorEffects::clean() {
   return SensorEffects{};
 }
