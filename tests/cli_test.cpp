@@ -868,6 +868,38 @@ TEST_F(Cli, SweepPrintsItsJobsAsCommandLinesThatRunElsewhereAndCollects) {
   EXPECT_TRUE(other_rows[2]["ok"].get<bool>()) << "lookahead 1.2 is in both grids";
 }
 
+TEST_F(Cli, SweepRunsThePresetOnEveryJobAndPassesOnlyWhatIsNamed) {
+  // GIVEN a sweep of the thesis experiment over two tensions
+  const fs::path out = dir_ / "thesis_sweep";
+  const CommandResult r = run("sweep --config " + config_ + " --preset thesis --tension 1.524,1.905 " +
+                              "--distance 1 --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // THEN every job ran the preset: the thesis' estimator and controller in its lab
+  const std::vector<nlohmann::json> rows = lines_of(r.out);
+  ASSERT_EQ(rows.size(), 2u);
+  for (const auto& row : rows) {
+    const auto summary =
+        nlohmann::json::parse(read_text(fs::path(row["out"].get<std::string>()) / "summary.json"));
+    EXPECT_EQ(summary["preset"], "thesis");
+    EXPECT_EQ(summary["estimator"], "thesis");
+    EXPECT_EQ(summary["controller"], "thesis-spline");
+    EXPECT_EQ(summary["camera"], "lab");
+  }
+  // AND an option named on the sweep's command line still overrides the preset, in every job
+  const CommandResult listed =
+      run("sweep --config " + config_ + " --preset thesis --camera clean --tension " + "1.524,1.905 --out " +
+          (dir_ / "x").string() + " --print-jobs");
+  ASSERT_EQ(listed.exit_code, 0) << listed.err;
+  std::stringstream lines(listed.out);
+  int jobs = 0;
+  for (std::string line; std::getline(lines, line); ++jobs) {
+    EXPECT_NE(line.find("--preset thesis"), std::string::npos) << line;
+    EXPECT_NE(line.find("--camera clean"), std::string::npos) << line;
+    EXPECT_EQ(line.find("--controller"), std::string::npos) << line;
+  }
+  EXPECT_EQ(jobs, 2);
+}
+
 TEST_F(Cli, SweepRejectsABadListInOneLineNamingTheOption) {
   for (const char* bad :
        {"--tension 1.2,abc", "--seeds 1,-2", "--lookahead 0.8,0.8", "--camera-rate 2,nan"}) {

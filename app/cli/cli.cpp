@@ -200,6 +200,11 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.sweep
       ->add_option("--controller", sweep.controller, "spline | pure-pursuit | thesis-spline (as aumer sim)")
       ->check(CLI::IsMember({"spline", "pure-pursuit", "thesis-spline"}));
+  s.sweep
+      ->add_option(
+          "--preset", sweep.preset,
+          "aumer (default) | thesis (as aumer sim; --camera, --feedback and --controller override it)")
+      ->check(CLI::IsMember({"aumer", "thesis"}));
   number(s.sweep, "--jobs", sweep.jobs, "Jobs at once (0: one per core)", {0, 1024});
   s.sweep->add_flag("--print-jobs", sweep.print_jobs,
                     "Write the jobs as command lines (for GNU parallel or a Slurm array) and run nothing");
@@ -280,6 +285,9 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
   if (s.sim->parsed())
     for (const CLI::Option* option : s.sim->get_options())
       if (option->count() > 0) line.sim.given.push_back(option->get_name());
+  if (s.sweep->parsed())
+    for (const CLI::Option* option : s.sweep->get_options())
+      if (option->count() > 0) line.sweep.given.push_back(option->get_name());
   return line;
 }
 

@@ -76,6 +76,8 @@ struct SweepOptions {
   std::vector<unsigned> seeds;
   double distance_m = 13.2;
   std::string camera = "realistic", feedback = "ekf", controller = "spline";
+  std::string preset = "aumer";    // as aumer sim: thesis sets what --camera/--feedback/--controller do not
+  std::vector<std::string> given;  // the options named on the command line
   int jobs = 0;
   bool print_jobs = false;  // write the jobs as command lines (GNU parallel, Slurm) instead of running them
   bool collect = false;     // build the table from the runs already in --out (run elsewhere)

@@ -293,8 +293,12 @@ int run_sweep(const SweepOptions& o) {
       job.argv.push_back(axes[a].option);
       job.argv.push_back(number_text(job.values[a]));
     }
-    job.argv.insert(job.argv.end(), {"--seed", std::to_string(job.seed), "--camera", o.camera, "--feedback",
-                                     o.feedback, "--controller", o.controller});
+    job.argv.insert(job.argv.end(), {"--seed", std::to_string(job.seed), "--preset", o.preset});
+    // Under a preset, what it sets is passed only when named (as aumer sim's own options are).
+    for (const auto& [name, value] : {std::pair{"--camera", &o.camera}, std::pair{"--feedback", &o.feedback},
+                                      std::pair{"--controller", &o.controller}})
+      if (o.preset == "aumer" || std::find(o.given.begin(), o.given.end(), name) != o.given.end())
+        job.argv.insert(job.argv.end(), {name, *value});
     jobs.push_back(std::move(job));
   }
   const std::string self = executable_path();
