@@ -331,6 +331,25 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
   EXPECT_EQ(run("sim --config " + config_ + " --preset fast --out " + (dir_ / "x").string()).exit_code, 2);
 }
 
+TEST_F(Cli, SimTakesTheCamerasLookFromTheConfigUnlessNamed) {
+  // GIVEN a config whose simulated camera is the thesis' lab
+  const fs::path lab_config = dir_ / "lab.yaml";
+  std::ofstream(lab_config) << "camera: {width: 320, height: 240, source: 'sim:lab'}\n";
+  // THEN aumer sim drives in the lab, and --camera still wins
+  ASSERT_EQ(
+      run("sim --config " + lab_config.string() + " --distance 0.5 --out " + (dir_ / "l").string()).exit_code,
+      0);
+  EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "l" / "summary.json"))["camera"], "lab");
+  ASSERT_EQ(run("sim --config " + lab_config.string() + " --camera realistic --distance 0.5 --out " +
+                (dir_ / "r").string())
+                .exit_code,
+            0);
+  EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "r" / "summary.json"))["camera"], "realistic");
+  // …and a plain `sim` is the realistic camera
+  ASSERT_EQ(run("sim --config " + config_ + " --distance 0.5 --out " + (dir_ / "d").string()).exit_code, 0);
+  EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "d" / "summary.json"))["camera"], "realistic");
+}
+
 TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {
   // GIVEN the thesis experiment as it ran, with nothing overridden: 13.2 m at 0.23 m/s
   const CommandResult r =

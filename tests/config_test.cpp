@@ -178,9 +178,19 @@ TEST(Config, DeviceAndControlSectionsAreCheckedByName) {
   const AumerConfig defaults;
   EXPECT_TRUE(defaults.camera_source.source.is_sim()) << "nothing configured: the simulated robot";
   EXPECT_TRUE(defaults.motor_board.port.is_sim());
+  // The simulated camera's looks: the config names them as sources, and writes them back the same.
+  for (const char* look : {"clean", "lab"}) {
+    const ConfigResult sim = parse_config(std::string("camera: {source: 'sim:") + look + "'}\n", "s.yaml");
+    ASSERT_TRUE(sim.config) << sim.error;
+    EXPECT_TRUE(sim.config->camera_source.source.is_sim());
+    EXPECT_EQ(sim.config->camera_source.source.target, look);
+    EXPECT_EQ(sim.config->camera_source.source.text(), std::string("sim:") + look);
+  }
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"camera: {source: usb}", "camera.source"},
            {"camera: {source: 'file:'}", "camera.source"},
+           {"camera: {source: 'sim:bright'}", "camera.source"},
+           {"motor_board: {port: 'sim:lab'}", "motor_board.port"},
            {"motor_board: {baud: 1000}", "motor_board.baud"},
            {"motor_board: {baud: 14400}", "motor_board.baud"},
            {"motor_board: {check_mode: maybe}", "motor_board.check_mode"},

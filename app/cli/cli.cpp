@@ -168,10 +168,10 @@ Subcommands build(CLI::App& app, CommandLine& line) {
       ->check(CLI::IsMember({"aumer", "thesis"}));
   s.sim->add_option("--feedback", simo.feedback,
                     "ekf (default) | vision (the last frame's pose, as the thesis)");
-  s.sim->add_option("--camera", simo.camera,
-                    "realistic (default: webcam noise, blur, lights) | clean (even light) | lab (even light "
-                    "and light walls, "
-                    "as the thesis' lab)");
+  s.sim->add_option(
+      "--camera", simo.camera,
+      "realistic (webcam noise, blur, lights) | clean (even light) | lab (even light and light "
+      "walls, as the thesis' lab); default: the config's camera.source (sim, sim:clean, sim:lab)");
 
   SweepOptions& sweep = line.sweep;
   s.sweep = app.add_subcommand(

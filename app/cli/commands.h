@@ -58,10 +58,11 @@ struct SimOptions {
   double radius_error = 0.002, wheelbase_error = 0.005, slip = 0.003, encoder_noise_counts = 1.0;
   std::string controller = "spline";  // spline (§6.6) | pure-pursuit | thesis-spline (listing C.3)
   std::string feedback = "ekf";  // ekf (the team's filter) | vision (the last frame's pose, as the thesis)
-  std::string camera =
-      "realistic";  // realistic (webcam effects, lit corridor) | clean (even light: the thesis' lab)
+  // realistic (webcam effects, lit corridor) | clean (even light) | lab (even light, the thesis' lab); when
+  // not named, the config's camera.source (sim, sim:clean, sim:lab) decides.
+  std::string camera = "realistic";
   // aumer (the options' defaults and the config's estimator and gains) | thesis (the experiment as it ran:
-  // thesis estimator, thesis-spline, the listing's gains, vision feedback, the clean lab camera).
+  // thesis estimator, thesis-spline, the listing's gains, vision feedback, the lab camera).
   std::string preset = "aumer";
   std::vector<std::string> given;  // the options named on the command line: they override the preset
 };

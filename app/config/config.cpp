@@ -140,6 +140,12 @@ AumerConfig parse(const YAML::Node& root) {
                                             DeviceSource::Kind::kFile, DeviceSource::Kind::kMcap},
                                            why);
                    if (!parsed) throw ConfigFailure{"'" + k + "' " + why};
+                   // The simulated camera's look: sim (a corridor, a real webcam's noise and lights),
+                   // sim:clean (even light, no sensor effects) or sim:lab (the thesis' lab, also clean).
+                   if (parsed->is_sim() && !parsed->target.empty() && parsed->target != "clean" &&
+                       parsed->target != "lab")
+                     throw ConfigFailure{"'" + k + "' must be sim, sim:clean or sim:lab for the simulated " +
+                                         "camera, not '" + parsed->text() + "'"};
                    source.source = *parsed;
                  }},
                 {"rate_hz", [&](auto& n, auto& k) { source.rate_hz = read_number(n, k, 0.1, 240); }},
@@ -205,6 +211,9 @@ AumerConfig parse(const YAML::Node& root) {
                    const auto parsed = DeviceSource::parse(
                        read_string(n, k), {DeviceSource::Kind::kSim, DeviceSource::Kind::kSerial}, why);
                    if (!parsed) throw ConfigFailure{"'" + k + "' " + why};
+                   if (parsed->is_sim() && !parsed->target.empty())
+                     throw ConfigFailure{"'" + k + "' must be sim for the simulated board, not '" +
+                                         parsed->text() + "'"};
                    board.port = *parsed;
                  }},
                 {"baud",
@@ -281,7 +290,7 @@ model::DriveTrainParams VehicleConfig::drive_train() const {
 std::string DeviceSource::text() const {
   switch (kind) {
     case Kind::kSim:
-      return "sim";
+      return target.empty() ? "sim" : "sim:" + target;
     case Kind::kV4l2:
       return "v4l2:" + target;
     case Kind::kFile:
@@ -300,6 +309,7 @@ std::optional<DeviceSource> DeviceSource::parse(const std::string& text, std::in
       {"v4l2:", Kind::kV4l2}, {"file:", Kind::kFile}, {"serial:", Kind::kSerial}, {"mcap:", Kind::kMcap}};
   std::optional<DeviceSource> parsed;
   if (text == "sim") parsed = DeviceSource{};
+  if (text.rfind("sim:", 0) == 0) parsed = DeviceSource{Kind::kSim, text.substr(4)};
   for (const auto& [scheme, kind] : kSchemes)
     if (text.rfind(scheme, 0) == 0) parsed = DeviceSource{kind, text.substr(std::strlen(scheme))};
   if (!parsed && text.rfind("/", 0) == 0) parsed = DeviceSource{Kind::kSerial, text};

@@ -16,7 +16,8 @@ namespace aumer::app {
 struct DeviceSource {
   enum class Kind { kSim, kV4l2, kFile, kSerial, kMcap };
   Kind kind = Kind::kSim;
-  std::string target;  // what follows the scheme: a V4L2 index or path, a file, a serial device
+  std::string target;  // what follows the scheme: a V4L2 index or path, a file, a serial device; for
+                       // the simulated camera its look (empty, "clean" or "lab")
   bool is_sim() const { return kind == Kind::kSim; }
   std::string text() const;  // as it would be written in the config
   // nullopt with `error` set when `text` is none of the forms `allowed` lists.

@@ -74,6 +74,11 @@ int run_sim(const SimOptions& options) {
     std::fprintf(stderr, "aumer sim: --feedback must be ekf or vision\n");
     return 2;
   }
+  // The camera's look: --camera, else the config's (camera.source: sim, sim:clean or sim:lab).
+  const DeviceSource& source = config.camera_source.source;
+  if (std::find(o.given.begin(), o.given.end(), "--camera") == o.given.end() && o.preset != "thesis" &&
+      source.is_sim() && !source.target.empty())
+    o.camera = source.target;
   if (o.camera != "realistic" && o.camera != "clean" && o.camera != "lab") {
     std::fprintf(stderr, "aumer sim: --camera must be realistic, clean or lab\n");
     return 2;
@@ -104,14 +109,7 @@ int run_sim(const SimOptions& options) {
   setup.errors.encoder_noise_counts = o.encoder_noise_counts;
   setup.seed = o.seed;
   setup.start = {o.start_lateral_m, 0.0, o.start_heading_deg / kRadToDeg};
-  if (o.camera == "clean" || o.camera == "lab") {
-    // Even light and no sensor effects; `lab` is also the thesis' light-walled corridor (thesis_lab).
-    setup.scene = o.camera == "lab" ? sim::CeilingScene::thesis_lab() : sim::CeilingScene{};
-    setup.scene.runner_spacing_m = config.scene.runner_spacing_m;
-    setup.scene.ceiling_above_camera_m = config.scene.ceiling_above_camera_m;
-    setup.camera.effects = sim::SensorEffects::clean();
-    setup.camera.exposure_drift = 0.0;
-  }
+  setup.set_look(o.camera, config);
   LockstepRobot robot(config, setup);
   SimulatedClock clock(1000, [&](std::uint64_t t_us) { robot.advance_to(t_us); });
   Engine engine(config, robot.board(), robot.camera());

@@ -19,9 +19,26 @@ SimSetup SimSetup::from(const AumerConfig& config) {
   SimSetup setup;
   setup.camera.rate_hz = config.camera_source.rate_hz;
   setup.camera.latency_s = config.camera_source.latency_s;
-  setup.scene.runner_spacing_m = config.scene.runner_spacing_m;
-  setup.scene.ceiling_above_camera_m = config.scene.ceiling_above_camera_m;
+  const DeviceSource& source = config.camera_source.source;
+  setup.set_look(source.is_sim() && !source.target.empty() ? source.target : "realistic", config);
   return setup;
+}
+
+bool SimSetup::set_look(const std::string& look, const AumerConfig& config) {
+  if (look == "realistic") {
+    scene = sim::CeilingScene::corridor();
+    camera.effects = hal::SimCameraSettings{}.effects;
+    camera.exposure_drift = hal::SimCameraSettings{}.exposure_drift;
+  } else if (look == "clean" || look == "lab") {
+    scene = look == "lab" ? sim::CeilingScene::thesis_lab() : sim::CeilingScene{};
+    camera.effects = sim::SensorEffects::clean();
+    camera.exposure_drift = 0.0;
+  } else {
+    return false;
+  }
+  scene.runner_spacing_m = config.scene.runner_spacing_m;
+  scene.ceiling_above_camera_m = config.scene.ceiling_above_camera_m;
+  return true;
 }
 
 sim::WorldSettings world_settings(const AumerConfig& config, const SimSetup& setup) {

@@ -34,8 +34,13 @@ struct SimSetup {
   // The odometry error model of `aumer sim`'s defaults (0.2 % radius mismatch, 0.5 % wheelbase, 0.3 % slip,
   // 1 count of encoder read jitter).
   static model::OdometryErrors default_errors();
-  // From the config: the camera's rate and latency, the scene's runner spacing and ceiling distance.
+  // From the config: the camera's rate and latency, its look (camera.source: sim, sim:clean, sim:lab), the
+  // scene's runner spacing and ceiling distance.
   static SimSetup from(const AumerConfig& config);
+  // The simulated camera's look: "realistic" (a corridor with light panels, a webcam's noise, blur, lights
+  // and exposure wander), "clean" (the default scene, even light, no sensor effects) or "lab" (the thesis'
+  // lab: CeilingScene::thesis_lab(), clean). False for another name.
+  bool set_look(const std::string& look, const AumerConfig& config);
 };
 
 sim::WorldSettings world_settings(const AumerConfig& config, const SimSetup& setup);

@@ -294,11 +294,15 @@ int run_sweep(const SweepOptions& o) {
       job.argv.push_back(number_text(job.values[a]));
     }
     job.argv.insert(job.argv.end(), {"--seed", std::to_string(job.seed), "--preset", o.preset});
-    // Under a preset, what it sets is passed only when named (as aumer sim's own options are).
-    for (const auto& [name, value] : {std::pair{"--camera", &o.camera}, std::pair{"--feedback", &o.feedback},
-                                      std::pair{"--controller", &o.controller}})
-      if (o.preset == "aumer" || std::find(o.given.begin(), o.given.end(), name) != o.given.end())
-        job.argv.insert(job.argv.end(), {name, *value});
+    // Under a preset, what it sets is passed only when named (as aumer sim's own options are); the camera's
+    // look likewise, so that the config's (camera.source: sim:clean, sim:lab) holds unless --camera is named.
+    auto named = [&](const char* name) {
+      return std::find(o.given.begin(), o.given.end(), name) != o.given.end();
+    };
+    if (named("--camera")) job.argv.insert(job.argv.end(), {"--camera", o.camera});
+    for (const auto& [name, value] :
+         {std::pair{"--feedback", &o.feedback}, std::pair{"--controller", &o.controller}})
+      if (o.preset == "aumer" || named(name)) job.argv.insert(job.argv.end(), {name, *value});
     jobs.push_back(std::move(job));
   }
   const std::string self = executable_path();

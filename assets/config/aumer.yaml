@@ -9,7 +9,8 @@ camera:
   cx: 181.35            # principal point, pixels; pixel (0, 0) is the centre of the top-left pixel
   cy: 119.05
   distortion: [0, 0, 0, 0, 0]   # OpenCV order k1 k2 p1 p2 k3 (4 or 5 numbers)
-  source: sim           # sim (rendered ceiling) | v4l2:0 | v4l2:/dev/video0 | file:recording.avi | file:folder/
+  source: sim           # sim (rendered ceiling; sim:clean even light, sim:lab the thesis' lab) | v4l2:0
+                        # | v4l2:/dev/video0 | file:recording.avi | file:folder/
                         # | mcap:run/session.mcap (replay a session log's images on the simulated robot)
   rate_hz: 30           # sim and file playback frame rate; requested from a V4L2 camera
   latency_s: 0.033      # sim: capture to delivery; v4l2: transfer time assumed for the capture stamp
