@@ -903,6 +903,11 @@ TEST_F(Cli, SweepRunsThePresetOnEveryJobAndPassesOnlyWhatIsNamed) {
     EXPECT_EQ(summary["estimator"], "thesis");
     EXPECT_EQ(summary["controller"], "thesis-spline");
     EXPECT_EQ(summary["camera"], "lab");
+    EXPECT_EQ(summary["feedback"], "vision");
+    // …and the table says so
+    EXPECT_EQ(row["preset"], "thesis");
+    EXPECT_EQ(row["estimator"], "thesis");
+    EXPECT_EQ(row["camera"], "lab");
   }
   // AND an option named on the sweep's command line still overrides the preset, in every job
   const CommandResult listed =
@@ -915,6 +920,7 @@ TEST_F(Cli, SweepRunsThePresetOnEveryJobAndPassesOnlyWhatIsNamed) {
     EXPECT_NE(line.find("--preset thesis"), std::string::npos) << line;
     EXPECT_NE(line.find("--camera clean"), std::string::npos) << line;
     EXPECT_EQ(line.find("--controller"), std::string::npos) << line;
+    EXPECT_EQ(line.find("--feedback"), std::string::npos) << line;
   }
   EXPECT_EQ(jobs, 2);
 }

@@ -185,9 +185,13 @@ TEST(ThesisListing, AnswersMostFramesOfTheThesisLabWithinTwoDegrees) {
   const ListingTally lab = run_listing_on(sim::CeilingScene::thesis_lab(), 60);
   std::printf("listing on the thesis lab: %d of %d answered, heading RMS %.3f°, %d off by > 1° or 50 mm\n",
               lab.answered, lab.frames, lab.heading_rms_deg(), lab.wrong);
-  // THEN most frames are answered, with the heading RMS within 2°
+  // THEN most frames are answered, with the heading RMS within 2° (the bound; measured 0.11°, so
+  // also within half a degree), and few answers are wrong (the listing's B(1) is sometimes a wall strip or a
+  // door frame: one of 45 here, two of 78 on `aumer render --preset lab`)
   EXPECT_GT(lab.answered, lab.frames / 2);
   EXPECT_LT(lab.heading_rms_deg(), 2.0);
+  EXPECT_LT(lab.heading_rms_deg(), 0.5);
+  EXPECT_LE(lab.wrong, lab.answered / 10);
   // …while the default scene's mid-grey door leaves (112 gray levels, under the threshold) are blobs whose
   // Hough peaks outvote the runners: the door frames and shadows §7.4 names as the listing's artifacts
   const ListingTally grey_doors = run_listing_on(sim::CeilingScene{}, 60);

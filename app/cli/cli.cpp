@@ -193,7 +193,10 @@ Subcommands build(CLI::App& app, CommandLine& line) {
           {-180, 180, false, "degrees"});
   numbers(s.sweep, "--seeds", sweep.seeds, "Random seeds, a comma-separated list (default: 1)", kSeed);
   number(s.sweep, "--distance", sweep.distance_m, "Distance each run drives, m (13.2)", {0, 1000, true, "m"});
-  s.sweep->add_option("--camera", sweep.camera, "realistic | clean | lab (as aumer sim)")
+  s.sweep
+      ->add_option("--camera", sweep.camera,
+                   "realistic | clean | lab (as aumer sim; default: the config's camera.source, or lab "
+                   "under --preset thesis)")
       ->check(CLI::IsMember({"realistic", "clean", "lab"}));
   s.sweep->add_option("--feedback", sweep.feedback, "ekf | vision (as aumer sim)")
       ->check(CLI::IsMember({"ekf", "vision"}));
@@ -203,7 +206,8 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.sweep
       ->add_option(
           "--preset", sweep.preset,
-          "aumer (default) | thesis (as aumer sim; --camera, --feedback and --controller override it)")
+          "aumer (default) | thesis (as aumer sim): the unswept parameters are the preset's, and the "
+          "options named here override it")
       ->check(CLI::IsMember({"aumer", "thesis"}));
   number(s.sweep, "--jobs", sweep.jobs, "Jobs at once (0: one per core)", {0, 1024});
   s.sweep->add_flag("--print-jobs", sweep.print_jobs,

@@ -67,6 +67,9 @@ struct SimOptions {
   std::vector<std::string> given;  // the options named on the command line: they override the preset
 };
 int run_sim(const SimOptions& options);
+// What aumer sim runs with under `preset` (aumer or thesis) when no option is named: the defaults an
+// aumer sweep fills its unswept parameters with.
+SimOptions sim_options_for_preset(const std::string& preset);
 
 // `aumer sweep`: the grid of `aumer sim` parameters × seeds (empty lists: the sim's default), each job the
 // real `aumer sim`, up to `jobs` at once (0: one per core).

@@ -31,7 +31,7 @@ double round_to(double value, int decimals) {
 
 // `--preset thesis`: the §7.3 experiment with the code that ran (Appendix C), for every option not named on
 // the command line. The estimator and the gains have no sim option: the preset sets them over the config.
-void apply_thesis_preset(SimOptions& o, AumerConfig& config) {
+void apply_thesis_options(SimOptions& o) {
   auto unless_given = [&](const char* name, auto& field, auto value) {
     if (std::find(o.given.begin(), o.given.end(), name) == o.given.end()) field = value;
   };
@@ -43,13 +43,24 @@ void apply_thesis_preset(SimOptions& o, AumerConfig& config) {
   unless_given("--lookahead", o.lookahead_m, 1.2);  // 48 in
   unless_given("--controller", o.controller, std::string("thesis-spline"));
   unless_given("--feedback", o.feedback, std::string("vision"));  // Homography.m's pose drove the spline
-  unless_given("--camera", o.camera, std::string("lab"));         // the evenly lit lab, light walls
+  unless_given("--camera", o.camera, std::string("lab"));         // the thesis' lab, light walls
+}
+
+void apply_thesis_preset(SimOptions& o, AumerConfig& config) {
+  apply_thesis_options(o);
   config.estimator_method = vision::EstimatorMethod::kThesis;
   config.motor_board.kc = kThesisGains.kc;
   config.motor_board.ki = kThesisGains.ki;
 }
 
 }  // namespace
+
+SimOptions sim_options_for_preset(const std::string& preset) {
+  SimOptions o;
+  o.preset = preset;
+  if (preset == "thesis") apply_thesis_options(o);
+  return o;
+}
 
 int run_sim(const SimOptions& options) {
   const ConfigResult loaded = load_config(options.config_path);

@@ -126,6 +126,10 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, int
   row["ok"] = have && field("ok").is_boolean() && field("ok").get<bool>() && exit_code == 0;
   row["failure"] = have ? (field("failure").is_string() ? field("failure").get<std::string>() : "")
                         : (error.empty() ? "no summary.json" : error);
+  // What the run was: a thesis-preset table must not read as an aumer one.
+  for (const char* key : {"preset", "camera", "estimator", "controller", "feedback"})
+    row[key] = field(key).is_string() ? nlohmann::ordered_json(field(key).get<std::string>())
+                                      : nlohmann::ordered_json(nullptr);
   for (const char* key :
        {"distance_m", "duration_s", "tracking_J_m2", "max_abs_heading_deg", "heading_rms_after_3m_deg",
         "lateral_rms_after_3m_m", "final_lateral_m", "vision_ok_fraction", "real_time_factor"})
@@ -239,7 +243,12 @@ int run_sweep(const SweepOptions& o) {
                       double default_value) {
     axes.push_back({option, column, values.empty() ? std::vector<double>{default_value} : values});
   };
-  const SimOptions defaults;
+  // Unswept parameters take the preset's values, so that every job states what it runs.
+  const SimOptions defaults = sim_options_for_preset(o.preset);
+  auto named = [&](const char* name) {
+    return std::find(o.given.begin(), o.given.end(), name) != o.given.end();
+  };
+  const double distance_m = named("--distance") ? o.distance_m : defaults.distance_m;
   add_axis("--tension", "tension_m", o.tension_m, defaults.tension_m);
   add_axis("--lookahead", "lookahead_m", o.lookahead_m, defaults.lookahead_m);
   add_axis("--camera-rate", "camera_rate_hz", o.camera_rate_hz, defaults.camera_rate_hz);
@@ -288,7 +297,7 @@ int run_sweep(const SweepOptions& o) {
     char name[32];
     std::snprintf(name, sizeof name, "%05zu", n);
     job.out_dir = (fs::path(out_root) / "runs" / name).string();
-    job.argv = {"sim", "--config", config, "--out", job.out_dir, "--distance", number_text(o.distance_m)};
+    job.argv = {"sim", "--config", config, "--out", job.out_dir, "--distance", number_text(distance_m)};
     for (std::size_t a = 0; a < axes.size(); ++a) {
       job.argv.push_back(axes[a].option);
       job.argv.push_back(number_text(job.values[a]));
@@ -296,9 +305,6 @@ int run_sweep(const SweepOptions& o) {
     job.argv.insert(job.argv.end(), {"--seed", std::to_string(job.seed), "--preset", o.preset});
     // Under a preset, what it sets is passed only when named (as aumer sim's own options are); the camera's
     // look likewise, so that the config's (camera.source: sim:clean, sim:lab) holds unless --camera is named.
-    auto named = [&](const char* name) {
-      return std::find(o.given.begin(), o.given.end(), name) != o.given.end();
-    };
     if (named("--camera")) job.argv.insert(job.argv.end(), {"--camera", o.camera});
     for (const auto& [name, value] :
          {std::pair{"--feedback", &o.feedback}, std::pair{"--controller", &o.controller}})
