@@ -45,10 +45,11 @@ struct CeilingScene {
 
   // A typical corridor: 600 × 1200 mm light panels between the runners every 2.44 m.
   static CeilingScene corridor();
-  // The thesis' lab as its experiments saw it (§7.2.1, §7.4): light walls and doors, so that the listing's
-  // fixed threshold (im2bw at 0.55, i.e. 140 gray levels) isolates the dark runners, as §7.4 says it did;
-  // the dark door frames stay, the artifacts §7.4 names. The default scene's walls (150) and door leaves
-  // (112) sit on either side of that threshold, and its door leaves are what the listing trips over.
+  // The thesis' lab as §7.2.1 and §7.4 describe its images (the thesis gives no wall or door gray): walls
+  // light enough (200; door leaves 150) that the listing's fixed threshold (im2bw at 0.55, 140 gray levels)
+  // leaves the runners, tees, wall strips and the dark door frames (the artifact §7.4 names) as features.
+  // The value was chosen for that threshold: the default scene's walls (150) and door leaves (112) sit on
+  // either side of it, and its door leaves are what the listing trips over. No shadows, no lights.
   static CeilingScene thesis_lab();
 };
 
