@@ -306,9 +306,9 @@ int run_sweep(const SweepOptions& o) {
     // Under a preset, what it sets is passed only when named (as aumer sim's own options are); the camera's
     // look likewise, so that the config's (camera.source: sim:clean, sim:lab) holds unless --camera is named.
     if (named("--camera")) job.argv.insert(job.argv.end(), {"--camera", o.camera});
-    for (const auto& [name, value] :
+    for (const auto& [option, value] :
          {std::pair{"--feedback", &o.feedback}, std::pair{"--controller", &o.controller}})
-      if (o.preset == "aumer" || named(name)) job.argv.insert(job.argv.end(), {name, *value});
+      if (o.preset == "aumer" || named(option)) job.argv.insert(job.argv.end(), {option, *value});
     jobs.push_back(std::move(job));
   }
   const std::string self = executable_path();
