@@ -60,12 +60,6 @@ nlohmann::ordered_json estimate_json(const std::string& image, const vision::Pos
   return j;
 }
 
-struct Scenario {
-  sim::CeilingScene scene;
-  sim::SensorEffects effects;
-  vision::CameraIntrinsics camera;
-};
-
 }  // namespace
 
 int run_estimate(const EstimateOptions& options) {
@@ -112,9 +106,6 @@ int run_estimate(const EstimateOptions& options) {
 int run_render(const RenderOptions& options) {
   const auto config = load_or_report(options.config_path, "render");
   if (!config) return 2;
-  Scenario scenario{sim::CeilingScene{}, sim::SensorEffects::clean(), config->camera};
-  scenario.scene.runner_spacing_m = config->scene.runner_spacing_m;
-  scenario.scene.ceiling_above_camera_m = config->scene.ceiling_above_camera_m;
   std::mt19937 rng(options.seed);
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
   const std::string& preset = options.preset;
@@ -155,13 +146,12 @@ int run_render(const RenderOptions& options) {
     }
   }
   for (int i = 0; i < options.count; ++i) {
-    sim::CeilingScene scene = preset == "clean" ? scenario.scene
-                              : preset == "lab" ? sim::CeilingScene::thesis_lab()
-                                                : sim::CeilingScene::corridor();
+    // clean and lab are the simulated camera's looks; the others are the realistic one, made harder below.
+    sim::CameraLook look = *sim::camera_look(preset == "clean" || preset == "lab" ? preset : "realistic");
+    sim::CeilingScene& scene = look.scene;
     scene.runner_spacing_m = config->scene.runner_spacing_m;
     scene.ceiling_above_camera_m = config->scene.ceiling_above_camera_m;
-    sim::SensorEffects effects =
-        preset == "clean" || preset == "lab" ? sim::SensorEffects::clean() : sim::SensorEffects::realistic();
+    sim::SensorEffects& effects = look.effects;
     effects.seed = options.seed * 7919u + i;
     vision::CameraIntrinsics camera = config->camera;
     if (preset == "hard" || preset == "corridor") {

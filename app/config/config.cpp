@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "app/cli/input_file.h"
+#include "core/sim/ceiling_renderer.h"
 
 namespace aumer::app {
 namespace {
@@ -142,8 +143,7 @@ AumerConfig parse(const YAML::Node& root) {
                    if (!parsed) throw ConfigFailure{"'" + k + "' " + why};
                    // The simulated camera's look: sim (a corridor, a real webcam's noise and lights),
                    // sim:clean (even light, no sensor effects) or sim:lab (the thesis' lab, also clean).
-                   if (parsed->is_sim() && !parsed->target.empty() && parsed->target != "clean" &&
-                       parsed->target != "lab")
+                   if (parsed->is_sim() && !parsed->target.empty() && !sim::camera_look(parsed->target))
                      throw ConfigFailure{"'" + k + "' must be sim, sim:clean or sim:lab for the simulated " +
                                          "camera, not '" + parsed->text() + "'"};
                    source.source = *parsed;

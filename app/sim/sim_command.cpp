@@ -18,6 +18,7 @@
 #include "app/sim/sim_experiment.h"
 #include "app/sim/sim_robot.h"
 #include "core/model/drive_train.h"
+#include "core/sim/ceiling_renderer.h"
 
 namespace aumer::app {
 namespace {
@@ -90,7 +91,7 @@ int run_sim(const SimOptions& options) {
   if (std::find(o.given.begin(), o.given.end(), "--camera") == o.given.end() && o.preset != "thesis" &&
       source.is_sim() && !source.target.empty())
     o.camera = source.target;
-  if (o.camera != "realistic" && o.camera != "clean" && o.camera != "lab") {
+  if (!sim::camera_look(o.camera)) {
     std::fprintf(stderr, "aumer sim: --camera must be realistic, clean or lab\n");
     return 2;
   }

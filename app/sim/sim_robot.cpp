@@ -25,17 +25,12 @@ SimSetup SimSetup::from(const AumerConfig& config) {
 }
 
 bool SimSetup::set_look(const std::string& look, const AumerConfig& config) {
-  if (look == "realistic") {
-    scene = sim::CeilingScene::corridor();
-    camera.effects = hal::SimCameraSettings{}.effects;
-    camera.exposure_drift = hal::SimCameraSettings{}.exposure_drift;
-  } else if (look == "clean" || look == "lab") {
-    scene = look == "lab" ? sim::CeilingScene::thesis_lab() : sim::CeilingScene{};
-    camera.effects = sim::SensorEffects::clean();
-    camera.exposure_drift = 0.0;
-  } else {
-    return false;
-  }
+  const std::optional<sim::CameraLook> chosen = sim::camera_look(look);
+  if (!chosen) return false;
+  scene = chosen->scene;
+  camera.effects = chosen->effects;
+  // A webcam's auto-exposure wanders; the clean looks hold still.
+  camera.exposure_drift = look == "realistic" ? hal::SimCameraSettings{}.exposure_drift : 0.0;
   scene.runner_spacing_m = config.scene.runner_spacing_m;
   scene.ceiling_above_camera_m = config.scene.ceiling_above_camera_m;
   return true;

@@ -96,6 +96,13 @@ CeilingScene CeilingScene::thesis_lab() {
   return scene;
 }
 
+std::optional<CameraLook> camera_look(const std::string& name) {
+  if (name == "realistic") return CameraLook{CeilingScene::corridor(), SensorEffects::realistic()};
+  if (name == "clean") return CameraLook{CeilingScene{}, SensorEffects::clean()};
+  if (name == "lab") return CameraLook{CeilingScene::thesis_lab(), SensorEffects::clean()};
+  return std::nullopt;
+}
+
 SensorEffects SensorEffects::clean() {
   return SensorEffects{};
 }

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "core/vision/camera_model.h"
@@ -75,6 +77,15 @@ struct SensorEffects {
   // mild vignetting and blooming lights.
   static SensorEffects realistic();
 };
+
+// The simulated camera's looks, by name (`aumer sim --camera`, `camera.source: sim:NAME`, `aumer render
+// --preset`): "realistic" (the lit corridor through a webcam's noise, blur and blooming), "clean" (the
+// default scene, no sensor effects) or "lab" (thesis_lab(), no sensor effects). nullopt for any other name.
+struct CameraLook {
+  CeilingScene scene;
+  SensorEffects effects;
+};
+std::optional<CameraLook> camera_look(const std::string& name);
 
 // Renders an 8-bit gray image with the intrinsics' size and distortion: the reference renderer, n × n rays
 // per pixel (SensorEffects::supersampling).
