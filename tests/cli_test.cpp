@@ -308,6 +308,16 @@ TEST_F(Cli, OutputFilesThatCannotBeWrittenInFullFailTheRunWithExit1) {
   EXPECT_FALSE(lines[0]["ok"].get<bool>());
   EXPECT_EQ(lines[0]["error"], "cannot write " + (run_dir / "trajectory.png").string() + ": file too large");
   EXPECT_FALSE(fs::exists(run_dir / "trajectory.png"));
+  // AND the demo, whose overlays do not fit, names how many failed and the first file with its reason
+  const fs::path overlays = dir_ / "overlays";
+  const CommandResult demo = run_with_file_size_limit(8, "demo --out " + overlays.string());
+  EXPECT_EQ(demo.exit_code, 1) << demo.err;
+  const std::string first_overlay = (overlays / "corridor_0000.png").string();
+  EXPECT_NE(demo.err.find("cannot write 6 of the 6 overlays to " + overlays.string() +
+                          "/ (first: " + first_overlay + ": file too large)"),
+            std::string::npos)
+      << demo.err;
+  EXPECT_FALSE(fs::exists(first_overlay));
   // AND calibrate, whose plots do not fit, says so on stdout as well and leaves the camera file as it was
   const fs::path data = "/usr/share/doc/opencv-doc/examples/data";
   if (!fs::exists(data / "left01.jpg")) GTEST_SKIP() << "opencv-doc is not installed";

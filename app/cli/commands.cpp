@@ -241,6 +241,7 @@ int run_demo(const std::string& out_dir) {
                "simulated robot)\n",
                images.size());
   int failed_writes = 0;
+  std::string first_write_error;  // named in the summary: the count alone does not say what to fix
   for (const auto& path : images) {
     std::string error;
     const cv::Mat gray = read_gray_image(path.string(), error);
@@ -258,13 +259,14 @@ int run_demo(const std::string& out_dir) {
     std::cout << estimate_json(path.string(), e, ms).dump() << "\n";
     const auto overlay_path = std::filesystem::path(out_dir) / path.filename();
     bool written = false;
+    std::string write_error;
     try {
-      std::string write_error;
       written = write_image_file(overlay_path.string(), draw_estimate_overlay(gray, config->camera, e),
                                  write_error);
-    } catch (const cv::Exception&) {
+    } catch (const cv::Exception& exception) {
+      write_error = overlay_path.string() + ": " + exception.what();
     }
-    if (!written) ++failed_writes;
+    if (!written && failed_writes++ == 0) first_write_error = write_error;
     if (e.ok)
       std::fprintf(stderr,
                    "  %-28s heading %+7.2f°  lateral %+7.3f m  elevation %5.2f°  ceiling %.3f m  (%.2f ms)\n",
@@ -272,10 +274,11 @@ int run_demo(const std::string& out_dir) {
                    e.elevation_rad * kRadToDeg, e.ceiling_above_camera_m, ms);
     else
       std::fprintf(stderr, "  %-28s no pose: %s\n", path.filename().c_str(), e.error.c_str());
+    if (!written) std::fprintf(stderr, "  %-28s cannot write %s\n", "", write_error.c_str());
   }
   if (failed_writes > 0) {
-    std::fprintf(stderr, "aumer demo: cannot write %d of the overlays to %s/\n", failed_writes,
-                 out_dir.c_str());
+    std::fprintf(stderr, "aumer demo: cannot write %d of the %zu overlays to %s/ (first: %s)\n",
+                 failed_writes, images.size(), out_dir.c_str(), first_write_error.c_str());
     return 1;
   }
   std::fprintf(stderr, "aumer: overlays written to %s/\n", out_dir.c_str());
