@@ -214,7 +214,14 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // ground truth's own directions and fitted once, the free vertical's horizon scores 94.2, the line through
   // the two free horizontal points 95.7, the orthogonal frame 96.1; re-assigned and refitted until they
   // settle (10 rounds), 93.4, 93.2 and 94.0, and from this RANSAC's frame 93.4, 92.8 and 93.9. The truth is
-  // one step from these segments' fixed point, not at it.
+  // one step from these segments' fixed point, not at it. Edge pixels instead of segments (the evidence of
+  // Denis, Elder, Estrada, ECCV 2008, whose dataset this is): Canny pixels of a σ = 1 px blur, EM on three
+  // orthogonal directions plus an outlier class (σ 2°, half outliers), weighted by gradient magnitude, the
+  // free vertical refitted on them, starting from this frame: 94.15 % with 3 × 3 Sobel orientations (30 of 51
+  // images better; bootstrap 95 % interval of the gain over images −0.9…+1.7), but 92.9 % with Scharr's
+  // more isotropic ones, and on a synthetic photograph of known directions (150 anti-aliased strokes) the
+  // Sobel version settles 0.2–0.6° from the truth where Scharr's is within 0.15°. Its gain on this split
+  // comes from the operator's orientation bias, not from better evidence: not merged.
   std::array<Eigen::Vector3d, 3> free_axes;
   for (int k = 0; k < 3; ++k) {
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
