@@ -6,22 +6,6 @@
 
 namespace aumer::vision {
 
-bool CameraIntrinsics::has_distortion() const {
-  for (double k : distortion)
-    if (k != 0.0) return true;
-  return false;
-}
-
-Eigen::Vector2d CameraIntrinsics::distort(const Eigen::Vector2d& p) const {
-  const auto [k1, k2, p1, p2, k3] = distortion;
-  const double x = p.x(), y = p.y();
-  const double r2 = x * x + y * y;
-  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));   // eq. 5.3
-  const double dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);  // eq. 5.5 (tangential)
-  const double dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-  return {x * radial + dx, y * radial + dy};
-}
-
 Eigen::Vector2d CameraIntrinsics::pixel_to_normalized(const Eigen::Vector2d& pixel) const {
   const Eigen::Vector2d distorted((pixel.x() - cx) / fx, (pixel.y() - cy) / fy);
   if (!has_distortion()) return distorted;
@@ -42,11 +26,6 @@ Eigen::Vector2d CameraIntrinsics::pixel_to_normalized(const Eigen::Vector2d& pix
     p -= jacobian.partialPivLu().solve(residual);
   }
   return p;
-}
-
-Eigen::Vector2d CameraIntrinsics::normalized_to_pixel(const Eigen::Vector2d& normalized) const {
-  const Eigen::Vector2d d = has_distortion() ? distort(normalized) : normalized;
-  return {cx + fx * d.x(), cy + fy * d.y()};
 }
 
 CameraIntrinsics CameraIntrinsics::scaled(double scale) const {

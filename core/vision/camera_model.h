@@ -19,13 +19,29 @@ struct CameraIntrinsics {
   double cy = 119.05;
   std::array<double, 5> distortion{0, 0, 0, 0, 0};  // OpenCV order k1 k2 p1 p2 k3 (eqs. 5.3–5.5)
 
-  bool has_distortion() const;
+  // Defined here, inline: the estimator calls these for every pixel it walks along a line.
+  bool has_distortion() const {
+    for (double k : distortion)
+      if (k != 0.0) return true;
+    return false;
+  }
   // Normalised undistorted image coordinates (x/z, y/z) → distorted normalised coordinates.
-  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const;
-  // Distorted pixel → normalised undistorted coordinates (fixed-point iteration, as cv::undistortPoints).
+  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const {
+    const auto [k1, k2, p1, p2, k3] = distortion;
+    const double x = undistorted.x(), y = undistorted.y();
+    const double r2 = x * x + y * y;
+    const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));   // eq. 5.3
+    const double dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);  // eq. 5.5 (tangential)
+    const double dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+    return {x * radial + dx, y * radial + dy};
+  }
+  // Distorted pixel → normalised undistorted coordinates (Newton iterations on the lens model).
   Eigen::Vector2d pixel_to_normalized(const Eigen::Vector2d& pixel) const;
   // Normalised undistorted coordinates → distorted pixel.
-  Eigen::Vector2d normalized_to_pixel(const Eigen::Vector2d& normalized) const;
+  Eigen::Vector2d normalized_to_pixel(const Eigen::Vector2d& normalized) const {
+    const Eigen::Vector2d d = has_distortion() ? distort(normalized) : normalized;
+    return {cx + fx * d.x(), cy + fy * d.y()};
+  }
   // Ideal pinhole projection without distortion (for points such as a vanishing point far outside the image).
   Eigen::Vector2d normalized_to_ideal_pixel(const Eigen::Vector2d& normalized) const {
     return {cx + fx * normalized.x(), cy + fy * normalized.y()};

@@ -22,6 +22,9 @@
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace aumer::vision {
 namespace {
@@ -33,6 +36,28 @@ constexpr int kReservedEdges = 16000;  // a typical 640 × 480 frame; the vector
 // How far (ceiling X/h) a tracked runner may be from where the prior puts it: what the odometry cannot
 // explain between two frames.
 constexpr double kTrackingWindow = 0.06;
+
+// std::lround, exactly (half-way cases away from zero, |x| < 2⁵²), without its library call: x86-64's
+// baseline has no instruction for it, and the runner walk rounds four times per image row.
+long round_to_nearest(double x) {
+  long t = static_cast<long>(x);                       // toward zero
+  const double fraction = x - static_cast<double>(t);  // exact: |fraction| < 1 and t lies within x/2 of x
+  if (fraction >= 0.5)
+    ++t;
+  else if (fraction <= -0.5)
+    --t;
+  return t;
+}
+
+// float → int toward zero for a value that may be out of int's range (where the result is then unused): the
+// SSE conversion gives INT_MIN there, where a cast would be undefined.
+inline int truncate_to_int(float x) {
+#if defined(__SSE2__)
+  return _mm_cvttss_si32(_mm_set_ss(x));
+#else
+  return x > -2147483520.0f && x < 2147483520.0f ? static_cast<int>(x) : INT_MIN;
+#endif
+}
 
 Eigen::Vector3d normalized_line(const Eigen::Vector3d& l) {
   return l / l.head<2>().norm();
@@ -291,7 +316,9 @@ std::optional<Eigen::Vector2d> CeilingEstimator::vote_vanishing_point() const {
   const double tan_max = std::tan(settings_.max_camera_yaw_rad);
   constexpr double kTanStep = 0.012;
   const int n_t = 2 * static_cast<int>(std::ceil(tan_max / kTanStep)) + 1;
-  std::vector<float> votes(size_t(n_e) * n_t, 0.0f);
+  // Each row has a spare cell past its last column (see below); row k starts at k·row_cells.
+  const size_t row_cells = size_t(n_t) + 1;
+  std::vector<float> votes(size_t(n_e) * row_cells, 0.0f);
   std::vector<float> row_y(n_e), row_cos(n_e);
   for (int k = 0; k < n_e; ++k) {
     const double e = e0 + (k - n_e / 2) * kElevationStep;
@@ -308,8 +335,11 @@ std::optional<Eigen::Vector2d> CeilingEstimator::vote_vanishing_point() const {
     for (int k = 0; k < n_e; ++k) {
       const float x = edge.x + (row_y[k] - edge.y) * slope;
       const float t = x * row_cos[k] * float(1.0 / kTanStep) + half_bins;
-      if (t < 0.0f || t >= float(n_t)) continue;
-      votes[size_t(k) * n_t + size_t(t)] += edge.weight;
+      // Outside the yaw range the vote goes to the row's spare cell: a select, not a branch that mispredicts
+      // wherever a line leaves the range part-way down the rows (and one spare per row, so that those adds
+      // do not queue on one cell).
+      const bool inside = t >= 0.0f && t < float(n_t);
+      votes[size_t(k) * row_cells + size_t(inside ? truncate_to_int(t) : n_t)] += edge.weight;
     }
   }
   // Smooth 3 × 3 and take the peak.
@@ -320,7 +350,7 @@ std::optional<Eigen::Vector2d> CeilingEstimator::vote_vanishing_point() const {
       double s = 0;
       for (int dk = -1; dk <= 1; ++dk)
         for (int dt = -1; dt <= 1; ++dt)
-          s += votes[size_t(k + dk) * n_t + t + dt] * (dk == 0 ? 2 : 1) * (dt == 0 ? 2 : 1);
+          s += votes[size_t(k + dk) * row_cells + t + dt] * (dk == 0 ? 2 : 1) * (dt == 0 ? 2 : 1);
       if (s > best) {
         best = s;
         best_k = k;
@@ -473,7 +503,7 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     const bool along_rows =
         std::abs(tangent.y()) >= std::abs(tangent.x());  // scan across: rows for steep lines
     const double scan_index = along_rows ? pixel.y() : pixel.x();
-    const int index = static_cast<int>(std::lround(scan_index));
+    const int index = static_cast<int>(round_to_nearest(scan_index));
     if (index == last_index) continue;
     const int extent = along_rows ? camera.height : camera.width;
     if (index < 0 || index >= extent) continue;
@@ -490,7 +520,7 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
         settings_.ceiling.max_runner_width_m / depth * camera.fx * std::sqrt(1 + slope * slope);
     const int half = std::clamp(static_cast<int>(std::ceil(0.5 * width_px + 3.0)), 3, 14);
     {
-      const int c = static_cast<int>(std::lround(across));
+      const int c = static_cast<int>(round_to_nearest(across));
       if (c - half >= 0 && c + half < across_extent) ++in_view;  // a profile could be read here
     }
     // Pixels across the line: contiguous along a row, a stride apart along a column.
@@ -500,7 +530,7 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     if (search_px > 0) {
       // Tracking: the line is predicted, not found; start from the darkest pixel within the prediction's
       // uncertainty (the centroid passes below then refine it, and may not stray further than `half`).
-      const int c = static_cast<int>(std::lround(across));
+      const int c = static_cast<int>(round_to_nearest(across));
       const int lo = std::max(half, c - search_px), hi = std::min(across_extent - 1 - half, c + search_px);
       int darkest = 256;
       for (int a = lo; a <= hi; ++a)
@@ -514,7 +544,7 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     bool valid = false;
     int previous_c = INT_MIN;
     for (int pass = 0; pass < 3; ++pass) {
-      const int c = static_cast<int>(std::lround(centre));
+      const int c = static_cast<int>(round_to_nearest(centre));
       if (c == previous_c) break;  // the same window again gives the same centroid
       previous_c = c;
       const int lo = c - half, hi = c + half;
