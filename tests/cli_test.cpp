@@ -436,6 +436,18 @@ TEST_F(Cli, SimIsDeterministicForASeedAndWritesTheContractFiles) {
   EXPECT_NE(read_text(dir_ / "a" / "trajectory.csv"), read_text(dir_ / "c" / "trajectory.csv"));
 }
 
+TEST_F(Cli, SimReportsAStartHeadingOfMinus180As180) {
+  // Headings are in (−180°, 180°] (CONVENTIONS.md); the option takes [−180, 180].
+  const CommandResult result = run("sim --config " + config_ + " --distance 0.3 --start-heading -180 --out " +
+                                   (dir_ / "back").string());
+  ASSERT_TRUE(result.exit_code == 0 || result.exit_code == 1) << result.err;  // facing backwards it may stall
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "back" / "summary.json"));
+  EXPECT_EQ(summary["start_heading_deg"], 180.0);
+  const std::string csv = read_text(dir_ / "back" / "trajectory.csv");
+  EXPECT_NE(csv.find("\n0.001,0.00000,0.00000,180.0000,"), std::string::npos) << csv.substr(0, 300);
+  EXPECT_EQ(csv.find(",-180.0000"), std::string::npos);
+}
+
 TEST_F(Cli, SimThesisRunShowsOdometryDriftThatVisionRemoves) {
   // The thesis experiment with its defaults: 13.2 m at 0.23 m/s, 2 Hz camera, 0.5 s latency.
   const CommandResult r = run("sim --config " + config_ + " --out " + (dir_ / "thesis").string());

@@ -6,10 +6,23 @@
 
 #include "core/model/drive_train.h"
 #include "core/model/kinematics.h"
+#include "core/model/pose.h"
 #include "core/model/speed_loop.h"
 
 namespace aumer::model {
 namespace {
+
+TEST(Pose, ReportedHeadingsLieInMinus180To180WithMinus180ReportedAs180) {
+  EXPECT_EQ(reported_heading_deg(-M_PI), 180.0);
+  EXPECT_EQ(reported_heading_deg(M_PI), 180.0);
+  // what four decimals would print as -180.0000 is +180 too, and never above it
+  EXPECT_EQ(reported_heading_deg(-M_PI + 1e-7), 180.0);
+  EXPECT_NEAR(reported_heading_deg(-M_PI + 1e-5), -179.99943, 1e-5);
+  // everything else is the heading in degrees, wrapped
+  EXPECT_EQ(reported_heading_deg(0.5), 0.5 * (180.0 / M_PI));
+  EXPECT_EQ(reported_heading_deg(-0.25), -0.25 * (180.0 / M_PI));
+  EXPECT_NEAR(reported_heading_deg(1.5 * M_PI), -90.0, 1e-12);
+}
 
 TEST(Kinematics, ForwardAndInverseAreInverses) {
   const DriveGeometry g;

@@ -193,9 +193,10 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
           t_s, control::to_string(s.mode), s.cmd_v_mps, s.cmd_omega_radps, control::to_string(s.auto_state),
           s.cmd_left_mradps * 1e-3, s.cmd_right_mradps * 1e-3, left, right,
           s.telemetry ? s.telemetry->left_counts : 0, s.telemetry ? s.telemetry->right_counts : 0,
-          s.power.voltage_v, s.power.state, s.pose.x_m, s.pose.y_m, s.pose.heading_rad * kRadToDeg,
-          s.sigma_x_m, s.sigma_heading_rad * kRadToDeg, vision_ok ? 1 : 0,
-          vision_ok ? s.estimate->lateral_m : NAN, vision_ok ? s.estimate->heading_rad * kRadToDeg : NAN,
+          s.power.voltage_v, s.power.state, s.pose.x_m, s.pose.y_m,
+          model::reported_heading_deg(s.pose.heading_rad), s.sigma_x_m, s.sigma_heading_rad * kRadToDeg,
+          vision_ok ? 1 : 0, vision_ok ? s.estimate->lateral_m : NAN,
+          vision_ok ? model::reported_heading_deg(s.estimate->heading_rad) : NAN,
           static_cast<unsigned long long>(s.frames), hal::to_string(s.link), reason.c_str()) < 0)
     csv_failed_ = true;
   // MCAP times are nanoseconds since the Unix epoch (Foxglove shows them as dates): the monotonic step times,
@@ -217,7 +218,7 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
       {"pose",
        {{"x_m", s.pose.x_m},
         {"y_m", s.pose.y_m},
-        {"heading_deg", s.pose.heading_rad * kRadToDeg},
+        {"heading_deg", model::reported_heading_deg(s.pose.heading_rad)},
         {"sigma_x_m", s.sigma_x_m}}},
       {"wheels",
        {{"cmd_left_radps", s.cmd_left_mradps * 1e-3}, {"cmd_right_radps", s.cmd_right_mradps * 1e-3}}},
@@ -242,7 +243,7 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
                              {"step_us", s.now_us},
                              {"capture_us", s.frame_capture_us}};
     if (vision_ok) {
-      vision["heading_deg"] = s.estimate->heading_rad * kRadToDeg;
+      vision["heading_deg"] = model::reported_heading_deg(s.estimate->heading_rad);
       vision["lateral_m"] = s.estimate->lateral_m;
       vision["tracked"] = s.estimate->tracked;
       vision["confidence"] = s.estimate->confidence;

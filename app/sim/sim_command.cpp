@@ -166,16 +166,17 @@ int run_sim(const SimOptions& options) {
     char row[256];
     const bool vision_ok = s.estimate && s.estimate->ok;
     std::snprintf(row, sizeof row, "%.3f,%.5f,%.5f,%.4f,%.4f,%.5f,%d,%.5f,%.4f", s.now_us * 1e-6, truth.x_m,
-                  truth.y_m, truth.heading_rad * kRadToDeg, s.cmd_v_mps, s.cmd_omega_radps, vision_ok ? 1 : 0,
-                  vision_ok ? s.estimate->lateral_m : NAN,
-                  vision_ok ? s.estimate->heading_rad * kRadToDeg : NAN);
+                  truth.y_m, model::reported_heading_deg(truth.heading_rad), s.cmd_v_mps, s.cmd_omega_radps,
+                  vision_ok ? 1 : 0, vision_ok ? s.estimate->lateral_m : NAN,
+                  vision_ok ? model::reported_heading_deg(s.estimate->heading_rad) : NAN);
     trajectory << row;
     for (const auto& scheme : recorder.schemes()) {
-      std::snprintf(row, sizeof row, ",%.5f,%.4f", scheme.pose().x_m, scheme.pose().heading_rad * kRadToDeg);
+      std::snprintf(row, sizeof row, ",%.5f,%.4f", scheme.pose().x_m,
+                    model::reported_heading_deg(scheme.pose().heading_rad));
       trajectory << row;
     }
     std::snprintf(row, sizeof row, ",%.5f,%.4f,%.5f,%.4f\n", s.pose_known ? s.pose.x_m : NAN,
-                  s.pose_known ? s.pose.heading_rad * kRadToDeg : NAN, s.sigma_x_m,
+                  s.pose_known ? model::reported_heading_deg(s.pose.heading_rad) : NAN, s.sigma_x_m,
                   s.sigma_heading_rad * kRadToDeg);
     trajectory << row;
   });
@@ -285,7 +286,7 @@ int run_sim(const SimOptions& options) {
   summary["requested_distance_m"] = o.distance_m;
   summary["speed_mps"] = o.speed_mps;
   summary["start_lateral_m"] = o.start_lateral_m;
-  summary["start_heading_deg"] = o.start_heading_deg;
+  summary["start_heading_deg"] = model::reported_heading_deg(o.start_heading_deg / kRadToDeg);
   summary["degenerate_splines"] = s.degenerate_splines;
   summary["ekf_gated"] = s.filter_gated;
   summary["capture_to_command_latency_s"] = {

@@ -2,6 +2,9 @@
 // corridor frame F_w (x right, y along the runners) and the heading, counter-clockwise from Y_w.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+
 namespace aumer::model {
 
 struct VehiclePose {
@@ -9,5 +12,12 @@ struct VehiclePose {
   double y_m = 0.0;
   double heading_rad = 0.0;
 };
+
+// A heading in degrees in CONVENTIONS.md's range (−180°, 180°], as reported: −180° is the same heading as
+// +180°, and so is anything within 0.00005° of it, which four decimals would print as −180.0000.
+inline double reported_heading_deg(double heading_rad) {
+  const double deg = std::remainder(heading_rad * (180.0 / M_PI), 360.0);
+  return deg <= -179.99995 ? std::min(deg + 360.0, 180.0) : deg;
+}
 
 }  // namespace aumer::model
