@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 
 namespace aumer::vision {
 
@@ -53,9 +54,9 @@ struct CameraIntrinsics {
 
 // How the camera sits on the vehicle (CONVENTIONS.md "Camera mount").
 struct CameraMount {
-  Eigen::Vector3d position_m{0.0, 0.0, 0.36};  // in the vehicle frame: x right, y forward, z up
-  double pan_rad = 0.0;                        // counter-clockwise about z_r
-  double elevation_rad = 0.48695;              // 27.9° optical axis above the horizontal (§7.4)
+  Eigen::Vector3d position_m{0.0, 0.0, 0.36};    // in the vehicle frame: x right, y forward, z up
+  double pan_rad = 0.0;                          // counter-clockwise about z_r
+  double elevation_rad = 27.9 * (M_PI / 180.0);  // optical axis above the horizontal (§7.4)
 };
 
 using model::VehiclePose;
@@ -66,7 +67,7 @@ struct CameraPoseInWorld {
   double x_m = 0.0;
   double y_m = 0.0;
   double yaw_rad = 0.0;
-  double elevation_rad = 0.48695;
+  double elevation_rad = 27.9 * (M_PI / 180.0);
 };
 
 // The one vehicle ↔ camera transform (eqs. 6.51–6.54): t_c = t_r + R_z(θ)·t_c^r, yaw_c = θ + pan.
