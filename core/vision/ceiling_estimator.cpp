@@ -332,7 +332,29 @@ std::optional<Eigen::Vector2d> CeilingEstimator::vote_vanishing_point() const {
     const Edge& edge = edges_[i];
     if (std::abs(edge.ty) < 0.3f) continue;  // near-horizontal lines cross the horizon row far away
     const float slope = edge.tx / edge.ty;
-    for (int k = 0; k < n_e; ++k) {
+    int k = 0;
+#if defined(__SSE2__)
+    // Four rows at a time: the same single-precision operations in the same order as the loop below, so
+    // the same cells; only the adds stay one by one.
+    const __m128 edge_x = _mm_set1_ps(edge.x), edge_y = _mm_set1_ps(edge.y), edge_slope = _mm_set1_ps(slope);
+    const __m128 per_step = _mm_set1_ps(float(1.0 / kTanStep)), half = _mm_set1_ps(half_bins);
+    const __m128 columns = _mm_set1_ps(float(n_t));
+    const __m128i spare = _mm_set1_epi32(n_t);
+    for (; k + 4 <= n_e; k += 4) {
+      const __m128 x =
+          _mm_add_ps(edge_x, _mm_mul_ps(_mm_sub_ps(_mm_loadu_ps(&row_y[k]), edge_y), edge_slope));
+      const __m128 t = _mm_add_ps(_mm_mul_ps(_mm_mul_ps(x, _mm_loadu_ps(&row_cos[k])), per_step), half);
+      const __m128i inside =
+          _mm_castps_si128(_mm_and_ps(_mm_cmpge_ps(t, _mm_setzero_ps()), _mm_cmplt_ps(t, columns)));
+      const __m128i column =
+          _mm_or_si128(_mm_and_si128(inside, _mm_cvttps_epi32(t)), _mm_andnot_si128(inside, spare));
+      alignas(16) std::int32_t cell[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(cell), column);
+      for (int j = 0; j < 4; ++j)
+        votes[size_t(k + j) * row_cells + size_t(cell[j])] += edge.weight;
+    }
+#endif
+    for (; k < n_e; ++k) {
       const float x = edge.x + (row_y[k] - edge.y) * slope;
       const float t = x * row_cos[k] * float(1.0 / kTanStep) + half_bins;
       // Outside the yaw range the vote goes to the row's spare cell: a select, not a branch that mispredicts
