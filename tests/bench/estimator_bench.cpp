@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 #include "core/sim/ceiling_renderer.h"
 #include "core/vision/ceiling_estimator.h"
@@ -185,7 +186,15 @@ class RatioReporter : public benchmark::ConsoleReporter {
 
 int main(int argc, char** argv) {
   cv::setNumThreads(1);  // one thread, for the baseline and the estimator alike
-  benchmark::Initialize(&argc, argv);
+  // Repetitions of all benchmarks interleaved in random order by default (a flag given on the command line
+  // still wins): a ratio's two sides are then measured across the same stretch of time, so a machine whose
+  // speed drifts (a shared host) moves both, where back-to-back blocks of repetitions let the drift into
+  // the ratio. On this 2-core VM the same binary measured 280 and 371 µs a few seconds apart.
+  std::vector<char*> args(argv, argv + argc);
+  char interleave[] = "--benchmark_enable_random_interleaving=true";
+  args.insert(args.begin() + 1, interleave);
+  int count = static_cast<int>(args.size());
+  benchmark::Initialize(&count, args.data());
   RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   return reporter.summarise() == 0 ? 0 : 1;
