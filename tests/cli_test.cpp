@@ -313,7 +313,7 @@ TEST_F(Cli, OutputFilesThatCannotBeWrittenInFullFailTheRunWithExit1) {
   const CommandResult demo = run_with_file_size_limit(8, "demo --out " + overlays.string());
   EXPECT_EQ(demo.exit_code, 1) << demo.err;
   const std::string first_overlay = (overlays / "corridor_0000.png").string();
-  EXPECT_NE(demo.err.find("cannot write 6 of the 6 overlays to " + overlays.string() +
+  EXPECT_NE(demo.err.find("cannot write 6 overlays of the 6 images to " + overlays.string() +
                           "/ (first: " + first_overlay + ": file too large)"),
             std::string::npos)
       << demo.err;
@@ -1095,6 +1095,20 @@ TEST_F(Cli, SweepPrintsItsJobsAsCommandLinesThatRunElsewhereAndCollects) {
                 std::string::npos)
           << longer_rows[i].dump();
   }
+}
+
+TEST_F(Cli, SweepTakesEveryStartHeadingsRunAsItsOwn) {
+  // A start heading reported through radians came back a bit off (15 → 14.999999999999998), and the sweep's
+  // exact check then took the job's own run for another's; −180 is reported as 180.
+  const CommandResult result =
+      run("sweep --config " + config_ + " --start-heading 0,15,-180 --distance 0.3 --out " +
+          (dir_ / "sw").string());
+  const std::vector<nlohmann::json> rows = lines_of(result.out);
+  ASSERT_EQ(rows.size(), 3u) << result.err;
+  for (const auto& row : rows)
+    EXPECT_EQ(row["failure"].get<std::string>().find("another run's"), std::string::npos) << row.dump();
+  EXPECT_TRUE(rows[0]["ok"].get<bool>()) << rows[0].dump();
+  EXPECT_TRUE(rows[1]["ok"].get<bool>()) << rows[1].dump();
 }
 
 TEST_F(Cli, SweepRunsThePresetOnEveryJobAndPassesOnlyWhatIsNamed) {

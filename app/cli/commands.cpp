@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -264,7 +265,10 @@ int run_demo(const std::string& out_dir) {
       written = write_image_file(overlay_path.string(), draw_estimate_overlay(gray, config->camera, e),
                                  write_error);
     } catch (const cv::Exception& exception) {
-      write_error = overlay_path.string() + ": " + exception.what();
+      std::string what = exception.what();
+      while (!what.empty() && std::isspace(static_cast<unsigned char>(what.back())))
+        what.pop_back();  // OpenCV's messages end in a newline
+      write_error = overlay_path.string() + ": " + what;
     }
     if (!written && failed_writes++ == 0) first_write_error = write_error;
     if (e.ok)
@@ -277,7 +281,7 @@ int run_demo(const std::string& out_dir) {
     if (!written) std::fprintf(stderr, "  %-28s cannot write %s\n", "", write_error.c_str());
   }
   if (failed_writes > 0) {
-    std::fprintf(stderr, "aumer demo: cannot write %d of the %zu overlays to %s/ (first: %s)\n",
+    std::fprintf(stderr, "aumer demo: cannot write %d overlays of the %zu images to %s/ (first: %s)\n",
                  failed_writes, images.size(), out_dir.c_str(), first_write_error.c_str());
     return 1;
   }

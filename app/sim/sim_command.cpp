@@ -286,7 +286,7 @@ int run_sim(const SimOptions& options) {
   summary["requested_distance_m"] = o.distance_m;
   summary["speed_mps"] = o.speed_mps;
   summary["start_lateral_m"] = o.start_lateral_m;
-  summary["start_heading_deg"] = model::reported_heading_deg(o.start_heading_deg / kRadToDeg);
+  summary["start_heading_deg"] = model::reported_heading_deg_as_given(o.start_heading_deg);
   summary["degenerate_splines"] = s.degenerate_splines;
   summary["ekf_gated"] = s.filter_gated;
   summary["capture_to_command_latency_s"] = {

@@ -110,7 +110,9 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, int
     std::vector<std::pair<std::string, double>> reported = {{"seed", double(job.seed)},
                                                             {"requested_distance_m", job.distance_m}};
     for (std::size_t a = 0; a < axes.size(); ++a)
-      reported.emplace_back(axes[a].column, job.values[a]);
+      reported.emplace_back(axes[a].column, axes[a].column == "start_heading_deg"
+                                                ? model::reported_heading_deg_as_given(job.values[a])
+                                                : job.values[a]);
     for (const auto& [key, expected] : reported)
       if (!summary.contains(key) || !summary[key].is_number() || summary[key].get<double>() != expected) {
         // (an older aumer's summary has no requested_distance_m: not this build's run either)

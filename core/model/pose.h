@@ -20,4 +20,11 @@ inline double reported_heading_deg(double heading_rad) {
   return deg <= -179.99995 ? std::min(deg + 360.0, 180.0) : deg;
 }
 
+// A heading given in degrees within [−180°, 180°] (a command-line option) as reported: as given, except −180°
+// as 180°. No trip through radians, which would change the last bit of many values (30 → 29.999999999999996)
+// and so break an exact comparison with the value asked for.
+inline double reported_heading_deg_as_given(double heading_deg) {
+  return heading_deg == -180.0 ? 180.0 : heading_deg;
+}
+
 }  // namespace aumer::model

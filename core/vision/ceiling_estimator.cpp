@@ -20,6 +20,7 @@
 #include <array>
 #include <climits>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 #if defined(__SSE2__)
@@ -37,11 +38,11 @@ constexpr int kReservedEdges = 16000;  // a typical 640 × 480 frame; the vector
 // explain between two frames.
 constexpr double kTrackingWindow = 0.06;
 
-// std::lround, exactly (half-way cases away from zero, |x| < 2⁵²), without its library call: x86-64's
+// std::lround, exactly (half-way cases away from zero; any |x| < 2⁶³), without its library call: x86-64's
 // baseline has no instruction for it, and the runner walk rounds four times per image row.
 long round_to_nearest(double x) {
   long t = static_cast<long>(x);                       // toward zero
-  const double fraction = x - static_cast<double>(t);  // exact: |fraction| < 1 and t lies within x/2 of x
+  const double fraction = x - static_cast<double>(t);  // exact: x and t share sign and binade or t = 0
   if (fraction >= 0.5)
     ++t;
   else if (fraction <= -0.5)
