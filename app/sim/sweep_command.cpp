@@ -110,9 +110,7 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, int
     std::vector<std::pair<std::string, double>> reported = {{"seed", double(job.seed)},
                                                             {"requested_distance_m", job.distance_m}};
     for (std::size_t a = 0; a < axes.size(); ++a)
-      reported.emplace_back(axes[a].column, axes[a].column == "start_heading_deg"
-                                                ? model::reported_heading_deg_as_given(job.values[a])
-                                                : job.values[a]);
+      reported.emplace_back(axes[a].column, job.values[a]);
     for (const auto& [key, expected] : reported)
       if (!summary.contains(key) || !summary[key].is_number() || summary[key].get<double>() != expected) {
         // (an older aumer's summary has no requested_distance_m: not this build's run either)
@@ -275,7 +273,11 @@ int run_sweep(const SweepOptions& o) {
   add_axis("--latency", "latency_s", o.latency_s, defaults.latency_s);
   add_axis("--speed", "speed_mps", o.speed_mps, defaults.speed_mps);
   add_axis("--start-lateral", "start_lateral_m", o.start_lateral_m, defaults.start_lateral_m);
-  add_axis("--start-heading", "start_heading_deg", o.start_heading_deg, defaults.start_heading_deg);
+  // Headings as sim reports them (−180 is 180): the table, the jobs and their check then share one value.
+  std::vector<double> start_headings_deg = o.start_heading_deg;
+  for (double& heading_deg : start_headings_deg)
+    heading_deg = model::reported_heading_deg_as_given(heading_deg);
+  add_axis("--start-heading", "start_heading_deg", start_headings_deg, defaults.start_heading_deg);
   const std::vector<unsigned> seeds = o.seeds.empty() ? std::vector<unsigned>{defaults.seed} : o.seeds;
   for (const Axis& axis : axes)
     for (std::size_t i = 0; i < axis.values.size(); ++i)
