@@ -264,5 +264,54 @@ TEST(ThesisMethod, AnswersNoPoseWhenItsVanishingPointIsImplausible) {
   EXPECT_NEAR(widened.elevation_rad, tilted.elevation_rad, 2 * kDeg);
 }
 
+TEST(ThesisMethod, GivesNoPoseWithoutARunnerPair) {
+  // GIVEN the thesis' lab with its main runners painted out (tile gray), so that only the walls, their
+  // strips, the door frames and the cross tees remain, seen from the render presets' poses
+  sim::CeilingScene no_runners = sim::CeilingScene::thesis_lab();
+  no_runners.runner_gray = no_runners.tile_gray;
+  EstimatorSettings checked;
+  EstimatorSettings as_ran = checked;
+  as_ran.thesis_runner_pair_check = false;
+  std::mt19937 rng(5);
+  auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  int made_up = 0;
+  for (int i = 0; i < 40; ++i) {
+    const TruePose truth{uniform(-12, 12) * kDeg, uniform(-0.25, 0.25), 27.9 * kDeg};
+    const cv::Mat image = sim::render_ceiling(checked.camera, camera_pose(checked, truth, uniform(0, 10)),
+                                              no_runners, sim::SensorEffects::clean());
+    // WHEN the thesis method estimates it, with the runner-pair step and as the listing ran
+    const PoseEstimate e = estimate_thesis(checked, image);
+    const PoseEstimate listing = estimate_thesis(as_ran, image);
+    // THEN there is never a pose, and the reason says why when the listing alone would have answered
+    EXPECT_FALSE(e.ok) << "frame " << i << ": lateral " << e.lateral_m << " m (truth " << truth.lateral_m
+                       << ")";
+    if (listing.ok) {
+      ++made_up;
+      EXPECT_NE(e.error.find("no runner pair"), std::string::npos) << e.error;
+      EXPECT_DOUBLE_EQ(listing.confidence, 1.0);  // the listing has no measure of doubt
+    }
+  }
+  // …where the listing alone makes poses up from the walls and tees
+  std::printf("the listing alone answered %d of 40 frames without runners\n", made_up);
+  EXPECT_GT(made_up, 0);
+  // …and with the runners there the pair is both runners, one spacing apart, with the listing's pose
+  const TruePose truth{4 * kDeg, 0.08, 27.9 * kDeg};
+  sim::CeilingScene scene;
+  scene.cross_tee_spacing_m = 0;
+  scene.door_spacing_m = 0;
+  const cv::Mat image =
+      sim::render_ceiling(checked.camera, camera_pose(checked, truth), scene, sim::SensorEffects::clean());
+  const PoseEstimate e = estimate_thesis(checked, image);
+  const PoseEstimate listing = estimate_thesis(as_ran, image);
+  ASSERT_TRUE(e.ok) << e.error;
+  ASSERT_TRUE(listing.ok) << listing.error;
+  EXPECT_EQ(e.lateral_m, listing.lateral_m);
+  EXPECT_EQ(e.heading_rad, listing.heading_rad);
+  EXPECT_NEAR((e.right.ceiling_x_over_h - e.left.ceiling_x_over_h) * e.ceiling_above_camera_m, 0.91,
+              0.15 * 0.91);
+  EXPECT_GE(e.confidence, checked.min_confidence);
+  EXPECT_LE(e.confidence, 1.0);
+}
+
 }  // namespace
 }  // namespace aumer::vision

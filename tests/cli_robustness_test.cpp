@@ -434,44 +434,63 @@ TEST(CliRobustnessOutput, RenderAndPlotPrintAJsonSummary) {
     EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
 }
 
-TEST(CliRobustnessThesis, HardImagesGiveNoPoseFarFromTheTruth) {
-  // GIVEN hard-preset renders with their true poses (the seed that gave an "ok" 12° off before the fix)
-  const fs::path dir = fixture().dir / "hard";
-  ASSERT_EQ(run(AUMER_BINARY, "render --preset hard --seed 3 --count 30 --out " + dir.string()).status, 0);
-  std::string images;
-  for (int i = 0; i < 30; ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "hard_%04d.png", i);
-    images.append(" ").append((dir / name).string());
-  }
-  // WHEN the thesis method estimates them
-  const Outcome r =
-      run(AUMER_BINARY, "estimate --method thesis --config " + (dir / "config.yaml").string() + images);
-  ASSERT_EQ(r.status, 0);
-  // THEN every pose it does give has the elevation and ceiling of the scene, and some images are refused
-  std::map<std::string, double> true_elevation;
-  const auto truth = lines_of(slurp(dir / "truth.csv"));
-  for (std::size_t i = 1; i < truth.size(); ++i) {
-    std::stringstream row(truth[i]);
-    std::string name, heading, lateral, elevation;
-    std::getline(row, name, ',');
-    std::getline(row, heading, ',');
-    std::getline(row, lateral, ',');
-    std::getline(row, elevation, ',');
-    true_elevation[(dir / name).string()] = std::stod(elevation);
-  }
-  int ok = 0, refused = 0;
-  for (const std::string& text : lines_of(r.out)) {
-    const auto j = nlohmann::json::parse(text);
-    if (!j["ok"]) {
-      ++refused;
-      continue;
+TEST(CliRobustnessThesis, ThesisMethodGivesNoPoseFarFromTheTruth) {
+  // GIVEN hard-preset renders (the seed that gave an "ok" 12° off before the plausibility step, and two
+  // lateral positions 0.78 m off, from a wall line, before the runner-pair step) and the thesis' lab, where
+  // the listing answers most frames (two of them 0.15 and 0.53 m off before the runner-pair step)
+  struct Set {
+    const char* preset;
+    int answered = 0, refused = 0;
+  };
+  std::vector<Set> sets{{"hard"}, {"lab"}};
+  for (Set& set : sets) {
+    const fs::path dir = fixture().dir / (std::string("thesis-") + set.preset);
+    ASSERT_EQ(run(AUMER_BINARY,
+                  std::string("render --preset ") + set.preset + " --seed 3 --count 30 --out " + dir.string())
+                  .status,
+              0);
+    std::string images;
+    for (int i = 0; i < 30; ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%s_%04d.png", set.preset, i);
+      images.append(" ").append((dir / name).string());
     }
-    ++ok;
-    EXPECT_NEAR(j["elevation_deg"].get<double>(), true_elevation.at(j["image"]), 3.0) << text;
+    // WHEN the thesis method estimates them
+    const Outcome r =
+        run(AUMER_BINARY, "estimate --method thesis --config " + (dir / "config.yaml").string() + images);
+    ASSERT_EQ(r.status, 0);
+    // THEN every pose it does give is within 1° and 50 mm of the truth, with the scene's elevation
+    struct Truth {
+      double heading_deg, lateral_m, elevation_deg;
+    };
+    std::map<std::string, Truth> truth_of;
+    const auto truth = lines_of(slurp(dir / "truth.csv"));
+    for (std::size_t i = 1; i < truth.size(); ++i) {
+      std::stringstream row(truth[i]);
+      std::string name, heading, lateral, elevation;
+      std::getline(row, name, ',');
+      std::getline(row, heading, ',');
+      std::getline(row, lateral, ',');
+      std::getline(row, elevation, ',');
+      truth_of[(dir / name).string()] = {std::stod(heading), std::stod(lateral), std::stod(elevation)};
+    }
+    for (const std::string& text : lines_of(r.out)) {
+      const auto j = nlohmann::json::parse(text);
+      if (!j["ok"]) {
+        ++set.refused;
+        continue;
+      }
+      ++set.answered;
+      const Truth& t = truth_of.at(j["image"]);
+      EXPECT_NEAR(j["heading_deg"].get<double>(), t.heading_deg, 1.0) << text;
+      EXPECT_NEAR(j["lateral_m"].get<double>(), t.lateral_m, 0.05) << text;
+      EXPECT_NEAR(j["elevation_deg"].get<double>(), t.elevation_deg, 3.0) << text;
+      EXPECT_GE(j["confidence"].get<double>(), 0.5) << text;
+    }
   }
-  EXPECT_GT(ok, 0);
-  EXPECT_GT(refused, 0);
+  // and it still answers most of the lab and refuses in the lit corridor
+  EXPECT_GT(sets[0].refused, 0);
+  EXPECT_GE(sets[1].answered, 20);
 }
 
 // aumer-firmware: a second instance must not take over a live LINK; stopping one removes only its own link.

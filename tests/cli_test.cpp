@@ -475,6 +475,7 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
   const auto summary = nlohmann::json::parse(read_text(dir_ / "preset" / "summary.json"));
   EXPECT_EQ(summary["preset"], "thesis");
   EXPECT_EQ(summary["estimator"], "thesis");
+  EXPECT_EQ(summary["thesis_runner_pair_check"], false);  // every listing answer reached the spline
   EXPECT_EQ(summary["controller"], "thesis-spline");
   EXPECT_EQ(summary["feedback"], "vision");
   EXPECT_EQ(summary["camera"], "lab");
@@ -494,7 +495,9 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
   // …and the default run says it is aumer's
   ASSERT_EQ(run("sim --config " + config_ + " --distance 0.5 --out " + (dir_ / "aumer").string()).exit_code,
             0);
-  EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "aumer" / "summary.json"))["preset"], "aumer");
+  const auto aumer = nlohmann::json::parse(read_text(dir_ / "aumer" / "summary.json"));
+  EXPECT_EQ(aumer["preset"], "aumer");
+  EXPECT_EQ(aumer["thesis_runner_pair_check"], true);
   EXPECT_EQ(run("sim --config " + config_ + " --preset fast --out " + (dir_ / "x").string()).exit_code, 2);
 }
 

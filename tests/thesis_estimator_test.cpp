@@ -157,8 +157,9 @@ struct ListingTally {
 
 // The listing on clean renders of `scene` at the render presets' poses: heading ±12°, lateral ±0.25 m, the
 // mount's elevation ±1.5°, anywhere along 10 m of corridor.
-ListingTally run_listing_on(const sim::CeilingScene& scene, int frames) {
-  const EstimatorSettings settings;
+ListingTally run_listing_on(const sim::CeilingScene& scene, int frames, bool runner_pair_check = true) {
+  EstimatorSettings settings;
+  settings.thesis_runner_pair_check = runner_pair_check;
   sim::CeilingRenderer renderer(settings.camera, scene);
   std::mt19937 rng(11);
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
@@ -186,12 +187,20 @@ TEST(ThesisListing, AnswersMostFramesOfTheThesisLabWithinTwoDegrees) {
   std::printf("listing on the thesis lab: %d of %d answered, heading RMS %.3f°, %d off by > 1° or 50 mm\n",
               lab.answered, lab.frames, lab.heading_rms_deg(), lab.wrong);
   // THEN most frames are answered, with the heading RMS within 2° (the bound; measured 0.11°, so
-  // also within half a degree), and few answers are wrong (the listing's B(1) is sometimes a wall strip or a
-  // door frame: one of 45 here, two of 78 on `aumer render --preset lab`)
+  // also within half a degree), and none is wrong
   EXPECT_GT(lab.answered, lab.frames / 2);
   EXPECT_LT(lab.heading_rms_deg(), 2.0);
   EXPECT_LT(lab.heading_rms_deg(), 0.5);
-  EXPECT_LE(lab.wrong, lab.answered / 10);
+  EXPECT_EQ(lab.wrong, 0);
+  // …where the listing as it ran (no runner-pair step, as `aumer sim --preset thesis` feeds the spline)
+  // answers a few more, some wrong: its B(1) is sometimes a wall strip or a door frame (measured: 45 of 60,
+  // one wrong, against 44 and none)
+  const ListingTally as_ran = run_listing_on(sim::CeilingScene::thesis_lab(), 60, false);
+  std::printf("listing as it ran on the thesis lab: %d of %d answered, %d off by > 1° or 50 mm\n",
+              as_ran.answered, as_ran.frames, as_ran.wrong);
+  EXPECT_GE(as_ran.answered, lab.answered);
+  EXPECT_GT(as_ran.wrong, 0);
+  EXPECT_LE(as_ran.wrong, as_ran.answered / 10);
   // …while the default scene's mid-grey door leaves (112 gray levels, under the threshold) are blobs whose
   // Hough peaks outvote the runners: the door frames and shadows §7.4 names as the listing's artifacts
   const ListingTally grey_doors = run_listing_on(sim::CeilingScene{}, 60);

@@ -358,6 +358,7 @@ vision::EstimatorSettings AumerConfig::estimator_settings() const {
   settings.lookahead_m = lookahead_m;
   settings.elevation_search_rad = elevation_search_deg * kDegToRad;
   settings.min_confidence = min_confidence;
+  settings.thesis_runner_pair_check = thesis_runner_pair_check;
   return settings;
 }
 

@@ -109,6 +109,9 @@ struct AumerConfig {
   double elevation_search_deg = 10.0;
   // `estimator.min_confidence`: answers below it are no answer (PoseEstimate::confidence).
   double min_confidence = vision::EstimatorSettings{}.min_confidence;
+  // The thesis methods' runner-pair step (EstimatorSettings::thesis_runner_pair_check); no config key:
+  // `aumer sim --preset thesis` turns it off to run the listing as it fed the thesis robot.
+  bool thesis_runner_pair_check = vision::EstimatorSettings{}.thesis_runner_pair_check;
 
   vision::EstimatorSettings estimator_settings() const;
 };

@@ -52,6 +52,9 @@ void apply_thesis_options(SimOptions& o) {
 void apply_thesis_preset(SimOptions& o, AumerConfig& config) {
   apply_thesis_options(o);
   config.estimator_method = vision::EstimatorMethod::kThesis;
+  // Every answer of the listing reached the spline (its wrong lines are the noise chapter 7's results carry),
+  // so the runner-pair step aumer adds after it is off here.
+  config.thesis_runner_pair_check = false;
   config.motor_board.kc = kThesisGains.kc;
   config.motor_board.ki = kThesisGains.ki;
 }
@@ -278,6 +281,8 @@ int run_sim(const SimOptions& options) {
   summary["controller"] = control::to_string(config.control.controller);
   summary["feedback"] = to_string(config.control.feedback);
   summary["estimator"] = vision::to_string(config.estimator_method);
+  // Whether the thesis methods refuse a pose without a runner pair (off under --preset thesis, as it ran).
+  summary["thesis_runner_pair_check"] = config.thesis_runner_pair_check;
   summary["camera"] = o.camera;
   summary["tension_m"] = o.tension_m;
   summary["lookahead_m"] = o.lookahead_m;

@@ -38,6 +38,12 @@ struct EstimatorSettings {
   // The thesis method's plausibility step: the measured tilt scattered by 0.88° about 62.1° (§7.4, Fig. 7.8);
   // three of those is as far as a real vanishing point of the rigid mount strays.
   double thesis_elevation_tolerance_rad = 3 * 0.88 * M_PI / 180.0;
+  // The thesis method's runner-pair step (after the listing, which has none): the line the listing takes the
+  // lateral position from, B(1), must have a partner among the steep lines one runner spacing away at the
+  // known ceiling distance, or there is no pose ("never a made-up pose": without it a wall–ceiling edge or a
+  // door frame gave poses 0.5 m off with no sign of doubt). `aumer sim --preset thesis` turns it off to feed
+  // the spline every answer, as the thesis robot did (the noise its chapter 7 results carry).
+  bool thesis_runner_pair_check = true;
   // Answers below this confidence are refused (PoseEstimate::confidence): the pose is not supported.
   double min_confidence = 0.5;
 };
@@ -81,10 +87,12 @@ struct PoseEstimate {
   double camera_yaw_rad = 0.0;
   double camera_lateral_m = 0.0;
   double ceiling_above_camera_m = 0.0;
-  // How well the image supports the pose, 0–1 (the default method; the thesis method reports 1 for any
-  // answer, as it ran): the product of the pair's continuity (coverage), its ceiling distance against the
-  // cross tees' period (or, without visible tees, against the nominal one) and its margin over the next
-  // distinct pair. Answers below EstimatorSettings::min_confidence are refused.
+  // How well the image supports the pose, 0–1. The default method: the product of the pair's continuity
+  // (coverage), its ceiling distance against the cross tees' period (or, without visible tees, against the
+  // nominal one) and its margin over the next distinct pair. The thesis method: its runner pair's spacing
+  // against the known one, exp(−ln 2·(error / ceiling_tolerance)²), 0.5 at the tolerance (1 for every answer
+  // when the runner-pair step is off: the listing has no measure of support). Answers below
+  // EstimatorSettings::min_confidence are refused.
   double confidence = 0.0;
   // The ceiling distance measured from the cross tees' period between the runners; 0 when not visible.
   double tee_ceiling_m = 0.0;

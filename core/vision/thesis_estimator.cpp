@@ -1,5 +1,6 @@
 // The thesis' estimator as it ran: `Homography.m`, Appendix C listing C.3, step by step, with eqs. 6.24–6.25
-// for the angles and the one-line lateral position of the listing; then a separate plausibility step.
+// for the angles and the one-line lateral position of the listing; then two separate steps, plausibility and
+// the runner pair.
 // Where the listing is garbled or fixed to its own camera, the choice made is noted at the step.
 #include "core/vision/thesis_estimator.h"
 
@@ -7,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/ximgproc.hpp>
 #include <vector>
@@ -233,9 +235,53 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   const double camera_x_m = (left_runner ? -0.5 * d_p : 0.5 * d_p) - offset_m;
   const VehicleLateral vehicle = vehicle_from_camera(angles.yaw_rad, camera_x_m, settings.mount);
   PoseEstimate pose;
+  // Runner pair, a step after the listing (EstimatorSettings::thesis_runner_pair_check): the listing trusts
+  // B(1) to be a runner; here another steep line must meet the ceiling one spacing from it, on the side the
+  // listing's choice of runner implies (the other side of the camera), within the ceiling tolerance (a
+  // spacing error e means the same relative error of a ceiling distance measured from the pair). The pose
+  // stays the listing's.
+  pose.confidence = 1.0;  // the listing has no measure of support: any answer it gives, it gives as sure
+  if (settings.thesis_runner_pair_check) {
+    const double tolerance = settings.ceiling.ceiling_tolerance;
+    double best_error = std::numeric_limits<double>::infinity();
+    std::optional<RunnerLine> partner;
+    for (size_t i = 1; i < lines.size(); ++i) {
+      RunnerLine other;
+      other.line = to_normalized(lines[i].line_px);
+      other.samples = lines[i].votes;
+      const double other_offset_m =
+          thesis::runner_offset_from_camera(R * other.line, settings.lookahead_m, h_m);
+      // The listing names B(1)'s runner by its side of the camera, which holds only with the camera between
+      // the runners: the partner must be on the other side (a wall line 0.88 m from a door frame's, both to
+      // the left, passed the spacing alone and put the robot 0.86 m off, on the wall).
+      if (!std::isfinite(other_offset_m) || (other_offset_m < 0) == left_runner) continue;
+      const double spacing_m = left_runner ? other_offset_m - offset_m : offset_m - other_offset_m;
+      const double error = spacing_m / d_p - 1.0;
+      if (std::abs(error) < std::abs(best_error)) {
+        best_error = error;
+        other.ceiling_x_over_h = other_offset_m / h_m;
+        partner = other;
+      }
+    }
+    pose.confidence = partner ? std::exp(-std::log(2.0) * std::pow(best_error / tolerance, 2)) : 0.0;
+    if (!partner || pose.confidence < settings.min_confidence) {
+      char reason[200];
+      if (partner)
+        std::snprintf(reason, sizeof reason,
+                      "no runner pair: the nearest steep line to the first meets the ceiling %.2f m from it, "
+                      "not %.2f m ± %.0f %% (confidence %.2f)",
+                      (1.0 + best_error) * d_p, d_p, 100 * tolerance, pose.confidence);
+      else
+        std::snprintf(
+            reason, sizeof reason,
+            "no runner pair: no other steep line meets the ceiling on the other side of the camera");
+      failure.error = reason;
+      failure.confidence = pose.confidence;
+      return failure;
+    }
+    (left_runner ? pose.right : pose.left) = *partner;
+  }
   pose.ok = true;
-  pose.confidence =
-      1.0;  // the thesis method has no measure of support: any answer it gives, it gives as sure
   pose.ceiling_above_camera_m = h_m;  // known, not measured, in the listing
   pose.camera_yaw_rad = angles.yaw_rad;
   pose.elevation_rad = angles.elevation_rad;
