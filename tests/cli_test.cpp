@@ -440,9 +440,16 @@ TEST_F(Cli, SimReportsAStartHeadingOfMinus180As180) {
   // Headings are in (−180°, 180°] (CONVENTIONS.md); the option takes [−180, 180].
   const CommandResult result = run("sim --config " + config_ + " --distance 0.3 --start-heading -180 --out " +
                                    (dir_ / "back").string());
-  ASSERT_TRUE(result.exit_code == 0 || result.exit_code == 1) << result.err;  // facing backwards it may stall
+  // THEN the robot, set down facing back along the corridor, tracks the line the other way (the runners look
+  // the same both ways), and the run ends when it has covered the distance along −Y, saying so
+  EXPECT_EQ(result.exit_code, 1) << result.err;
   const auto summary = nlohmann::json::parse(read_text(dir_ / "back" / "summary.json"));
   EXPECT_EQ(summary["start_heading_deg"], 180.0);
+  EXPECT_NE(summary["failure"].get<std::string>().find("drove the wrong way: 0.3 m along -Y"),
+            std::string::npos)
+      << summary["failure"];
+  EXPECT_NEAR(summary["distance_m"].get<double>(), -0.3, 0.01);
+  EXPECT_LT(summary["duration_s"].get<double>(), 10.0);  // simulated time: not the 13.9 s limit's "stuck"
   const std::string csv = read_text(dir_ / "back" / "trajectory.csv");
   EXPECT_NE(csv.find("\n0.001,0.00000,0.00000,180.0000,"), std::string::npos) << csv.substr(0, 300);
   EXPECT_EQ(csv.find(",-180.0000"), std::string::npos);

@@ -231,7 +231,21 @@ int run_sim(const SimOptions& options) {
       failed = true;
       failure = "left the corridor: the robot reached the wall";
     }
-    if (t_s > limit_s) {
+    // The runners look the same from both ends of the corridor, so a robot set down facing back along it
+    // (|heading| > 90°) takes its view for forward and tracks the line the other way (it drove 41.6 m along
+    // −Y at --start-heading 180 before the time limit called it "stuck"). The engine cannot tell; the
+    // experiment can.
+    if (truth.y_m - setup.start.y_m <= -o.distance_m) {
+      failed = true;
+      char text[240];
+      std::snprintf(text, sizeof text,
+                    "drove the wrong way: %.1f m along -Y; set down facing back along the corridor "
+                    "(start heading %.1f deg), the ceiling's runners look the same both ways and the robot "
+                    "took its view for forward",
+                    o.distance_m, model::reported_heading_deg_as_given(o.start_heading_deg));
+      failure = text;
+    }
+    if (t_s > limit_s && !failed) {
       failed = true;
       failure = "stuck: the distance was not covered in time";
     }
