@@ -285,6 +285,10 @@ TEST(ThesisMethod, GivesNoPoseWithoutARunnerPair) {
     // THEN there is never a pose, and the reason says why when the listing alone would have answered
     EXPECT_FALSE(e.ok) << "frame " << i << ": lateral " << e.lateral_m << " m (truth " << truth.lateral_m
                        << ")";
+    // (the spacing tolerance holds even when no confidence is asked for)
+    EstimatorSettings accept_any = checked;
+    accept_any.min_confidence = 0.0;
+    EXPECT_FALSE(estimate_thesis(accept_any, image).ok) << "frame " << i;
     if (listing.ok) {
       ++made_up;
       EXPECT_NE(e.error.find("no runner pair"), std::string::npos) << e.error;
@@ -311,6 +315,18 @@ TEST(ThesisMethod, GivesNoPoseWithoutARunnerPair) {
               0.15 * 0.91);
   EXPECT_GE(e.confidence, checked.min_confidence);
   EXPECT_LE(e.confidence, 1.0);
+  // …and its hypothetical points (§6.5.3) where the default method, exact on this clean frame, puts them
+  const PoseEstimate reference = CeilingEstimator(checked).estimate(image);
+  ASSERT_TRUE(reference.ok) << reference.error;
+  EXPECT_LT((e.hypothetical_left_px - reference.hypothetical_left_px).norm(), 10.0);
+  EXPECT_LT((e.hypothetical_right_px - reference.hypothetical_right_px).norm(), 10.0);
+  EXPECT_EQ(listing.hypothetical_left_px, e.hypothetical_left_px);
+  // …and a confidence asked for above the pair's is refused with that reason, not the spacing's
+  EstimatorSettings demanding = checked;
+  demanding.min_confidence = std::nextafter(e.confidence, 2.0);
+  const PoseEstimate refused = estimate_thesis(demanding, image);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_EQ(refused.error.rfind("low confidence", 0), 0u) << refused.error;
 }
 
 }  // namespace

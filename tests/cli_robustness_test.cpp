@@ -488,7 +488,7 @@ TEST(CliRobustnessThesis, ThesisMethodGivesNoPoseFarFromTheTruth) {
       EXPECT_GE(j["confidence"].get<double>(), 0.5) << text;
     }
   }
-  // and it still answers most of the lab and refuses in the lit corridor
+  // and it still refuses some of the hard set and answers most of the lab
   EXPECT_GT(sets[0].refused, 0);
   EXPECT_GE(sets[1].answered, 20);
 }

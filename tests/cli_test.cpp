@@ -504,7 +504,7 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
             0);
   const auto aumer = nlohmann::json::parse(read_text(dir_ / "aumer" / "summary.json"));
   EXPECT_EQ(aumer["preset"], "aumer");
-  EXPECT_EQ(aumer["thesis_runner_pair_check"], true);
+  EXPECT_FALSE(aumer.contains("thesis_runner_pair_check"));  // the default estimator has no such step
   EXPECT_EQ(run("sim --config " + config_ + " --preset fast --out " + (dir_ / "x").string()).exit_code, 2);
 }
 

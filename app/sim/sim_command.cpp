@@ -232,14 +232,15 @@ int run_sim(const SimOptions& options) {
       failure = "left the corridor: the robot reached the wall";
     }
     // The runners look the same from both ends of the corridor, so a robot set down facing back along it
-    // (|heading| > 90°) takes its view for forward and tracks the line the other way (it drove 41.6 m along
+    // (within about 20° of 180°; further round, the runners are out of view and there is no pose) takes its
+    // view for forward and tracks the line the other way (it drove 41.6 m along
     // −Y at --start-heading 180 before the time limit called it "stuck"). The engine cannot tell; the
     // experiment can.
-    if (truth.y_m - setup.start.y_m <= -o.distance_m) {
+    if (!failed && truth.y_m - setup.start.y_m <= -o.distance_m) {
       failed = true;
       char text[240];
       std::snprintf(text, sizeof text,
-                    "drove the wrong way: %.1f m along -Y; set down facing back along the corridor "
+                    "drove the wrong way: %g m along -Y; set down facing back along the corridor "
                     "(start heading %.1f deg), the ceiling's runners look the same both ways and the robot "
                     "took its view for forward",
                     o.distance_m, model::reported_heading_deg_as_given(o.start_heading_deg));
@@ -295,8 +296,10 @@ int run_sim(const SimOptions& options) {
   summary["controller"] = control::to_string(config.control.controller);
   summary["feedback"] = to_string(config.control.feedback);
   summary["estimator"] = vision::to_string(config.estimator_method);
-  // Whether the thesis methods refuse a pose without a runner pair (off under --preset thesis, as it ran).
-  summary["thesis_runner_pair_check"] = config.thesis_runner_pair_check;
+  // Whether the thesis method refuses a pose without a runner pair (off under --preset thesis, as it ran);
+  // only for a thesis method, where it means something.
+  if (vision::is_thesis(config.estimator_method))
+    summary["thesis_runner_pair_check"] = config.thesis_runner_pair_check;
   summary["camera"] = o.camera;
   summary["tension_m"] = o.tension_m;
   summary["lookahead_m"] = o.lookahead_m;

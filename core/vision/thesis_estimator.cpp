@@ -238,8 +238,9 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   // Runner pair, a step after the listing (EstimatorSettings::thesis_runner_pair_check): the listing trusts
   // B(1) to be a runner; here another steep line must meet the ceiling one spacing from it, on the side the
   // listing's choice of runner implies (the other side of the camera), within the ceiling tolerance (a
-  // spacing error e means the same relative error of a ceiling distance measured from the pair). The pose
-  // stays the listing's.
+  // spacing error e means, to first order, the same relative error of a ceiling distance measured from the
+  // pair). The tolerance holds whatever min_confidence is; the confidence then refuses more. The pose stays
+  // the listing's.
   pose.confidence = 1.0;  // the listing has no measure of support: any answer it gives, it gives as sure
   if (settings.thesis_runner_pair_check) {
     const double tolerance = settings.ceiling.ceiling_tolerance;
@@ -264,9 +265,14 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
       }
     }
     pose.confidence = partner ? std::exp(-std::log(2.0) * std::pow(best_error / tolerance, 2)) : 0.0;
-    if (!partner || pose.confidence < settings.min_confidence) {
+    if (!partner || !(std::abs(best_error) <= tolerance) || pose.confidence < settings.min_confidence) {
       char reason[200];
-      if (partner)
+      if (partner && std::abs(best_error) <= tolerance)
+        std::snprintf(reason, sizeof reason,
+                      "low confidence %.2f: the runner pair meets the ceiling %.2f m apart against %.2f m, "
+                      "below the minimum %.2f",
+                      pose.confidence, (1.0 + best_error) * d_p, d_p, settings.min_confidence);
+      else if (partner)
         std::snprintf(reason, sizeof reason,
                       "no runner pair: the nearest steep line to the first meets the ceiling %.2f m from it, "
                       "not %.2f m ± %.0f %% (confidence %.2f)",
@@ -283,6 +289,15 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   }
   pose.ok = true;
   pose.ceiling_above_camera_m = h_m;  // known, not measured, in the listing
+  // The hypothetical points of §6.5.3, one on each runner lookahead_m ahead of the camera, where the pose
+  // puts them (the overlay and the session log mark them).
+  auto project = [&](double runner_x_m) {
+    const Eigen::Vector3d c =
+        R.transpose() * Eigen::Vector3d(runner_x_m - camera_x_m, settings.lookahead_m, h_m);
+    return camera.normalized_to_pixel(c.head<2>() / c.z());
+  };
+  pose.hypothetical_left_px = project(-0.5 * d_p);
+  pose.hypothetical_right_px = project(0.5 * d_p);
   pose.camera_yaw_rad = angles.yaw_rad;
   pose.elevation_rad = angles.elevation_rad;
   pose.heading_rad = vehicle.heading_rad;
