@@ -329,5 +329,38 @@ TEST(ThesisMethod, GivesNoPoseWithoutARunnerPair) {
   EXPECT_EQ(refused.error.rfind("low confidence", 0), 0u) << refused.error;
 }
 
+TEST(ThesisMethod, KeepsEveryRightListingAnswerAtTheCorridorCentre) {
+  // GIVEN the thesis' lab seen from the corridor centre, heading 0 (the console's start pose), where the two
+  // runners' Hough cells tie and three cross tees take three of the six peaks: one runner is often the
+  // seventh, and then B(1) is either the other runner (the listing right) or the wall edge (0.5 m off)
+  EstimatorSettings checked;
+  EstimatorSettings as_ran = checked;
+  as_ran.thesis_runner_pair_check = false;
+  sim::CeilingRenderer renderer(checked.camera, sim::CeilingScene::thesis_lab());
+  int right = 0, wrong = 0;
+  for (int i = 0; i < 40; ++i) {
+    const VehiclePose truth{0.0, 0.25 * i, 0.0};
+    const cv::Mat image = renderer.render(camera_in_world(truth, checked.mount), sim::SensorEffects::clean());
+    // WHEN the thesis method estimates it with the runner-pair step and as the listing ran
+    const PoseEstimate e = estimate_thesis(checked, image);
+    const PoseEstimate listing = estimate_thesis(as_ran, image);
+    // THEN every right answer of the listing is kept, the same pose (the missing runner is found in the
+    // votes where the pair puts it), and every wrong one is refused
+    if (!listing.ok) continue;
+    if (std::abs(listing.lateral_m - truth.x_m) <= 0.05 && std::abs(listing.heading_rad) <= 1 * kDeg) {
+      ++right;
+      ASSERT_TRUE(e.ok) << "y " << truth.y_m << ": " << e.error;
+      EXPECT_EQ(e.lateral_m, listing.lateral_m);
+      EXPECT_NEAR((e.right.ceiling_x_over_h - e.left.ceiling_x_over_h) * e.ceiling_above_camera_m, 0.91,
+                  0.05);
+    } else {
+      ++wrong;
+      EXPECT_FALSE(e.ok) << "y " << truth.y_m << ": lateral " << e.lateral_m;
+    }
+  }
+  std::printf("at the centre the listing answered %d right and %d wrong of 40\n", right, wrong);
+  EXPECT_GT(right, 0);
+}
+
 }  // namespace
 }  // namespace aumer::vision

@@ -33,6 +33,21 @@ TEST(Readout, ARobotAtRestReadsPlusZeroNotMinusZero) {
   EXPECT_TRUE(std::isnan(aumer::app::readout(NAN, 2))) << "no value stays no value";
 }
 
+TEST(Overlay, WritesDegreeAndPlusMinusSignsTheHersheyFontCannotDraw) {
+  // GIVEN a reason with "°" and "±" (UTF-8), which OpenCV's Hershey fonts drew as "??"
+  const vision::CameraIntrinsics camera;
+  const cv::Mat gray(camera.height, camera.width, CV_8U, cv::Scalar(128));
+  vision::PoseEstimate with_signs, spelled_out, as_before;
+  with_signs.error = "elevation of 17.8\u00b0, spacing 0.91 m \u00b1 15 %";
+  spelled_out.error = "elevation of 17.8 deg, spacing 0.91 m +/- 15 %";
+  as_before.error = "elevation of 17.8??, spacing 0.91 m ?? 15 %";
+  // WHEN the overlay draws each
+  const cv::Mat drawn = draw_estimate_overlay(gray, camera, with_signs);
+  // THEN the signs are spelled out, not question marks
+  EXPECT_EQ(cv::norm(drawn, draw_estimate_overlay(gray, camera, spelled_out), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(drawn, draw_estimate_overlay(gray, camera, as_before), cv::NORM_INF), 0.0);
+}
+
 TEST(DriveLease, ArrowsGiveSpeedAndTurnAtTheSetRadius) {
   DriveLease lease(0.5, 0.2, 0.5);
   lease.key(DriveKey::kForward, true, 1000);

@@ -5,8 +5,34 @@
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 namespace aumer::app {
+namespace {
+
+// OpenCV's Hershey fonts draw ASCII only: a reason's "°" and "±" (UTF-8) came out as "??" on the video.
+std::string ascii_for_hershey(const std::string& text) {
+  std::string out;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text.compare(i, 2, "\u00b0") == 0) {
+      out += " deg";
+      ++i;
+    } else if (text.compare(i, 2, "\u00b1") == 0) {
+      out += "+/-";
+      ++i;
+    } else if (static_cast<unsigned char>(text[i]) >= 0x80) {
+      // any other multi-byte character: one '?' for the whole sequence, not one per byte
+      while (i + 1 < text.size() && (static_cast<unsigned char>(text[i + 1]) & 0xC0) == 0x80)
+        ++i;
+      out += '?';
+    } else {
+      out += text[i];
+    }
+  }
+  return out;
+}
+
+}  // namespace
 
 cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsics& camera,
                               const vision::PoseEstimate& estimate, bool accepted) {
@@ -61,7 +87,7 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
                   readout(estimate.heading_rad * 180 / M_PI, 2), readout(estimate.lateral_m, 3),
                   estimate.elevation_rad * 180 / M_PI);
   else
-    std::snprintf(text, sizeof text, "NO POSE: %s", estimate.error.c_str());
+    std::snprintf(text, sizeof text, "NO POSE: %s", ascii_for_hershey(estimate.error).c_str());
   // Shrunk to the image's width, so the line (and its units) is never cut at the right edge.
   double font = 0.35 * scale;
   int baseline = 0;

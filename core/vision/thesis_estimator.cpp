@@ -182,8 +182,8 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   const thesis::HoughTransform h = thesis::hough(features);
   double strongest = 0;
   cv::minMaxLoc(h.votes, nullptr, &strongest);
-  const std::vector<thesis::HoughPeak> peaks =
-      thesis::houghpeaks(h, 6, static_cast<int>(std::ceil(0.2 * strongest)), 39, 15);
+  const int peak_threshold = static_cast<int>(std::ceil(0.2 * strongest));
+  const std::vector<thesis::HoughPeak> peaks = thesis::houghpeaks(h, 6, peak_threshold, 39, 15);
   // Keep |M| > 1.25, sorted by M.
   const std::vector<thesis::SlopeLine> lines = thesis::slope_filter(peaks, 1.25);
   if (lines.size() < 2) {
@@ -243,25 +243,87 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   // the listing's.
   pose.confidence = 1.0;  // the listing has no measure of support: any answer it gives, it gives as sure
   if (settings.thesis_runner_pair_check) {
+    // A runner is a thin dark line on light tiles: its Hough cell outvotes the cells 6 ρ bins to either side
+    // (the tiles beside it) by more than two to one. The edge of a dark region (a vent, a wall at the
+    // threshold) does not: the region's side votes as much. Checked for B(1) and for a partner read from
+    // the votes below (corridor frame 56: B(1) on a vent's edge, a line 0.91 m from it, 0.50 m off).
+    const auto stands_out = [&](int row, int col) {
+      const auto votes_at = [&](int r) { return r >= 0 && r < h.votes.rows ? h.votes.at<int>(r, col) : 0; };
+      return 2 * std::max(votes_at(row - 6), votes_at(row + 6)) < votes_at(row);
+    };
+    {
+      const Eigen::Vector3d& l = lines.front().line_px;  // (cos β, sin β, −ρ)
+      const int col = static_cast<int>(std::lround(std::atan2(l.y(), l.x()) * 180.0 / M_PI)) + 90;
+      const int row = static_cast<int>(std::lround(-l.z())) + h.rho_max;
+      if (col >= 0 && col < h.votes.cols && !stands_out(row, col)) {
+        failure.error = "no runner pair: the first steep line is the edge of a dark region, not a thin line";
+        failure.confidence = 0.0;
+        return failure;
+      }
+    }
     const double tolerance = settings.ceiling.ceiling_tolerance;
     double best_error = std::numeric_limits<double>::infinity();
     std::optional<RunnerLine> partner;
-    for (size_t i = 1; i < lines.size(); ++i) {
-      RunnerLine other;
-      other.line = to_normalized(lines[i].line_px);
-      other.samples = lines[i].votes;
+    // A candidate partner: kept when its spacing from B(1) is the best yet.
+    const auto consider = [&](RunnerLine other) {
       const double other_offset_m =
           thesis::runner_offset_from_camera(R * other.line, settings.lookahead_m, h_m);
       // The listing names B(1)'s runner by its side of the camera, which holds only with the camera between
       // the runners: the partner must be on the other side (a wall line 0.88 m from a door frame's, both to
       // the left, passed the spacing alone and put the robot 0.86 m off, on the wall).
-      if (!std::isfinite(other_offset_m) || (other_offset_m < 0) == left_runner) continue;
+      if (!std::isfinite(other_offset_m) || (other_offset_m < 0) == left_runner) return;
       const double spacing_m = left_runner ? other_offset_m - offset_m : offset_m - other_offset_m;
       const double error = spacing_m / d_p - 1.0;
       if (std::abs(error) < std::abs(best_error)) {
         best_error = error;
         other.ceiling_x_over_h = other_offset_m / h_m;
         partner = other;
+      }
+    };
+    for (size_t i = 1; i < lines.size(); ++i) {
+      RunnerLine other;
+      other.line = to_normalized(lines[i].line_px);
+      other.samples = lines[i].votes;
+      consider(other);
+    }
+    // The other runner is often not among the six peaks: at heading 0 in the thesis' lab three cross tees
+    // take three of them and the right runner is the seventh (the console refused the start pose, frame
+    // after frame, where the listing's own pose was right). So where the partner should be, the line one
+    // spacing from B(1) on the ceiling through the same vanishing direction, the Hough votes are read too:
+    // the strongest cell within ±3 ρ bins and ±2° of it, if it reaches the listing's own peak threshold and
+    // half of B(1)'s votes, and stands out as a line.
+    if (!partner || !(std::abs(best_error) <= tolerance)) {
+      const double expected_offset_m = offset_m + (left_runner ? d_p : -d_p);
+      // The plane through the camera and the ceiling line X − X_c = expected, Z = h along Y_w: its world
+      // normal is (−h, 0, expected); in the camera l_n = Rᵀ·n, and in pixels l_px = K⁻ᵀ·l_n.
+      const Eigen::Vector3d l_n = R.transpose() * Eigen::Vector3d(-h_m, 0.0, expected_offset_m);
+      Eigen::Vector3d l_px(l_n.x() / camera.fx, l_n.y() / camera.fy,
+                           l_n.z() - l_n.x() * camera.cx / camera.fx - l_n.y() * camera.cy / camera.fy);
+      const double norm = l_px.head<2>().norm();
+      if (norm > 0 && std::abs(l_px.x()) > 1e-12) {
+        l_px /= (l_px.x() > 0 ? norm : -norm);  // cos θ ≥ 0: θ in (−90°, 90°), as MATLAB's axis
+        const double theta_deg = std::atan2(l_px.y(), l_px.x()) * 180.0 / M_PI, rho_px = -l_px.z();
+        const int centre_col = static_cast<int>(std::lround(theta_deg)) + 90;
+        const int centre_row = static_cast<int>(std::lround(rho_px)) + h.rho_max;
+        int best_votes = 0, best_row = -1, best_col = -1;
+        for (int col = std::max(0, centre_col - 2); col <= std::min(h.votes.cols - 1, centre_col + 2); ++col)
+          for (int row = std::max(0, centre_row - 3); row <= std::min(h.votes.rows - 1, centre_row + 3);
+               ++row)
+            if (h.votes.at<int>(row, col) > best_votes) {
+              best_votes = h.votes.at<int>(row, col);
+              best_row = row;
+              best_col = col;
+            }
+        // A line, not the inside of a dark blob (a wall at the threshold votes for every cell across it): the
+        // votes 6 ρ bins to either side, on the tiles beside a runner, are under half of the cell's.
+        if (best_row >= 0 && stands_out(best_row, best_col) &&
+            best_votes >= std::max(peak_threshold, lines.front().votes / 2)) {
+          const double beta = thesis::HoughTransform::theta_deg_of(best_col) * M_PI / 180.0;
+          RunnerLine other;
+          other.line = to_normalized(Eigen::Vector3d(std::cos(beta), std::sin(beta), -h.rho_of(best_row)));
+          other.samples = best_votes;
+          consider(other);
+        }
       }
     }
     pose.confidence = partner ? std::exp(-std::log(2.0) * std::pow(best_error / tolerance, 2)) : 0.0;
