@@ -181,6 +181,9 @@ TEST(Confidence, TheEngineTakesNoPoseFromALowConfidenceAnswer) {
   EXPECT_NE(s.estimate->error.find("low confidence"), std::string::npos) << s.estimate->error;
   std::string reason;
   EXPECT_FALSE(rig.engine.start_auto(reason));
+  // …and the refusal says what the estimator said of the last frame, not only that there is no pose
+  EXPECT_EQ(reason.rfind("no pose", 0), 0u) << reason;
+  EXPECT_NE(reason.find("(last frame: low confidence"), std::string::npos) << reason;
 
   test::SimulatedRig usual;
   usual.settle();

@@ -34,12 +34,12 @@ bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
   }
   // Start only what can run: a pose from a recent frame, with the runners in view (§7.4).
   if (!in.pose_valid) {
-    reason = "no pose: the camera has not seen the runners yet";
+    reason = "no pose: no camera frame has given one yet";
     return false;
   }
   const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
   if (since_vision_s >= settings_.features_grace_s) {
-    reason = "no fresh pose: the camera has not seen the runners for a while";
+    reason = "no fresh pose: no camera frame has given one for a while";
     return false;
   }
   if (std::abs(in.heading_rad) >= settings_.max_heading_rad) {
