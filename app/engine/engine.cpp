@@ -98,14 +98,10 @@ bool Engine::start_auto(std::string& reason) {
   } else if (!snapshot_.camera_fault.empty()) {
     reason = "the camera is down: " + snapshot_.camera_fault;
   } else {
-    started = navigator_.start(navigator_inputs(snapshot_.now_us), reason);
-    // Without a fresh pose, say what the estimator said of the last frame: the runners may be in plain view
-    // and refused (the thesis method's "no runner pair"), which "no pose" alone hid from the operator (the
-    // navigator's two refusals for want of a pose begin "no pose" and "no fresh pose").
-    const bool for_want_of_a_pose = reason.rfind("no pose", 0) == 0 || reason.rfind("no fresh pose", 0) == 0;
-    if (!started && for_want_of_a_pose && snapshot_.estimate && !snapshot_.estimate->ok &&
-        !snapshot_.estimate->error.empty())
-      reason += " (last frame: " + snapshot_.estimate->error + ")";
+    control::NavigatorInputs in = navigator_inputs(snapshot_.now_us);
+    // Only here, not in every control step's inputs: a refusal for want of a pose quotes it.
+    if (snapshot_.estimate && !snapshot_.estimate->ok) in.last_frame_error = snapshot_.estimate->error;
+    started = navigator_.start(in, reason);
   }
   snapshot_.reason = started ? "" : reason;
   if (started) snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;

@@ -33,13 +33,15 @@ bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
     return false;
   }
   // Start only what can run: a pose from a recent frame, with the runners in view (§7.4).
+  const std::string last_frame =
+      in.last_frame_error.empty() ? "" : " (last frame: " + in.last_frame_error + ")";
   if (!in.pose_valid) {
-    reason = "no pose: no camera frame has given one yet";
+    reason = "no pose: no camera frame has given one yet" + last_frame;
     return false;
   }
   const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
   if (since_vision_s >= settings_.features_grace_s) {
-    reason = "no fresh pose: no camera frame has given one for a while";
+    reason = "no fresh pose: no camera frame has given one for a while" + last_frame;
     return false;
   }
   if (std::abs(in.heading_rad) >= settings_.max_heading_rad) {

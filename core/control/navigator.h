@@ -28,6 +28,9 @@ struct NavigatorInputs {
   double heading_rad = 0.0;
   bool battery_empty = false;
   bool link_up = true;
+  // What the estimator said of the last frame when it gave no pose (empty otherwise): a Start refused for
+  // want of a pose quotes it, since the runners may be in plain view and refused.
+  std::string last_frame_error;
 };
 
 struct NavigatorOutput {

@@ -247,14 +247,19 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
     // (the tiles beside it) by more than two to one. The edge of a dark region (a vent, a wall at the
     // threshold) does not: the region's side votes as much. Checked for B(1) and for a partner read from
     // the votes below (corridor frame 56: B(1) on a vent's edge, a line 0.91 m from it, 0.50 m off).
+    // The Hough cell (row, column) of a pixel line a·x + b·y + c = 0, on MATLAB's axes (cos θ ≥ 0).
+    const auto cell_of = [&](Eigen::Vector3d l_px) {
+      l_px /= (l_px.x() >= 0 ? 1.0 : -1.0) * l_px.head<2>().norm();
+      return std::pair<int, int>(
+          static_cast<int>(std::lround(-l_px.z())) + h.rho_max,
+          static_cast<int>(std::lround(std::atan2(l_px.y(), l_px.x()) * 180.0 / M_PI)) + 90);
+    };
     const auto stands_out = [&](int row, int col) {
       const auto votes_at = [&](int r) { return r >= 0 && r < h.votes.rows ? h.votes.at<int>(r, col) : 0; };
       return 2 * std::max(votes_at(row - 6), votes_at(row + 6)) < votes_at(row);
     };
     {
-      const Eigen::Vector3d& l = lines.front().line_px;  // (cos β, sin β, −ρ)
-      const int col = static_cast<int>(std::lround(std::atan2(l.y(), l.x()) * 180.0 / M_PI)) + 90;
-      const int row = static_cast<int>(std::lround(-l.z())) + h.rho_max;
+      const auto [row, col] = cell_of(lines.front().line_px);
       if (col >= 0 && col < h.votes.cols && !stands_out(row, col)) {
         failure.error = "no runner pair: the first steep line is the edge of a dark region, not a thin line";
         failure.confidence = 0.0;
@@ -297,14 +302,10 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
       // The plane through the camera and the ceiling line X − X_c = expected, Z = h along Y_w: its world
       // normal is (−h, 0, expected); in the camera l_n = Rᵀ·n, and in pixels l_px = K⁻ᵀ·l_n.
       const Eigen::Vector3d l_n = R.transpose() * Eigen::Vector3d(-h_m, 0.0, expected_offset_m);
-      Eigen::Vector3d l_px(l_n.x() / camera.fx, l_n.y() / camera.fy,
-                           l_n.z() - l_n.x() * camera.cx / camera.fx - l_n.y() * camera.cy / camera.fy);
-      const double norm = l_px.head<2>().norm();
-      if (norm > 0 && std::abs(l_px.x()) > 1e-12) {
-        l_px /= (l_px.x() > 0 ? norm : -norm);  // cos θ ≥ 0: θ in (−90°, 90°), as MATLAB's axis
-        const double theta_deg = std::atan2(l_px.y(), l_px.x()) * 180.0 / M_PI, rho_px = -l_px.z();
-        const int centre_col = static_cast<int>(std::lround(theta_deg)) + 90;
-        const int centre_row = static_cast<int>(std::lround(rho_px)) + h.rho_max;
+      const Eigen::Vector3d l_px(l_n.x() / camera.fx, l_n.y() / camera.fy,
+                                 l_n.z() - l_n.x() * camera.cx / camera.fx - l_n.y() * camera.cy / camera.fy);
+      if (std::abs(l_px.x()) > 1e-12 * l_px.head<2>().norm()) {  // steep: θ well inside (−90°, 90°)
+        const auto [centre_row, centre_col] = cell_of(l_px);
         int best_votes = 0, best_row = -1, best_col = -1;
         for (int col = std::max(0, centre_col - 2); col <= std::min(h.votes.cols - 1, centre_col + 2); ++col)
           for (int row = std::max(0, centre_row - 3); row <= std::min(h.votes.rows - 1, centre_row + 3);
