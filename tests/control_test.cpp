@@ -212,10 +212,16 @@ TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {
   in.last_vision_us = in.now_us - 2'000'000;
   EXPECT_FALSE(nav.start(in, reason));
   EXPECT_NE(reason.find("fresh"), std::string::npos) << reason;
+  // Turned past the limit, the pose goes stale because the runners left the view: the refusal says to turn
+  // back (with the heading the odometry carries), not only that the pose is old.
+  in.heading_rad = 43 * kDeg;
+  EXPECT_FALSE(nav.start(in, reason));
+  EXPECT_NE(reason.find("heading +43° beyond ±20°"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("turn back"), std::string::npos) << reason;
   in.last_vision_us = in.now_us;
   in.heading_rad = -21 * kDeg;
   EXPECT_FALSE(nav.start(in, reason));
-  EXPECT_NE(reason.find("20"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("heading -21° beyond ±20°"), std::string::npos) << reason;
   EXPECT_EQ(nav.mode(), control::Mode::kManual);
   in.heading_rad = -12 * kDeg;
   EXPECT_TRUE(nav.start(in, reason)) << reason;

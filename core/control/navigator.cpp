@@ -2,6 +2,7 @@
 #include "core/control/navigator.h"
 
 #include <cmath>
+#include <cstdio>
 
 namespace aumer::control {
 
@@ -23,6 +24,13 @@ const char* to_string(AutoState state) {
   return "?";
 }
 
+std::string Navigator::heading_beyond_limit(double heading_rad) const {
+  char text[96];
+  std::snprintf(text, sizeof text, "heading %+.0f° beyond ±%.0f°: the runners are out of view; ",
+                heading_rad * 180 / M_PI, settings_.max_heading_rad * 180 / M_PI);
+  return text;
+}
+
 bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
   if (in.battery_empty) {
     reason = "battery empty: autonomous driving refused";
@@ -39,13 +47,16 @@ bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
     reason = "no pose: no camera frame has given one yet" + last_frame;
     return false;
   }
+  // Before freshness: a robot turned past the limit has no fresh pose because it is turned (the odometry
+  // carries its heading), and "turn back" is what the operator needs to hear (an operator tryout at 43° read
+  // only "no fresh pose").
+  if (std::abs(in.heading_rad) >= settings_.max_heading_rad) {
+    reason = heading_beyond_limit(in.heading_rad) + "turn back towards the line first";
+    return false;
+  }
   const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
   if (since_vision_s >= settings_.features_grace_s) {
     reason = "no fresh pose: no camera frame has given one for a while" + last_frame;
-    return false;
-  }
-  if (std::abs(in.heading_rad) >= settings_.max_heading_rad) {
-    reason = "heading beyond ±20°: the runners are out of view; turn back towards the line first";
     return false;
   }
   mode_ = Mode::kAuto;
@@ -90,7 +101,7 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
   }
   state_ = AutoState::kStopped;
   out.reason = std::abs(in.heading_rad) >= settings_.max_heading_rad
-                   ? "heading beyond ±20°: the runners are out of view; stopped"
+                   ? heading_beyond_limit(in.heading_rad) + "stopped"
                    : "ceiling features lost: stopped until they return";
   return out;
 }

@@ -50,6 +50,8 @@ class Navigator {
   NavigatorOutput step(const NavigatorInputs& in);
 
  private:
+  // "heading +43° beyond ±20°: the runners are out of view; ", with the configured limit.
+  std::string heading_beyond_limit(double heading_rad) const;
   NavigatorSettings settings_;
   Mode mode_ = Mode::kManual;
   AutoState state_ = AutoState::kIdle;
