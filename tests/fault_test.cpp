@@ -266,10 +266,15 @@ TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
   EXPECT_LE((stopped_at - unplugged_at) * 1e-6, 3.2);  // features_grace_s + 2 s at the default camera
   rig.robot.camera().set_unplugged(false);
   const std::uint64_t plugged_at = t;
-  for (; t < plugged_at + 2000000; t += 10000)
+  bool said_back = false;  // the recovery is an event: the last one shown must not stay "features lost"
+  for (; t < plugged_at + 2000000; t += 10000) {
     rig.step_to(t);
+    for (const auto& e : rig.engine.snapshot().events)
+      said_back |= e.text == "autonomous: ceiling features back: tracking";
+  }
   EXPECT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking)
       << "resumes when the frames return";
+  EXPECT_TRUE(said_back);
   EXPECT_GT(rig.engine.snapshot().cmd_v_mps, 0.2);
   EXPECT_TRUE(rig.engine.snapshot().camera_fault.empty());
 }
