@@ -48,6 +48,39 @@ TEST(Overlay, WritesDegreeAndPlusMinusSignsTheHersheyFontCannotDraw) {
   EXPECT_GT(cv::norm(drawn, draw_estimate_overlay(gray, camera, as_before), cv::NORM_INF), 0.0);
 }
 
+// An operator tryout found the hypothetical points' arrows (above the frame at the rig's elevation) under the
+// status text at the top edge.
+TEST(Overlay, StatusTextLeavesTheOffImageArrowsAtTheTopEdgeInView) {
+  // GIVEN an accepted pose whose hypothetical points lie above the image, as they do on the rig
+  const vision::CameraIntrinsics camera;
+  const cv::Mat gray(camera.height, camera.width, CV_8U, cv::Scalar(128));
+  vision::PoseEstimate estimate;
+  estimate.ok = true;
+  estimate.left.line = Eigen::Vector3d(1, 0, 0.2);
+  estimate.right.line = Eigen::Vector3d(1, 0, -0.2);
+  estimate.hypothetical_left_px = {0.3 * camera.width, -80};
+  estimate.hypothetical_right_px = {0.7 * camera.width, -80};
+  estimate.vp_px = {camera.cx, 3.0 * camera.height};
+  // WHEN the overlay draws it
+  const cv::Mat drawn = draw_estimate_overlay(gray, camera, estimate, true);
+  // THEN the arrows' orange (BGR 0,140,255) and the text's green (0,255,0) share no row
+  int arrow_rows = 0, text_rows = 0, shared_rows = 0;
+  for (int y = 0; y < drawn.rows; ++y) {
+    bool arrow = false, text = false;
+    for (int x = 0; x < drawn.cols; ++x) {
+      const cv::Vec3b p = drawn.at<cv::Vec3b>(y, x);
+      arrow |= p[2] > 230 && p[1] > 110 && p[1] < 170 && p[0] < 40;
+      text |= p[1] > 230 && p[0] < 40 && p[2] < 40;
+    }
+    arrow_rows += arrow;
+    text_rows += text;
+    shared_rows += arrow && text;
+  }
+  EXPECT_GT(arrow_rows, 0);
+  EXPECT_GT(text_rows, 0);
+  EXPECT_EQ(shared_rows, 0);
+}
+
 TEST(DriveLease, ArrowsGiveSpeedAndTurnAtTheSetRadius) {
   DriveLease lease(0.5, 0.2, 0.5);
   lease.key(DriveKey::kForward, true, 1000);
@@ -195,6 +228,24 @@ TEST_F(ConsoleStack, FocusLossAndTextFocusStop) {
   controller_->text_focus(true);  // the operator clicked into the tension spinner
   frames_for(100ms, {DriveKey::kForward});
   EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "arrows edit the field, they do not drive";
+  // and says so once while the field has the keyboard (the window calls this on an arrow's press)
+  std::uint64_t seen = 0;
+  runner_->events_since(seen);
+  const auto typing_notices = [&] {
+    int count = 0;
+    for (const EngineEvent& e : runner_->events_since(seen))
+      count += e.text.find("a text field has the keyboard: the arrows edit it") != std::string::npos;
+    return count;
+  };
+  controller_->drive_key_while_typing();
+  controller_->drive_key_while_typing();
+  frames_for(100ms);
+  EXPECT_EQ(typing_notices(), 1);
+  controller_->text_focus(false);
+  controller_->text_focus(true);
+  controller_->drive_key_while_typing();
+  frames_for(100ms);
+  EXPECT_EQ(typing_notices(), 1) << "said again for the next field";
 }
 
 TEST_F(ConsoleStack, EngineStopsWhenTheUiStopsRenewing) {

@@ -16,7 +16,16 @@ ConsoleController::ConsoleController(EngineRunner& runner, const ControlConfig& 
 
 void ConsoleController::text_focus(bool taken) {
   if (taken && !text_focus_) lease_.release_all();
+  if (!taken) told_typing_ = false;
   text_focus_ = taken;
+}
+
+void ConsoleController::drive_key_while_typing() {
+  if (told_typing_) return;
+  told_typing_ = true;
+  refuse(
+      "a text field has the keyboard: the arrows edit it and do not drive (Enter or a click elsewhere "
+      "gives them back)");
 }
 
 void ConsoleController::start() {

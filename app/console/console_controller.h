@@ -37,6 +37,9 @@ class ConsoleController {
   bool focus_lost() { return lease_.release_all(); }
   // A text field has the keyboard: arrows edit it, they do not drive.
   void text_focus(bool taken);
+  // An arrow pressed while a text field has the keyboard: a notice saying why nothing moves, once while that
+  // field has it (an operator tryout pressed the arrows in a spinner and saw nothing happen, without a word).
+  void drive_key_while_typing();
   void gamepad(const GamepadSample& sample, std::uint64_t now_us) { lease_.gamepad(sample, now_us); }
   // The arrows the window system reports held (polled every UI frame while focused).
   void keys_held(const bool held[4], std::uint64_t now_us) {
@@ -69,6 +72,7 @@ class ConsoleController {
   EngineRunner& runner_;
   DriveLease lease_;
   bool text_focus_ = false;
+  bool told_typing_ = false;  // the notice above was given for the present text focus
 };
 
 // One line of a console script: "TIME_S ACTION [ARGS]" (# starts a comment). Actions: key-down KEY,

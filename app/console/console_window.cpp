@@ -148,7 +148,12 @@ void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
     c.start();
     return;
   }
-  if (ImGui::GetIO().WantTextInput) return;  // a spinner is being typed into: arrows edit it
+  if (ImGui::GetIO().WantTextInput) {  // a spinner is being typed into: arrows edit it
+    if (action == GLFW_PRESS &&
+        (key == GLFW_KEY_UP || key == GLFW_KEY_DOWN || key == GLFW_KEY_LEFT || key == GLFW_KEY_RIGHT))
+      c.drive_key_while_typing();
+    return;
+  }
   const bool down = action != GLFW_RELEASE;
   // Presses reach an unfocused window too (X's pointer-root focus, with the pointer over us): they must not
   // undo the focus-loss stop. Releases always count.
@@ -262,8 +267,12 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
     if (s)
       for (const auto& [t, v] : s->samples)
         widen(v);
+  // The band widens the scale only over its last seconds: the wide σ before the first fix would otherwise
+  // flatten the error to a line for the whole minute of history (an operator tryout). Older band is clipped.
+  constexpr double kBandScaleS = 10.0;
   if (band && band->samples.size() == a.samples.size())
     for (std::size_t i = 0; i < a.samples.size(); ++i) {
+      if (a.samples[i].first < now_s - kBandScaleS) continue;
       widen(a.samples[i].second + 2 * band->samples[i].second);
       widen(a.samples[i].second - 2 * band->samples[i].second);
     }
@@ -392,8 +401,8 @@ void draw_video(ConsoleUi& ui, const EngineSnapshot& s, float width) {
                        : !s.estimate          ? "NO FRAME YET"
                        : !ok                  ? "NO POSE: " + s.estimate->error
                        : !s.estimate_accepted ? "REJECTED by the filter"
-                       : s.estimate->tracked  ? "TRACKING ON"
-                                              : "FULL SEARCH";
+                       : s.estimate->tracked  ? "POSE (narrow search)"
+                                              : "POSE (full search)";
   char timing[96];
   std::snprintf(timing, sizeof timing, " %.1f fps  estimate %.1f ms  frame to wheels %.0f ms",
                 s.frame_rate_hz, s.estimate_ms, s.capture_to_command_s * 1e3);
@@ -601,7 +610,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   mark(ui, "stop");
   ImGui::PopStyleColor();
   // The engine's present state, then the last thing that happened, with its age: a past event is never
-  // read as the present one (issue 11: "runners are out of view" beside a green TRACKING ON).
+  // read as the present one (issue 11: "runners are out of view" beside a green pose status).
   const bool driven = std::abs(s.cmd_v_mps) > 1e-3 || std::abs(s.cmd_omega_radps) > 1e-3;
   ImGui::Text("mode %s, %s", running ? "AUTO" : "MANUAL",
               running  ? control::to_string(s.auto_state)

@@ -81,9 +81,11 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
   char text[160];
   if (estimate.ok)
     std::snprintf(text, sizeof text, "%s heading %+.2f deg  lateral %+.3f m  elev %.2f deg",
+                  // Not the thesis' "TRACKING ON", which its console showed while driving autonomously
+                  // (listing C.2): this is only whether the search was narrowed around the prediction.
                   !accepted          ? "REJECTED"
-                  : estimate.tracked ? "TRACKING ON"
-                                     : "SEARCH",
+                  : estimate.tracked ? "NARROW SEARCH"
+                                     : "FULL SEARCH",
                   readout(estimate.heading_rad * 180 / M_PI, 2), readout(estimate.lateral_m, 3),
                   estimate.elevation_rad * 180 / M_PI);
   else
@@ -93,9 +95,13 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
   int baseline = 0;
   const int text_w = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, font, 3 * thickness, &baseline).width;
   if (text_w > canvas.cols - 8) font *= double(canvas.cols - 8) / text_w;
-  cv::putText(canvas, text, cv::Point(4, int(12 * scale)), cv::FONT_HERSHEY_SIMPLEX, font,
-              cv::Scalar(0, 0, 0), 3 * thickness, cv::LINE_AA);
-  cv::putText(canvas, text, cv::Point(4, int(12 * scale)), cv::FONT_HERSHEY_SIMPLEX, font,
+  // At the bottom, where the thesis' console wrote its status (listing C.2: y = 15 with a bottom-left
+  // origin): the top edge is where the hypothetical points' arrows are, and the text hid them (an operator
+  // tryout).
+  const cv::Point text_at(4, canvas.rows - baseline - int(3 * scale));
+  cv::putText(canvas, text, text_at, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 3 * thickness,
+              cv::LINE_AA);
+  cv::putText(canvas, text, text_at, cv::FONT_HERSHEY_SIMPLEX, font,
               !estimate.ok ? cv::Scalar(0, 0, 255)
               : accepted   ? cv::Scalar(0, 255, 0)
                            : cv::Scalar(0, 170, 255),
