@@ -221,7 +221,14 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // images better; bootstrap 95 % interval of the gain over images −0.9…+1.7), but 92.9 % with Scharr's
   // more isotropic ones, and on a synthetic photograph of known directions (150 anti-aliased strokes) the
   // Sobel version settles 0.2–0.6° from the truth where Scharr's is within 0.15°. Its gain on this split
-  // comes from the operator's orientation bias, not from better evidence: not merged.
+  // comes from the operator's orientation bias, not from better evidence: not merged. Atlanta world (a
+  // scratch harness reproducing 93.72): further horizontal points by sequential RANSAC on the segments no
+  // direction owns, within 5° of this horizon, the vertical refitted jointly on its segments and v·h = 0 for
+  // each point (robust weights by count, √count or Fisher information, 10 or 20 segments at least, with or
+  // without the two Manhattan points): 85.1–93.84, the best changing 12 images, 6 better and 6 worse
+  // (bootstrap gain −0.20…+0.48). Those extra points lie a median 3–4° off the true horizon (this free
+  // vertical's 0.45°): mostly tails of the Manhattan groups and sloped structure, not other building
+  // directions.
   std::array<Eigen::Vector3d, 3> free_axes;
   for (int k = 0; k < 3; ++k) {
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
