@@ -191,13 +191,28 @@ TEST(Navigator, SlowsThenStopsWhenFeaturesAreLostAndResumes) {
   EXPECT_FALSE(out.drive);
   EXPECT_EQ(nav.state(), control::AutoState::kStopped);
   EXPECT_NE(out.reason.find("lost"), std::string::npos);
+  EXPECT_TRUE(out.resumed.empty());
   in.last_vision_us = in.now_us;  // features return
-  EXPECT_TRUE(nav.step(in).drive);
-  // Beyond ±20° the runners leave the view: stop and say so.
+  out = nav.step(in);
+  EXPECT_TRUE(out.drive);
+  EXPECT_EQ(out.resumed, "ceiling features back: tracking") << "the return is named once";
+  EXPECT_TRUE(nav.step(in).resumed.empty());
+  // Beyond ±20° the runners leave the view: stop and say so, in the same words whatever the heading (the
+  // engine logs each new reason; a heading in the text logged a line per degree while the robot coasted).
   in.heading_rad = 25 * kDeg;
   out = nav.step(in);
   EXPECT_FALSE(out.drive);
-  EXPECT_NE(out.reason.find("20"), std::string::npos);
+  EXPECT_EQ(out.reason, "heading beyond ±20°: the runners are out of view; stopped");
+  in.heading_rad = 31 * kDeg;
+  EXPECT_EQ(nav.step(in).reason, out.reason);
+  // A lost link is named as such when it returns, not as features (a review saw "ceiling features back"
+  // after a link cut with the runners in view throughout).
+  in.heading_rad = 0;
+  EXPECT_EQ(nav.step(in).resumed, "heading back inside ±20°: tracking");
+  in.link_up = false;
+  EXPECT_FALSE(nav.step(in).drive);
+  in.link_up = true;
+  EXPECT_EQ(nav.step(in).resumed, "motor board link back: tracking");
 }
 
 // Start only what can run, and say why not (issue: a Start that shows AUTO while nothing can move).
@@ -213,15 +228,20 @@ TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {
   EXPECT_FALSE(nav.start(in, reason));
   EXPECT_NE(reason.find("fresh"), std::string::npos) << reason;
   // Turned past the limit, the pose goes stale because the runners left the view: the refusal says to turn
-  // back (with the heading the odometry carries), not only that the pose is old.
+  // back, with the heading the odometry carries (named as such: it may have drifted) and the last frame's
+  // reason, not only that the pose is old.
   in.heading_rad = 43 * kDeg;
+  in.last_frame_error = "no runner pair: …";
   EXPECT_FALSE(nav.start(in, reason));
-  EXPECT_NE(reason.find("heading +43° beyond ±20°"), std::string::npos) << reason;
-  EXPECT_NE(reason.find("turn back"), std::string::npos) << reason;
+  EXPECT_EQ(reason,
+            "no fresh pose, heading by odometry +43.0°, beyond ±20°: the runners are out of view; turn back "
+            "towards the line first (last frame: no runner pair: …)");
+  in.last_frame_error.clear();
   in.last_vision_us = in.now_us;
   in.heading_rad = -21 * kDeg;
   EXPECT_FALSE(nav.start(in, reason));
-  EXPECT_NE(reason.find("heading -21° beyond ±20°"), std::string::npos) << reason;
+  EXPECT_EQ(reason,
+            "heading -21.0°, beyond ±20°: the runners are out of view; turn back towards the line first");
   EXPECT_EQ(nav.mode(), control::Mode::kManual);
   in.heading_rad = -12 * kDeg;
   EXPECT_TRUE(nav.start(in, reason)) << reason;

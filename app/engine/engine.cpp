@@ -282,15 +282,12 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     snapshot_.reason = "manual driving took over";
     note("autonomous: stopped: manual driving took over");
   }
-  const control::AutoState state_before = navigator_.state();
   const control::NavigatorOutput nav = navigator_.step(navigator_inputs(now_us));
   snapshot_.mode = navigator_.mode();
   snapshot_.auto_state = navigator_.state();
   // The recovery is an event too: else the console's last event stays "ceiling features lost: slowing" while
   // the robot is back at cruise speed (an operator tryout read it as the present state).
-  if (snapshot_.auto_state == control::AutoState::kTracking &&
-      (state_before == control::AutoState::kSlowing || state_before == control::AutoState::kStopped))
-    note("autonomous: ceiling features back: tracking");
+  if (!nav.resumed.empty()) note("autonomous: " + nav.resumed);
   model::BodyVelocity desired{0.0, 0.0};
   snapshot_.spline_valid = false;
   if (nav.reason != snapshot_.reason && !nav.reason.empty()) note("autonomous: " + nav.reason);

@@ -24,10 +24,9 @@ const char* to_string(AutoState state) {
   return "?";
 }
 
-std::string Navigator::heading_beyond_limit(double heading_rad) const {
-  char text[96];
-  std::snprintf(text, sizeof text, "heading %+.0f° beyond ±%.0f°: the runners are out of view; ",
-                heading_rad * 180 / M_PI, settings_.max_heading_rad * 180 / M_PI);
+std::string Navigator::heading_limit_text() const {
+  char text[32];
+  std::snprintf(text, sizeof text, "±%.0f°", settings_.max_heading_rad * 180 / M_PI);
   return text;
 }
 
@@ -47,18 +46,24 @@ bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
     reason = "no pose: no camera frame has given one yet" + last_frame;
     return false;
   }
-  // Before freshness: a robot turned past the limit has no fresh pose because it is turned (the odometry
-  // carries its heading), and "turn back" is what the operator needs to hear (an operator tryout at 43° read
-  // only "no fresh pose").
+  const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
+  const bool fresh = since_vision_s < settings_.features_grace_s;
+  // A robot turned past the limit has no fresh pose because it is turned, and "turn back" is what the
+  // operator needs to hear (an operator tryout at 43° read only "no fresh pose"). Without a fresh pose the
+  // heading is the odometry's since the last fix, and the refusal says so: it may have drifted.
   if (std::abs(in.heading_rad) >= settings_.max_heading_rad) {
-    reason = heading_beyond_limit(in.heading_rad) + "turn back towards the line first";
+    char heading[112];
+    std::snprintf(heading, sizeof heading, "%s %+.1f°, beyond %s", fresh ? "heading" : "heading by odometry",
+                  in.heading_rad * 180 / M_PI, heading_limit_text().c_str());
+    reason = (fresh ? std::string(heading) : "no fresh pose, " + std::string(heading)) +
+             ": the runners are out of view; turn back towards the line first" + (fresh ? "" : last_frame);
     return false;
   }
-  const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
-  if (since_vision_s >= settings_.features_grace_s) {
+  if (!fresh) {
     reason = "no fresh pose: no camera frame has given one for a while" + last_frame;
     return false;
   }
+  interruption_ = Interruption::kNone;
   mode_ = Mode::kAuto;
   state_ = AutoState::kTracking;
   return true;
@@ -81,28 +86,42 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
   if (!in.link_up) {
     state_ = AutoState::kStopped;
     out.reason = "motor board link down";
+    interruption_ = Interruption::kLink;
     return out;
   }
   const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
-  const bool features = in.pose_valid && since_vision_s < settings_.features_grace_s &&
-                        std::abs(in.heading_rad) < settings_.max_heading_rad;
+  const bool heading_out = std::abs(in.heading_rad) >= settings_.max_heading_rad;
+  const bool features = in.pose_valid && since_vision_s < settings_.features_grace_s && !heading_out;
   if (features) {
+    if (state_ != AutoState::kTracking && interruption_ != Interruption::kNone)
+      out.resumed =
+          (interruption_ == Interruption::kLink       ? std::string("motor board link back")
+           : interruption_ == Interruption::kFeatures ? std::string("ceiling features back")
+                                                      : "heading back inside " + heading_limit_text()) +
+          ": tracking";
+    interruption_ = Interruption::kNone;
     state_ = AutoState::kTracking;
     out.drive = true;
     out.speed_mps = settings_.cruise_speed_mps;
     return out;
   }
-  if (since_vision_s < settings_.features_stop_s && std::abs(in.heading_rad) < settings_.max_heading_rad) {
+  if (since_vision_s < settings_.features_stop_s && !heading_out) {
     state_ = AutoState::kSlowing;
     out.drive = true;
     out.speed_mps = settings_.slow_factor * settings_.cruise_speed_mps;
     out.reason = "ceiling features lost: slowing";
+    interruption_ = Interruption::kFeatures;
     return out;
   }
   state_ = AutoState::kStopped;
-  out.reason = std::abs(in.heading_rad) >= settings_.max_heading_rad
-                   ? heading_beyond_limit(in.heading_rad) + "stopped"
-                   : "ceiling features lost: stopped until they return";
+  // A fixed text (no heading value): the engine logs a reason each time it changes.
+  if (heading_out) {
+    out.reason = "heading beyond " + heading_limit_text() + ": the runners are out of view; stopped";
+    interruption_ = Interruption::kHeading;
+  } else {
+    out.reason = "ceiling features lost: stopped until they return";
+    interruption_ = Interruption::kFeatures;
+  }
   return out;
 }
 

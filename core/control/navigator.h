@@ -23,7 +23,9 @@ struct NavigatorSettings {
 
 struct NavigatorInputs {
   std::uint64_t now_us = 0;
-  bool pose_valid = false;           // a fresh vision-corrected pose
+  // A pose to steer by: vision has corrected it at least once (with ekf feedback the odometry carries it
+  // since; freshness is last_vision_us's business).
+  bool pose_valid = false;
   std::uint64_t last_vision_us = 0;  // capture time of the last accepted frame
   double heading_rad = 0.0;
   bool battery_empty = false;
@@ -37,6 +39,9 @@ struct NavigatorOutput {
   double speed_mps = 0.0;  // driving speed to use; steering comes from the pose tracker
   bool drive = false;      // false: command zero
   std::string reason;      // why it is not tracking, for the operator
+  // Set on the step that returns to tracking after an interruption, naming what came back ("ceiling features
+  // back: tracking", "motor board link back: tracking"), for the operator's event log.
+  std::string resumed;
 };
 
 class Navigator {
@@ -50,11 +55,13 @@ class Navigator {
   NavigatorOutput step(const NavigatorInputs& in);
 
  private:
-  // "heading +43° beyond ±20°: the runners are out of view; ", with the configured limit.
-  std::string heading_beyond_limit(double heading_rad) const;
+  std::string heading_limit_text() const;  // "±20°", the configured limit
   NavigatorSettings settings_;
   Mode mode_ = Mode::kManual;
   AutoState state_ = AutoState::kIdle;
+  // What interrupted tracking, so that its return can be named.
+  enum class Interruption { kNone, kLink, kFeatures, kHeading };
+  Interruption interruption_ = Interruption::kNone;
 };
 
 }  // namespace aumer::control
