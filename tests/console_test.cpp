@@ -228,13 +228,13 @@ TEST_F(ConsoleStack, FocusLossAndTextFocusStop) {
   controller_->text_focus(true);  // the operator clicked into the tension spinner
   frames_for(100ms, {DriveKey::kForward});
   EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "arrows edit the field, they do not drive";
-  // and says so once while the field has the keyboard (the window calls this on an arrow's press)
+  // and says so once while a field has the keyboard (the window calls this on an arrow's press)
   std::uint64_t seen = 0;
   runner_->events_since(seen);
   const auto typing_notices = [&] {
     int count = 0;
     for (const EngineEvent& e : runner_->events_since(seen))
-      count += e.text.find("a text field has the keyboard: the arrows edit it") != std::string::npos;
+      count += e.text.find("a text field has the keyboard: the arrows do not drive") != std::string::npos;
     return count;
   };
   controller_->drive_key_while_typing();
@@ -245,7 +245,7 @@ TEST_F(ConsoleStack, FocusLossAndTextFocusStop) {
   controller_->text_focus(true);
   controller_->drive_key_while_typing();
   frames_for(100ms);
-  EXPECT_EQ(typing_notices(), 1) << "said again for the next field";
+  EXPECT_EQ(typing_notices(), 1) << "said again once the keyboard has been out of the fields";
 }
 
 TEST_F(ConsoleStack, EngineStopsWhenTheUiStopsRenewing) {

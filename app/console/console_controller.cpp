@@ -24,8 +24,7 @@ void ConsoleController::drive_key_while_typing() {
   if (told_typing_) return;
   told_typing_ = true;
   refuse(
-      "a text field has the keyboard: the arrows edit it and do not drive (Enter or a click elsewhere "
-      "gives them back)");
+      "a text field has the keyboard: the arrows do not drive (Enter or a click elsewhere gives them back)");
 }
 
 void ConsoleController::start() {

@@ -9,6 +9,7 @@
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
 #include <imgui.h>
+#include <imgui_internal.h>  // ImGuiContext: which item has the keyboard now (io.WantTextInput lags a frame)
 
 #include <algorithm>
 #include <cctype>
@@ -128,7 +129,25 @@ void release_deferred_keys(GLFWwindow* window) {
   g_deferred_releases.clear();
 }
 
+// Whether a text field has the keyboard as of the last frame drawn. Not io.WantTextInput: that is the value
+// of the frame before, so for two frames after Enter (half a second when idle) an arrow was still taken for
+// the field's, swallowed with a notice saying a field had the keyboard (an operator tryout).
+bool text_field_has_keyboard() {
+  const ImGuiContext& g = *ImGui::GetCurrentContext();
+  return g.ActiveId != 0 && g.InputTextState.ID == g.ActiveId;
+}
+
+// Input wakes the window, and the frames right after it come at 30 Hz even when idle: a click or Enter takes
+// effect in the frame that sees it, which must not wait for the 250 ms idle redraw.
+std::uint64_t g_last_input_us = 0;
+
+void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
+  ImGui_ImplGlfw_MouseButtonCallback(window, button, action, mods);
+  g_last_input_us = firmware::monotonic_us();
+}
+
 void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
+  g_last_input_us = firmware::monotonic_us();
   if (action == GLFW_PRESS) g_presses_unseen.insert(key);
   if (action == GLFW_RELEASE && g_presses_unseen.count(key))
     g_deferred_releases.push_back({key, scancode, mods});
@@ -148,8 +167,8 @@ void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
     c.start();
     return;
   }
-  if (ImGui::GetIO().WantTextInput) {  // a spinner is being typed into: arrows edit it
-    if (action == GLFW_PRESS &&
+  if (text_field_has_keyboard()) {  // a spinner is being typed into: the arrows are its own
+    if (action == GLFW_PRESS && glfwGetWindowAttrib(window, GLFW_FOCUSED) &&
         (key == GLFW_KEY_UP || key == GLFW_KEY_DOWN || key == GLFW_KEY_LEFT || key == GLFW_KEY_RIGHT))
       c.drive_key_while_typing();
     return;
@@ -406,7 +425,10 @@ void draw_video(ConsoleUi& ui, const EngineSnapshot& s, float width) {
   char timing[96];
   std::snprintf(timing, sizeof timing, " %.1f fps  estimate %.1f ms  frame to wheels %.0f ms",
                 s.frame_rate_hz, s.estimate_ms, s.capture_to_command_s * 1e3);
-  // A long reason (NO POSE: …) wraps, and the timing then takes its own line: nothing is cut at the edge.
+  // A long reason (NO POSE: …) wraps, and the timing then takes its own line: nothing is cut at the edge. The
+  // block keeps the height of three lines whatever it holds, so that the legend and the plots below stay put
+  // when answers and refusals alternate (an operator tryout saw them jump 30 px from frame to frame).
+  const float block_top_y = ImGui::GetCursorPosY();
   ImGui::PushStyleColor(ImGuiCol_Text, valid ? green : ok ? amber : red);
   ImGui::TextWrapped("%s", status.c_str());
   ImGui::PopStyleColor();
@@ -418,9 +440,11 @@ void draw_video(ConsoleUi& ui, const EngineSnapshot& s, float width) {
                        "vision: heading %+.2f deg  lateral %+.3f m  elevation %.1f deg",
                        readout(s.estimate->heading_rad * kRadToDeg, 2), readout(s.estimate->lateral_m, 3),
                        s.estimate->elevation_rad * kRadToDeg);
-  else
-    ImGui::TextUnformatted(camera_down && s.frames ? "the picture is the last frame before the camera stopped"
-                                                   : " ");
+  else if (camera_down && s.frames)
+    ImGui::TextUnformatted("the picture is the last frame before the camera stopped");
+  const float block_end_y = block_top_y + 3 * ImGui::GetTextLineHeightWithSpacing();
+  const float filler_h = block_end_y - ImGui::GetCursorPosY() - ImGui::GetStyle().ItemSpacing.y;
+  if (filler_h > 0) ImGui::Dummy(ImVec2(0, filler_h));
   // What the overlay's marks mean (overlay.cpp: BGR (0,200,0), (0,140,255), (255,80,0)).
   legend_item(IM_COL32(0, 200, 0, 255), "runners found");
   ImGui::SameLine(0, 12);
@@ -788,7 +812,7 @@ int run_console_window(ConsoleSession& session) {
   // Our callbacks forward to ImGui's, then feed the drive lease.
   glfwSetKeyCallback(window, on_key);
   glfwSetWindowFocusCallback(window, on_focus);
-  glfwSetMouseButtonCallback(window, ImGui_ImplGlfw_MouseButtonCallback);
+  glfwSetMouseButtonCallback(window, on_mouse_button);
   glfwSetScrollCallback(window, ImGui_ImplGlfw_ScrollCallback);
   glfwSetCharCallback(window, ImGui_ImplGlfw_CharCallback);
   glfwSetCursorEnterCallback(window, ImGui_ImplGlfw_CursorEnterCallback);
@@ -807,11 +831,12 @@ int run_console_window(ConsoleSession& session) {
   std::uint64_t last_steps_drawn = 0;
   const char* layout_path = std::getenv("AUMER_CONSOLE_LAYOUT");  // where a test finds the widgets
   while (!glfwWindowShouldClose(window) && !console_stop_requested()) {
-    // Wake at 30 Hz while driving, otherwise every 250 ms or on input.
+    // Wake at 30 Hz while driving and for half a second after input, otherwise every 250 ms or on input.
     const EngineSnapshot s = session.runner.snapshot();
     const bool moving =
         std::abs(s.cmd_v_mps) > 1e-3 || std::abs(s.cmd_omega_radps) > 1e-3 || s.mode == control::Mode::kAuto;
-    glfwWaitEventsTimeout(moving ? 1.0 / 30 : 0.25);
+    const bool recent_input = now_us() < g_last_input_us + 500'000;
+    glfwWaitEventsTimeout(moving || recent_input ? 1.0 / 30 : 0.25);
     const std::uint64_t t_us = now_us();
     const double t_s = (t_us - begin_us) * 1e-6;
     if (session.options.duration_s > 0 && t_s >= session.options.duration_s) break;
@@ -837,7 +862,7 @@ int run_console_window(ConsoleSession& session) {
           glfwGetKey(window, GLFW_KEY_LEFT) == GLFW_PRESS, glfwGetKey(window, GLFW_KEY_RIGHT) == GLFW_PRESS};
       session.controller.keys_held(held, t_us);
     }
-    session.controller.text_focus(ImGui::GetIO().WantTextInput);
+    session.controller.text_focus(text_field_has_keyboard());
     session.controller.update(t_us);
     for (const hal::UsbEvent& event : session.usb.poll(t_us)) {
       const std::string text = "USB " + session.controller.usb_event(event, session.config);
@@ -850,7 +875,7 @@ int run_console_window(ConsoleSession& session) {
     if (s.estimate_accepted) ui.last_fix_s = std::max(ui.last_fix_s, s.frame_capture_us * 1e-6);
     // At most 30 frames a second.
     if (t_s - last_draw_s < 1.0 / 30 - 1e-3) continue;
-    if (!moving && s.steps == last_steps_drawn) continue;
+    if (!moving && !recent_input && s.steps == last_steps_drawn) continue;
     last_draw_s = t_s;
     last_steps_drawn = s.steps;
     upload_video(ui, s, session.config);

@@ -379,8 +379,9 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
                                     pixel(e.hypothetical_right_px.x(), e.hypothetical_right_px.y())}),
                        color(0.2, 0.5, 1.0), 6.0));
     }
-    const std::string caption =
-        s.estimate && s.estimate->ok ? (s.estimate->tracked ? "tracked" : "full search") : s.estimate->error;
+    const std::string caption = s.estimate && s.estimate->ok
+                                    ? (s.estimate->tracked ? "narrow search" : "full search")
+                                    : s.estimate->error;
     texts.push_back({{"timestamp", stamp(log_ns)},
                      {"position", pixel(4, 14)},
                      {"text", caption},
