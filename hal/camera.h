@@ -59,7 +59,8 @@ struct SimCameraSettings {
   double rate_hz = 30.0;
   double latency_s = 0.033;  // capture to delivery: one frame of transfer
   sim::SensorEffects effects = sim::SensorEffects::realistic();
-  double exposure_drift = 0.08;  // relative amplitude of the slow auto-exposure wander
+  double exposure_drift = 0.08;    // relative amplitude of the slow auto-exposure wander
+  std::string look = "realistic";  // the camera.source look it was built from (sim:clean, sim:lab), as told
 };
 
 // Renders the corridor ceiling from the camera pose that `pose_at` gives (the simulated world's

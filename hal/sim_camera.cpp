@@ -62,8 +62,10 @@ std::optional<CameraFrame> SimCamera::grab(std::uint64_t now_us) {
 }
 
 std::string SimCamera::describe() const {
-  char text[96];
-  std::snprintf(text, sizeof text, "sim: rendered ceiling %dx%d at %.1f Hz, %.0f ms latency",
+  // The look is named unless it is the default one (an operator tryout on sim:lab read only "sim").
+  const std::string source = settings_.look == "realistic" ? "sim" : "sim:" + settings_.look;
+  char text[128];
+  std::snprintf(text, sizeof text, "%s: rendered ceiling %dx%d at %.1f Hz, %.0f ms latency", source.c_str(),
                 renderer_.camera().width, renderer_.camera().height, settings_.rate_hz,
                 settings_.latency_s * 1e3);
   return text;

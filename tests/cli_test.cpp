@@ -525,6 +525,12 @@ TEST_F(Cli, SimTakesTheCamerasLookFromTheConfigUnlessNamed) {
   // …and a plain `sim` is the realistic camera
   ASSERT_EQ(run("sim --config " + config_ + " --distance 0.5 --out " + (dir_ / "d").string()).exit_code, 0);
   EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "d" / "summary.json"))["camera"], "realistic");
+  // …and the console names the look it shows (an operator tryout on sim:lab read only "sim")
+  const CommandResult console =
+      run("console --config " + lab_config.string() + " --headless --clock sim --duration 0.1");
+  ASSERT_EQ(console.exit_code, 0) << console.err;
+  EXPECT_NE((console.out + console.err).find("camera sim:lab: rendered ceiling 320x240"), std::string::npos)
+      << console.err;
 }
 
 TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {

@@ -31,6 +31,7 @@ bool SimSetup::set_look(const std::string& look, const AumerConfig& config) {
   camera.effects = chosen->effects;
   // A webcam's auto-exposure wanders; the clean looks hold still.
   camera.exposure_drift = look == "realistic" ? hal::SimCameraSettings{}.exposure_drift : 0.0;
+  camera.look = look;
   scene.runner_spacing_m = config.scene.runner_spacing_m;
   scene.ceiling_above_camera_m = config.scene.ceiling_above_camera_m;
   return true;
