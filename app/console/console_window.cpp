@@ -443,8 +443,9 @@ void draw_video(ConsoleUi& ui, const EngineSnapshot& s, float width) {
   else if (camera_down && s.frames)
     ImGui::TextUnformatted("the picture is the last frame before the camera stopped");
   const float block_end_y = block_top_y + 3 * ImGui::GetTextLineHeightWithSpacing();
-  const float filler_h = block_end_y - ImGui::GetCursorPosY() - ImGui::GetStyle().ItemSpacing.y;
-  if (filler_h > 0) ImGui::Dummy(ImVec2(0, filler_h));
+  // Set, not filled: the lines of one wrapped text have no item spacing between them, so a filler reckoned
+  // in items came out 4 px short after a two-line refusal.
+  if (ImGui::GetCursorPosY() < block_end_y) ImGui::SetCursorPosY(block_end_y);
   // What the overlay's marks mean (overlay.cpp: BGR (0,200,0), (0,140,255), (255,80,0)).
   legend_item(IM_COL32(0, 200, 0, 255), "runners found");
   ImGui::SameLine(0, 12);
