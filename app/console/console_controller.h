@@ -39,7 +39,7 @@ class ConsoleController {
   void text_focus(bool taken);
   // An arrow pressed while a text field has the keyboard: a notice saying why nothing moves, once until no
   // field has it (an operator tryout pressed the arrows in a spinner and saw nothing happen, without a word).
-  // Going straight from one field to the next (Tab) keeps the keyboard in a field and says nothing new.
+  // The window reports a move straight from one field to the next (Tab) as text_focus(false) first.
   void drive_key_while_typing();
   void gamepad(const GamepadSample& sample, std::uint64_t now_us) { lease_.gamepad(sample, now_us); }
   // The arrows the window system reports held (polled every UI frame while focused).

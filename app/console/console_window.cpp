@@ -69,6 +69,7 @@ struct ConsoleUi {
   double notice_t_s = -1;  // engine time it happened
   std::uint64_t events_seen = 0;
   ImVec2 cursor_world{NAN, NAN};
+  ImGuiID text_field = 0;  // the text field that had the keyboard at the last check
   // The mouse-only drive (thesis listing C.2's two sliders): speed with reverse, and steering.
   float drive_v_mps = 0.2f, drive_omega_radps = 0.0f;
   bool pad_stop_was_down = false;
@@ -132,9 +133,12 @@ void release_deferred_keys(GLFWwindow* window) {
 // Whether a text field has the keyboard as of the last frame drawn. Not io.WantTextInput: that is the value
 // of the frame before, so for two frames after Enter (half a second when idle) an arrow was still taken for
 // the field's, swallowed with a notice saying a field had the keyboard (an operator tryout).
-bool text_field_has_keyboard() {
+ImGuiID text_field_with_keyboard() {  // 0: none
   const ImGuiContext& g = *ImGui::GetCurrentContext();
-  return g.ActiveId != 0 && g.InputTextState.ID == g.ActiveId;
+  return g.ActiveId != 0 && g.InputTextState.ID == g.ActiveId ? g.ActiveId : 0;
+}
+bool text_field_has_keyboard() {
+  return text_field_with_keyboard() != 0;
 }
 
 // Input wakes the window, and the frames right after it come at 30 Hz even when idle: a click or Enter takes
@@ -863,7 +867,12 @@ int run_console_window(ConsoleSession& session) {
           glfwGetKey(window, GLFW_KEY_LEFT) == GLFW_PRESS, glfwGetKey(window, GLFW_KEY_RIGHT) == GLFW_PRESS};
       session.controller.keys_held(held, t_us);
     }
-    session.controller.text_focus(text_field_has_keyboard());
+    // Straight from one field to the next (Tab) is a new field for the controller too: its notice is said
+    // again.
+    const ImGuiID text_field = text_field_with_keyboard();
+    if (text_field != ui.text_field && ui.text_field != 0) session.controller.text_focus(false);
+    ui.text_field = text_field;
+    session.controller.text_focus(text_field != 0);
     session.controller.update(t_us);
     for (const hal::UsbEvent& event : session.usb.poll(t_us)) {
       const std::string text = "USB " + session.controller.usb_event(event, session.config);
