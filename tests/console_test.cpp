@@ -81,6 +81,48 @@ TEST(Overlay, StatusTextLeavesTheOffImageArrowsAtTheTopEdgeInView) {
   EXPECT_EQ(shared_rows, 0);
 }
 
+// Rows holding the overlay's red status text, as runs of consecutive rows: {first row, height}.
+std::vector<std::pair<int, int>> red_text_bands(const cv::Mat& drawn) {
+  std::vector<std::pair<int, int>> bands;
+  for (int y = 0; y < drawn.rows; ++y) {
+    bool red = false;
+    for (int x = 0; x < drawn.cols && !red; ++x) {
+      const cv::Vec3b p = drawn.at<cv::Vec3b>(y, x);
+      red = p[2] > 200 && p[1] < 60 && p[0] < 60;
+    }
+    if (!red) continue;
+    if (!bands.empty() && bands.back().first + bands.back().second == y)
+      ++bands.back().second;
+    else
+      bands.push_back({y, 1});
+  }
+  return bands;
+}
+
+// An operator tryout could not read a refusal's reason on the video: shrunk onto one line of a 320 px image.
+TEST(Overlay, WritesALongReasonOnTwoLinesAtTheBottomRatherThanShrinkingIt) {
+  // GIVEN a refusal with a long reason, and one with a short reason
+  const vision::CameraIntrinsics camera;
+  const cv::Mat gray(camera.height, camera.width, CV_8U, cv::Scalar(128));
+  vision::PoseEstimate long_reason, short_reason;
+  long_reason.error =
+      "no runner pair: the nearest steep line to the first meets the ceiling 1.44 m from it, not 0.91 m "
+      "\u00b1 "
+      "15 % (confidence 0.00)";
+  short_reason.error = "no camera frame";
+  // WHEN the overlay draws them
+  const auto long_bands = red_text_bands(draw_estimate_overlay(gray, camera, long_reason));
+  const auto short_bands = red_text_bands(draw_estimate_overlay(gray, camera, short_reason));
+  // THEN the short one is one line, the long one two lines of the same height, both in the bottom fifth
+  ASSERT_EQ(short_bands.size(), 1u);
+  ASSERT_EQ(long_bands.size(), 2u);
+  for (const auto& [first, height] : long_bands) {
+    EXPECT_GE(height, short_bands[0].second - 1) << "not shrunk";
+    EXPECT_GT(first, camera.height * 4 / 5);
+    EXPECT_LT(first + height, camera.height);
+  }
+}
+
 TEST(DriveLease, ArrowsGiveSpeedAndTurnAtTheSetRadius) {
   DriveLease lease(0.5, 0.2, 0.5);
   lease.key(DriveKey::kForward, true, 1000);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 namespace aumer::app {
 namespace {
@@ -78,9 +79,10 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
     cv::arrowedLine(canvas, centre, cv::Point(int(tip.x()), int(tip.y())), cv::Scalar(255, 80, 0), thickness,
                     cv::LINE_AA, 0, 0.2);
   }
-  char text[160];
-  if (estimate.ok)
-    std::snprintf(text, sizeof text, "%s heading %+.2f deg  lateral %+.3f m  elev %.2f deg",
+  std::string text;
+  if (estimate.ok) {
+    char pose[160];
+    std::snprintf(pose, sizeof pose, "%s heading %+.2f deg  lateral %+.3f m  elev %.2f deg",
                   // Not the thesis' "TRACKING ON", which its console showed while driving autonomously
                   // (listing C.2): this is only whether the search was narrowed around the prediction.
                   !accepted          ? "REJECTED"
@@ -88,24 +90,52 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
                                      : "FULL SEARCH",
                   readout(estimate.heading_rad * 180 / M_PI, 2), readout(estimate.lateral_m, 3),
                   estimate.elevation_rad * 180 / M_PI);
-  else
-    std::snprintf(text, sizeof text, "NO POSE: %s", ascii_for_hershey(estimate.error).c_str());
-  // Shrunk to the image's width, so the line (and its units) is never cut at the right edge.
-  double font = 0.35 * scale;
+    text = pose;
+  } else {
+    text = "NO POSE: " + ascii_for_hershey(estimate.error);
+  }
+  // Never cut at the right edge. A line too wide for the image is split at the last space that fits, onto two
+  // lines (a refusal's reason, shrunk onto one, was unreadable at 320 px: an operator tryout); whatever is
+  // still too wide is shrunk to the image's width.
+  const double base_font = 0.35 * scale;
+  const int avail_px = canvas.cols - 8;
+  const auto width_px = [&](const std::string& line, double font) {
+    int ignored = 0;
+    return cv::getTextSize(line, cv::FONT_HERSHEY_SIMPLEX, font, 3 * thickness, &ignored).width;
+  };
+  std::vector<std::string> lines{text};
+  if (width_px(text, base_font) > avail_px) {
+    int widest_px = width_px(text, base_font);  // of the two lines of the best split so far
+    for (size_t space = text.find(' '); space != std::string::npos; space = text.find(' ', space + 1)) {
+      const std::string first = text.substr(0, space), second = text.substr(space + 1);
+      const int widest = std::max(width_px(first, base_font), width_px(second, base_font));
+      if (widest < widest_px) {
+        widest_px = widest;
+        lines = {first, second};
+      }
+    }
+  }
+  double font = base_font;
+  for (const std::string& line : lines)
+    if (width_px(line, font) > avail_px) font *= double(avail_px) / width_px(line, font);
   int baseline = 0;
-  const int text_w = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, font, 3 * thickness, &baseline).width;
-  if (text_w > canvas.cols - 8) font *= double(canvas.cols - 8) / text_w;
+  const int text_h = cv::getTextSize("Ag", cv::FONT_HERSHEY_SIMPLEX, font, 3 * thickness, &baseline).height;
   // At the bottom, where the thesis' console wrote its status (listing C.2: y = 15 with a bottom-left
   // origin): the top edge is where the hypothetical points' arrows are, and the text hid them (an operator
   // tryout).
-  const cv::Point text_at(4, canvas.rows - baseline - int(3 * scale));
-  cv::putText(canvas, text, text_at, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 3 * thickness,
-              cv::LINE_AA);
-  cv::putText(canvas, text, text_at, cv::FONT_HERSHEY_SIMPLEX, font,
-              !estimate.ok ? cv::Scalar(0, 0, 255)
-              : accepted   ? cv::Scalar(0, 255, 0)
-                           : cv::Scalar(0, 170, 255),
-              thickness, cv::LINE_AA);
+  const int line_step_px = text_h + baseline + static_cast<int>(2 * scale);
+  int y = canvas.rows - baseline - static_cast<int>(3 * scale) -
+          line_step_px * static_cast<int>(lines.size() - 1);
+  const cv::Scalar colour = !estimate.ok ? cv::Scalar(0, 0, 255)
+                            : accepted   ? cv::Scalar(0, 255, 0)
+                                         : cv::Scalar(0, 170, 255);
+  for (const std::string& line : lines) {
+    cv::putText(canvas, line, cv::Point(4, y), cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0),
+                3 * thickness, cv::LINE_AA);
+    cv::putText(canvas, line, cv::Point(4, y), cv::FONT_HERSHEY_SIMPLEX, font, colour, thickness,
+                cv::LINE_AA);
+    y += line_step_px;
+  }
   return canvas;
 }
 
