@@ -94,9 +94,9 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
   } else {
     text = "NO POSE: " + ascii_for_hershey(estimate.error);
   }
-  // Never cut at the right edge. A line too wide for the image is split at the last space that fits, onto two
-  // lines (a refusal's reason, shrunk onto one, was unreadable at 320 px: an operator tryout); whatever is
-  // still too wide is shrunk to the image's width.
+  // Never cut at the right edge. A line too wide for the image is split onto two, at the space that makes the
+  // wider of them narrowest (a refusal's reason, shrunk onto one, was unreadable at 320 px: an operator
+  // tryout); what is still too wide is shrunk to the image's width.
   const double base_font = 0.35 * scale;
   const int avail_px = canvas.cols - 8;
   const auto width_px = [&](const std::string& line, double font) {

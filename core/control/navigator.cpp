@@ -24,10 +24,10 @@ const char* to_string(AutoState state) {
   return "?";
 }
 
-std::string Navigator::heading_limit_text() const {
+Navigator::Navigator(const NavigatorSettings& settings) : settings_(settings) {
   char text[32];
   std::snprintf(text, sizeof text, "±%.0f°", settings_.max_heading_rad * 180 / M_PI);
-  return text;
+  heading_limit_text_ = text;
 }
 
 bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
@@ -54,7 +54,7 @@ bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
   if (std::abs(in.heading_rad) >= settings_.max_heading_rad) {
     char heading[112];
     std::snprintf(heading, sizeof heading, "%s %+.1f°, beyond %s", fresh ? "heading" : "heading by odometry",
-                  in.heading_rad * 180 / M_PI, heading_limit_text().c_str());
+                  in.heading_rad * 180 / M_PI, heading_limit_text_.c_str());
     reason = (fresh ? std::string(heading) : "no fresh pose, " + std::string(heading)) +
              ": the runners are out of view; turn back towards the line first" + (fresh ? "" : last_frame);
     return false;
@@ -97,7 +97,7 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
       out.resumed =
           (interruption_ == Interruption::kLink       ? std::string("motor board link back")
            : interruption_ == Interruption::kFeatures ? std::string("ceiling features back")
-                                                      : "heading back inside " + heading_limit_text()) +
+                                                      : "heading back inside " + heading_limit_text_) +
           ": tracking";
     interruption_ = Interruption::kNone;
     state_ = AutoState::kTracking;
@@ -116,7 +116,7 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
   state_ = AutoState::kStopped;
   // A fixed text (no heading value): the engine logs a reason each time it changes.
   if (heading_out) {
-    out.reason = "heading beyond " + heading_limit_text() + ": the runners are out of view; stopped";
+    out.reason = "heading beyond " + heading_limit_text_ + ": the runners are out of view; stopped";
     interruption_ = Interruption::kHeading;
   } else {
     out.reason = "ceiling features lost: stopped until they return";

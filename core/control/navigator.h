@@ -46,7 +46,7 @@ struct NavigatorOutput {
 
 class Navigator {
  public:
-  explicit Navigator(const NavigatorSettings& settings = {}) : settings_(settings) {}
+  explicit Navigator(const NavigatorSettings& settings = {});
   // Operator requests; Start is refused (false, with reason) when the battery is empty or the link is down.
   bool start(const NavigatorInputs& in, std::string& reason);
   void stop();
@@ -55,8 +55,8 @@ class Navigator {
   NavigatorOutput step(const NavigatorInputs& in);
 
  private:
-  std::string heading_limit_text() const;  // "±20°", the configured limit
   NavigatorSettings settings_;
+  std::string heading_limit_text_;  // "±20°", the configured limit, formatted once (not per control step)
   Mode mode_ = Mode::kManual;
   AutoState state_ = AutoState::kIdle;
   // What interrupted tracking, so that its return can be named.
