@@ -33,6 +33,14 @@ add_subdirectory(firmware)
 add_subdirectory(hal)
 add_subdirectory(app)
 
+# `cmake --install build [--prefix DIR]`: the two programs, and the assets `aumer demo` and a user's first
+# config come from (an installed aumer reads PREFIX/share/aumer, not this source tree).
+include(GNUInstallDirs)
+install(TARGETS aumer aumer-firmware RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY assets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/aumer)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES firmware/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME firmware.md)
+
 if(AUMER_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

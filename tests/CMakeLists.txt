@@ -23,7 +23,7 @@ add_executable(aumer_tests
 target_link_libraries(aumer_tests PRIVATE aumer_app aumer_hal GTest::gtest_main)
 # The npm reference clients (tests/node/) come from this cache, filled by tools/install-deps.
 set(AUMER_NPM_DIR "/var/cache/aumer-npm" CACHE PATH "npm cache holding @mcap/core and @foxglove/*")
-target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>"
+target_compile_definitions(aumer_tests PRIVATE AUMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" AUMER_BUILD_DIR="${PROJECT_BINARY_DIR}" AUMER_BINARY="$<TARGET_FILE:aumer>"
   AUMER_NPM_DIR="${AUMER_NPM_DIR}"
   AUMER_FIRMWARE_BINARY="$<TARGET_FILE:aumer-firmware>")
 add_dependencies(aumer_tests aumer aumer-firmware)

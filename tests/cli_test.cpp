@@ -159,6 +159,30 @@ TEST_F(Cli, ATruncatedJpegIsRefusedAndCompleteOnesAreRead) {
   }
 }
 
+// An integrator installs aumer (`cmake --install`) on the robot's computer and the source tree is not there:
+// the installed binary must find its sample images and default config under its own prefix.
+TEST_F(Cli, AnInstalledAumerRunsTheDemoFromItsOwnPrefix) {
+  // GIVEN the build installed into an empty prefix
+  const fs::path prefix = dir_ / "prefix";
+  const CommandResult install =
+      run_shell("cmake --install " + std::string(AUMER_BUILD_DIR) + " --prefix " + prefix.string());
+  ASSERT_EQ(install.exit_code, 0) << install.out << install.err;
+  for (const char* file : {"bin/aumer", "bin/aumer-firmware", "share/aumer/config/aumer.yaml",
+                           "share/aumer/media/realistic_0000.png", "share/doc/aumer/README.md"})
+    EXPECT_TRUE(fs::is_regular_file(prefix / file)) << file;
+  // WHEN the installed binary runs the demo
+  const CommandResult demo =
+      run_shell((prefix / "bin" / "aumer").string() + " demo --out " + (dir_ / "demo").string());
+  // THEN every image it estimated is the installed copy, not the source tree's
+  EXPECT_EQ(demo.exit_code, 0) << demo.err;
+  const auto lines = lines_of(demo.out);
+  EXPECT_EQ(lines.size(), 6u) << demo.out;
+  const std::string installed_media = (prefix / "share" / "aumer" / "media").string();
+  for (const auto& line : lines)
+    EXPECT_EQ(line["image"].get<std::string>().rfind(installed_media, 0), 0u) << line;
+  EXPECT_TRUE(fs::is_regular_file(dir_ / "demo" / "realistic_0000.png"));
+}
+
 TEST_F(Cli, ThesisMethodIsSelectable) {
   const std::string path = (dir_ / "clean.png").string();
   aumer::sim::CeilingScene scene;  // the Fig. 6.4 scene: runners dominant (doors defeat the listing's 0.55)

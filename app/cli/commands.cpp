@@ -36,6 +36,19 @@ double rounded(double value, int decimals) {
   return std::round(value * scale) / scale;
 }
 
+// The bundled assets (sample images, the default config): beside an installed binary first
+// (PREFIX/bin/aumer reads PREFIX/share/aumer, as `cmake --install` lays them out), else the source tree this
+// binary was built from. An installed aumer must not read a source tree that may have moved on or gone.
+std::filesystem::path asset_directory() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path installed = self.parent_path().parent_path() / "share" / "aumer";
+    if (std::filesystem::is_directory(installed / "media", ec)) return installed;
+  }
+  return AUMER_ASSET_DIR;
+}
+
 std::optional<AumerConfig> load_or_report(const std::string& path, const char* command) {
   ConfigResult result = load_config(path);
   if (!result.config) std::fprintf(stderr, "aumer %s: %s\n", command, result.error.c_str());
@@ -216,9 +229,9 @@ int run_render(const RenderOptions& options) {
 }
 
 int run_demo(const std::string& out_dir) {
-  const std::filesystem::path media = std::filesystem::path(AUMER_ASSET_DIR) / "media";
-  const auto config =
-      load_or_report((std::filesystem::path(AUMER_ASSET_DIR) / "config" / "aumer.yaml").string(), "demo");
+  const std::filesystem::path assets = asset_directory();
+  const std::filesystem::path media = assets / "media";
+  const auto config = load_or_report((assets / "config" / "aumer.yaml").string(), "demo");
   if (!config) return 2;
   std::vector<std::filesystem::path> images;
   std::error_code ec;
