@@ -4,6 +4,16 @@ find_package(OpenGL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 
+# The build's version, regenerated at every build (a commit changes it without a re-configure).
+set(AUMER_VERSION_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp)
+add_custom_target(aumer_version_source
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${AUMER_VERSION_CPP} -P ${CMAKE_CURRENT_SOURCE_DIR}/version/write_version.cmake
+  BYPRODUCTS ${AUMER_VERSION_CPP})
+add_library(aumer_version STATIC ${AUMER_VERSION_CPP})
+add_dependencies(aumer_version aumer_version_source)
+target_include_directories(aumer_version PUBLIC ${PROJECT_SOURCE_DIR})
+
 # One library, in rooms: config/ (the schema), engine/ (the step, its loop and clock, the devices of a robot),
 # sim/ (the simulated robot and the chapter-7 experiment), log/ (session CSV and MCAP), console/ (the operator's
 # input rules, overlays), cli/ (the command line and the one-shot commands).
@@ -17,7 +27,7 @@ add_library(aumer_app STATIC
   cli/cli.cpp cli/input_file.cpp cli/commands.cpp cli/vp_command.cpp cli/calibrate_command.cpp cli/plot_command.cpp
   cli/devices_command.cpp)
 target_include_directories(aumer_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aumer_app PUBLIC aumer_core aumer_hal yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(aumer_app PUBLIC aumer_core aumer_hal aumer_version yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(aumer_app PRIVATE AUMER_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 # The live view's WebSocket server: websocketpp (libwebsocketpp-dev) on standalone Asio (libasio-dev), both
 # header-only.

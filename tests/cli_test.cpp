@@ -20,6 +20,7 @@
 
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
+#include "app/version/version.h"
 #include "core/sim/ceiling_renderer.h"
 #include "tests/support.h"
 
@@ -156,6 +157,21 @@ TEST_F(Cli, ATruncatedJpegIsRefusedAndCompleteOnesAreRead) {
       EXPECT_NE(lines[i]["error"].get<std::string>().find("JPEG is truncated"), std::string::npos)
           << lines[i];
     }
+  }
+}
+
+// A bug report or a result names its build: `aumer --version` prints the version and the commit, as the logs
+// and summaries record them.
+TEST_F(Cli, VersionNamesTheBuildsCommit) {
+  const CommandResult r = run("--version");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, std::string("aumer ") + aumer::app::version() + "\n");
+  const std::string version = aumer::app::version();
+  EXPECT_EQ(version.rfind("0.1.0 (", 0), 0u) << version;
+  // The commit is the source tree's HEAD, as git names it, not one frozen at configure time.
+  const CommandResult head = run_shell("git -C " AUMER_SOURCE_DIR " rev-parse --short=12 HEAD");
+  if (head.exit_code == 0 && !head.out.empty()) {
+    EXPECT_NE(version.find("(" + head.out.substr(0, 12)), std::string::npos) << version << " vs " << head.out;
   }
 }
 
@@ -438,6 +454,7 @@ TEST_F(Cli, SimIsDeterministicForASeedAndWritesTheContractFiles) {
     s->erase("real_time_factor");
   }
   EXPECT_EQ(summary, other);
+  EXPECT_EQ(summary["aumer"], aumer::app::version()) << "the run names the build that produced it";
   EXPECT_TRUE(summary["ok"]);
   EXPECT_FALSE(summary["failed"]);
   EXPECT_NEAR(summary["distance_m"].get<double>(), 3.0, 0.01);
@@ -652,6 +669,7 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   const auto summary = nlohmann::json::parse(r.out);
   EXPECT_TRUE(summary["ok"].get<bool>());
   EXPECT_TRUE(summary["ran_auto"].get<bool>());
+  EXPECT_EQ(summary["aumer"], aumer::app::version());
   const auto rows = read_csv(log / "session.csv");
   EXPECT_EQ(rows.size(), 450u) << "4.5 s at 100 Hz, one row per step";
   double forward_from = 1e9, forward_to = -1, auto_from = 1e9, auto_to = -1;
@@ -1055,6 +1073,7 @@ TEST_F(Cli, SweepRunsAGridOfSimsOnBothCoresAndWritesItsTableAndHeatmaps) {
     EXPECT_EQ(summary["tension_m"], row["tension_m"]);
     EXPECT_EQ(summary["lookahead_m"], row["lookahead_m"]);
     EXPECT_EQ(summary["tracking_J_m2"], row["tracking_J_m2"]);
+    EXPECT_EQ(row["aumer"], aumer::app::version()) << "each row names the build that ran it";
     EXPECT_NEAR(summary["distance_m"].get<double>(), 2.0, 0.05);
   }
   EXPECT_EQ(combinations.size(), 8u);

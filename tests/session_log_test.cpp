@@ -20,6 +20,7 @@
 #include "app/log/mcap_reader.h"
 #include "app/log/mcap_writer.h"
 #include "app/log/session_log.h"
+#include "app/version/version.h"
 #include "core/sim/ceiling_renderer.h"
 #include "core/vision/ceiling_estimator.h"
 #include "hal/camera.h"
@@ -256,6 +257,7 @@ TEST(McapReference, TheWritersFileOpensIndexedWithValidCrcs) {
   EXPECT_TRUE(r.value("data_crc_ok", false)) << r.dump();
   EXPECT_TRUE(r.value("in_order", false)) << r.dump();
   EXPECT_EQ(r.value("chunks", 0), 3);
+  EXPECT_EQ(r.value("library", ""), std::string("aumer ") + aumer::app::version());
   EXPECT_EQ(r.value("statistics_messages", 0), 30);
   EXPECT_EQ(r["topics"]["/a"]["messages"], 20);
   EXPECT_EQ(r["topics"]["/b"]["messages"], 10);

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <type_traits>
 
+#include "app/version/version.h"
 #include "core/model/drive_train.h"
 
 namespace aumer::app {
@@ -83,6 +84,8 @@ struct Subcommands {
 
 Subcommands build(CLI::App& app, CommandLine& line) {
   app.set_help_all_flag("--help-all", "Show help for every subcommand");
+  app.set_version_flag("--version", std::string("aumer ") + version(),
+                       "Print the version and the git commit it was built from");
   Subcommands s{};
 
   EstimateOptions& estimate = line.estimate;
@@ -287,6 +290,10 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
     line.help = app.help();
+    line.exit_code = 0;
+    return line;
+  } catch (const CLI::CallForVersion& e) {
+    line.help = std::string(e.what()) + "\n";
     line.exit_code = 0;
     return line;
   } catch (const CLI::CallForAllHelp&) {

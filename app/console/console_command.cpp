@@ -12,6 +12,7 @@
 #include "app/engine/engine_runner.h"
 #include "app/log/foxglove_server.h"
 #include "app/log/session_log.h"
+#include "app/version/version.h"
 #include "firmware/host/pty_firmware.h"
 
 namespace aumer::app {
@@ -241,6 +242,7 @@ int run_console(const ConsoleOptions& options) {
   }
   nlohmann::ordered_json summary;
   summary["ok"] = code == 0;
+  summary["aumer"] = version();
   summary["steps"] = s.steps;
   summary["clock"] = simulated_clock ? "sim" : "real";
   summary["duration_s"] = (s.now_us - opened_us) * 1e-6;

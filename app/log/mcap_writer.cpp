@@ -6,6 +6,8 @@
 #include <array>
 #include <tuple>
 
+#include "app/version/version.h"
+
 namespace aumer::app {
 namespace {
 
@@ -95,8 +97,8 @@ bool McapWriter::open(const std::string& path, std::string& error) {
   }
   put(std::string(kMagic, 8));
   std::string header;
-  put_string(header, "");  // profile: none (JSON messages)
-  put_string(header, "aumer");
+  put_string(header, "");                                 // profile: none (JSON messages)
+  put_string(header, std::string("aumer ") + version());  // library: which build wrote the log
   put(record(kHeader, header));
   return true;
 }

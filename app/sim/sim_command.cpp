@@ -18,6 +18,7 @@
 #include "app/engine/engine_runner.h"
 #include "app/sim/sim_experiment.h"
 #include "app/sim/sim_robot.h"
+#include "app/version/version.h"
 #include "core/model/drive_train.h"
 #include "core/sim/ceiling_renderer.h"
 
@@ -259,6 +260,7 @@ int run_sim(const SimOptions& options) {
 
   nlohmann::ordered_json summary;
   summary["ok"] = !failed;
+  summary["aumer"] = version();  // which build produced the run
   summary["preset"] = o.preset;
   summary["distance_m"] = round_to(truth.y_m - setup.start.y_m, 4);
   summary["duration_s"] = round_to(duration_s, 3);

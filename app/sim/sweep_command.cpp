@@ -144,8 +144,9 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, int
   row["ok"] = have && field("ok").is_boolean() && field("ok").get<bool>() && exit_code == 0;
   row["failure"] = have ? (field("failure").is_string() ? field("failure").get<std::string>() : "")
                         : (error.empty() ? "no summary.json" : error);
-  // What the run was: a thesis-preset table must not read as an aumer one.
-  for (const char* key : {"preset", "camera", "estimator", "controller", "feedback"})
+  // What the run was: a thesis-preset table must not read as an aumer one, nor one build's run (collected
+  // from many machines) as another's.
+  for (const char* key : {"preset", "camera", "estimator", "controller", "feedback", "aumer"})
     row[key] = field(key).is_string() ? nlohmann::ordered_json(field(key).get<std::string>())
                                       : nlohmann::ordered_json(nullptr);
   for (const char* key :

@@ -1,7 +1,7 @@
 // Reads an MCAP file with the reference reader, @mcap/core (the library Foxglove opens files with), and prints
-// one JSON line: whether it opened indexed, its CRCs, its channels with their schemas, message counts per
-// topic, whether log times are in order, and whether each foxglove.* schema is the one @foxglove/schemas
-// publishes. `--stream` reads the file as a stream instead (a file cut short has no summary to index).
+// one JSON line: whether it opened indexed, the library that wrote it, its CRCs, its channels with their
+// schemas, message counts per topic, whether log times are in order, and whether each foxglove.* schema is
+// the one @foxglove/schemas publishes. `--stream` reads the file as a stream instead (a file cut short has no summary to index).
 // Run by tests/session_log_test.cpp with NODE_PATH at the npm cache tools/install-deps fills.
 "use strict";
 const fs = require("fs");
@@ -84,6 +84,7 @@ async function indexed() {
   };
   const reader = await McapIndexedReader.Initialize({ readable }); // throws "File is not indexed"
   out.indexed = true;
+  out.library = reader.header.library; // the writer's name and version (the Header record)
   out.chunks = reader.chunkIndexes.length;
   out.statistics_messages = Number(reader.statistics?.messageCount ?? -1);
   // The data section's CRC (Data End): the indexed reader does not check it, so check it here.
@@ -118,6 +119,7 @@ function streamed() {
   let last = -1n;
   out.in_order = true;
   for (let record; (record = reader.nextRecord()); ) {
+    if (record.type === "Header") out.library = record.library;
     if (record.type === "Schema") schemas.set(record.id, checkSchema(record.name, record.encoding, record.data));
     if (record.type === "Channel") channels.set(record.id, record);
     if (record.type === "Message") {
