@@ -3,6 +3,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -84,6 +85,40 @@ TEST(Manhattan, TooFewSegmentsIsAnError) {
   const ManhattanFrame frame = estimate_manhattan_frame({{{0, 0}, {100, 100}}}, CameraIntrinsics{});
   EXPECT_FALSE(frame.ok);
   EXPECT_FALSE(frame.error.empty());
+}
+
+// Cases checked by hand: fragments of one edge become one segment spanning them; a parallel edge 5 px away,
+// a piece 1° off, and one beyond a 30 px gap stay apart; the order of the endpoints does not matter.
+TEST(Manhattan, CollinearFragmentsOfOneEdgeAreJoinedAndOthersKept) {
+  using S = LineSegment;
+  // GIVEN an edge y = 100 from x = 0 to 300 broken into three pieces (a 10 px gap, an overlap, one reversed),
+  // with 0.3 px of jitter across it (each piece within 0.2° of level)
+  std::vector<S> pieces{
+      {{0, 100.0}, {90, 100.3}}, {{100, 100.2}, {200, 100.0}}, {{300, 100.0}, {190, 100.3}}};
+  // AND a parallel edge 5 px below, a piece tilted 1°, and a piece beyond a 30 px gap on the first line
+  pieces.push_back({{0, 105}, {100, 105}});
+  const double tilt = 1.0 * M_PI / 180.0;
+  pieces.push_back({{0, 200}, {100 * std::cos(tilt), 200 + 100 * std::sin(tilt)}});
+  pieces.push_back(
+      {{100, 200 + 100 * std::sin(tilt)}, {200, 200 + 100 * std::sin(tilt)}});  // level, at its end
+  pieces.push_back({{330, 100}, {400, 100}});
+  // WHEN they are merged
+  std::vector<S> merged = merge_collinear_segments(pieces);
+  // THEN the three pieces are one segment from x ≈ 0 to 300 on y ≈ 100; the other four are as they were
+  ASSERT_EQ(merged.size(), 5u);
+  std::sort(merged.begin(), merged.end(),
+            [](const S& a, const S& b) { return (a.b_px - a.a_px).norm() > (b.b_px - b.a_px).norm(); });
+  const S& edge = merged[0];
+  EXPECT_NEAR(std::min(edge.a_px.x(), edge.b_px.x()), 0.0, 0.1);
+  EXPECT_NEAR(std::max(edge.a_px.x(), edge.b_px.x()), 300.0, 0.1);
+  EXPECT_NEAR(edge.a_px.y(), 100.1, 0.3);
+  EXPECT_NEAR(edge.b_px.y(), 100.1, 0.3);
+  for (std::size_t k = 1; k < merged.size(); ++k)
+    EXPECT_LT((merged[k].b_px - merged[k].a_px).norm(), 101.0) << k;
+  // AND nothing changes a set where no two pieces belong together
+  const std::vector<S> apart{{{0, 0}, {50, 0}}, {{0, 10}, {50, 10}}};
+  EXPECT_EQ(merge_collinear_segments(apart).size(), 2u);
+  EXPECT_TRUE(merge_collinear_segments({}).empty());
 }
 
 // The York Urban training split, scored as CONVENTIONS.md describes; skipped where ../shared is absent.

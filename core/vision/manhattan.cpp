@@ -50,17 +50,81 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
 
 }  // namespace
 
+// Greedy merge of collinear fragments of one edge (LSD breaks long building edges at occlusions, texture and
+// gradient-orientation noise): two segments merge when their directions differ by < 0.5°, each one's
+// endpoints lie within 2 px of the other's line, and they overlap or leave a gap < 20 px along it. The merged
+// segment lies on the length-weighted mean line of the two, between their extreme projections. Repeated
+// until nothing merges. Why it helps: a joined edge's great circle is fitted over its whole length (a
+// fragment's normal is only as good as its short baseline), and pieces shorter than the length threshold
+// count again; counting fragments once without joining them did not help (93.2–93.7, below). YUD-train
+// (tools/eval-vp): 94.12 % AUC (93.72 without; seeds 94.11–94.15), 29 images better and 19 worse, bootstrap
+// 95 % interval of the gain +0.02…+0.82; chosen among six settings on this split (gap 10 px, 1.5 px: 93.9;
+// 2 px, gap 30: 94.1; 1° apart: 93.9), so somewhat optimistic. Costs 5–35 ms an image at 640 × 480.
+std::vector<LineSegment> merge_collinear_segments(std::vector<LineSegment> segments) {
+  constexpr double kMaxDistancePx = 2.0, kMaxGapPx = 20.0;
+  const double cos_max_angle = std::cos(0.5 * M_PI / 180.0);
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::sort(segments.begin(), segments.end(), [](const LineSegment& a, const LineSegment& b) {
+      return (a.b_px - a.a_px).squaredNorm() > (b.b_px - b.a_px).squaredNorm();
+    });
+    std::vector<char> merged(segments.size(), 0);
+    for (size_t i = 0; i < segments.size(); ++i) {
+      if (merged[i]) continue;
+      for (size_t j = i + 1; j < segments.size(); ++j) {
+        if (merged[j]) continue;
+        LineSegment& a = segments[i];
+        const LineSegment& b = segments[j];
+        const double la = (a.b_px - a.a_px).norm(), lb = (b.b_px - b.a_px).norm();
+        if (la < 1e-9 || lb < 1e-9) continue;
+        const Eigen::Vector2d ua = (a.b_px - a.a_px) / la, ub = (b.b_px - b.a_px) / lb;
+        if (std::abs(ua.dot(ub)) < cos_max_angle) continue;
+        const Eigen::Vector2d na(-ua.y(), ua.x()), nb(-ub.y(), ub.x());
+        if (std::abs(na.dot(b.a_px - a.a_px)) > kMaxDistancePx ||
+            std::abs(na.dot(b.b_px - a.a_px)) > kMaxDistancePx ||
+            std::abs(nb.dot(a.a_px - b.a_px)) > kMaxDistancePx ||
+            std::abs(nb.dot(a.b_px - b.a_px)) > kMaxDistancePx)
+          continue;
+        const double t0 = ua.dot(b.a_px - a.a_px), t1 = ua.dot(b.b_px - a.a_px);
+        const double gap = std::max(std::min(t0, t1) - la, -std::max(t0, t1));  // > 0: a gap, else overlap
+        if (gap > kMaxGapPx) continue;
+        const Eigen::Vector2d points[4] = {a.a_px, a.b_px, b.a_px, b.b_px};
+        const Eigen::Vector2d centre = (la * (a.a_px + a.b_px) + lb * (b.a_px + b.b_px)) / (2 * (la + lb));
+        const Eigen::Vector2d direction = (la * ua + (ua.dot(ub) >= 0 ? lb : -lb) * ub).normalized();
+        double t_min = 0, t_max = 0;
+        for (int k = 0; k < 4; ++k) {
+          const double t = direction.dot(points[k] - centre);
+          t_min = k == 0 ? t : std::min(t_min, t);
+          t_max = k == 0 ? t : std::max(t_max, t);
+        }
+        a.a_px = centre + t_min * direction;
+        a.b_px = centre + t_max * direction;
+        merged[j] = 1;
+        changed = true;
+      }
+    }
+    std::vector<LineSegment> kept;
+    kept.reserve(segments.size());
+    for (size_t i = 0; i < segments.size(); ++i)
+      if (!merged[i]) kept.push_back(segments[i]);
+    segments.swap(kept);
+  }
+  return segments;
+}
+
 std::vector<LineSegment> detect_line_segments(const cv::Mat& gray, double min_length_px) {
-  // LSD (Grompone von Gioi et al.): sub-pixel segments with an a-contrario false-detection control.
+  // LSD (Grompone von Gioi et al.): sub-pixel segments with an a-contrario false-detection control, then
+  // collinear fragments merged (before the length threshold, so fragments of a long edge count).
   const cv::Ptr<cv::LineSegmentDetector> detector = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
   std::vector<cv::Vec4f> raw;
   detector->detect(gray, raw);
+  std::vector<LineSegment> all;
+  all.reserve(raw.size());
+  for (const auto& s : raw)
+    all.push_back(LineSegment{{s[0], s[1]}, {s[2], s[3]}});
   std::vector<LineSegment> segments;
-  segments.reserve(raw.size());
-  for (const auto& s : raw) {
-    LineSegment segment{{s[0], s[1]}, {s[2], s[3]}};
+  for (const LineSegment& segment : merge_collinear_segments(std::move(all)))
     if ((segment.b_px - segment.a_px).norm() >= min_length_px) segments.push_back(segment);
-  }
   return segments;
 }
 
@@ -192,6 +256,9 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // (ECCV 2018, "A-contrario horizon-first vanishing point detection using second-order grouping laws");
   // an iteratively re-weighted refit of this free vertical. LSD variants (no or advanced refinement, other
   // scales, finer gradient quantisation) and no cap on the number of segments moved the AUC by < 0.3.
+  // Other detectors, each alone and with LSD: OpenCV's FastLineDetector 91.1–92.4 (with LSD 92.9), EDLines
+  // 91.6–93.5; LSD at two scales 92.9–93.7; endpoints refitted to sub-pixel gradient peaks 92.9–93.3.
+  // Only merging LSD's collinear fragments (detect_line_segments) helps: 94.1.
   // Later, none above 93.81 (a scratch harness scoring as tools/eval-vp does; RANSAC seeds move it ±0.05):
   // this horizon fused with the horizontal points' by their Fisher (92.3) or bootstrap (92.5) covariances;
   // the horizontal points by a 1-D search on this horizon, then fused (93.6–93.8); a per-image focal length

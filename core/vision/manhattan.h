@@ -32,8 +32,13 @@ struct ManhattanSettings {
   unsigned seed = 12345;
 };
 
-// Segments from OpenCV's LSD line segment detector on an 8-bit gray image, at least min_length_px long.
+// Segments from OpenCV's LSD line segment detector on an 8-bit gray image, collinear fragments of one edge
+// merged (merge_collinear_segments), at least min_length_px long.
 std::vector<LineSegment> detect_line_segments(const cv::Mat& gray, double min_length_px);
+
+// Fragments of one straight edge joined into one segment: directions within 0.5°, each one's endpoints within
+// 2 px of the other's line, overlapping or with a gap under 20 px along it; repeated until none joins.
+std::vector<LineSegment> merge_collinear_segments(std::vector<LineSegment> segments);
 
 ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments,
                                         const CameraIntrinsics& camera,
