@@ -48,6 +48,7 @@ void Board::stop_drive() {
     port_.set_drive(w, 0);
   }
   stopping_ = false;
+  stopping_periods_ = 0;
   for (int w = 0; w < 2; ++w)
     reversals_[w] = last_sign_[w] = 0;
 }
@@ -75,6 +76,7 @@ void Board::handle(const protocol::Frame& frame, std::uint64_t now_us) {
       } else {
         parked_ = false;
         stopping_ = false;
+        stopping_periods_ = 0;
         for (int w = 0; w < 2; ++w)
           reversals_[w] = last_sign_[w] = 0;
       }
@@ -193,6 +195,30 @@ void Board::control_step(std::uint64_t now_us) {
   // oscillating about rest (gains the loop cannot carry: Kc 255 rocks a stopped robot at ±0.4 rad/s for as
   // long as the host sends zero). The drive is then held at zero duty, a brake, until a non-zero reference.
   // A stop that slows monotonically, or overshoots once, never parks: the PI's own stop is left as it was.
+  //
+  // And a stop must make progress. The incremental PI pulls its output to zero only through k_i·e: with Ki 0
+  // a wheel told to stop kept the duty it had after the proportional step, and rolled on at ~1.9 rad/s for as
+  // long as the host sent zero (operator tryout: Stop in the console, the robot drove on). So every half
+  // second of a stop, a wheel still turning faster than kCreepMradps that has not slowed by a tenth since the
+  // last check parks the drive. A PI that brakes, however slowly (the thesis gains halve the speed about
+  // every second), is left to its own stop, as it ran.
+  if (enabled_ && !parked_ && !watchdog_stopped_ && stopping_ && reference_[0] == 0 && reference_[1] == 0) {
+    const std::uint32_t window = (kStopCheckUs + config_.control_period_us - 1) / config_.control_period_us;
+    if (stopping_periods_ % window == 0) {
+      bool stalled = false;
+      for (int w = 0; w < 2; ++w) {
+        const std::int32_t speed = measured_[w] < 0 ? -measured_[w] : measured_[w];
+        if (stopping_periods_ > 0 && speed > kCreepMradps && 10 * speed > 9 * stop_check_speed_[w])
+          stalled = true;
+        stop_check_speed_[w] = speed;
+      }
+      if (stalled) {
+        stop_drive();
+        parked_ = true;
+      }
+    }
+    ++stopping_periods_;
+  }
   if (enabled_ && !parked_ && (reversals_[0] >= 2 || reversals_[1] >= 2)) {
     stop_drive();
     parked_ = true;

@@ -94,10 +94,16 @@ class Board {
   std::uint16_t watchdog_ms_ = protocol::kDefaultWatchdogMs;
   std::uint16_t telemetry_ms_ = protocol::kDefaultTelemetryMs;
   std::uint64_t last_speed_command_us_ = 0;
-  // Standstill: told to stop (both references zero), once a wheel's speed has reversed twice the drive is
-  // held at zero duty (a brake) and the PI rests until a non-zero reference (control_step).
+  // Standstill: told to stop (both references zero), once a wheel's speed has reversed twice, or has not
+  // slowed over half a second, the drive is held at zero duty (a brake) and the PI rests until a non-zero
+  // reference (control_step).
   bool parked_ = false;
   bool stopping_ = false;  // both references went to zero from motion, and the PI brakes
+  // Its progress (control_step): control periods since the stop, and each wheel's speed at the last check.
+  std::uint32_t stopping_periods_ = 0;
+  std::int32_t stop_check_speed_[2] = {0, 0};
+  static constexpr std::uint32_t kStopCheckUs = 500000;
+  static constexpr std::int32_t kCreepMradps = 20;
   int reversals_[2] = {0, 0};
   int last_sign_[2] = {0, 0};
   std::uint64_t next_control_us_ = 0;

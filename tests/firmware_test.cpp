@@ -224,6 +224,40 @@ TEST_F(BoardTest, AStopParksTheDriveWhateverTheGains) {
   EXPECT_GT(port_.drive_train().left_speed_radps(), 0.1);
 }
 
+// Operator tryout: Ki set to 0 while driving, and the console's Stop left the wheels turning at ~1.9 rad/s
+// for as long as the host sent zero: the incremental PI returns its output to zero only through Ki·e, so the
+// integral built up before stays in the duty. A stop that makes no progress parks: the wheels are at rest
+// 1.5 s after it, whatever the gains.
+TEST_F(BoardTest, AStopThatDoesNotSlowParksEvenWithoutIntegralAction) {
+  for (const char* gains : {"0800", "0100", "0000", "FF00"}) {
+    SCOPED_TRACE(gains);
+    send("<E1><G0805>");  // driving on the default gains, which build the integral up
+    for (int i = 0; i < 10; ++i) {
+      send("<S03E803E8>");
+      run(0.1);
+    }
+    send(std::string("<G") + gains + ">");  // then the gains change, still driving
+    for (int i = 0; i < 10; ++i) {
+      send("<S03E803E8>");
+      run(0.1);
+    }
+    double worst_after_1_5_s = 0;
+    for (int i = 0; i < 25; ++i) {  // the host keeps sending zero
+      send("<S00000000>");
+      run(0.1);
+      if (i >= 14)
+        worst_after_1_5_s = std::max({worst_after_1_5_s, std::abs(port_.drive_train().left_speed_radps()),
+                                      std::abs(port_.drive_train().right_speed_radps())});
+    }
+    EXPECT_TRUE(board_.parked());
+    EXPECT_EQ(board_.duty(0), 0);
+    EXPECT_LT(worst_after_1_5_s, 0.02);
+    EXPECT_EQ(board_.counters().watchdog_stops, 0u);
+    send("<E0>");  // the next gains start from rest
+    run(0.5);
+  }
+}
+
 // Parking must not cut short the PI's own braking: with the default gains the wheels come to rest from the
 // protocol's top speed, and if the drive parks at all it is at rest by then.
 TEST_F(BoardTest, WithTheDefaultGainsTheStopIsThePisOwn) {
