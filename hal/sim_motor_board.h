@@ -24,9 +24,12 @@ class SimMotorBoard final : public MotorBoard {
   std::uint64_t now_us() const { return now_us_; }
   const firmware::Board& board() const { return *board_; }
   // Fault injection: a cut line carries no bytes either way; a power cycle restarts the firmware from its
-  // power-up state (disabled, default watchdog and gains, no check mode).
+  // power-up state (disabled, default watchdog and gains, no check mode, encoder counters at 0).
   void set_line_cut(bool cut) { line_cut_ = cut; }
-  void power_cycle_board() { board_ = std::make_unique<firmware::Board>(config_, port_); }
+  void power_cycle_board() {
+    port_.zero_encoder_counts();
+    board_ = std::make_unique<firmware::Board>(config_, port_);
+  }
 
   bool open(std::string&) override;
   void close() override { open_ = false; }

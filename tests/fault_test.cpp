@@ -302,6 +302,103 @@ TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
   EXPECT_TRUE(rig.robot.board().board().enabled()) << "configured again once the link was back";
 }
 
+// Operator tryout: a motor board that came back after a restart counts from 0 again, and its first counts
+// read as a drive back to where it started: the pose leapt 0.3 m and 42°, with no event. The jump is not
+// motion.
+TEST(BoardFault, ABoardThatRestartedCountingFromZeroDoesNotMoveThePose) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  // GIVEN the robot driven 0.5 m up the corridor by hand, then stopped (the board's counters well past 0)
+  for (const std::uint64_t end = t + 2500000; t < end; t += 10000) {
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t);
+  }
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
+    rig.engine.set_manual(0.0, 0.0, t);
+    rig.step_to(t);
+  }
+  const double y_before_m = rig.engine.snapshot().pose.y_m,
+               heading_before = rig.engine.snapshot().pose.heading_rad;
+  ASSERT_GT(y_before_m, 0.4);
+  // WHEN the board restarts (its counters at 0) while the line is cut, and the line comes back
+  rig.robot.board().set_line_cut(true);
+  rig.robot.board().power_cycle_board();
+  for (const std::uint64_t end = t + 2000000; t < end; t += 10000)
+    rig.step_to(t);
+  rig.robot.board().set_line_cut(false);
+  for (const std::uint64_t end = t + 1500000; t < end; t += 10000)
+    rig.step_to(t);
+  // THEN the pose is where the robot stood, and the log says what happened
+  ASSERT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);
+  EXPECT_NEAR(rig.engine.snapshot().pose.y_m, y_before_m, 0.01);
+  EXPECT_NEAR(rig.engine.snapshot().pose.heading_rad, heading_before, 0.5 * M_PI / 180);
+  EXPECT_NEAR(rig.engine.snapshot().pose.y_m, rig.pose().y_m, 0.05) << "odometry still agrees with the truth";
+  std::vector<std::string> texts;
+  for (const auto& event : rig.engine.snapshot().events)
+    texts.push_back(event.text);
+  auto said = [&](const std::string& part) {
+    return std::any_of(texts.begin(), texts.end(),
+                       [&](const auto& text) { return text.find(part) != std::string::npos; });
+  };
+  EXPECT_TRUE(said("motor board link lost"));
+  EXPECT_TRUE(said("motor board link back"));
+  EXPECT_TRUE(said("counters restarted from 0")) << "the restart is named";
+  // AND a restart with the line connected (a reset: the host, in check mode, hears no checked telemetry
+  // until it configures the board again, or sees the counters' impossible jump) is named too, and the board,
+  // which forgot that it was enabled, is configured again
+  for (const std::uint64_t end = t + 2500000; t < end; t += 10000) {
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t);
+  }
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
+    rig.engine.set_manual(0.0, 0.0, t);
+    rig.step_to(t);
+  }
+  const double y_second_m = rig.engine.snapshot().pose.y_m;
+  ASSERT_GT(y_second_m, y_before_m + 0.4);
+  rig.robot.board().power_cycle_board();
+  for (const std::uint64_t end = t + 1500000; t < end; t += 10000)
+    rig.step_to(t);
+  EXPECT_NEAR(rig.engine.snapshot().pose.y_m, y_second_m, 0.01);
+  EXPECT_EQ(
+      std::count_if(rig.engine.snapshot().events.begin(), rig.engine.snapshot().events.end(),
+                    [](const auto& event) { return event.text.find("wheel counters") != std::string::npos; }),
+      2);
+  EXPECT_TRUE(rig.robot.board().board().enabled()) << "configured again after the restart";
+}
+
+// Without check mode the host hears a reset board's telemetry at once, with no silence: its counters' jump,
+// more than the wheels can turn in a telemetry period, is what gives the restart away.
+TEST(BoardFault, AQuickResetWithoutChecksIsSeenByTheCountersImpossibleJump) {
+  app::AumerConfig config;
+  config.motor_board.check_mode = false;
+  SimulatedRig rig(config, app::SimSetup::from(config));
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  for (const std::uint64_t end = t + 2500000; t < end; t += 10000) {
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t);
+  }
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
+    rig.engine.set_manual(0.0, 0.0, t);
+    rig.step_to(t);
+  }
+  const double y_before_m = rig.engine.snapshot().pose.y_m;
+  ASSERT_GT(y_before_m, 0.4);
+  rig.robot.board().power_cycle_board();
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000)
+    rig.step_to(t);
+  EXPECT_NEAR(rig.engine.snapshot().pose.y_m, y_before_m, 0.01);
+  EXPECT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp) << "no silence";
+  bool named = false;
+  for (const auto& event : rig.engine.snapshot().events)
+    named = named || event.text.find("counters jumped") != std::string::npos;
+  EXPECT_TRUE(named);
+  EXPECT_TRUE(rig.robot.board().board().enabled())
+      << "the reset board, which forgot it was enabled, is configured again";
+}
+
 TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {
   // Memory is the assertion here; the engine's step times (wall clock, the plant's rendering excluded) are
   // printed. The deadline itself is checked by build/tests/aumer_engine_bench on thread CPU time.

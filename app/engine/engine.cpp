@@ -186,6 +186,10 @@ void Engine::step(std::uint64_t now_us) {
   // A board that was reset or unplugged has forgotten its settings, and a lost <K1> leaves the two ends
   // disagreeing on checks: while the link is down, say them again every second; once more when it is back.
   const bool up = snapshot_.link == hal::LinkState::kUp;
+  // The link's changes are events: the log must say when the robot drove blind of its wheels.
+  if (previous_link_ == hal::LinkState::kUp && snapshot_.link == hal::LinkState::kSilent)
+    note("motor board link lost: no telemetry, so no odometry until it is back");
+  if (up && previous_link_ == hal::LinkState::kSilent) note("motor board link back");
   if ((up && previous_link_ == hal::LinkState::kSilent) ||
       (!up && now_us - last_reconfigure_us_ >= 1000000)) {
     configure_board();
@@ -201,15 +205,61 @@ void Engine::step(std::uint64_t now_us) {
 }
 
 void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
-  const double dt = last_telemetry_stamp_ ? (telemetry.stamp_us - last_telemetry_stamp_) * 1e-6 : 0.0;
+  double dt = last_telemetry_stamp_ ? (telemetry.stamp_us - last_telemetry_stamp_) * 1e-6 : 0.0;
   last_telemetry_stamp_ = telemetry.stamp_us;
   snapshot_.telemetry = telemetry;
+  // The counters' increments are motion only if they come from the same run of the board. A board that
+  // restarted (reset, power cycle, a new board on the port) counts from 0 again, and its first counts read as
+  // a drive back to where it started (operator tryout: the pose leapt 0.3 m and 42° when the board came
+  // back). Two signs of it: after a silence, both counters back within a twentieth of a turn of 0 from
+  // further; or, at any time, increments larger than twice the gearmotor's unloaded speed (PROTOCOL's <S>
+  // limit) could turn the wheels since the last counts, plus a tenth of a turn for telemetry arriving
+  // bunched. The motion of a board that only went quiet (a cut line) is counted: the same run, same counters.
+  std::optional<std::pair<std::int32_t, std::int32_t>> increments;
+  if (last_counts_) {
+    auto wrapped = [](std::int32_t now, std::int32_t before) {  // 32-bit counters wrap
+      return static_cast<std::int32_t>(static_cast<std::uint32_t>(now) - static_cast<std::uint32_t>(before));
+    };
+    increments = {wrapped(telemetry.left_counts, last_counts_->first),
+                  wrapped(telemetry.right_counts, last_counts_->second)};
+    const double per_turn = geometry_.counts_per_wheel_rev;
+    auto turns = [&](std::int32_t a, std::int32_t b) {
+      return std::max(std::abs(double(a)), std::abs(double(b))) / per_turn;
+    };
+    const double increment_turns = turns(increments->first, increments->second);
+    const bool restarted = previous_link_ == hal::LinkState::kSilent &&
+                           turns(telemetry.left_counts, telemetry.right_counts) < 0.05 &&
+                           turns(last_counts_->first, last_counts_->second) > 0.1;
+    const bool impossible = increment_turns > 2 * protocol::kMaxSpeedRefMradps * 1e-3 * dt / (2 * M_PI) + 0.1;
+    if (restarted || impossible) {
+      char text[220];
+      if (restarted)
+        std::snprintf(
+            text, sizeof text, "%s",
+            "motor board: its wheel counters restarted from 0 (the board was reset while the link was "
+            "down); odometry goes on from the new counts");
+      else
+        std::snprintf(
+            text, sizeof text,
+            "motor board: its wheel counters jumped %.1f turns in %.2f s, more than the wheels can turn "
+            "(the board restarted); odometry goes on from the new counts, and the board is configured "
+            "again",
+            increment_turns, dt);
+      note(text);
+      increments.reset();
+      dead_reckoning_.rebase();
+      dt = 0;
+      // A board restarted without the link going quiet has forgotten its settings (enable, watchdog, gains,
+      // checks) as one that did; the link-back path below says them again for the other case.
+      if (impossible && !restarted) configure_board();
+    }
+  }
   dead_reckoning_.on_telemetry(telemetry.left_counts, telemetry.right_counts,
                                telemetry.left_speed_mradps * 1e-3, telemetry.right_speed_mradps * 1e-3, dt);
-  if (last_counts_) {
+  if (increments) {
     const double metres_per_count = 2 * M_PI * geometry_.wheel_radius_m / geometry_.counts_per_wheel_rev;
-    const double dl = (telemetry.left_counts - last_counts_->first) * metres_per_count;
-    const double dr = (telemetry.right_counts - last_counts_->second) * metres_per_count;
+    const double dl = increments->first * metres_per_count;
+    const double dr = increments->second * metres_per_count;
     filter_.predict(telemetry.stamp_us, 0.5 * (dl + dr), (dr - dl) / (2 * geometry_.half_wheelbase_m));
   }
   last_counts_ = std::make_pair(telemetry.left_counts, telemetry.right_counts);

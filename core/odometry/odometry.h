@@ -26,6 +26,8 @@ class EncoderOdometry {
   explicit EncoderOdometry(const OdometryGeometry& g = {}) : geometry_(g) {}
   void reset(const Pose2& pose) { pose_ = pose; }
   void update(std::int32_t left_counts, std::int32_t right_counts);
+  // The next counts are a new baseline, not motion (a board that restarted counts from 0 again).
+  void rebase() { last_left_.reset(), last_right_.reset(); }
   const Pose2& pose() const { return pose_; }
   Pose2& mutable_pose() { return pose_; }
 
@@ -61,6 +63,7 @@ class FusionScheme {
   void on_telemetry(std::int32_t left_counts, std::int32_t right_counts, double left_radps,
                     double right_radps, double dt_s);
   void on_vision(double heading_rad, double lateral_m);
+  void rebase() { encoder_.rebase(); }  // see EncoderOdometry::rebase
   const Pose2& pose() const;
 
  private:

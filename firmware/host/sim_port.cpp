@@ -13,10 +13,18 @@ SimulatedDriveTrainPort::SimulatedDriveTrainPort(const sim::WorldSettings& world
 std::int32_t SimulatedDriveTrainPort::encoder_counts(int wheel) {
   const model::DriveTrain& drive = world_.drive_train();
   const double angle = wheel == 0 ? drive.left_angle_rad() : drive.right_angle_rad();
-  const std::int32_t counts = model::encoder_counts(angle, drive.derived().counts_per_wheel_rev);
+  const std::int32_t counts = static_cast<std::int32_t>(
+      static_cast<std::uint32_t>(model::encoder_counts(angle, drive.derived().counts_per_wheel_rev)) -
+      static_cast<std::uint32_t>(counts_at_zero_[wheel]));
   if (encoder_noise_counts_ <= 0) return counts;
   return counts + static_cast<std::int32_t>(
                       std::lround(std::normal_distribution<double>(0, encoder_noise_counts_)(rng_)));
+}
+
+void SimulatedDriveTrainPort::zero_encoder_counts() {
+  const model::DriveTrain& drive = world_.drive_train();
+  counts_at_zero_[0] = model::encoder_counts(drive.left_angle_rad(), drive.derived().counts_per_wheel_rev);
+  counts_at_zero_[1] = model::encoder_counts(drive.right_angle_rad(), drive.derived().counts_per_wheel_rev);
 }
 
 void SimulatedDriveTrainPort::set_encoder_noise(double stddev_counts, std::uint64_t seed) {

@@ -37,11 +37,14 @@ class SimulatedDriveTrainPort : public BoardPort {
   std::int16_t duty(int wheel) const { return bridge_.duty[wheel]; }
   // Sensor noise (an odometry error source): Gaussian jitter of each encoder read, counts; 0 = exact.
   void set_encoder_noise(double stddev_counts, std::uint64_t seed);
+  // The counters restart from 0 where the wheels are now, as the MCU's do at power-up.
+  void zero_encoder_counts();
 
  private:
   sim::World world_;
   sim::BridgeOutput bridge_;
   double encoder_noise_counts_ = 0.0;
+  std::int32_t counts_at_zero_[2] = {0, 0};
   std::mt19937_64 rng_{1};
   std::string tx_;
 };
