@@ -58,8 +58,11 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
 // fragment's normal is only as good as its short baseline), and pieces shorter than the length threshold
 // count again; counting fragments once without joining them did not help (93.2–93.7, below). YUD-train
 // (tools/eval-vp): 94.12 % AUC (93.72 without; seeds 94.11–94.15), 29 images better and 19 worse, bootstrap
-// 95 % interval of the gain +0.02…+0.82; chosen among six settings on this split (gap 10 px, 1.5 px: 93.9;
-// 2 px, gap 30: 94.1; 1° apart: 93.9), so somewhat optimistic. Costs 5–35 ms an image at 640 × 480.
+// 95 % interval of the gain +0.02…+0.82. But these thresholds were chosen on this split: over 27 settings
+// (1.5/2/3 px, gaps 10/20/30 px, 0.3/0.5/1°) the AUC runs 93.31–94.13 (23 beat no merging; 0.5° best in
+// every cell), and chosen leave-one-series-out (on three of P1020, P1030, P1040, P1080, scored on the
+// fourth) it pools to 93.76, a gain of +0.04 (interval −0.33…+0.42). Expect +0 to +0.3 on unseen images.
+// Costs 5–35 ms an image at 640 × 480.
 std::vector<LineSegment> merge_collinear_segments(std::vector<LineSegment> segments) {
   constexpr double kMaxDistancePx = 2.0, kMaxGapPx = 20.0;
   const double cos_max_angle = std::cos(0.5 * M_PI / 180.0);
@@ -258,7 +261,11 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // scales, finer gradient quantisation) and no cap on the number of segments moved the AUC by < 0.3.
   // Other detectors, each alone and with LSD: OpenCV's FastLineDetector 91.1–92.4 (with LSD 92.9), EDLines
   // 91.6–93.5; LSD at two scales 92.9–93.7; endpoints refitted to sub-pixel gradient peaks 92.9–93.3.
-  // Only merging LSD's collinear fragments (detect_line_segments) helps: 94.1.
+  // Only merging LSD's collinear fragments (detect_line_segments) helps: 94.1 (+0.04 held out, see there).
+  // With merging on, re-tested: the vertical's refit weighted by length^0.5 or ^1 (94.0, 93.8), the
+  // orthogonal frame's vertical (92.0), the line through the free horizontal points (91.5) or its average
+  // with this horizon (93.6), inlier angles of 1.5° and 2.5° (94.05–94.2, 93.5), minimum lengths of 2 % and
+  // 3.5 % of the diagonal (93.5, 92.6): none better beyond the seeds' ±0.05.
   // Later, none above 93.81 (a scratch harness scoring as tools/eval-vp does; RANSAC seeds move it ±0.05):
   // this horizon fused with the horizontal points' by their Fisher (92.3) or bootstrap (92.5) covariances;
   // the horizontal points by a 1-D search on this horizon, then fused (93.6–93.8); a per-image focal length
