@@ -40,8 +40,11 @@ set_source_files_properties(log/foxglove_server.cpp PROPERTIES COMPILE_DEFINITIO
 
 # The window (GLFW + Dear ImGui's GLFW and OpenGL3 backends from libimgui-dev) in its own library, so tests of
 # the engine and the console logic link without a GL stack.
-add_library(aumer_console_window STATIC console/console_command.cpp console/console_window.cpp)
-target_link_libraries(aumer_console_window PUBLIC aumer_app PkgConfig::IMGUI glfw OpenGL::GL ${CMAKE_DL_LIBS})
+find_package(X11 REQUIRED)  # which keys are down when the window gets the focus (console/physical_keys.cpp)
+add_library(aumer_console_window STATIC console/console_command.cpp console/console_window.cpp
+  console/physical_keys.cpp)
+target_link_libraries(aumer_console_window PUBLIC aumer_app PkgConfig::IMGUI glfw OpenGL::GL X11::X11
+  ${CMAKE_DL_LIBS})
 
 add_executable(aumer cli/main.cpp)
 target_link_libraries(aumer PRIVATE aumer_console_window)

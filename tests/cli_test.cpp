@@ -964,17 +964,28 @@ TEST_F(ConsoleWindow, LosingTheFocusStopsAHeldArrowAndSaysSo) {
   // is the one while Up drives.)
   const double lost = run.event_at("window lost focus", first_drive);
   ASSERT_TRUE(std::isfinite(lost)) << run.output;
+  // Operator tryout: with Up still held as the focus came back, X's auto-repeat drove the robot from a press
+  // the console never saw. Now the arrow drives only once released and pressed again in the window.
+  double back = run.event_at("already held when the window got the focus", lost);
+  EXPECT_TRUE(std::isfinite(back)) << "the notice names the arrow held as the focus came: " << run.output;
+  if (!std::isfinite(back)) back = lost + 1.0;  // the script gives the focus back a second after the loss
+  double drove_again = NAN;
   int driving = 0, after = 0;
   for (const auto& row : run.rows) {
     const double t = std::stod(row.at("t_s")), v = std::stod(row.at("cmd_v_mps"));
     driving += t < lost && v > 0.15;
-    if (t > lost + 0.1) {
+    if (t > lost + 0.1 && std::isnan(drove_again)) {
+      if (t > back && v > 0.15) {
+        drove_again = t;
+        continue;
+      }
       ++after;
-      EXPECT_EQ(v, 0.0) << "still driving at " << t << " s with the focus elsewhere";
+      EXPECT_EQ(v, 0.0) << "driving at " << t << " s with the focus elsewhere, or from the old press";
     }
   }
   EXPECT_GT(driving, 0) << "Up drove before the focus went";
-  EXPECT_GT(after, 50) << "a second with Up still held in no window of ours";
+  EXPECT_GT(after, 200) << "a second with Up held in no window of ours, then 1.5 s in ours unpressed";
+  EXPECT_GT(drove_again - back, 1.5) << "Up drove only after its release and a new press";
 }
 
 TEST_F(ConsoleWindow, WithNoCameraStartIsRefusedAndTheOperatorStillDrives) {

@@ -154,6 +154,32 @@ TEST(DriveLease, KeyUpFocusLossAndSilenceStop) {
   EXPECT_FALSE(lease.release_all()) << "the gamepad is polled again next frame: nothing to say of it";
 }
 
+// An arrow already down when the window gets the focus (pressed elsewhere, or held through a focus loss):
+// its auto-repeats do not drive; its release (an event, or the keyboard's own state) gives it back.
+TEST(DriveLease, AnArrowHeldBeforeTheFocusCameDrivesOnlyOnceReleasedAndPressedAgain) {
+  DriveLease lease(0.5, 0.2, 0.5);
+  const bool up_down[4] = {true, false, false, false}, none[4] = {false, false, false, false};
+  EXPECT_EQ(lease.block_until_released(up_down), 0) << "Up is named";
+  lease.key(DriveKey::kForward, true, 1'000'000);  // X's auto-repeat, now into this window
+  EXPECT_FALSE(lease.request(1'010'000).active);
+  lease.key(DriveKey::kLeft, true, 1'020'000);  // another arrow, pressed here: it drives
+  EXPECT_TRUE(lease.request(1'030'000).active);
+  EXPECT_EQ(lease.request(1'030'000).v_mps, 0.0) << "Left alone, not Up";
+  lease.key(DriveKey::kLeft, false, 1'040'000);
+  lease.key(DriveKey::kForward, false, 1'050'000);  // released
+  lease.key(DriveKey::kForward, true, 1'100'000);   // and pressed again
+  EXPECT_DOUBLE_EQ(lease.request(1'110'000).v_mps, 0.2);
+  lease.key(DriveKey::kForward, false, 1'120'000);
+  // A release the window never hears of is seen in the keyboard's state
+  EXPECT_EQ(lease.block_until_released(up_down), 0);
+  EXPECT_TRUE(lease.any_blocked());
+  lease.keys_physically_down(none);
+  EXPECT_FALSE(lease.any_blocked());
+  lease.key(DriveKey::kForward, true, 2'000'000);
+  EXPECT_TRUE(lease.request(2'010'000).active);
+  EXPECT_EQ(lease.block_until_released(none), -1) << "nothing held: nothing to say";
+}
+
 TEST(DriveLease, GamepadDrivesOnlyWithTheDeadManButton) {
   DriveLease lease(0.5, 0.2, 0.5);
   GamepadSample pad{true, false, 1.0, 0.0};

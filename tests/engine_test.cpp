@@ -212,6 +212,26 @@ TEST(ManualOverride, AHeldArrowTakesOverFromAutonomousDriving) {
   EXPECT_TRUE(said);
 }
 
+// Operator tryout: Left held, then F5, and autonomous driving steered right while Left was still held. A
+// Start while a drive input is held is refused, saying why; released, Start works.
+TEST(ManualOverride, StartIsRefusedWhileADriveInputIsHeld) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  rig.engine.set_manual(0.0, 0.4, t);  // the Left arrow, held
+  rig.step_to(t += 10000);
+  std::string reason;
+  EXPECT_FALSE(rig.engine.start_auto(reason));
+  EXPECT_EQ(reason, "a drive input is held (an arrow key, the mouse drive or the gamepad): release it first");
+  rig.step_to(t += 10000);
+  EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kManual);
+  EXPECT_GT(rig.engine.snapshot().cmd_omega_radps, 0.0) << "still the operator's turn";
+  rig.engine.set_manual(0.0, 0.0, t);  // released
+  for (int i = 0; i < 50; ++i)
+    rig.step_to(t += 10000);
+  EXPECT_TRUE(rig.engine.start_auto(reason)) << reason;
+}
+
 // Issue 16 on the unified loop: from 0.15 m and 5° off the line, every thesis tension (L = 1.2 m) settles,
 // judged by the true heading and lateral RMS after the first 3 m of a 10 m run.
 struct TrackingRun {

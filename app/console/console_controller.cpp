@@ -28,11 +28,21 @@ void ConsoleController::drive_key_while_typing() {
 }
 
 void ConsoleController::start() {
-  lease_.release_all();
+  // The held drive inputs stay as they are: the engine refuses a Start while one is held (releasing them here
+  // let autonomous driving start under an operator still holding Left).
   runner_.post([](Engine& e) {
     std::string reason;
     e.start_auto(reason);
   });
+}
+
+bool ConsoleController::focus_gained(const bool physically_down[4]) {
+  static const char* const kNames[4] = {"Up", "Down", "Left", "Right"};
+  const int blocked = lease_.block_until_released(physically_down);
+  if (blocked < 0) return false;
+  refuse(std::string("the ") + kNames[blocked] +
+         " arrow was already held when the window got the focus: it drives once released and pressed again");
+  return true;
 }
 
 void ConsoleController::stop(const std::string& reason) {

@@ -35,6 +35,10 @@ class ConsoleController {
   void key(DriveKey key, bool down, std::uint64_t now_us) { lease_.key(key, down, now_us); }
   // True when it released a drive input that was held.
   bool focus_lost() { return lease_.release_all(); }
+  // The window got the focus with these arrows (Up, Down, Left, Right) held down already, pressed in another
+  // window or before the focus went: they drive only once released and pressed again here (X's auto-repeat
+  // would otherwise drive the robot from a press the console never saw). A notice says so; true if any.
+  bool focus_gained(const bool physically_down[4]);
   // A text field has the keyboard: arrows edit it, they do not drive.
   void text_focus(bool taken);
   // An arrow pressed while a text field has the keyboard: a notice saying why nothing moves, once until no

@@ -28,6 +28,7 @@
 
 #include "app/console/console_command.h"
 #include "app/console/overlay.h"
+#include "app/console/physical_keys.h"
 #include "firmware/host/pty_firmware.h"
 
 namespace aumer::app {
@@ -208,6 +209,10 @@ void on_focus(GLFWwindow* window, int focused) {
   if (!focused && g_session && g_session->controller.focus_lost())
     g_session->runner.post(
         [](Engine& e) { e.operator_notice("window lost focus: manual driving released"); });
+  // An arrow already down as the focus comes (pressed elsewhere, or held through a focus loss) is not a
+  // press in this window: X's auto-repeat would drive the robot from it (operator tryout).
+  bool down[4] = {false, false, false, false};
+  if (focused && g_session && arrows_physically_down(window, down)) g_session->controller.focus_gained(down);
 }
 
 void upload_video(ConsoleUi& ui, const EngineSnapshot& s, const AumerConfig& config) {
@@ -861,6 +866,12 @@ int run_console_window(ConsoleSession& session) {
     session.controller.gamepad(pad, t_us);
     // While focused, GLFW knows which arrows are held: that renews the lease between X's auto-repeats (the
     // first comes 660 ms after the press, later than the 0.5 s lease).
+    // Arrows ignored since the focus came are given back once the keyboard says they are up (GLFW, which
+    // never saw their press, may not report the release).
+    if (session.controller.lease().any_blocked()) {
+      bool down[4] = {false, false, false, false};
+      if (arrows_physically_down(window, down)) session.controller.lease().keys_physically_down(down);
+    }
     if (glfwGetWindowAttrib(window, GLFW_FOCUSED)) {
       const bool held[4] = {
           glfwGetKey(window, GLFW_KEY_UP) == GLFW_PRESS, glfwGetKey(window, GLFW_KEY_DOWN) == GLFW_PRESS,

@@ -12,8 +12,28 @@ double deadzone(double v) {
 }  // namespace
 
 void DriveLease::key(DriveKey key, bool down, std::uint64_t now_us) {
-  held_[static_cast<int>(key)] = down;
+  const int k = static_cast<int>(key);
+  if (blocked_[k]) {
+    if (!down) blocked_[k] = false;  // released: its next press drives
+    return;
+  }
+  held_[k] = down;
   if (down) last_event_us_ = last_renewal_us_ = now_us;
+}
+
+int DriveLease::block_until_released(const bool physically_down[4]) {
+  int first = -1;
+  for (int k = 0; k < 4; ++k) {
+    if (!physically_down[k] || held_[k]) continue;
+    blocked_[k] = true;
+    if (first < 0) first = k;
+  }
+  return first;
+}
+
+void DriveLease::keys_physically_down(const bool down[4]) {
+  for (int k = 0; k < 4; ++k)
+    if (!down[k]) blocked_[k] = false;
 }
 
 void DriveLease::keys_held(const bool held[4], std::uint64_t now_us) {

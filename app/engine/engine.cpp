@@ -93,8 +93,15 @@ void Engine::set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us
 
 bool Engine::start_auto(std::string& reason) {
   bool started = false;
+  const auto lease_us = static_cast<std::uint64_t>(config_.control.drive_lease_s * 1e6);
+  const bool manual_held = manual_stamp_us_ && snapshot_.now_us <= manual_stamp_us_ + lease_us &&
+                           (snapshot_.manual_v_mps != 0.0 || snapshot_.manual_omega_radps != 0.0);
   if (!snapshot_.motors_enabled) {
     reason = "the motors are disabled: enable them first";  // else ticking them on would drive off by itself
+  } else if (manual_held) {
+    // Operator tryout: Left held, then F5: autonomous driving started and steered right the whole time the
+    // operator held Left. Which of the two drives would be a guess; neither starts.
+    reason = "a drive input is held (an arrow key, the mouse drive or the gamepad): release it first";
   } else if (!snapshot_.camera_fault.empty()) {
     reason = "the camera is down: " + snapshot_.camera_fault;
   } else {

@@ -1,0 +1,29 @@
+// See physical_keys.h. X11 only (Debian's GLFW is its X11 build; Xvfb, x11vnc and xrdp are X servers): the
+// keymap the server holds (XQueryKeymap). Kept out of the window's file: Xlib's macros (None, Status, Bool)
+// collide with other headers.
+#include "app/console/physical_keys.h"
+
+#include <GLFW/glfw3.h>
+#include <X11/Xlib.h>
+#include <X11/keysym.h>
+
+// GLFW's native-access function (glfw3native.h declares it, but with GLFW_EXPOSE_NATIVE_X11 that header also
+// wants Xrandr's, which nothing here uses).
+extern "C" Display* glfwGetX11Display(void);
+
+namespace aumer::app {
+
+bool arrows_physically_down(GLFWwindow*, bool down[4]) {
+  Display* display = glfwGetX11Display();
+  if (!display) return false;
+  char keys[32];
+  XQueryKeymap(display, keys);
+  const KeySym syms[4] = {XK_Up, XK_Down, XK_Left, XK_Right};
+  for (int k = 0; k < 4; ++k) {
+    const KeyCode code = XKeysymToKeycode(display, syms[k]);
+    down[k] = code != 0 && (keys[code / 8] & (1 << (code % 8))) != 0;
+  }
+  return true;
+}
+
+}  // namespace aumer::app
