@@ -620,16 +620,21 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   // steering, driving only while the button under them is held (the same lease as a key).
   section("Manual driving");
   ImGui::PushItemWidth(-96);
-  ImGui::SliderFloat("speed m/s", &ui.drive_v_mps, -0.4f, 0.4f, "%+.2f");
+  // The speed's range is the drive train's top speed (§4.3.4). AlwaysClamp: a value typed after Ctrl+click
+  // (3 m/s, 9 rad/s in an operator tryout) is held to the range, as dragging is.
+  const float top_mps =
+      float(session.config.vehicle.max_wheel_speed_radps * session.config.vehicle.wheel_radius_m);
+  ImGui::SliderFloat("speed m/s", &ui.drive_v_mps, -top_mps, top_mps, "%+.2f", ImGuiSliderFlags_AlwaysClamp);
   mark(ui, "speed slider");
-  ImGui::SliderFloat("turn rad/s", &ui.drive_omega_radps, -1.0f, 1.0f, "%+.2f");
+  ImGui::SliderFloat("turn rad/s", &ui.drive_omega_radps, -1.0f, 1.0f, "%+.2f", ImGuiSliderFlags_AlwaysClamp);
   mark(ui, "turn slider");
   ImGui::PopItemWidth();
-  c.lease().set_speed(std::max(0.02, std::abs(double(ui.drive_v_mps))));  // the arrows' speed
+  const double arrow_speed_mps = std::max(0.02, std::abs(double(ui.drive_v_mps)));
+  c.lease().set_speed(arrow_speed_mps);  // the arrows' speed
   ImGui::Button("HOLD TO DRIVE", ImVec2(-1, 0));
   mark(ui, "hold to drive");
   c.pointer(ImGui::IsItemActive(), ui.drive_v_mps, ui.drive_omega_radps, now_us());
-  ImGui::TextUnformatted("or hold the arrows; gamepad: LB");
+  ImGui::Text("or the arrows, at %.2f m/s; gamepad: LB", arrow_speed_mps);
   ImGui::Text("v %+.2f m/s  omega %+.2f rad/s", readout(s.cmd_v_mps, 2), readout(s.cmd_omega_radps, 2));
   // Autonomous.
   section("Autonomous");
