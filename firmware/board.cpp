@@ -140,14 +140,18 @@ void Board::update_battery() {
   battery_mv_ = port_.battery_millivolts();
   if (battery_state_ == 'E' && battery_mv_ < config_.empty_release_mv)
     return;  // stays empty until it recovers
-  if (battery_mv_ < config_.empty_mv)
-    battery_state_ = 'E';
-  else if (battery_mv_ < config_.low_mv)
-    battery_state_ = 'L';
-  else if (battery_mv_ < config_.half_mv)
-    battery_state_ = 'H';
-  else
-    battery_state_ = 'F';
+  auto state_at = [&](std::int32_t mv) {
+    return mv < config_.empty_mv ? 'E' : mv < config_.low_mv ? 'L' : mv < config_.half_mv ? 'H' : 'F';
+  };
+  auto rank = [](char state) { return state == 'F' ? 3 : state == 'H' ? 2 : state == 'L' ? 1 : 0; };
+  // Down at once, up only kStateHysteresisMv past the threshold: a battery at 12.30 V under a varying load
+  // flipped between F and H seven times in 0.9 s (operator tryout), and the console's bar with it.
+  const char down = state_at(battery_mv_);
+  const char up = state_at(std::int32_t(battery_mv_) - config_.state_hysteresis_mv);
+  if (rank(down) < rank(battery_state_) || battery_state_ == 'E')
+    battery_state_ = down;
+  else if (rank(up) > rank(battery_state_))
+    battery_state_ = up;
 }
 
 void Board::control_step(std::uint64_t now_us) {

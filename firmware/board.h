@@ -36,6 +36,7 @@ struct BoardConfig {
   std::uint16_t empty_release_mv = 11500;  // hysteresis before leaving E
   std::uint16_t low_mv = 11800;
   std::uint16_t half_mv = 12300;
+  std::uint16_t state_hysteresis_mv = 50;  // F/H/L: a state improves only this far past its threshold
   std::int32_t counts_per_wheel_rev = protocol::kCountsPerWheelRev;
 };
 

@@ -386,6 +386,27 @@ class FailedEncoderBoardTest : public ::testing::Test {
   }
 };
 
+// Operator tryout: at 12.30 V under a varying load the state flipped F ↔ H seven times in 0.9 s. A state
+// gets worse at its threshold, and better only 50 mV past it.
+TEST_F(FailedEncoderBoardTest, TheBatteryStateDoesNotFlickerAtAThreshold) {
+  auto state_after = [&](std::uint16_t mv) {
+    port_.battery_mv = mv;
+    run_ms(70);  // a control period
+    return board_.battery_state();
+  };
+  EXPECT_EQ(state_after(12600), 'F');
+  EXPECT_EQ(state_after(12290), 'H') << "below 12.30 V: half, at once";
+  for (const std::uint16_t mv : {12310, 12290, 12340, 12300, 12320})
+    EXPECT_EQ(state_after(mv), 'H') << mv << " mV, inside the band above 12.30 V";
+  EXPECT_EQ(state_after(12350), 'F') << "50 mV past: full again";
+  EXPECT_EQ(state_after(11790), 'L');
+  EXPECT_EQ(state_after(11830), 'L');
+  EXPECT_EQ(state_after(12600), 'F') << "a large rise skips the band of the state between";
+  EXPECT_EQ(state_after(11290), 'E') << "empty at 11.3 V, as before";
+  EXPECT_EQ(state_after(11450), 'E') << "and stays so until 11.5 V";
+  EXPECT_EQ(state_after(11500), 'L');
+}
+
 TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveAtTheNextControlPeriod) {
   const std::uint64_t last_command_us = drive_until_saturated();
   ASSERT_EQ(port_.duty[0], 255);  // the failure: full duty and no measured speed
