@@ -99,6 +99,50 @@ TEST(SessionLog, WritesTheConventionsColumnsAndFlushesWithinASecond) {
   EXPECT_TRUE(read_mcap(read_all(dir / "session.mcap")).footer_ok);
 }
 
+// Operator tryout: vision_ok stayed 1 for the 15 s a camera was down, and read 1 for a frame the filter had
+// rejected. A row's vision_ok is an estimate the filter took, from a frame less than a second old.
+TEST(SessionLog, VisionOkIsAnAcceptedEstimateOfAFreshFrame) {
+  const fs::path dir = fs::path(testing::TempDir()) / "session_log_vision";
+  fs::remove_all(dir);
+  SessionLog log;
+  std::string error;
+  ASSERT_TRUE(log.open(dir.string(), error)) << error;
+  EngineSnapshot s;
+  vision::PoseEstimate estimate;
+  estimate.ok = true;
+  estimate.lateral_m = 0.05;
+  s.estimate = estimate;
+  s.estimate_accepted = true;
+  s.frame_sequence = 1;
+  s.frame_capture_us = 5'000'000;
+  for (const std::uint64_t now_us : {5'050'000, 5'900'000, 6'100'000, 20'000'000}) {  // then the camera died
+    s.now_us = now_us;
+    log.write(s);
+  }
+  s.frame_sequence = 2;
+  s.frame_capture_us = s.now_us = 20'010'000;
+  s.estimate_accepted = false;  // outside the χ² gate
+  log.write(s);
+  log.close();
+  std::stringstream csv(read_all(dir / "session.csv"));
+  std::string line;
+  std::getline(csv, line);
+  std::vector<std::string> names;
+  for (std::stringstream header(line); std::getline(header, line, ',');)
+    names.push_back(line);
+  const auto column = std::find(names.begin(), names.end(), "vision_ok") - names.begin();
+  std::vector<std::string> vision_ok;
+  while (std::getline(csv, line)) {
+    std::stringstream row(line);
+    std::string cell;
+    for (int i = 0; i <= column; ++i)
+      std::getline(row, cell, ',');
+    vision_ok.push_back(cell);
+  }
+  EXPECT_EQ(vision_ok, (std::vector<std::string>{"1", "1", "0", "0", "0"}))
+      << "fresh, fresh, 1.1 s old, 15 s old, rejected";
+}
+
 // CLI review: on a full disk the console's log was 4 kB of a session and its summary said ok. A log that
 // could not be written in full says which file.
 TEST(SessionLog, AWriteThatFailsIsReportedNotSilent) {

@@ -692,11 +692,15 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   // The filter's σ grows with distance and turning without vision (pose_filter.h): say how long since a fix.
   ImGui::Text("sigma x %.1f mm", s.sigma_x_m * 1e3);  // two lines: both units fit at 1024 px
   ImGui::Text("sigma heading %.2f deg", s.sigma_heading_rad * kRadToDeg);
+  // "Fresh" only with a fix less than a second old: with none seen by this window yet, it said "fresh" while
+  // the camera had been down for 30 s (operator tryout).
+  const double fix_age_s = ui.last_fix_s >= 0 ? s.now_us * 1e-6 - ui.last_fix_s : INFINITY;
   if (!s.pose_known)
     ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no fix yet: dead reckoning");
-  else if (ui.last_fix_s >= 0 && s.now_us * 1e-6 - ui.last_fix_s > 1.0)
-    ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no vision for %.0f s: sigma grows",
-                       s.now_us * 1e-6 - ui.last_fix_s);
+  else if (!std::isfinite(fix_age_s))
+    ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no vision fix seen yet: sigma grows");
+  else if (fix_age_s > 1.0)
+    ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no vision for %.0f s: sigma grows", fix_age_s);
   else
     ImGui::TextUnformatted(s.spline_degenerate ? "spline looped: pure-pursuit fallback" : "vision fix fresh");
   // Motor controller.

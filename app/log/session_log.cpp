@@ -20,7 +20,7 @@ const char* kStateSchema = R"({"type":"object","properties":{"t_s":{"type":"numb
 "cmd_v_mps":{"type":"number"},"cmd_omega_radps":{"type":"number"},"pose":{"type":"object"},
 "wheels":{"type":"object"},"battery":{"type":"object"}}})";
 const char* kVisionSchema = R"({"type":"object","properties":{"t_s":{"type":"number"},"ok":{"type":"boolean"},
-"heading_deg":{"type":"number"},"lateral_m":{"type":"number"},"tracked":{"type":"boolean"},
+"accepted":{"type":"boolean"},"heading_deg":{"type":"number"},"lateral_m":{"type":"number"},"tracked":{"type":"boolean"},
 "confidence":{"type":"number"},"ms":{"type":"number"},"error":{"type":"string"}}})";
 
 const char* kEventSchema =
@@ -175,6 +175,12 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
   if (!first_us_) first_us_ = s.now_us;
   const double t_s = (s.now_us - first_us_) * 1e-6;
   const bool vision_ok = s.estimate && s.estimate->ok;
+  // A row's vision_ok is the pose's health now: an estimate the filter took, from a frame exposed less than a
+  // second ago. The last estimate alone stayed 1 for the whole time a camera was down (operator tryout: 15 s
+  // at "end of the recording"), and for a frame the χ² gate had rejected. (The /vision message of each frame
+  // still says whether the estimator answered, and now whether the filter took it.)
+  const bool vision_fresh = vision_ok && s.estimate_accepted && s.now_us >= s.frame_capture_us &&
+                            s.now_us - s.frame_capture_us <= 1000000;
   // Wheel speeds are the board's word, and only while it is speaking: after a cut link the last ones would
   // read as the wheels still turning (CLI review: 2.025 rad/s logged on with the link silent). The counts
   // stay the last known positions.
@@ -195,8 +201,8 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
           s.telemetry ? s.telemetry->left_counts : 0, s.telemetry ? s.telemetry->right_counts : 0,
           s.power.voltage_v, s.power.state, s.pose.x_m, s.pose.y_m,
           model::reported_heading_deg(s.pose.heading_rad), s.sigma_x_m, s.sigma_heading_rad * kRadToDeg,
-          vision_ok ? 1 : 0, vision_ok ? s.estimate->lateral_m : NAN,
-          vision_ok ? model::reported_heading_deg(s.estimate->heading_rad) : NAN,
+          vision_fresh ? 1 : 0, vision_fresh ? s.estimate->lateral_m : NAN,
+          vision_fresh ? model::reported_heading_deg(s.estimate->heading_rad) : NAN,
           static_cast<unsigned long long>(s.frames), hal::to_string(s.link), reason.c_str()) < 0)
     csv_failed_ = true;
   // MCAP times are nanoseconds since the Unix epoch (Foxglove shows them as dates): the monotonic step times,
@@ -239,6 +245,7 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
     // (mcap:FILE) to deliver the logged image at the same step.
     nlohmann::json vision = {{"t_s", t_s},
                              {"ok", vision_ok},
+                             {"accepted", vision_ok && s.estimate_accepted},  // by the pose filter's gate
                              {"ms", s.estimate_ms},
                              {"step_us", s.now_us},
                              {"capture_us", s.frame_capture_us}};
