@@ -270,8 +270,16 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
     return s.samples.empty() ? NAN : readout(s.samples.back().second, decimals);
   };
   char header[160];
+  // A series that has stopped (no telemetry: the link lost) must not read as the present value: the wheels'
+  // header said +2.30 rad/s with the link silent (operator tryout).
+  const double age_s = a.samples.empty() ? INFINITY : now_s - a.samples.back().first;
   auto make_header = [&](const std::string& name) {
-    if (b) {
+    if (age_s > 1.0) {
+      if (std::isfinite(age_s))
+        std::snprintf(header, sizeof header, "%s  no data for %.0f s", name.c_str(), age_s);
+      else
+        std::snprintf(header, sizeof header, "%s  no data", name.c_str());
+    } else if (b) {
       const std::string two = std::string("%s  ") + format + " / " + format + " %s";
       std::snprintf(header, sizeof header, two.c_str(), name.c_str(), last(a), last(*b), unit);
     } else {
