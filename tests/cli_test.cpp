@@ -671,7 +671,9 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   EXPECT_TRUE(summary["ran_auto"].get<bool>());
   EXPECT_EQ(summary["aumer"], aumer::app::version());
   const auto rows = read_csv(log / "session.csv");
-  EXPECT_EQ(rows.size(), 450u) << "4.5 s at 100 Hz, one row per step";
+  ASSERT_EQ(rows.size(), 451u) << "4.5 s at 100 Hz, one row per step, and the shutdown's";
+  EXPECT_EQ(rows.back().at("mode"), "manual");
+  EXPECT_EQ(std::stod(rows.back().at("cmd_v_mps")), 0.0);
   double forward_from = 1e9, forward_to = -1, auto_from = 1e9, auto_to = -1;
   int after_stop_moving = 0;
   for (const auto& row : rows) {
@@ -692,6 +694,7 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   EXPECT_GT(auto_to - auto_from, 1.2) << "Start at 2.5 s, Stop at 4.0 s";
   EXPECT_EQ(after_stop_moving, 0) << "Stop returns to manual with the robot stopped";
   const std::string mcap = read_text(log / "session.mcap");
+  EXPECT_NE(mcap.find("shutting down: stopped, motors off"), std::string::npos) << "the quit is an event";
   EXPECT_EQ(mcap.substr(0, 8), std::string("\x89MCAP0\r\n", 8));
   EXPECT_EQ(mcap.substr(mcap.size() - 8), std::string("\x89MCAP0\r\n", 8));
 }

@@ -167,7 +167,7 @@ int run_console(const ConsoleOptions& options) {
   std::atomic<control::Mode> last_mode{control::Mode::kManual};  // before the shutdown's stop
   std::atomic<bool> ran_auto{false};  // in any step, whichever front end drove it (window or headless)
   runner.add_observer([&](const EngineSnapshot& s) {
-    last_mode = s.mode;
+    if (!s.shutting_down) last_mode = s.mode;
     if (s.mode == control::Mode::kAuto) ran_auto = true;
   });
   ConsoleController controller(runner, config.control);

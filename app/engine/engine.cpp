@@ -73,6 +73,10 @@ void Engine::configure_board() {
 }
 
 void Engine::shutdown(std::uint64_t now_us) {
+  snapshot_.now_us = now_us;
+  snapshot_.shutting_down = true;
+  note(navigator_.mode() == control::Mode::kAuto ? "autonomous: stopped: shutting down (motors off)"
+                                                 : "shutting down: stopped, motors off");
   navigator_.stop();
   snapshot_.mode = navigator_.mode();
   snapshot_.auto_state = navigator_.state();
@@ -175,6 +179,7 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
 void Engine::step(std::uint64_t now_us) {
   const auto started = std::chrono::steady_clock::now();
   snapshot_.now_us = now_us;
+  snapshot_.shutting_down = false;
   ++snapshot_.steps;
   board_.poll(now_us);
   if (const auto telemetry = board_.latest(); telemetry && telemetry->stamp_us != last_telemetry_stamp_)

@@ -39,6 +39,7 @@ struct EngineEvent {
 
 // What the operator and the session log see after a step.
 struct EngineSnapshot {
+  bool shutting_down = false;  // the last snapshot: Engine::shutdown's stop (motors off)
   std::uint64_t now_us = 0;
   std::uint64_t steps = 0;
   control::Mode mode = control::Mode::kManual;

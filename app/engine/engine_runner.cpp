@@ -59,6 +59,10 @@ void EngineRunner::cycle(std::uint64_t now_us) {
   for (Request& request : requests)
     request(engine_);
   engine_.step(now_us);
+  publish();
+}
+
+void EngineRunner::publish() {
   const EngineSnapshot& s = engine_.snapshot();
   {
     // The only lock the step shares with readers, held for a copy. cv::Mat and the spline share or copy small
@@ -115,8 +119,9 @@ void EngineRunner::shutdown() {
   for (Request& request : requests)
     request(engine_);  // a Stop queued with the quit still counts
   engine_.shutdown(clock_.now_us());
-  std::lock_guard<std::mutex> lock(published_mutex_);
-  published_ = engine_.snapshot();
+  // The stop is published like a step's state, so the session log has its row and its event (closing the
+  // window during autonomous driving logged nothing: the last rows read auto at 0.23 m/s).
+  publish();
 }
 
 }  // namespace aumer::app

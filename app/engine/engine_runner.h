@@ -54,6 +54,7 @@ class EngineRunner {
   std::uint64_t period_us() const { return period_us_; }
 
  private:
+  void publish();  // the engine's snapshot to readers and observers, then its events forgotten
   void cycle(std::uint64_t now_us);
   void shutdown();
   Engine& engine_;
