@@ -38,6 +38,9 @@ class MotorBoard {
   // Opens the link; false with a reason when it cannot.
   virtual bool open(std::string& error) = 0;
   virtual void close() = 0;
+  // After a failed open(): keep trying the device (every second, from poll), as after an unplug, so a board
+  // plugged in later is taken up without a restart. Backends with nothing to wait for ignore it.
+  virtual void retry_later() {}
   // Moves bytes both ways and parses telemetry; call every control step with the present time.
   virtual void poll(std::uint64_t now_us) = 0;
 

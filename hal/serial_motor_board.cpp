@@ -82,6 +82,11 @@ class SerialMotorBoard final : public MotorBoard {
     wanted_ = false;
     drop();
   }
+  void retry_later() override {
+    if (fd_ >= 0) return;
+    wanted_ = true;
+    last_retry_us_ = 0;
+  }
 
   void poll(std::uint64_t now_us) override {
     if (opened_us_ == 0) opened_us_ = now_us;

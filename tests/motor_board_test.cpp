@@ -131,6 +131,23 @@ TEST(SerialMotorBoard, AdapterUnpluggedAndPluggedBackRecoversWithoutARestart) {
       *board, [&] { return bool(board->identified_version()); }, 10));
 }
 
+// A board missing when the console starts (not plugged in yet) is taken up once it appears, as after an
+// unplug: the window opens with the link lost instead of the console ending.
+TEST(SerialMotorBoard, ABoardMissingAtTheStartIsTakenUpOnceItAppears) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-late-" + std::to_string(getpid()))).string();
+  auto board = make_serial_motor_board(link);
+  std::string error;
+  ASSERT_FALSE(board->open(error));
+  EXPECT_NE(error.find(link), std::string::npos) << error;
+  board->retry_later();
+  EXPECT_TRUE(pump_until(
+      *board, [&] { return board->link_state(now_us()) == LinkState::kSilent; }, 5));
+  FirmwareProcess late(link);  // plugged in
+  EXPECT_TRUE(pump_until(
+      *board, [&] { return board->link_state(now_us()) == LinkState::kUp; }, 15));
+}
+
 TEST(SerialMotorBoard, MissingDeviceIsNamed) {
   auto board = make_serial_motor_board("/dev/does-not-exist");
   std::string error;

@@ -126,10 +126,15 @@ int run_console(const ConsoleOptions& options) {
   SimulatedClock simulated(1000, [&](std::uint64_t t_us) { robot->lockstep->advance_to(t_us); });
   Clock& clock = simulated_clock ? static_cast<Clock&>(simulated) : monotonic;
   Engine engine(config, *robot->board, *robot->camera);
-  if (!engine.open(clock.now_us(), error)) {
+  // Headless, nobody would see a missing board: one error, no run. The window opens with the link lost and
+  // the board tried every second, as for a missing camera (operator tryout: a missing port ended the console
+  // before any window, while a missing camera opened it with CAMERA DOWN).
+  if (!engine.open(clock.now_us(), error, !options.headless)) {
     std::fprintf(stderr, "aumer console: motor board: %s\n", error.c_str());
     return 1;
   }
+  for (const EngineEvent& event : engine.snapshot().events)
+    std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
   if (!engine.snapshot().camera_fault.empty()) {
     // Headless, nobody would see a camera-down state: one error naming the source, no run without vision. The
     // window shows the state and the backend keeps retrying (a camera may be plugged in later).

@@ -51,8 +51,15 @@ Engine::Engine(const AumerConfig& config, hal::MotorBoard& board, hal::Camera& c
   snapshot_.camera_name = camera.describe();
 }
 
-bool Engine::open(std::uint64_t now_us, std::string& error) {
-  if (!board_.open(error)) return false;
+bool Engine::open(std::uint64_t now_us, std::string& error, bool board_may_come_later) {
+  if (!board_.open(error)) {
+    if (!board_may_come_later) return false;
+    // As an unplugged board: the link reads lost, and the device is tried again every second.
+    board_.retry_later();
+    snapshot_.now_us = now_us;
+    note("motor board link lost: " + error + " (tried again every second)");
+    error.clear();
+  }
   std::string camera_error;
   if (!camera_.open(camera_error)) snapshot_.camera_fault = camera_error;
   board_.poll(now_us);
