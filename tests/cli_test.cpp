@@ -765,6 +765,22 @@ TEST_F(Cli, HeadlessConsoleWithACameraThatCannotOpenSaysSo) {
   }
 }
 
+// Operator tryout: an integrator who set motor_board.port and not camera.source still had the rendered
+// camera, and the console ended (exit 1) saying only that it "needs motor_board.port: sim". It is a config
+// error (exit 2), naming the file, the two keys and what to set.
+TEST_F(Cli, ARealBoardWithTheRenderedCameraIsAConfigErrorSayingWhatToSet) {
+  const fs::path config = dir_ / "real_board.yaml";
+  std::ofstream(config) << "motor_board: {port: /dev/ttyUSB7}\n";
+  for (const char* mode : {"--headless --duration 1", ""}) {
+    const CommandResult r = run(std::string("console ") + mode + " --config " + config.string());
+    EXPECT_EQ(r.exit_code, 2) << mode << r.err;
+    EXPECT_NE(r.err.find(config.string() + ": camera.source is sim"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("motor_board.port is /dev/ttyUSB7"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("set camera.source to the robot's camera"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
+  }
+}
+
 TEST_F(Cli, HeadlessConsoleQuitsCleanlyOnSigterm) {
   const fs::path log = dir_ / "term";
   const std::string command = std::string(AUMER_BINARY) + " console --headless --auto --log " + log.string() +

@@ -101,6 +101,13 @@ int run_console(const ConsoleOptions& options) {
                  "that quits\n");
     return 2;
   }
+  const ClockKind clock_kind = simulated_clock ? ClockKind::kSimulated : ClockKind::kMonotonic;
+  // A camera and board no robot has together is a bad config (exit 2, naming the file), not a device failure.
+  if (const std::string bad = device_combination_error(config, clock_kind); !bad.empty()) {
+    std::fprintf(stderr, "aumer console: %s%s\n",
+                 options.config_path.empty() ? "" : (options.config_path + ": ").c_str(), bad.c_str());
+    return 2;
+  }
   if (!options.headless) {
     const char* display = std::getenv("DISPLAY");
     const char* wayland = std::getenv("WAYLAND_DISPLAY");
@@ -116,8 +123,7 @@ int run_console(const ConsoleOptions& options) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
 
-  std::unique_ptr<Robot> robot =
-      Robot::create(config, simulated_clock ? ClockKind::kSimulated : ClockKind::kMonotonic, error);
+  std::unique_ptr<Robot> robot = Robot::create(config, clock_kind, error);
   if (!robot) {
     std::fprintf(stderr, "aumer console: %s\n", error.c_str());
     return 1;

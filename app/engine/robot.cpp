@@ -5,31 +5,38 @@
 
 namespace aumer::app {
 
+std::string device_combination_error(const AumerConfig& config, ClockKind clock) {
+  const DeviceSource& source = config.camera_source.source;
+  const bool real_board = !config.motor_board.port.is_sim();
+  // The first: an integrator who set motor_board.port and not camera.source has the default camera still.
+  if (source.is_sim() && real_board)
+    return "camera.source is " + source.text() +
+           ", a rendered ceiling only the simulated robot has (the default when it is not set), but "
+           "motor_board.port is " +
+           config.motor_board.port.target +
+           ": set camera.source to the robot's camera (v4l2:0, v4l2:/dev/video2, file:recording.avi)";
+  // A session log's images (mcap:FILE) drive the simulated robot: the engine re-runs on the logged frames.
+  if (source.kind == DeviceSource::Kind::kMcap && real_board)
+    return "camera.source: mcap replays a log on the simulated robot; it needs motor_board.port: sim";
+  if (clock == ClockKind::kSimulated &&
+      (!(source.is_sim() || source.kind == DeviceSource::Kind::kMcap) || real_board))
+    return "a simulated clock steps simulated devices only (camera.source: sim or mcap:FILE, "
+           "motor_board.port: sim)";
+  return {};
+}
+
 std::unique_ptr<Robot> Robot::create(const AumerConfig& config, ClockKind clock, std::string& error,
                                      const SimSetup& setup) {
   auto robot = std::make_unique<Robot>();
   const DeviceSource& source = config.camera_source.source;
-  if (source.is_sim() && !config.motor_board.port.is_sim()) {
-    error = "camera.source: sim renders what the simulated robot sees; it needs motor_board.port: sim";
-    return nullptr;
-  }
-  // A session log's images (mcap:FILE) drive the simulated robot: the engine re-runs on the logged frames.
+  error = device_combination_error(config, clock);
+  if (!error.empty()) return nullptr;
   const bool replay = source.kind == DeviceSource::Kind::kMcap;
-  if (replay && !config.motor_board.port.is_sim()) {
-    error = "camera.source: mcap replays a log on the simulated robot; it needs motor_board.port: sim";
-    return nullptr;
-  }
   if (replay) {
     robot->device_camera = make_mcap_camera(source.target, config.camera);
     if (!robot->device_camera->open(error)) return nullptr;
   }
   if (clock == ClockKind::kSimulated) {
-    if (!(source.is_sim() || replay) || !config.motor_board.port.is_sim()) {
-      error =
-          "a simulated clock steps simulated devices only (camera.source: sim or mcap:FILE, "
-          "motor_board.port: sim)";
-      return nullptr;
-    }
     robot->lockstep = std::make_unique<LockstepRobot>(config, setup);
     robot->board = &robot->lockstep->board();
     robot->camera = replay ? robot->device_camera.get() : &robot->lockstep->camera();

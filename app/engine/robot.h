@@ -17,6 +17,11 @@ namespace aumer::app {
 
 enum class ClockKind { kMonotonic, kSimulated };
 
+// A camera and a motor board the configuration pairs but no robot has (the rendered ceiling camera with a
+// real board, a replay on a real board, a simulated clock with real devices): the reason, naming the keys and
+// what to set; empty when they go together. A configuration error, found before any device is opened.
+std::string device_combination_error(const AumerConfig& config, ClockKind clock);
+
 struct Robot {
   std::unique_ptr<SimRobot> sim;            // real-time simulation (motor_board.port: sim)
   std::unique_ptr<LockstepRobot> lockstep;  // simulated time
