@@ -17,6 +17,7 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
+#include "app/log/mcap_camera.h"
 #include "app/log/mcap_reader.h"
 #include "app/log/mcap_writer.h"
 #include "app/log/session_log.h"
@@ -464,6 +465,30 @@ TEST(Replay, ALoggedRunReplayedGivesTheSameEstimates) {
     EXPECT_LT(heading_deg, 0.1) << i;
   }
   EXPECT_GT(differ, 0);
+}
+
+// Operator tryout: replayed in the window (the real clock, whose origin is the computer's uptime) the whole
+// log played in 3.6 s, one frame a step, its frames 1559 s old. On a clock of another origin the frames keep
+// their logged intervals from the first, and their capture stamps move with them.
+TEST(Replay, OnAClockOfAnotherOriginTheFramesKeepTheirIntervals) {
+  const fs::path root = fs::path(testing::TempDir()) / "replay_clock";
+  std::string err;
+  ASSERT_EQ(run_console("{}\n", root / "log", err), 0) << err;
+  const auto logged = vision_rows(root / "log/log/session.mcap");
+  ASSERT_GE(logged.size(), 3u);
+  auto camera = make_mcap_camera((root / "log/log/session.mcap").string(), vision::CameraIntrinsics{});
+  ASSERT_TRUE(camera->open(err)) << err;
+  const std::uint64_t origin_us = 3'600'000'000'000ull;  // an hour… of uptime, far from the log's clock
+  const auto first = camera->grab(origin_us);
+  ASSERT_TRUE(first);
+  const std::uint64_t step0 = logged[0]["step_us"], step1 = logged[1]["step_us"];
+  EXPECT_EQ(origin_us - first->capture_us, step0 - logged[0]["capture_us"].get<std::uint64_t>())
+      << "the frame's age as logged";
+  EXPECT_FALSE(camera->grab(origin_us + (step1 - step0) - 1)) << "the next frame is not due yet";
+  const auto second = camera->grab(origin_us + (step1 - step0));
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->capture_us - first->capture_us,
+            logged[1]["capture_us"].get<std::uint64_t>() - logged[0]["capture_us"].get<std::uint64_t>());
 }
 
 TEST(Replay, AMissingOrForeignLogIsOneLineNamingTheFile) {

@@ -1,6 +1,7 @@
 // See mcap_camera.h.
 #include "app/log/mcap_camera.h"
 
+#include <cstdlib>
 #include <deque>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -74,7 +75,16 @@ class McapCamera final : public hal::Camera {
       fault_ = path_ + ": end of the recording";
       return std::nullopt;
     }
-    if (frames_.front().step_us > now_us) return std::nullopt;
+    // The log's clock and this run's: the same origin when a simulated session is replayed on the simulated
+    // clock (then the frames come at exactly the logged steps), not on the real clock, whose origin is the
+    // computer's uptime. There every frame was already due, the whole log played in 3.6 s at one frame a
+    // step, and its capture stamps read 1559 s old (operator tryout). Clocks more than a minute apart are
+    // aligned on the first frame, keeping the logged intervals.
+    if (!offset_us_) {
+      const std::int64_t apart = std::int64_t(now_us) - std::int64_t(frames_.front().step_us);
+      offset_us_ = std::llabs(apart) < 60'000'000 ? 0 : apart;
+    }
+    if (std::int64_t(frames_.front().step_us) + *offset_us_ > std::int64_t(now_us)) return std::nullopt;
     const Logged logged = std::move(frames_.front());
     frames_.pop_front();
     const std::string encoded = unbase64(logged.base64);
@@ -85,7 +95,7 @@ class McapCamera final : public hal::Camera {
       fault_ = path_ + ": a logged image does not decode at the configured size";
       return std::nullopt;
     }
-    return hal::CameraFrame{gray, logged.capture_us, ++sequence_};
+    return hal::CameraFrame{gray, std::uint64_t(std::int64_t(logged.capture_us) + *offset_us_), ++sequence_};
   }
   std::string describe() const override { return "mcap:" + path_ + " (a session log's images)"; }
   std::string fault() const override { return fault_; }
@@ -98,6 +108,7 @@ class McapCamera final : public hal::Camera {
   std::string path_;
   vision::CameraIntrinsics intrinsics_;
   std::deque<Logged> frames_;
+  std::optional<std::int64_t> offset_us_;  // this run's clock minus the log's (see grab)
   std::uint64_t sequence_ = 0;
   std::string fault_;
 };
