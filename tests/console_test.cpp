@@ -362,6 +362,27 @@ TEST_F(ConsoleStack, StartWithTheMotorsOffIsRefusedAndEnablingThemNeverDrives) {
 
 // The spinners' values (tryout: Kc 1000000 went to the board as 255, tension 0 as 0.1, without a word): out
 // of range is refused with a notice naming the range, and the engine keeps what it had.
+// Operator tryout: a config's lateral target of 0.9 m (its schema allows ±5) could not be stepped back: the
+// "−" from it, 0.89 m, is outside the live ±0.5 m and was refused. A step towards the range is taken; one
+// away from it, or past the range's other side, is not.
+TEST_F(ConsoleStack, AConfigValueOutsideTheLiveRangeCanBeSteppedBackIntoIt) {
+  ControlConfig control = config_.control;
+  control.lateral_target_m = 0.9;
+  ConsoleController from_config(*runner_, control);
+  TrackerTuning tuning{0.9, control.lookahead_m, control.tension_m};
+  auto lateral = [&](double m) {
+    tuning.lateral_target_m = m;
+    return from_config.set_tuning(tuning);
+  };
+  EXPECT_TRUE(lateral(0.89)) << "a step back";
+  EXPECT_FALSE(lateral(0.95)) << "further out than the value in force";
+  EXPECT_TRUE(lateral(0.6));
+  EXPECT_FALSE(lateral(0.7)) << "out again";
+  EXPECT_FALSE(lateral(-0.8)) << "as far out on the other side";
+  EXPECT_TRUE(lateral(0.5));
+  EXPECT_FALSE(lateral(0.55)) << "once inside, the live range holds";
+}
+
 TEST_F(ConsoleStack, OutOfRangeTuningAndGainsAreRefusedAndChangeNothing) {
   const EngineSnapshot before = runner_->snapshot();
   TrackerTuning tuning = before.tuning;

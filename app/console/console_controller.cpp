@@ -12,7 +12,9 @@
 namespace aumer::app {
 
 ConsoleController::ConsoleController(EngineRunner& runner, const ControlConfig& control)
-    : runner_(runner), lease_(control.drive_lease_s, control.manual_speed_mps, control.manual_radius_m) {}
+    : runner_(runner),
+      lease_(control.drive_lease_s, control.manual_speed_mps, control.manual_radius_m),
+      applied_{control.lateral_target_m, control.lookahead_m, control.tension_m} {}
 
 void ConsoleController::text_focus(bool taken) {
   if (taken && !text_focus_) lease_.release_all();
@@ -57,14 +59,20 @@ void ConsoleController::refuse(const std::string& text) {
 bool ConsoleController::set_tuning(const TrackerTuning& tuning) {
   const TuningLimits& l = kTuningLimits;
   char text[160] = "";
-  const auto outside = [](double v, double lo, double hi) { return !(v >= lo && v <= hi); };  // NaN too
-  if (outside(tuning.lateral_target_m, -l.lateral_target_m, l.lateral_target_m))
+  // Outside the live range (NaN too), unless it is a step back towards it from a value further out: the
+  // config may set any value its schema allows (0.9 m), and a "−" from there (0.89 m) was refused, so the
+  // operator could not bring it back (operator tryout).
+  const auto off_by = [](double v, double lo, double hi) { return v < lo ? lo - v : v > hi ? v - hi : 0.0; };
+  const auto refused = [&](double v, double current, double lo, double hi) {
+    return !(v == v) || (off_by(v, lo, hi) > 0 && !(off_by(v, lo, hi) < off_by(current, lo, hi)));
+  };
+  if (refused(tuning.lateral_target_m, applied_.lateral_target_m, -l.lateral_target_m, l.lateral_target_m))
     std::snprintf(text, sizeof text, "lateral target %.4g m refused: it must be from %.1f to %.1f m",
                   tuning.lateral_target_m, -l.lateral_target_m, l.lateral_target_m);
-  else if (outside(tuning.lookahead_m, l.lookahead_min_m, l.lookahead_max_m))
+  else if (refused(tuning.lookahead_m, applied_.lookahead_m, l.lookahead_min_m, l.lookahead_max_m))
     std::snprintf(text, sizeof text, "look-ahead %.4g m refused: it must be from %.1f to %.1f m",
                   tuning.lookahead_m, l.lookahead_min_m, l.lookahead_max_m);
-  else if (outside(tuning.tension_m, l.tension_min_m, l.tension_max_m))
+  else if (refused(tuning.tension_m, applied_.tension_m, l.tension_min_m, l.tension_max_m))
     std::snprintf(text, sizeof text,
                   "tension %.4g m refused: it must be from %.1f to %.1f m (below, the approach outruns the "
                   "loop and leaves the view)",
@@ -73,6 +81,7 @@ bool ConsoleController::set_tuning(const TrackerTuning& tuning) {
     refuse(text);
     return false;
   }
+  applied_ = tuning;
   runner_.post([tuning](Engine& e) { e.set_tuning(tuning); });
   return true;
 }

@@ -57,7 +57,8 @@ class ConsoleController {
   // Start is queued to the engine; whether it started, or why it was refused, comes back as an event.
   void start();
   void stop(const std::string& reason = "stopped by the operator");
-  // Applied only inside kTuningLimits / 0–255; anything else is refused with a notice naming the range, and
+  // Applied only inside kTuningLimits / 0–255, or nearer them than the value in force (the config may set
+  // one outside: the way back must be open); anything else is refused with a notice naming the range, and
   // nothing changes (never clamped into a value the operator did not type). Returns whether it was sent.
   bool set_tuning(const TrackerTuning& tuning);
   bool set_gains(int kc, int ki);
@@ -76,6 +77,7 @@ class ConsoleController {
   void refuse(const std::string& text);  // a notice through the engine: shown and logged like its own
   EngineRunner& runner_;
   DriveLease lease_;
+  TrackerTuning applied_;  // the tuning last sent (at first the config's)
   bool text_focus_ = false;
   bool told_typing_ = false;  // the notice above was given for the present text focus
 };
