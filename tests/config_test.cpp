@@ -127,6 +127,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"scene:\n  cross_tee_spacing_m: .nan\n", "scene.cross_tee_spacing_m"},
         BadConfig{"vehicle:\n  wheel_radius_m: 0\n", "vehicle.wheel_radius_m"},
         BadConfig{"control:\n  feedback: gps\n", "control.feedback"},
+        // Across keys: faster than the drive train can go (it was capped without a word)
+        BadConfig{"control:\n  speed_mps: 0.8\n",
+                  "control.speed_mps 0.8 is above the drive train's top speed"},
+        BadConfig{"control:\n  manual_speed_mps: 0.3\n", "control.manual_speed_mps"},
+        BadConfig{"vehicle:\n  max_wheel_speed_radps: 2\n", "control.speed_mps 0.23 is above"},
         BadConfig{"camera: [1, 2\n", "not valid YAML"}, BadConfig{"- just\n- a list\n", "mapping"}),
     config_case_name);
 

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <iterator>
@@ -278,6 +279,20 @@ AumerConfig parse(const YAML::Node& root) {
        {"manual_radius_m", [&](auto& n, auto& k) { control.manual_radius_m = read_number(n, k, 0.05, 20); }},
        {"drive_lease_s", [&](auto& n, auto& k) { control.drive_lease_s = read_number(n, k, 0.1, 2.0); }}});
   read_section(root, "live", {{"open", [&](auto& n, auto& k) { config.live.open = read_bool(n, k); }}});
+  // Across keys: a cruise speed above the drive train's top speed (§4.3.4) was taken and silently capped at
+  // it (operator tryout: speed_mps 0.8 drove at 0.259), as `aumer sim --speed` refuses it.
+  const double top_mps = config.vehicle.max_wheel_speed_radps * config.vehicle.wheel_radius_m;
+  for (const auto& [key, value] :
+       {std::pair<const char*, double>{"control.speed_mps", config.control.speed_mps},
+        {"control.manual_speed_mps", config.control.manual_speed_mps}})
+    if (value > top_mps + 1e-9) {
+      char text[240];
+      std::snprintf(text, sizeof text,
+                    "%s %.3g is above the drive train's top speed, %.3f m/s (vehicle.max_wheel_speed_radps "
+                    "× vehicle.wheel_radius_m, §4.3.4)",
+                    key, value, top_mps);
+      throw ConfigFailure{text};
+    }
   return config;
 }
 
