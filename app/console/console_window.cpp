@@ -828,6 +828,11 @@ int run_console_window(ConsoleSession& session) {
     std::fprintf(stderr, "aumer console: cannot create an OpenGL 3 window; use --headless\n");
     return 1;
   }
+  // No smaller than the layout was made for (1024 × 720), or than the screen when it is smaller: at 300 × 200
+  // the Controls and the STOP button were gone, at 800 × 600 their labels cut (operator tryout). Esc and
+  // Space stop at any size.
+  glfwSetWindowSizeLimits(window, std::min(1024, width), std::min(720, height), GLFW_DONT_CARE,
+                          GLFW_DONT_CARE);
   glfwMakeContextCurrent(window);
   glfwSwapInterval(0);  // pacing is ours: vsync does nothing under a software renderer
   IMGUI_CHECKVERSION();
