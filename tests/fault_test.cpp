@@ -302,14 +302,9 @@ TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
   EXPECT_TRUE(rig.robot.board().board().enabled()) << "configured again once the link was back";
 }
 
-// Operator tryout: a motor board that came back after a restart counts from 0 again, and its first counts
-// read as a drive back to where it started: the pose leapt 0.3 m and 42°, with no event. The jump is not
-// motion.
-TEST(BoardFault, ABoardThatRestartedCountingFromZeroDoesNotMoveThePose) {
-  SimulatedRig rig;
-  std::uint64_t t = rig.settle();
-  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  // GIVEN the robot driven 0.5 m up the corridor by hand, then stopped (the board's counters well past 0)
+// 2.5 s forward at 0.2 m/s by hand (0.5 m: the board's counters well past 0), then 1 s stopped; returns the
+// time reached.
+std::uint64_t drive_by_hand_then_stop(SimulatedRig& rig, std::uint64_t t) {
   for (const std::uint64_t end = t + 2500000; t < end; t += 10000) {
     rig.engine.set_manual(0.2, 0.0, t);
     rig.step_to(t);
@@ -318,6 +313,18 @@ TEST(BoardFault, ABoardThatRestartedCountingFromZeroDoesNotMoveThePose) {
     rig.engine.set_manual(0.0, 0.0, t);
     rig.step_to(t);
   }
+  return t;
+}
+
+// Operator tryout: a motor board that came back after a restart counts from 0 again, and its first counts
+// read as a drive back to where it started: the pose leapt 0.3 m and 42°, with no event. The jump is not
+// motion.
+TEST(BoardFault, ABoardThatRestartedCountingFromZeroDoesNotMoveThePose) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  // GIVEN the robot driven 0.5 m up the corridor by hand, then stopped (the board's counters well past 0)
+  t = drive_by_hand_then_stop(rig, t);
   const double y_before_m = rig.engine.snapshot().pose.y_m,
                heading_before = rig.engine.snapshot().pose.heading_rad;
   ASSERT_GT(y_before_m, 0.4);
@@ -347,14 +354,7 @@ TEST(BoardFault, ABoardThatRestartedCountingFromZeroDoesNotMoveThePose) {
   // AND a restart with the line connected (a reset: the host, in check mode, hears no checked telemetry
   // until it configures the board again, or sees the counters' impossible jump) is named too, and the board,
   // which forgot that it was enabled, is configured again
-  for (const std::uint64_t end = t + 2500000; t < end; t += 10000) {
-    rig.engine.set_manual(0.2, 0.0, t);
-    rig.step_to(t);
-  }
-  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
-    rig.engine.set_manual(0.0, 0.0, t);
-    rig.step_to(t);
-  }
+  t = drive_by_hand_then_stop(rig, t);
   const double y_second_m = rig.engine.snapshot().pose.y_m;
   ASSERT_GT(y_second_m, y_before_m + 0.4);
   rig.robot.board().power_cycle_board();
@@ -376,14 +376,7 @@ TEST(BoardFault, AQuickResetWithoutChecksIsSeenByTheCountersImpossibleJump) {
   SimulatedRig rig(config, app::SimSetup::from(config));
   std::uint64_t t = rig.settle();
   ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  for (const std::uint64_t end = t + 2500000; t < end; t += 10000) {
-    rig.engine.set_manual(0.2, 0.0, t);
-    rig.step_to(t);
-  }
-  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
-    rig.engine.set_manual(0.0, 0.0, t);
-    rig.step_to(t);
-  }
+  t = drive_by_hand_then_stop(rig, t);
   const double y_before_m = rig.engine.snapshot().pose.y_m;
   ASSERT_GT(y_before_m, 0.4);
   rig.robot.board().power_cycle_board();
