@@ -202,26 +202,34 @@ void Board::control_step(std::uint64_t now_us) {
   //
   // And a stop must make progress. The incremental PI pulls its output to zero only through k_i·e: with Ki 0
   // a wheel told to stop kept the duty it had after the proportional step, and rolled on at ~1.9 rad/s for as
-  // long as the host sent zero (operator tryout: Stop in the console, the robot drove on). So every half
-  // second of a stop, a wheel still turning faster than kCreepMradps that has not slowed by a tenth since the
-  // last check parks the drive. A PI that brakes, however slowly (the thesis gains halve the speed about
-  // every second), is left to its own stop, as it ran.
+  // long as the host sent zero (operator tryout: Stop in the console, the robot drove on). So:
+  //  - with Ki 0 a stop parks at once (that PI cannot bring its output back to zero);
+  //  - at each check (every kStopCheckUs rounded up to whole control periods: 8, 0.52 s, at 65.6 ms), a
+  //    wheel still turning faster than kCreepMradps that has not slowed by a tenth since the last check
+  //    parks the drive, and so does a wheel at rest still driven at a quarter of full duty or more (blocked
+  //    against something: with e = 0 the PI holds its output, however the gains, and the motor would push,
+  //    and lurch once freed).
+  // A PI that brakes, however slowly (the thesis gains halve the speed about every second), is left to its
+  // own stop, as it ran.
   if (enabled_ && !parked_ && !watchdog_stopped_ && stopping_ && reference_[0] == 0 && reference_[1] == 0) {
     const std::uint32_t window = (kStopCheckUs + config_.control_period_us - 1) / config_.control_period_us;
+    bool stalled = ki_ == 0;
     if (stopping_periods_ % window == 0) {
-      bool stalled = false;
       for (int w = 0; w < 2; ++w) {
         const std::int32_t speed = measured_[w] < 0 ? -measured_[w] : measured_[w];
+        const std::int32_t duty = duty_[w] < 0 ? -duty_[w] : duty_[w];
         if (stopping_periods_ > 0 && speed > kCreepMradps && 10 * speed > 9 * stop_check_speed_[w])
           stalled = true;
+        if (stopping_periods_ > 0 && speed <= kCreepMradps && 4 * duty >= kMaxDuty) stalled = true;
         stop_check_speed_[w] = speed;
       }
-      if (stalled) {
-        stop_drive();
-        parked_ = true;
-      }
     }
-    ++stopping_periods_;
+    if (stalled) {
+      stop_drive();
+      parked_ = true;
+    } else {
+      ++stopping_periods_;
+    }
   }
   if (enabled_ && !parked_ && (reversals_[0] >= 2 || reversals_[1] >= 2)) {
     stop_drive();

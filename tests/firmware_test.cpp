@@ -457,6 +457,28 @@ TEST_F(FailedEncoderBoardTest, WatchdogAlsoStopsAZeroReferenceTheIntegratorStill
   EXPECT_EQ(board_.counters().watchdog_stops, 1u);
 }
 
+// Review: a wheel that cannot turn (blocked, or an encoder that reads nothing) has no error once told to
+// stop, and the PI holds the duty it wound up to, whatever the gains: the motor pushes on for as long as the
+// host sends zero, and lurches when freed. At rest with a quarter of full duty or more at a check, it parks.
+TEST_F(FailedEncoderBoardTest, AStopOfAWheelThatCannotTurnParksItsDrive) {
+  drive_until_saturated();
+  std::uint64_t parked_after_us = 0;
+  for (int i = 0; i < 10; ++i) {  // the host keeps the link alive with zero references
+    send("<S00000000>");
+    const std::uint64_t before = now_us_;
+    for (int ms = 0; ms < 100; ++ms) {
+      run_ms(1);
+      if (!parked_after_us && board_.parked()) parked_after_us = now_us_ - before + i * 100000;
+    }
+  }
+  EXPECT_TRUE(board_.parked());
+  EXPECT_EQ(port_.duty[0], 0);
+  EXPECT_EQ(port_.duty[1], 0);
+  EXPECT_GT(parked_after_us, 0u);
+  EXPECT_LE(parked_after_us, 600000u) << "at the first check, 8 control periods into the stop";
+  EXPECT_EQ(board_.counters().watchdog_stops, 0u) << "the stop's own check, not the watchdog";
+}
+
 TEST_F(FailedEncoderBoardTest, DisableZeroesTheDriveOnTheCommandItself) {
   drive_until_saturated();
   // WHEN <E0> arrives THEN drive and drivers are off at once, before any control period.
