@@ -390,6 +390,19 @@ TEST(BoardFault, AQuickResetWithoutChecksIsSeenByTheCountersImpossibleJump) {
   EXPECT_TRUE(named);
   EXPECT_TRUE(rig.robot.board().board().enabled())
       << "the reset board, which forgot it was enabled, is configured again";
+  // AND a reset during autonomous driving stops it (review: configured again, the board drove on)
+  std::string reason;
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000)
+    rig.step_to(t);
+  ASSERT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto);
+  rig.robot.board().power_cycle_board();
+  for (const std::uint64_t end = t + 500000; t < end; t += 10000)
+    rig.step_to(t);
+  EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kManual);
+  EXPECT_EQ(rig.engine.snapshot().cmd_v_mps, 0.0);
+  EXPECT_EQ(rig.engine.snapshot().reason, "the motor board restarted");
+  EXPECT_NEAR(rig.engine.snapshot().pose.y_m, rig.pose().y_m, 0.05) << "odometry still agrees with the truth";
 }
 
 TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {

@@ -268,6 +268,9 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
       increments.reset();
       dead_reckoning_.rebase();
       dt = 0;
+      // Autonomous driving does not carry on across a restart (the motion lost with it, a board that may
+      // restart again): it stops, and a new Start is the operator's (review).
+      if (navigator_.mode() == control::Mode::kAuto) stop_auto("the motor board restarted");
       // A board restarted without the link going quiet has forgotten its settings (enable, watchdog, gains,
       // checks) as one that did; the link-back path below says them again for the other case.
       if (impossible && !restarted) configure_board();
