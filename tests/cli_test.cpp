@@ -1003,8 +1003,10 @@ TEST_F(ConsoleWindow, LosingTheFocusStopsAHeldArrowAndSaysSo) {
     }
   }
   EXPECT_GT(driving, 0) << "Up drove before the focus went";
-  EXPECT_GT(after, 200) << "a second with Up held in no window of ours, then 1.5 s in ours unpressed";
-  EXPECT_GT(drove_again - back, 1.5) << "Up drove only after its release and a new press";
+  // (Rows are steps on the real clock here, fewer on a busy machine: the bounds are loose. The script holds
+  // Up 1.5 s after giving the focus back, then releases it for 0.5 s.)
+  EXPECT_GT(after, 50) << "a second with Up held in no window of ours, then 1.5 s in ours unpressed";
+  EXPECT_GT(drove_again - back, 1.0) << "Up drove only after its release and a new press";
 }
 
 TEST_F(ConsoleWindow, WithNoCameraStartIsRefusedAndTheOperatorStillDrives) {

@@ -155,28 +155,33 @@ TEST(DriveLease, KeyUpFocusLossAndSilenceStop) {
 }
 
 // An arrow already down when the window gets the focus (pressed elsewhere, or held through a focus loss):
-// its auto-repeats do not drive; its release (an event, or the keyboard's own state) gives it back.
+// its events do not drive, auto-repeats and releases alike (a remote desktop sends auto-repeat as
+// release/press pairs); the keyboard's own state, up for 150 ms, gives it back.
 TEST(DriveLease, AnArrowHeldBeforeTheFocusCameDrivesOnlyOnceReleasedAndPressedAgain) {
   DriveLease lease(0.5, 0.2, 0.5);
   const bool up_down[4] = {true, false, false, false}, none[4] = {false, false, false, false};
   EXPECT_EQ(lease.block_until_released(up_down), 0) << "Up is named";
   lease.key(DriveKey::kForward, true, 1'000'000);  // X's auto-repeat, now into this window
   EXPECT_FALSE(lease.request(1'010'000).active);
-  lease.key(DriveKey::kLeft, true, 1'020'000);  // another arrow, pressed here: it drives
-  EXPECT_TRUE(lease.request(1'030'000).active);
-  EXPECT_EQ(lease.request(1'030'000).v_mps, 0.0) << "Left alone, not Up";
-  lease.key(DriveKey::kLeft, false, 1'040'000);
-  lease.key(DriveKey::kForward, false, 1'050'000);  // released
-  lease.key(DriveKey::kForward, true, 1'100'000);   // and pressed again
-  EXPECT_DOUBLE_EQ(lease.request(1'110'000).v_mps, 0.2);
-  lease.key(DriveKey::kForward, false, 1'120'000);
-  // A release the window never hears of is seen in the keyboard's state
-  EXPECT_EQ(lease.block_until_released(up_down), 0);
+  lease.key(DriveKey::kForward, false, 1'020'000);  // a remote desktop's auto-repeat: release, then press
+  lease.key(DriveKey::kForward, true, 1'020'001);
+  EXPECT_FALSE(lease.request(1'030'000).active) << "a release event alone does not free it";
+  lease.key(DriveKey::kLeft, true, 1'040'000);  // another arrow, pressed here: it drives
+  EXPECT_TRUE(lease.request(1'050'000).active);
+  EXPECT_EQ(lease.request(1'050'000).v_mps, 0.0) << "Left alone, not Up";
+  lease.key(DriveKey::kLeft, false, 1'060'000);
+  // The keyboard says Up is up: 100 ms is not enough (a repeat's gap), 150 ms is
+  lease.keys_physically_down(none, 1'100'000);
+  lease.keys_physically_down(none, 1'200'000);
   EXPECT_TRUE(lease.any_blocked());
-  lease.keys_physically_down(none);
+  lease.keys_physically_down(up_down, 1'220'000);  // down again: the count starts over
+  lease.keys_physically_down(none, 1'300'000);
+  lease.keys_physically_down(none, 1'420'000);
+  EXPECT_TRUE(lease.any_blocked());
+  lease.keys_physically_down(none, 1'450'000);
   EXPECT_FALSE(lease.any_blocked());
-  lease.key(DriveKey::kForward, true, 2'000'000);
-  EXPECT_TRUE(lease.request(2'010'000).active);
+  lease.key(DriveKey::kForward, true, 1'500'000);  // pressed again
+  EXPECT_DOUBLE_EQ(lease.request(1'510'000).v_mps, 0.2);
   EXPECT_EQ(lease.block_until_released(none), -1) << "nothing held: nothing to say";
 }
 

@@ -892,7 +892,7 @@ int run_console_window(ConsoleSession& session) {
     // never saw their press, may not report the release).
     if (session.controller.lease().any_blocked()) {
       bool down[4] = {false, false, false, false};
-      if (arrows_physically_down(window, down)) session.controller.lease().keys_physically_down(down);
+      if (arrows_physically_down(window, down)) session.controller.lease().keys_physically_down(down, t_us);
     }
     if (glfwGetWindowAttrib(window, GLFW_FOCUSED)) {
       const bool held[4] = {

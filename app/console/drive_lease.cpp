@@ -13,10 +13,9 @@ double deadzone(double v) {
 
 void DriveLease::key(DriveKey key, bool down, std::uint64_t now_us) {
   const int k = static_cast<int>(key);
-  if (blocked_[k]) {
-    if (!down) blocked_[k] = false;  // released: its next press drives
-    return;
-  }
+  // A blocked key's events are not trusted, its releases included: remote-desktop clients send auto-repeat
+  // as release/press pairs (review), so only the keyboard's own state frees it (keys_physically_down).
+  if (blocked_[k]) return;
   held_[k] = down;
   if (down) last_event_us_ = last_renewal_us_ = now_us;
 }
@@ -26,14 +25,24 @@ int DriveLease::block_until_released(const bool physically_down[4]) {
   for (int k = 0; k < 4; ++k) {
     if (!physically_down[k] || held_[k]) continue;
     blocked_[k] = true;
+    up_since_us_[k] = 0;
     if (first < 0) first = k;
   }
   return first;
 }
 
-void DriveLease::keys_physically_down(const bool down[4]) {
-  for (int k = 0; k < 4; ++k)
-    if (!down[k]) blocked_[k] = false;
+void DriveLease::keys_physically_down(const bool down[4], std::uint64_t now_us) {
+  for (int k = 0; k < 4; ++k) {
+    if (!blocked_[k]) continue;
+    if (down[k]) {
+      up_since_us_[k] = 0;
+    } else if (up_since_us_[k] == 0) {
+      up_since_us_[k] = now_us + 1;  // + 1: 0 means "not seen up"
+    } else if (now_us + 1 - up_since_us_[k] >= kUnblockAfterUpUs) {
+      blocked_[k] = false;
+      up_since_us_[k] = 0;
+    }
+  }
 }
 
 void DriveLease::keys_held(const bool held[4], std::uint64_t now_us) {

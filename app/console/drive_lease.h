@@ -45,11 +45,12 @@ class DriveLease {
   // the pointer drive was held. Not the gamepad: the console polls it whether or not the window has the
   // focus (its dead-man button is an explicit hold), so its drive resumes at the next poll.
   bool release_all();
-  // Keys (Up, Down, Left, Right) held down before this window could see their press: ignored, auto-repeats
-  // included, until released (a release event, or keys_physically_down). Returns the first one blocked, or
-  // −1. (The window system's own key state cannot say: it never saw these presses.)
+  // Keys (Up, Down, Left, Right) held down before this window could see their press: their events ignored,
+  // auto-repeats and releases alike, until the keyboard's own state (keys_physically_down, polled) has shown
+  // them up for 150 ms, longer than an auto-repeat's gap. Returns the first one blocked, or −1. (The window
+  // system's key state cannot say: it never saw these presses.)
   int block_until_released(const bool physically_down[4]);
-  void keys_physically_down(const bool down[4]);
+  void keys_physically_down(const bool down[4], std::uint64_t now_us);
   bool any_blocked() const { return blocked_[0] || blocked_[1] || blocked_[2] || blocked_[3]; }
   // Polled every UI frame; renews the lease only while the dead-man button is held.
   void gamepad(const GamepadSample& sample, std::uint64_t now_us);
@@ -68,7 +69,9 @@ class DriveLease {
   double speed_mps_, radius_m_;
   bool held_[4] = {false, false, false, false};
   bool blocked_[4] = {false, false, false, false};  // see block_until_released
-  std::uint64_t last_event_us_ = 0;                 // the last press or auto-repeat
+  std::uint64_t up_since_us_[4] = {0, 0, 0, 0};     // + 1; 0: not seen up since blocked
+  static constexpr std::uint64_t kUnblockAfterUpUs = 150000;
+  std::uint64_t last_event_us_ = 0;    // the last press or auto-repeat
   std::uint64_t last_renewal_us_ = 0;  // … or the last poll that found a pressed key still held
   bool pointer_held_ = false;
   double pointer_v_mps_ = 0.0, pointer_omega_radps_ = 0.0;
