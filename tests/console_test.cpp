@@ -380,6 +380,7 @@ TEST_F(ConsoleStack, AConfigValueOutsideTheLiveRangeCanBeSteppedBackIntoIt) {
     return from_config.set_tuning(tuning);
   };
   EXPECT_TRUE(lateral(0.89)) << "a step back";
+  EXPECT_FALSE(lateral(-0.8)) << "less far out, but on the other side: a 1.7 m step";
   EXPECT_FALSE(lateral(0.95)) << "further out than the value in force";
   EXPECT_TRUE(lateral(0.6));
   EXPECT_FALSE(lateral(0.7)) << "out again";

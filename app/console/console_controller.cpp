@@ -62,9 +62,13 @@ bool ConsoleController::set_tuning(const TrackerTuning& tuning) {
   // Outside the live range (NaN too), unless it is a step back towards it from a value further out: the
   // config may set any value its schema allows (0.9 m), and a "−" from there (0.89 m) was refused, so the
   // operator could not bring it back (operator tryout).
+  // (On the same side only: from 0.9 m, −0.8 m is less far out, but a 1.7 m step, wider than the range.)
   const auto off_by = [](double v, double lo, double hi) { return v < lo ? lo - v : v > hi ? v - hi : 0.0; };
   const auto refused = [&](double v, double current, double lo, double hi) {
-    return !(v == v) || (off_by(v, lo, hi) > 0 && !(off_by(v, lo, hi) < off_by(current, lo, hi)));
+    if (!(v == v)) return true;
+    if (off_by(v, lo, hi) == 0) return false;
+    const bool same_side = (v > hi && current > hi) || (v < lo && current < lo);
+    return !(same_side && off_by(v, lo, hi) < off_by(current, lo, hi));
   };
   if (refused(tuning.lateral_target_m, applied_.lateral_target_m, -l.lateral_target_m, l.lateral_target_m))
     std::snprintf(text, sizeof text, "lateral target %.4g m refused: it must be from %.1f to %.1f m",
