@@ -468,17 +468,18 @@ TEST(Replay, ALoggedRunReplayedGivesTheSameEstimates) {
 }
 
 // Operator tryout: replayed in the window (the real clock, whose origin is the computer's uptime) the whole
-// log played in 3.6 s, one frame a step, its frames 1559 s old. On a clock of another origin the frames keep
-// their logged intervals from the first, and their capture stamps move with them.
-TEST(Replay, OnAClockOfAnotherOriginTheFramesKeepTheirIntervals) {
+// log played in 3.6 s, one frame a step, its frames 1559 s old. On the real clock the frames keep their
+// logged intervals from the first, and their capture stamps move with them.
+TEST(Replay, OnTheRealClockTheFramesKeepTheirIntervalsFromTheFirst) {
   const fs::path root = fs::path(testing::TempDir()) / "replay_clock";
   std::string err;
   ASSERT_EQ(run_console("{}\n", root / "log", err), 0) << err;
   const auto logged = vision_rows(root / "log/log/session.mcap");
   ASSERT_GE(logged.size(), 3u);
-  auto camera = make_mcap_camera((root / "log/log/session.mcap").string(), vision::CameraIntrinsics{});
+  auto camera = make_mcap_camera((root / "log/log/session.mcap").string(), vision::CameraIntrinsics{},
+                                 /*from_first_frame=*/true);
   ASSERT_TRUE(camera->open(err)) << err;
-  const std::uint64_t origin_us = 3'600'000'000'000ull;  // an hour… of uptime, far from the log's clock
+  const std::uint64_t origin_us = 3'600'000'000'000ull;  // 1000 hours of uptime: the real clock's origin
   const auto first = camera->grab(origin_us);
   ASSERT_TRUE(first);
   const std::uint64_t step0 = logged[0]["step_us"], step1 = logged[1]["step_us"];

@@ -33,7 +33,7 @@ std::unique_ptr<Robot> Robot::create(const AumerConfig& config, ClockKind clock,
   if (!error.empty()) return nullptr;
   const bool replay = source.kind == DeviceSource::Kind::kMcap;
   if (replay) {
-    robot->device_camera = make_mcap_camera(source.target, config.camera);
+    robot->device_camera = make_mcap_camera(source.target, config.camera, clock == ClockKind::kMonotonic);
     if (!robot->device_camera->open(error)) return nullptr;
   }
   if (clock == ClockKind::kSimulated) {

@@ -1,7 +1,6 @@
 // See mcap_camera.h.
 #include "app/log/mcap_camera.h"
 
-#include <cstdlib>
 #include <deque>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -39,8 +38,8 @@ std::string unbase64(const std::string& text) {
 
 class McapCamera final : public hal::Camera {
  public:
-  McapCamera(std::string path, const vision::CameraIntrinsics& intrinsics)
-      : path_(std::move(path)), intrinsics_(intrinsics) {}
+  McapCamera(std::string path, const vision::CameraIntrinsics& intrinsics, bool from_first_frame)
+      : path_(std::move(path)), intrinsics_(intrinsics), from_first_frame_(from_first_frame) {}
 
   bool open(std::string& error) override {
     if (!frames_.empty()) return true;  // opened already (Robot::create checks the file before the engine)
@@ -75,15 +74,13 @@ class McapCamera final : public hal::Camera {
       fault_ = path_ + ": end of the recording";
       return std::nullopt;
     }
-    // The log's clock and this run's: the same origin when a simulated session is replayed on the simulated
-    // clock (then the frames come at exactly the logged steps), not on the real clock, whose origin is the
+    // The log's clock and this run's: the same origin when a session is replayed on the simulated clock
+    // (then the frames come at exactly the logged steps), not on the real clock, whose origin is the
     // computer's uptime. There every frame was already due, the whole log played in 3.6 s at one frame a
-    // step, and its capture stamps read 1559 s old (operator tryout). Clocks more than a minute apart are
-    // aligned on the first frame, keeping the logged intervals.
-    if (!offset_us_) {
-      const std::int64_t apart = std::int64_t(now_us) - std::int64_t(frames_.front().step_us);
-      offset_us_ = std::llabs(apart) < 60'000'000 ? 0 : apart;
-    }
+    // step, and its capture stamps read 1559 s old (operator tryout). On the real clock the log is aligned on
+    // its first frame, keeping the logged intervals.
+    if (!offset_us_)
+      offset_us_ = from_first_frame_ ? std::int64_t(now_us) - std::int64_t(frames_.front().step_us) : 0;
     if (std::int64_t(frames_.front().step_us) + *offset_us_ > std::int64_t(now_us)) return std::nullopt;
     const Logged logged = std::move(frames_.front());
     frames_.pop_front();
@@ -107,6 +104,7 @@ class McapCamera final : public hal::Camera {
   };
   std::string path_;
   vision::CameraIntrinsics intrinsics_;
+  bool from_first_frame_;
   std::deque<Logged> frames_;
   std::optional<std::int64_t> offset_us_;  // this run's clock minus the log's (see grab)
   std::uint64_t sequence_ = 0;
@@ -116,8 +114,9 @@ class McapCamera final : public hal::Camera {
 }  // namespace
 
 std::unique_ptr<hal::Camera> make_mcap_camera(const std::string& path,
-                                              const vision::CameraIntrinsics& intrinsics) {
-  return std::make_unique<McapCamera>(path, intrinsics);
+                                              const vision::CameraIntrinsics& intrinsics,
+                                              bool from_first_frame) {
+  return std::make_unique<McapCamera>(path, intrinsics, from_first_frame);
 }
 
 }  // namespace aumer::app

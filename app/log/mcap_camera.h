@@ -11,7 +11,11 @@
 
 namespace aumer::app {
 
+// `from_first_frame`: the frames come at their logged intervals from the first grab (a replay on the real
+// clock, whose origin is not the log's); otherwise at exactly their logged steps (the simulated clock, which
+// starts where the logged session's did).
 std::unique_ptr<hal::Camera> make_mcap_camera(const std::string& path,
-                                              const vision::CameraIntrinsics& intrinsics);
+                                              const vision::CameraIntrinsics& intrinsics,
+                                              bool from_first_frame);
 
 }  // namespace aumer::app
