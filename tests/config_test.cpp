@@ -131,7 +131,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"control:\n  speed_mps: 0.8\n",
                   "control.speed_mps 0.8 is above the drive train's top speed"},
         BadConfig{"control:\n  manual_speed_mps: 0.3\n", "control.manual_speed_mps"},
-        BadConfig{"vehicle:\n  max_wheel_speed_radps: 2\n", "control.speed_mps 0.23 is above"},
+        BadConfig{"vehicle:\n  max_wheel_speed_radps: 2\n", "control.speed_mps 0.23 (its default) is above"},
         BadConfig{"camera: [1, 2\n", "not valid YAML"}, BadConfig{"- just\n- a list\n", "mapping"}),
     config_case_name);
 

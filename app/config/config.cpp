@@ -257,6 +257,7 @@ AumerConfig parse(const YAML::Node& root) {
        {"max_wheel_speed_radps",
         [&](auto& n, auto& k) { vehicle.max_wheel_speed_radps = read_number(n, k, 0.1, 100.0); }}});
   auto& control = config.control;
+  bool speed_set = false, manual_speed_set = false;
   read_section(
       root, "control",
       {{"controller",
@@ -269,28 +270,40 @@ AumerConfig parse(const YAML::Node& root) {
           if (!parse_feedback(read_string(n, k), control.feedback))
             throw ConfigFailure{"'" + k + "' must be ekf or vision"};
         }},
-       {"speed_mps", [&](auto& n, auto& k) { control.speed_mps = read_number(n, k, 0.01, 1.0); }},
+       {"speed_mps",
+        [&](auto& n, auto& k) {
+          control.speed_mps = read_number(n, k, 0.01, 1.0);
+          speed_set = true;
+        }},
        {"tension_m", [&](auto& n, auto& k) { control.tension_m = read_number(n, k, 0.05, 10); }},
        {"lookahead_m", [&](auto& n, auto& k) { control.lookahead_m = read_number(n, k, 0.1, 10); }},
        {"lateral_target_m", [&](auto& n, auto& k) { control.lateral_target_m = read_number(n, k, -5, 5); }},
        {"rate_hz", [&](auto& n, auto& k) { control.rate_hz = read_number(n, k, 5, 1000); }},
        {"manual_speed_mps",
-        [&](auto& n, auto& k) { control.manual_speed_mps = read_number(n, k, 0.01, 1.0); }},
+        [&](auto& n, auto& k) {
+          control.manual_speed_mps = read_number(n, k, 0.01, 1.0);
+          manual_speed_set = true;
+        }},
        {"manual_radius_m", [&](auto& n, auto& k) { control.manual_radius_m = read_number(n, k, 0.05, 20); }},
        {"drive_lease_s", [&](auto& n, auto& k) { control.drive_lease_s = read_number(n, k, 0.1, 2.0); }}});
   read_section(root, "live", {{"open", [&](auto& n, auto& k) { config.live.open = read_bool(n, k); }}});
   // Across keys: a cruise speed above the drive train's top speed (§4.3.4) was taken and silently capped at
   // it (operator tryout: speed_mps 0.8 drove at 0.259), as `aumer sim --speed` refuses it.
   const double top_mps = config.vehicle.max_wheel_speed_radps * config.vehicle.wheel_radius_m;
-  for (const auto& [key, value] :
-       {std::pair<const char*, double>{"control.speed_mps", config.control.speed_mps},
-        {"control.manual_speed_mps", config.control.manual_speed_mps}})
-    if (value > top_mps + 1e-9) {
-      char text[240];
+  struct Speed {
+    const char* key;
+    double value;
+    bool set;  // in the file, or its default (a config that slows the vehicle must say the speed too)
+  };
+  for (const Speed& speed :
+       {Speed{"control.speed_mps", config.control.speed_mps, speed_set},
+        Speed{"control.manual_speed_mps", config.control.manual_speed_mps, manual_speed_set}})
+    if (speed.value > top_mps + 1e-9) {
+      char text[260];
       std::snprintf(text, sizeof text,
-                    "%s %.3g is above the drive train's top speed, %.3f m/s (vehicle.max_wheel_speed_radps "
+                    "%s %.3g%s is above the drive train's top speed, %.3f m/s (vehicle.max_wheel_speed_radps "
                     "× vehicle.wheel_radius_m, §4.3.4)",
-                    key, value, top_mps);
+                    speed.key, speed.value, speed.set ? "" : " (its default)", top_mps);
       throw ConfigFailure{text};
     }
   return config;

@@ -5,9 +5,13 @@ execute_process(COMMAND git -C "${SOURCE_DIR}" rev-parse --short=12 HEAD OUTPUT_
 if(no_git OR commit STREQUAL "")
   set(commit "no git")
 else()
-  execute_process(COMMAND git -C "${SOURCE_DIR}" status --porcelain --untracked-files=no
-                  OUTPUT_VARIABLE changes OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-  if(NOT changes STREQUAL "")
+  # --no-optional-locks: no index refresh, so a git command running beside the build does not make this one
+  # fail (a failure would read as a clean tree: it says "+unknown" instead).
+  execute_process(COMMAND git --no-optional-locks -C "${SOURCE_DIR}" status --porcelain --untracked-files=no
+                  OUTPUT_VARIABLE changes OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE status_failed)
+  if(status_failed)
+    string(APPEND commit "+unknown")
+  elseif(NOT changes STREQUAL "")
     string(APPEND commit "+changes")
   endif()
 endif()
