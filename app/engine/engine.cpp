@@ -234,18 +234,22 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
   // further; or, at any time, increments larger than twice the gearmotor's unloaded speed (PROTOCOL's <S>
   // limit) could turn the wheels since the last counts, plus a tenth of a turn for telemetry arriving
   // bunched. The motion of a board that only went quiet (a cut line) is counted: the same run, same counters.
-  std::optional<std::pair<std::int32_t, std::int32_t>> increments;
+  // (Two plain counts and a flag rather than an optional pair: GCC's -Wmaybe-uninitialized misreads the
+  // optional under the sanitizers.)
+  bool counted = false;
+  std::int32_t left_increment = 0, right_increment = 0;
   if (last_counts_) {
     auto wrapped = [](std::int32_t now, std::int32_t before) {  // 32-bit counters wrap
       return static_cast<std::int32_t>(static_cast<std::uint32_t>(now) - static_cast<std::uint32_t>(before));
     };
-    increments = {wrapped(telemetry.left_counts, last_counts_->first),
-                  wrapped(telemetry.right_counts, last_counts_->second)};
+    left_increment = wrapped(telemetry.left_counts, last_counts_->first);
+    right_increment = wrapped(telemetry.right_counts, last_counts_->second);
+    counted = true;
     const double per_turn = geometry_.counts_per_wheel_rev;
     auto turns = [&](std::int32_t a, std::int32_t b) {
       return std::max(std::abs(double(a)), std::abs(double(b))) / per_turn;
     };
-    const double increment_turns = turns(increments->first, increments->second);
+    const double increment_turns = turns(left_increment, right_increment);
     const bool restarted = previous_link_ == hal::LinkState::kSilent &&
                            turns(telemetry.left_counts, telemetry.right_counts) < 0.05 &&
                            turns(last_counts_->first, last_counts_->second) > 0.1;
@@ -265,7 +269,7 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
             "again",
             increment_turns, dt);
       note(text);
-      increments.reset();
+      counted = false;
       dead_reckoning_.rebase();
       dt = 0;
       // Autonomous driving does not carry on across a restart (the motion lost with it, a board that may
@@ -278,10 +282,10 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
   }
   dead_reckoning_.on_telemetry(telemetry.left_counts, telemetry.right_counts,
                                telemetry.left_speed_mradps * 1e-3, telemetry.right_speed_mradps * 1e-3, dt);
-  if (increments) {
+  if (counted) {
     const double metres_per_count = 2 * M_PI * geometry_.wheel_radius_m / geometry_.counts_per_wheel_rev;
-    const double dl = increments->first * metres_per_count;
-    const double dr = increments->second * metres_per_count;
+    const double dl = left_increment * metres_per_count;
+    const double dr = right_increment * metres_per_count;
     filter_.predict(telemetry.stamp_us, 0.5 * (dl + dr), (dr - dl) / (2 * geometry_.half_wheelbase_m));
   }
   last_counts_ = std::make_pair(telemetry.left_counts, telemetry.right_counts);
