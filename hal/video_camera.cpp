@@ -145,17 +145,14 @@ class FileCamera final : public Camera {
       }
       std::sort(images_.begin(), images_.end());
       if (images_.empty()) {
-        error = path_ + ": the folder holds no images (png, jpg, pgm, bmp, tif)";
-        return false;
+        return fail("the folder holds no images (png, jpg, pgm, bmp, tif)", error);
       }
     } else if (!std::filesystem::exists(path_, ec)) {
-      error = path_ + ": no such file or folder";
-      return false;
+      return fail("no such file or folder", error);
     } else if (!(video_.open(path_, cv::CAP_FFMPEG) && video_.isOpened()) &&
                !(video_.open(path_, cv::CAP_OPENCV_MJPEG) && video_.isOpened())) {
       // FFmpeg reads what webcams record; OpenCV's own MJPEG reader covers builds without it.
-      error = path_ + ": not a video OpenCV can decode";
-      return false;
+      return fail("not a video OpenCV can decode", error);
     }
     next_ = 0;
     next_due_us_ = 0;
@@ -213,6 +210,13 @@ class FileCamera final : public Camera {
   std::string fault() const override { return fault_; }
 
  private:
+  // The fault stays set, as the V4L2 camera's does: the engine reads it every step, and a recording that
+  // never opened must not read as a healthy camera (tryout: the window showed no fault and the session "ok").
+  bool fail(const std::string& why, std::string& error) {
+    error = "camera file:" + path_ + ": " + why;
+    fault_ = error;
+    return false;
+  }
   std::optional<CameraFrame> end() {
     fault_ = "file:" + path_ + ": end of the recording";
     open_ = false;

@@ -752,16 +752,19 @@ TEST_F(Cli, HeldKeysWithXDefaultsAndTheMouseDriveNeverDipAndStopOnRelease) {
   EXPECT_EQ(after_release_moving, 0) << "released: stopped";
 }
 
-// A camera that cannot be opened is one error naming the source, never an "ok" run with no frames.
+// A camera that cannot be opened is one error naming the source and the key to change, never an "ok" run with
+// no frames; for scripts, the summary line is an "ok": false naming it (tryout: stdout was empty).
 TEST_F(Cli, HeadlessConsoleWithACameraThatCannotOpenSaysSo) {
   for (const std::string source : {"file:/nonexistent/ceiling.avi", "v4l2:/dev/video-none"}) {
     const fs::path config = dir_ / "badcam.yaml";
     std::ofstream(config) << "camera: {source: \"" << source << "\"}\n";
     const CommandResult r = run("console --headless --auto --duration 5 --config " + config.string());
     EXPECT_EQ(r.exit_code, 1) << source << ": " << r.err;
-    EXPECT_NE(r.err.find(source.substr(source.find(':') + 1)), std::string::npos) << r.err;
-    EXPECT_EQ(r.out.find("\"ok\": true"), std::string::npos) << r.out;
-    EXPECT_EQ(r.out.find("\"ok\":true"), std::string::npos) << r.out;
+    EXPECT_NE(r.err.find("camera " + source), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("(camera.source in " + config.string() + ")"), std::string::npos) << r.err;
+    const auto summary = nlohmann::json::parse(r.out);
+    EXPECT_EQ(summary.at("ok"), false) << r.out;
+    EXPECT_NE(summary.at("error").get<std::string>().find(source), std::string::npos) << r.out;
   }
 }
 
@@ -1020,6 +1023,13 @@ TEST_F(ConsoleWindow, WithNoCameraStartIsRefusedAndTheOperatorStillDrives) {
   }
   EXPECT_GT(manual_forward, 50) << "manual driving does not need the camera";
   EXPECT_EQ(std::stod(run.rows.back().at("cmd_v_mps")), 0.0);
+  // A recording that never opened stays a camera fault to the end: the session is not "ok" (tryout: the file
+  // camera's fault was cleared at the first step, and the summary said "ok": true).
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "camera-down" / "console.json"));
+  EXPECT_EQ(summary.at("ok"), false) << run.output;
+  EXPECT_NE(summary.at("error").get<std::string>().find("camera file:/nonexistent/aumer-camera/"),
+            std::string::npos)
+      << run.output;
 }
 
 TEST_F(ConsoleWindow, TheMouseAloneDrivesForwardAndInReverseOnlyWhileTheButtonIsHeld) {

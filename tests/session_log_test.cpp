@@ -234,17 +234,32 @@ TEST(FileCamera, TruncatedVideoEndsWithAReasonNotACrash) {
   EXPECT_NE(source->fault().find("cut.avi"), std::string::npos) << source->fault();
 }
 
-TEST(FileCamera, BadSourcesAreNamed) {
+// A source that cannot be opened is named, and its fault stays set: the engine reads fault() every step, so a
+// recording that never opened read as a healthy camera (tryout: no CAMERA DOWN, and the session "ok").
+TEST(FileCamera, BadSourcesAreNamedAndStayFaulted) {
   const vision::CameraIntrinsics camera;
   std::string error;
-  EXPECT_FALSE(hal::make_file_camera("/nonexistent/video.avi", camera, {})->open(error));
-  EXPECT_NE(error.find("/nonexistent/video.avi: no such file"), std::string::npos) << error;
+  auto missing = hal::make_file_camera("/nonexistent/video.avi", camera, {});
+  EXPECT_FALSE(missing->open(error));
+  EXPECT_NE(error.find("camera file:/nonexistent/video.avi: no such file"), std::string::npos) << error;
+  EXPECT_FALSE(missing->grab(1'000'000).has_value());
+  EXPECT_EQ(missing->fault(), error);
   const fs::path junk = fs::path(testing::TempDir()) / "junk.avi";
   std::ofstream(junk) << "not a video";
-  EXPECT_FALSE(hal::make_file_camera(junk.string(), camera, {})->open(error));
+  auto garbage = hal::make_file_camera(junk.string(), camera, {});
+  EXPECT_FALSE(garbage->open(error));
   EXPECT_NE(error.find("not a video"), std::string::npos) << error;
-  EXPECT_FALSE(hal::make_v4l2_camera("/dev/video99", camera, {})->open(error));
+  EXPECT_EQ(garbage->fault(), error);
+  const fs::path empty = fs::path(testing::TempDir()) / "no_images";
+  fs::create_directories(empty);
+  auto folder = hal::make_file_camera(empty.string(), camera, {});
+  EXPECT_FALSE(folder->open(error));
+  EXPECT_NE(error.find("holds no images"), std::string::npos) << error;
+  EXPECT_EQ(folder->fault(), error);
+  auto device = hal::make_v4l2_camera("/dev/video99", camera, {});
+  EXPECT_FALSE(device->open(error));
   EXPECT_NE(error.find("v4l2:/dev/video99 cannot be opened"), std::string::npos) << error;
+  EXPECT_EQ(device->fault(), error);
 }
 
 // The reference reader: tests/node/mcap_check.js runs @mcap/core (installed by tools/install-deps into the

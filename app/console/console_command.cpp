@@ -71,6 +71,23 @@ bool run_due_steps(const std::vector<ScriptStep>& steps, std::size_t& next, doub
   return true;
 }
 
+// A session that could not start: the error on stderr and, for scripts that read the summary line, an
+// "ok": false line naming it (tryout: a headless start-up failure printed nothing on stdout).
+int start_failed(const std::string& error) {
+  std::fprintf(stderr, "aumer console: %s\n", error.c_str());
+  nlohmann::ordered_json failure;
+  failure["ok"] = false;
+  failure["aumer"] = version();
+  failure["error"] = error;
+  std::printf("%s\n", failure.dump().c_str());
+  return 1;
+}
+
+// Where a device's fault is set: the key and the file, so the message says what to change.
+std::string key_hint(const char* key, const ConsoleOptions& options) {
+  return std::string(" (") + key + (options.config_path.empty() ? "" : " in " + options.config_path) + ")";
+}
+
 }  // namespace
 
 bool console_stop_requested() {
@@ -111,23 +128,16 @@ int run_console(const ConsoleOptions& options) {
   if (!options.headless) {
     const char* display = std::getenv("DISPLAY");
     const char* wayland = std::getenv("WAYLAND_DISPLAY");
-    if ((!display || !*display) && (!wayland || !*wayland)) {
-      std::fprintf(
-          stderr,
-          "aumer console: no display (DISPLAY is not set); run it on a desktop or over remote desktop, "
-          "or use --headless\n");
-      return 1;
-    }
+    if ((!display || !*display) && (!wayland || !*wayland))
+      return start_failed(
+          "no display (DISPLAY is not set); run it on a desktop or over remote desktop, or use --headless");
   }
   std::signal(SIGTERM, on_signal);
   std::signal(SIGINT, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
 
   std::unique_ptr<Robot> robot = Robot::create(config, clock_kind, error);
-  if (!robot) {
-    std::fprintf(stderr, "aumer console: %s\n", error.c_str());
-    return 1;
-  }
+  if (!robot) return start_failed(error);
   MonotonicClock monotonic;
   SimulatedClock simulated(1000, [&](std::uint64_t t_us) { robot->lockstep->advance_to(t_us); });
   Clock& clock = simulated_clock ? static_cast<Clock&>(simulated) : monotonic;
@@ -135,17 +145,17 @@ int run_console(const ConsoleOptions& options) {
   // Headless, nobody would see a missing board: one error, no run. The window opens with the link lost and
   // the board tried every second, as for a missing camera (operator tryout: a missing port ended the console
   // before any window, while a missing camera opened it with CAMERA DOWN).
-  if (!engine.open(clock.now_us(), error, !options.headless)) {
-    std::fprintf(stderr, "aumer console: motor board: %s\n", error.c_str());
-    return 1;
-  }
+  if (!engine.open(clock.now_us(), error, !options.headless))
+    return start_failed("motor board: " + error +
+                        (config.motor_board.port.is_sim() ? "" : key_hint("motor_board.port", options)));
   for (const EngineEvent& event : engine.snapshot().events)
     std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
   if (!engine.snapshot().camera_fault.empty()) {
     // Headless, nobody would see a camera-down state: one error naming the source, no run without vision. The
     // window shows the state and the backend keeps retrying (a camera may be plugged in later).
-    std::fprintf(stderr, "aumer console: %s\n", engine.snapshot().camera_fault.c_str());
-    if (options.headless) return 1;
+    const std::string fault = engine.snapshot().camera_fault + key_hint("camera.source", options);
+    if (options.headless) return start_failed(fault);
+    std::fprintf(stderr, "aumer console: %s\n", fault.c_str());
   }
   const std::uint64_t opened_us = clock.now_us();
   SessionLog log;
@@ -165,10 +175,7 @@ int run_console(const ConsoleOptions& options) {
   SessionLog live_log;
   std::unique_ptr<SessionLogThread> live_thread;
   if (options.foxglove_port) {
-    if (!live.start(options.foxglove_port, config.live.open, error)) {
-      std::fprintf(stderr, "aumer console: %s\n", error.c_str());
-      return 1;
-    }
+    if (!live.start(options.foxglove_port, config.live.open, error)) return start_failed(error);
     live_log.open_stream(live, SessionLogSettings::from(config));
     live_thread = std::make_unique<SessionLogThread>(live_log, /*drop_when_behind=*/true, /*capacity=*/50);
     runner.add_observer([&](const EngineSnapshot& s) { live_thread->push(s, robot->true_pose()); });
@@ -240,19 +247,24 @@ int run_console(const ConsoleOptions& options) {
   if (live_thread) live_thread->finish();
   live.stop();
   log.close();
+  std::string failure;  // why the session is not "ok", for the summary line
   const std::string log_error = log.write_error();
   if (!log_error.empty()) {
-    std::fprintf(stderr, "aumer console: the session log is incomplete: %s\n", log_error.c_str());
+    failure = "the session log is incomplete: " + log_error;
+    std::fprintf(stderr, "aumer console: %s\n", failure.c_str());
     if (code == 0) code = 1;
   }
   const EngineSnapshot s = engine.snapshot();
   const bool camera_dead = s.frames == 0 && !s.camera_fault.empty();
   if (camera_dead) {
-    std::fprintf(stderr, "aumer console: no frame arrived: %s\n", s.camera_fault.c_str());
+    if (failure.empty()) failure = "no frame arrived: " + s.camera_fault + key_hint("camera.source", options);
+    std::fprintf(stderr, "aumer console: no frame arrived: %s%s\n", s.camera_fault.c_str(),
+                 key_hint("camera.source", options).c_str());
     if (code == 0) code = 1;
   }
   nlohmann::ordered_json summary;
   summary["ok"] = code == 0;
+  if (code != 0 && !failure.empty()) summary["error"] = failure;
   summary["aumer"] = version();
   summary["steps"] = s.steps;
   summary["clock"] = simulated_clock ? "sim" : "real";
