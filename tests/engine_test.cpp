@@ -232,6 +232,41 @@ TEST(ManualOverride, StartIsRefusedWhileADriveInputIsHeld) {
   EXPECT_TRUE(rig.engine.start_auto(reason)) << reason;
 }
 
+// Operator tryout: with the motors disabled a held arrow did nothing, and neither the screen nor the log said
+// why. Now it is an event, once a hold; nothing moves; enabled again, the arrow drives.
+TEST(ManualOverride, AnArrowHeldWithTheMotorsDisabledSaysWhyNothingMovesOnceAHold) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  rig.engine.set_motors_enabled(false);
+  auto count_ignored = [&] {
+    int n = 0;
+    for (const auto& e : rig.engine.snapshot().events)
+      n += e.text == "manual driving ignored: the motors are disabled";
+    return n;
+  };
+  const double y0_m = rig.pose().y_m;
+  for (int hold = 0; hold < 2; ++hold) {
+    for (int i = 0; i < 100; ++i) {  // a second held (the lease refreshed every step, as a window does)
+      rig.engine.set_manual(0.2, 0.0, t);
+      rig.step_to(t += 10000);
+      EXPECT_EQ(rig.engine.snapshot().cmd_v_mps, 0.0);
+    }
+    rig.engine.set_manual(0.0, 0.0, t);  // released
+    for (int i = 0; i < 50; ++i)
+      rig.step_to(t += 10000);
+    EXPECT_EQ(count_ignored(), hold + 1) << "said once for each hold, not every step";
+  }
+  EXPECT_NEAR(rig.pose().y_m, y0_m, 1e-3) << "nothing moved";
+  rig.engine.set_motors_enabled(true);
+  for (int i = 0; i < 100; ++i) {
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t += 10000);
+  }
+  EXPECT_DOUBLE_EQ(rig.engine.snapshot().cmd_v_mps, 0.2);
+  EXPECT_EQ(count_ignored(), 2);
+}
+
 // Issue 16 on the unified loop: from 0.15 m and 5° off the line, every thesis tension (L = 1.2 m) settles,
 // judged by the true heading and lateral RMS after the first 3 m of a 10 m run.
 struct TrackingRun {

@@ -660,9 +660,10 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   // read as the present one (issue 11: "runners are out of view" beside a green pose status).
   const bool driven = std::abs(s.cmd_v_mps) > 1e-3 || std::abs(s.cmd_omega_radps) > 1e-3;
   ImGui::Text("mode %s, %s", running ? "AUTO" : "MANUAL",
-              running  ? control::to_string(s.auto_state)
-              : driven ? "driving by hand"
-                       : "idle");
+              running             ? control::to_string(s.auto_state)
+              : !s.motors_enabled ? "MOTORS DISABLED"
+              : driven            ? "driving by hand"
+                                  : "idle");
   if (running && !s.reason.empty()) ImGui::TextWrapped("%s", s.reason.c_str());
   if (!ui.notice.empty())
     ImGui::TextWrapped("%.0f s ago: %s", std::max(0.0, s.now_us * 1e-6 - ui.notice_t_s), ui.notice.c_str());

@@ -395,6 +395,14 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     const bool link_up = board_.link_state(now_us) == hal::LinkState::kUp;
     if (!manual_fresh) snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;
     if (link_up && manual_fresh) desired = {snapshot_.manual_v_mps, snapshot_.manual_omega_radps};
+    // A held input that moves nothing says why, once a hold (tryout: with the motors disabled an arrow did
+    // nothing and neither the screen nor the log said so).
+    const char* ignored = !snapshot_.motors_enabled ? "the motors are disabled"
+                          : !link_up                ? "the motor board link is down"
+                                                    : nullptr;
+    if (manual_input && ignored && !said_manual_ignored_)
+      note(std::string("manual driving ignored: ") + ignored);
+    said_manual_ignored_ = manual_input && ignored;
   }
   if (!snapshot_.motors_enabled) desired = {0.0, 0.0};
   const control::WheelCommand wheels = control::wheel_command(

@@ -141,6 +141,7 @@ class Engine {
   std::uint64_t previous_frame_capture_us_ = 0;
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
+  bool said_manual_ignored_ = false;  // once per hold: a drive input the engine cannot act on
   std::uint64_t last_reconfigure_us_ = 0;
   std::uint64_t manual_stamp_us_ = 0;
   bool manual_changed_ = false;  // a new request goes out at the next step, not the next period
