@@ -101,6 +101,29 @@ void write_layout(const ConsoleUi& ui, const char* path) {
 }
 
 // A titled divider between control groups (ImGui 1.86 has no SeparatorText).
+// Wrapped text of at most `max_lines` lines at the current width, cut with "..." and whole in a tooltip: a
+// long notice (a camera path, a refused Start's reason) wrapped to six lines and pushed the Power section
+// (the battery bar) out of the panel (operator tryout).
+void text_wrapped_at_most(const std::string& text, int max_lines) {
+  const float width = ImGui::GetContentRegionAvail().x;
+  const float max_height = ImGui::GetTextLineHeight() * float(max_lines) + 1.0f;
+  auto height = [&](const std::string& t) { return ImGui::CalcTextSize(t.c_str(), nullptr, false, width).y; };
+  if (height(text) <= max_height) {
+    ImGui::TextWrapped("%s", text.c_str());
+    return;
+  }
+  std::size_t lo = 0, hi = text.size();  // the longest prefix that, with "...", fits
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi + 1) / 2;
+    if (height(text.substr(0, mid) + "...") <= max_height)
+      lo = mid;
+    else
+      hi = mid - 1;
+  }
+  ImGui::TextWrapped("%s...", text.substr(0, lo).c_str());
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s", text.c_str());
+}
+
 void section(const char* title) {
   ImGui::Spacing();
   ImGui::TextColored(ImVec4(0.55f, 0.75f, 1.0f, 1), "%s", title);
@@ -642,7 +665,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ImGui::Button("HOLD TO DRIVE", ImVec2(-1, 0));
   mark(ui, "hold to drive");
   c.pointer(ImGui::IsItemActive(), ui.drive_v_mps, ui.drive_omega_radps, now_us());
-  ImGui::Text("or the arrows, at %.2f m/s; gamepad: LB", arrow_speed_mps);
+  ImGui::Text("or arrows (%.2f m/s); gamepad: LB", arrow_speed_mps);  // fits the 1024 px layout
   ImGui::Text("v %+.2f m/s  omega %+.2f rad/s", readout(s.cmd_v_mps, 2), readout(s.cmd_omega_radps, 2));
   // Autonomous.
   section("Autonomous");
@@ -664,9 +687,12 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
               : !s.motors_enabled ? "MOTORS DISABLED"
               : driven            ? "driving by hand"
                                   : "idle");
-  if (running && !s.reason.empty()) ImGui::TextWrapped("%s", s.reason.c_str());
-  if (!ui.notice.empty())
-    ImGui::TextWrapped("%.0f s ago: %s", std::max(0.0, s.now_us * 1e-6 - ui.notice_t_s), ui.notice.c_str());
+  if (running && !s.reason.empty()) text_wrapped_at_most(s.reason, 2);
+  if (!ui.notice.empty()) {
+    char age[32];
+    std::snprintf(age, sizeof age, "%.0f s ago: ", std::max(0.0, s.now_us * 1e-6 - ui.notice_t_s));
+    text_wrapped_at_most(age + ui.notice, 3);
+  }
   // Power.
   section("Power");
   ImGui::PushStyleColor(ImGuiCol_PlotHistogram, battery_colour(s.power.known ? s.power.state : 'E'));
