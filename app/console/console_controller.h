@@ -57,9 +57,10 @@ class ConsoleController {
   // Start is queued to the engine; whether it started, or why it was refused, comes back as an event.
   void start();
   void stop(const std::string& reason = "stopped by the operator");
-  // Applied only inside kTuningLimits / 0–255, or nearer them than the value in force (the config may set
-  // one outside: the way back must be open); anything else is refused with a notice naming the range, and
-  // nothing changes (never clamped into a value the operator did not type). Returns whether it was sent.
+  // Applied only inside kTuningLimits / 0–255, or nearer them than the value in force and on its side (the
+  // config may set one outside: the way back must be open, not a jump past the range); anything else is
+  // refused with a notice naming the range, and nothing changes (never clamped into a value the operator did
+  // not type). Returns whether it was sent.
   bool set_tuning(const TrackerTuning& tuning);
   bool set_gains(int kc, int ki);
   // Gains typed as numbers that are no whole numbers (12.5): refused with the same notice.

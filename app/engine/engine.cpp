@@ -255,20 +255,20 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
                            turns(last_counts_->first, last_counts_->second) > 0.1;
     const bool impossible = increment_turns > 2 * protocol::kMaxSpeedRefMradps * 1e-3 * dt / (2 * M_PI) + 0.1;
     if (restarted || impossible) {
-      char text[220];
-      if (restarted)
-        std::snprintf(
-            text, sizeof text, "%s",
+      if (restarted) {
+        note(
             "motor board: its wheel counters restarted from 0 (the board was reset while the link was "
             "down); odometry goes on from the new counts");
-      else
+      } else {
+        char text[220];
         std::snprintf(
             text, sizeof text,
             "motor board: its wheel counters jumped %.1f turns in %.2f s, more than the wheels can turn "
             "(the board restarted); odometry goes on from the new counts, and the board is configured "
             "again",
             increment_turns, dt);
-      note(text);
+        note(text);
+      }
       counted = false;
       dead_reckoning_.rebase();
       dt = 0;
