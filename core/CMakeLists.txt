@@ -24,7 +24,7 @@ target_link_libraries(aumer_render PUBLIC aumer_camera opencv_core opencv_imgpro
 set_source_files_properties(sim/ceiling_renderer.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fopenmp-simd")
 
 add_library(aumer_control STATIC odometry/odometry.cpp control/pose_tracker.cpp control/navigator.cpp
-                                 control/drive_command.cpp fusion/pose_filter.cpp)
+                                 control/drive_command.cpp control/wheel_monitor.cpp fusion/pose_filter.cpp)
 target_link_libraries(aumer_control PUBLIC aumer_model Eigen3::Eigen)
 
 add_library(aumer_core INTERFACE)

@@ -9,6 +9,7 @@
 #include "core/control/drive_command.h"
 #include "core/control/navigator.h"
 #include "core/control/pose_tracker.h"
+#include "core/control/wheel_monitor.h"
 #include "core/fusion/pose_filter.h"
 #include "core/odometry/odometry.h"
 
@@ -249,6 +250,58 @@ TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {
 
 // The approach guard by hand: turning away from the line is cut linearly over the last 0.09 rad before the
 // 0.26 rad (15°) limit, turning back never.
+// The wheel monitor, by hand: telemetry at the control period (65.6 ms), a command of 2.6 rad/s (0.23 m/s).
+// Returns the time of the first report (NaN when none) for a measured speed given as a function of time.
+template <typename Measured>
+double first_report_s(Measured measured, double command_radps = 2.6, double duration_s = 20.0) {
+  control::WheelFollowMonitor monitor;
+  const double dt = 0.0656;
+  for (double t = dt; t < duration_s; t += dt)
+    if (!monitor.update(dt, command_radps, command_radps, measured(t), measured(t)).empty()) return t;
+  return NAN;
+}
+
+TEST(WheelFollowMonitor, WheelsThatFollowAfterTheirLagAreNeverReported) {
+  // A first-order lag of 0.2 s (the speed loop's τ_s is 54 ms; the ramp is slower still): 86 % after 0.4 s.
+  EXPECT_TRUE(std::isnan(first_report_s([](double t) { return 2.6 * (1 - std::exp(-t / 0.2)); })));
+  // Half the command (a weak battery, a slope): still following.
+  EXPECT_TRUE(std::isnan(first_report_s([](double) { return 1.3; })));
+  // A command under the threshold is not judged, even with the wheel stopped.
+  EXPECT_TRUE(std::isnan(first_report_s([](double) { return 0.0; }, 0.4)));
+}
+
+TEST(WheelFollowMonitor, ABlockedWheelIsReportedOnceAfterTheHold) {
+  const double t = first_report_s([](double) { return 0.0; });
+  EXPECT_GE(t, 3.0) << "not before the command has stood 3 s";
+  EXPECT_LT(t, 3.1);
+  control::WheelFollowMonitor monitor;
+  int reports = 0;
+  for (int i = 0; i < 300; ++i)
+    reports += !monitor.update(0.0656, 2.6, -2.6, 0.0, -2.6).empty();  // the left wheel blocked, turning
+  EXPECT_EQ(reports, 1) << "once an episode";
+  EXPECT_TRUE(monitor.failing());
+  for (int i = 0; i < 10; ++i)
+    monitor.update(0.0656, 0.0, 0.0, 0.0, 0.0);  // stopped: the episode ends
+  EXPECT_FALSE(monitor.failing());
+  for (int i = 0; i < 60; ++i)
+    reports += !monitor.update(0.0656, 2.6, -2.6, 0.0, -2.6).empty();
+  EXPECT_EQ(reports, 2) << "a new episode is reported again";
+}
+
+TEST(WheelFollowMonitor, AnOscillationAboutZeroIsNotFollowing) {
+  // Kc 255, Ki 0 in the simulated robot: the wheels swing ±0.4 rad/s about zero with a period of about 4 s
+  // under a 2.6 rad/s command (session log of the operator tryout).
+  const double t = first_report_s([](double at_s) { return 0.4 * std::sin(2 * M_PI * at_s / 4.0); });
+  EXPECT_GE(t, 3.0);
+  EXPECT_LT(t, 4.0);
+  // Reversing: the new direction's hold starts again.
+  control::WheelFollowMonitor monitor;
+  for (int i = 0; i < 40; ++i)  // 2.6 s forward, following
+    EXPECT_TRUE(monitor.update(0.0656, 2.6, 2.6, 2.6, 2.6).empty());
+  for (int i = 0; i < 40; ++i)  // then reverse, the wheels still slowing from forward: no verdict yet
+    EXPECT_TRUE(monitor.update(0.0656, -2.6, -2.6, 2.6 - 0.2 * i, 2.6 - 0.2 * i).empty());
+}
+
 TEST(ApproachGuard, CutsOnlyTheTurnAwayNearTheLimit) {
   EXPECT_DOUBLE_EQ(control::bound_approach(0.5, 0.0), 0.5);
   EXPECT_DOUBLE_EQ(control::bound_approach(0.5, 0.10), 0.5);                    // room ≥ the ramp

@@ -267,6 +267,38 @@ TEST(ManualOverride, AnArrowHeldWithTheMotorsDisabledSaysWhyNothingMovesOnceAHol
   EXPECT_EQ(count_ignored(), 2);
 }
 
+// Operator tryout: gains Kc 255, Ki 0 made the speed loop rock the robot on the spot for 25 s while the
+// console said "auto, tracking". The wheels are watched against their commands: autonomous driving stops,
+// saying why.
+TEST(WheelMonitor, GainsThatMakeTheWheelsOscillateStopAutonomousDrivingSayingWhy) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  rig.engine.set_gains(255, 0);
+  for (int i = 0; i < 50; ++i)
+    rig.step_to(t += 10000);
+  std::string reason;
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  const std::uint64_t started_us = t;
+  while (rig.engine.snapshot().mode == control::Mode::kAuto && t < started_us + 20000000)
+    rig.step_to(t += 10000);
+  EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kManual) << "still 'tracking' after 20 s";
+  EXPECT_LT((t - started_us) * 1e-6, 6.0) << "stopped within a few seconds of the 3 s hold";
+  EXPECT_NE(rig.engine.snapshot().reason.find("the wheels do not follow their commands"), std::string::npos)
+      << rig.engine.snapshot().reason;
+  EXPECT_LT(rig.pose().y_m, 0.2) << "it never got going";
+  // With the thesis' gains again the robot tracks, and the monitor says nothing over 10 s.
+  rig.engine.set_gains(8, 5);
+  for (int i = 0; i < 200; ++i)
+    rig.step_to(t += 10000);
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  const double y0_m = rig.pose().y_m;
+  for (int i = 0; i < 1000; ++i)
+    rig.step_to(t += 10000);
+  EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto) << rig.engine.snapshot().reason;
+  EXPECT_GT(rig.pose().y_m - y0_m, 2.0);
+}
+
 // Issue 16 on the unified loop: from 0.15 m and 5° off the line, every thesis tension (L = 1.2 m) settles,
 // judged by the true heading and lateral RMS after the first 3 m of a 10 m run.
 struct TrackingRun {

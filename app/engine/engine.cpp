@@ -280,6 +280,17 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
       if (impossible && !restarted) configure_board();
     }
   }
+  // The wheels against the commands in force: autonomous driving stops when they do not follow (it would
+  // say "tracking" on the spot); a driver by hand is told once.
+  const std::string not_following =
+      wheel_monitor_.update(dt, snapshot_.cmd_left_mradps * 1e-3, snapshot_.cmd_right_mradps * 1e-3,
+                            telemetry.left_speed_mradps * 1e-3, telemetry.right_speed_mradps * 1e-3);
+  if (!not_following.empty()) {
+    if (navigator_.mode() == control::Mode::kAuto)
+      stop_auto(not_following);
+    else
+      note("manual driving: " + not_following);
+  }
   dead_reckoning_.on_telemetry(telemetry.left_counts, telemetry.right_counts,
                                telemetry.left_speed_mradps * 1e-3, telemetry.right_speed_mradps * 1e-3, dt);
   if (counted) {

@@ -14,6 +14,7 @@
 #include "app/config/config.h"
 #include "core/control/navigator.h"
 #include "core/control/pose_tracker.h"
+#include "core/control/wheel_monitor.h"
 #include "core/fusion/pose_filter.h"
 #include "core/model/kinematics.h"
 #include "core/odometry/odometry.h"
@@ -141,7 +142,9 @@ class Engine {
   std::uint64_t previous_frame_capture_us_ = 0;
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
-  bool said_manual_ignored_ = false;  // once per hold: a drive input the engine cannot act on
+  bool said_manual_ignored_ = false;
+  control::WheelFollowMonitor wheel_monitor_;  // a blocked wheel, or gains that make the loop oscillate  //
+                                               // once per hold: a drive input the engine cannot act on
   std::uint64_t last_reconfigure_us_ = 0;
   std::uint64_t manual_stamp_us_ = 0;
   bool manual_changed_ = false;  // a new request goes out at the next step, not the next period

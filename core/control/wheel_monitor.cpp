@@ -1,0 +1,49 @@
+// See wheel_monitor.h.
+#include "core/control/wheel_monitor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace aumer::control {
+
+bool WheelFollowMonitor::Wheel::update(const WheelFollowSettings& s, double alpha, double dt_s,
+                                       double command, double measured) {
+  const bool reversed = command * command_radps < 0.0;  // a new direction starts a new hold
+  command_radps += alpha * (command - command_radps);
+  measured_radps += alpha * (measured - measured_radps);
+  held_s = std::abs(command) >= s.min_command_radps && !reversed ? held_s + dt_s : 0.0;
+  if (held_s < s.hold_s || std::abs(command_radps) < s.min_command_radps) return false;
+  // The measured average in the command's direction: an oscillation about zero averages to nothing.
+  const double along = measured_radps * (command_radps > 0 ? 1.0 : -1.0);
+  return along < s.min_fraction * std::abs(command_radps);
+}
+
+std::string WheelFollowMonitor::update(double dt_s, double command_left_radps, double command_right_radps,
+                                       double measured_left_radps, double measured_right_radps) {
+  if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return {};
+  const double alpha = 1.0 - std::exp(-dt_s / settings_.average_s);
+  const bool left = left_.update(settings_, alpha, dt_s, command_left_radps, measured_left_radps);
+  const bool right = right_.update(settings_, alpha, dt_s, command_right_radps, measured_right_radps);
+  if (!left && !right) {
+    failing_ = false;
+    return {};
+  }
+  if (failing_) return {};  // said once an episode
+  failing_ = true;
+  char text[240];
+  std::snprintf(text, sizeof text,
+                "the wheels do not follow their commands: left %+.2f of %+.2f rad/s, right %+.2f of %+.2f "
+                "rad/s over %.0f s (a wheel blocked, or the motor controller's gains)",
+                left_.measured_radps, left_.command_radps, right_.measured_radps, right_.command_radps,
+                std::max(left_.held_s, right_.held_s));
+  return text;
+}
+
+void WheelFollowMonitor::reset() {
+  left_ = {};
+  right_ = {};
+  failing_ = false;
+}
+
+}  // namespace aumer::control

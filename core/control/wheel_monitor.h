@@ -1,0 +1,42 @@
+// Do the wheels follow their commands? The navigator's safe reactions (§6.2.3) watch the pose and the
+// battery; nothing watched the wheels. A blocked wheel, or motor gains that make the speed loop oscillate (Kc
+// 255, Ki 0: the robot rocked on the spot for 25 s while the console said "tracking", operator tryout), leave
+// the measured speed far from the command for seconds. This says so, once an episode, from the commanded and
+// the measured wheel speeds alone.
+#pragma once
+
+#include <string>
+
+namespace aumer::control {
+
+struct WheelFollowSettings {
+  double average_s = 1.0;          // time constant of the running averages of command and measurement
+  double hold_s = 3.0;             // the command must have stood this long before a verdict
+  double min_command_radps = 0.5;  // smaller commands are not judged (the wheel's own friction band)
+  double min_fraction = 0.3;       // measured, in the command's direction, below this fraction: not following
+};
+
+class WheelFollowMonitor {
+ public:
+  explicit WheelFollowMonitor(const WheelFollowSettings& settings = {}) : settings_(settings) {}
+  // One telemetry sample: the wheel commands in force and the wheels' measured speeds (rad/s, each wheel's
+  // own sign), dt_s since the last. Returns a description the first time the wheels fail to follow in an
+  // episode, empty otherwise; an episode ends when a wheel's command drops below the threshold or the wheels
+  // follow again.
+  std::string update(double dt_s, double command_left_radps, double command_right_radps,
+                     double measured_left_radps, double measured_right_radps);
+  bool failing() const { return failing_; }
+  void reset();
+
+ private:
+  struct Wheel {
+    double command_radps = 0.0, measured_radps = 0.0;  // running averages
+    double held_s = 0.0;  // how long its command has stood above the threshold, in one direction
+    bool update(const WheelFollowSettings& s, double alpha, double dt_s, double command, double measured);
+  };
+  WheelFollowSettings settings_;
+  Wheel left_, right_;
+  bool failing_ = false;
+};
+
+}  // namespace aumer::control
