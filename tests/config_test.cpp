@@ -201,6 +201,12 @@ TEST(Config, DeviceAndControlSectionsAreCheckedByName) {
            {"motor_board: {baud: 1000}", "motor_board.baud"},
            {"motor_board: {baud: 14400}", "motor_board.baud"},
            {"motor_board: {check_mode: maybe}", "motor_board.check_mode"},
+           // Tryout: beyond the board's 50–5000 ms, taken here and refused by the board without a word.
+           {"motor_board: {watchdog_s: 8}", "motor_board.watchdog_s"},
+           {"motor_board: {watchdog_s: 0.01}", "motor_board.watchdog_s"},
+           {"motor_board: {port: ''}", "'motor_board.port' must not be empty"},
+           {"camera: {source: 'v4l2:-1'}", "must be v4l2:INDEX (0, 1, ...) or v4l2:/dev/videoN"},
+           {"camera: {source: 'v4l2:cam'}", "camera.source"},
            {"control: {controller: pid}", "control.controller"},
            {"control: {drive_lease_s: 9}", "control.drive_lease_s"},
            {"control: {speed: 1}", "control.speed"}}) {

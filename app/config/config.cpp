@@ -13,6 +13,7 @@
 
 #include "app/cli/input_file.h"
 #include "core/sim/ceiling_renderer.h"
+#include "firmware/protocol.h"
 
 namespace aumer::app {
 namespace {
@@ -71,7 +72,8 @@ std::vector<double> read_list(const YAML::Node& node, const std::string& key, si
 }
 
 std::string read_string(const YAML::Node& node, const std::string& key) {
-  if (!node.IsScalar() || node.Scalar().empty()) throw ConfigFailure{"'" + key + "' must be a text value"};
+  if (!node.IsScalar()) throw ConfigFailure{"'" + key + "' must be a text value"};
+  if (node.Scalar().empty()) throw ConfigFailure{"'" + key + "' must not be empty"};
   return node.Scalar();
 }
 
@@ -230,7 +232,13 @@ AumerConfig parse(const YAML::Node& root) {
                    board.baud = static_cast<unsigned>(baud);
                  }},
                 {"check_mode", [&](auto& n, auto& k) { board.check_mode = read_bool(n, k); }},
-                {"watchdog_s", [&](auto& n, auto& k) { board.watchdog_s = read_number(n, k, 0.05, 10); }},
+                // The board's range (PROTOCOL.md: 50–5000 ms); beyond it the board refuses <W> and keeps its
+                // old watchdog (tryout: 8 s was taken here and refused there, without a word).
+                {"watchdog_s",
+                 [&](auto& n, auto& k) {
+                   board.watchdog_s =
+                       read_number(n, k, protocol::kMinWatchdogMs * 1e-3, protocol::kMaxWatchdogMs * 1e-3);
+                 }},
                 {"gains", [&](auto& n, auto& k) {
                    // aumer | thesis | [Kc, Ki] in the firmware's integer units (config.h).
                    if (n.IsSequence()) {
@@ -359,6 +367,14 @@ std::optional<DeviceSource> DeviceSource::parse(const std::string& text, std::in
   }
   if (!parsed->is_sim() && parsed->target.empty()) {
     error = "names no device or file after the colon ('" + text + "')";
+    return std::nullopt;
+  }
+  // v4l2:INDEX is a camera's number, 0 or more; anything else must be a device path (tryout: v4l2:-1 was
+  // taken and failed only when the console opened it).
+  if (parsed->kind == Kind::kV4l2 && parsed->target[0] != '/' &&
+      !std::all_of(parsed->target.begin(), parsed->target.end(),
+                   [](char c) { return c >= '0' && c <= '9'; })) {
+    error = "must be v4l2:INDEX (0, 1, ...) or v4l2:/dev/videoN, not '" + text + "'";
     return std::nullopt;
   }
   return parsed;
