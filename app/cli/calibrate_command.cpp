@@ -15,6 +15,7 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/input_file.h"
+#include "app/log/json_text.h"
 #include "core/calib/calibration.h"
 #include "core/calib/optics.h"
 
@@ -199,7 +200,7 @@ int run_calibrate(const CalibrateOptions& options) {
     j["ok"] = false;
     j["error"] = result.error;
     j["skipped"] = skipped;
-    std::cout << j.dump() << std::endl;
+    std::cout << json_text(j) << std::endl;
     return 1;
   }
   vision::CameraIntrinsics camera = result.camera;
@@ -221,7 +222,7 @@ int run_calibrate(const CalibrateOptions& options) {
     j["ok"] = false;
     j["error"] = "cannot write " + what;
     j["skipped"] = skipped;
-    std::cout << j.dump() << std::endl;
+    std::cout << json_text(j) << std::endl;
     return 1;
   };
   std::string write_error;
@@ -269,7 +270,7 @@ int run_calibrate(const CalibrateOptions& options) {
     per_image.push_back({{"image", used[i]}, {"rms_px", round_to(result.per_view_rms_px[i] * rms_scale, 4)}});
   j["per_image"] = per_image;
   j["skipped"] = skipped;
-  std::cout << j.dump() << std::endl;
+  std::cout << json_text(j) << std::endl;
   return 0;
 }
 
@@ -306,7 +307,7 @@ int run_optics(const OpticsOptions& options) {
   j["depth_of_focus_far_mm"] = round_to(r.depth_of_focus_far_m * 1e3, 5);
   j["focal_plane_distance_mm"] = round_to(r.focal_plane_distance_m * 1e3, 5);
   j["focal_plane_distance_px"] = round_to(r.focal_plane_distance_px, 2);
-  std::cout << j.dump() << std::endl;
+  std::cout << json_text(j) << std::endl;
   return 0;
 }
 

@@ -17,6 +17,7 @@
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
 #include "app/console/overlay.h"
+#include "app/log/json_text.h"
 #include "core/sim/ceiling_renderer.h"
 
 #ifndef AUMER_ASSET_DIR
@@ -97,7 +98,7 @@ int run_estimate(const EstimateOptions& options) {
     if (gray.empty()) {
       vision::PoseEstimate failed;
       failed.error = error;
-      std::cout << estimate_json(path, failed, 0.0).dump() << "\n";
+      std::cout << json_text(estimate_json(path, failed, 0.0)) << "\n";
       previous.reset();
       continue;
     }
@@ -113,7 +114,7 @@ int run_estimate(const EstimateOptions& options) {
     }
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    std::cout << estimate_json(path, estimate, ms).dump() << "\n";
+    std::cout << json_text(estimate_json(path, estimate, ms)) << "\n";
     previous = estimate;
   }
   std::cout.flush();
@@ -148,7 +149,7 @@ int run_render(const RenderOptions& options) {
     failure["ok"] = false;
     failure["out"] = options.out_dir;
     failure["error"] = "cannot write " + error;
-    std::cout << failure.dump() << "\n";
+    std::cout << json_text(failure) << "\n";
     return 1;
   };
   std::string truth = "image,heading_deg,lateral_m,elevation_deg,ceiling_above_camera_m\n";
@@ -224,7 +225,7 @@ int run_render(const RenderOptions& options) {
   summary["images"] = options.count;
   summary["seed"] = options.seed;
   summary["files"] = {"truth.csv", "config.yaml"};
-  std::cout << summary.dump() << "\n";
+  std::cout << json_text(summary) << "\n";
   return 0;
 }
 
@@ -262,7 +263,7 @@ int run_demo(const std::string& out_dir) {
     if (gray.empty()) {
       vision::PoseEstimate failed;
       failed.error = error;
-      std::cout << estimate_json(path.string(), failed, 0.0).dump() << "\n";
+      std::cout << json_text(estimate_json(path.string(), failed, 0.0)) << "\n";
       std::fprintf(stderr, "  %s\n", error.c_str());
       continue;
     }
@@ -270,7 +271,7 @@ int run_demo(const std::string& out_dir) {
     const vision::PoseEstimate e = estimator.estimate(gray);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    std::cout << estimate_json(path.string(), e, ms).dump() << "\n";
+    std::cout << json_text(estimate_json(path.string(), e, ms)) << "\n";
     const auto overlay_path = std::filesystem::path(out_dir) / path.filename();
     bool written = false;
     std::string write_error;

@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "app/cli/commands.h"
+#include "app/log/json_text.h"
 #include "hal/usb_devices.h"
 
 namespace aumer::app {
@@ -38,7 +39,7 @@ int run_devices(double watch_s) {
   }
   const auto devices = watcher.list();
   for (const auto& d : devices)
-    std::printf("%s\n", to_json(d).dump().c_str());
+    std::printf("%s\n", json_text(to_json(d)).c_str());
   std::fflush(stdout);
   // Nothing attached: stdout stays empty (valid, empty JSON Lines) and stderr says so.
   if (devices.empty()) std::fprintf(stderr, "aumer devices: no USB cameras or USB-serial bridges attached\n");
@@ -50,7 +51,7 @@ int run_devices(double watch_s) {
     for (const auto& e : watcher.poll(monotonic_us())) {
       auto line = to_json(e.device);
       line["event"] = e.arrived ? "arrived" : "removed";
-      std::printf("%s\n", line.dump().c_str());
+      std::printf("%s\n", json_text(line).c_str());
       std::fflush(stdout);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -14,6 +14,7 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/input_file.h"
+#include "app/log/json_text.h"
 
 namespace aumer::app {
 namespace {
@@ -151,7 +152,7 @@ int run_plot(const std::string& dir) {
     failure["ok"] = false;
     failure["dir"] = dir;
     failure["error"] = "cannot write " + error;
-    std::cout << failure.dump() << "\n";
+    std::cout << json_text(failure) << "\n";
     return 1;
   }
   nlohmann::ordered_json summary;
@@ -159,7 +160,7 @@ int run_plot(const std::string& dir) {
   summary["dir"] = dir;
   summary["rows"] = along.size();
   summary["files"] = {(out / "trajectory.png").string(), (out / "heading.png").string()};
-  std::cout << summary.dump() << "\n";
+  std::cout << json_text(summary) << "\n";
   return 0;
 }
 

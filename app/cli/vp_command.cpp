@@ -8,6 +8,7 @@
 #include "app/cli/commands.h"
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
+#include "app/log/json_text.h"
 #include "core/vision/manhattan.h"
 
 namespace aumer::app {
@@ -28,7 +29,7 @@ int run_vp(const VpOptions& options) {
     if (gray.empty()) {
       j["ok"] = false;
       j["error"] = error;
-      std::cout << j.dump() << "\n";
+      std::cout << json_text(j) << "\n";
       continue;
     }
     if (gray.cols != camera.width || gray.rows != camera.height) {
@@ -36,7 +37,7 @@ int run_vp(const VpOptions& options) {
       j["error"] = path + ": image is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
                    " but the camera is configured for " + std::to_string(camera.width) + "x" +
                    std::to_string(camera.height);
-      std::cout << j.dump() << "\n";
+      std::cout << json_text(j) << "\n";
       continue;
     }
     const auto start = std::chrono::steady_clock::now();
@@ -57,7 +58,7 @@ int run_vp(const VpOptions& options) {
       j["error"] = frame.error;
     }
     j["ms"] = std::round(ms * 1000) / 1000;
-    std::cout << j.dump() << "\n";
+    std::cout << json_text(j) << "\n";
   }
   std::cout.flush();
   return 0;

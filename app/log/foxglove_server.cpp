@@ -1,5 +1,6 @@
 // See foxglove_server.h. The protocol: https://github.com/foxglove/ws-protocol (docs/spec.md, v1).
 #include "app/log/foxglove_server.h"
+#include "app/log/json_text.h"
 
 #include <map>
 #include <mutex>
@@ -33,14 +34,14 @@ struct FoxgloveServer::Impl {
     clients[handle];
     std::error_code ec;
     server.send(handle,
-                nlohmann::json{{"op", "serverInfo"},
-                               {"name", "aumer"},
-                               {"capabilities", nlohmann::json::array()},  // no clientPublish: clients watch
-                               {"supportedEncodings", nlohmann::json::array()},
-                               {"metadata", nlohmann::json::object()}}
-                    .dump(),
+                json_text(nlohmann::json{
+                    {"op", "serverInfo"},
+                    {"name", "aumer"},
+                    {"capabilities", nlohmann::json::array()},  // no clientPublish: clients watch
+                    {"supportedEncodings", nlohmann::json::array()},
+                    {"metadata", nlohmann::json::object()}}),
                 websocketpp::frame::opcode::text, ec);
-    server.send(handle, nlohmann::json{{"op", "advertise"}, {"channels", channels}}.dump(),
+    server.send(handle, json_text(nlohmann::json{{"op", "advertise"}, {"channels", channels}}),
                 websocketpp::frame::opcode::text, ec);
   }
   void on_message(Handle handle, Server::message_ptr message) {

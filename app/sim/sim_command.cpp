@@ -16,6 +16,7 @@
 #include "app/engine/clock.h"
 #include "app/engine/engine.h"
 #include "app/engine/engine_runner.h"
+#include "app/log/json_text.h"
 #include "app/sim/sim_experiment.h"
 #include "app/sim/sim_robot.h"
 #include "app/version/version.h"
@@ -335,10 +336,10 @@ int run_sim(const SimOptions& options) {
     nlohmann::ordered_json not_written;  // stdout says so too, as every command's does
     not_written["ok"] = false;
     not_written["error"] = "cannot write " + write_error;
-    std::printf("%s\n", not_written.dump().c_str());
+    std::printf("%s\n", json_text(not_written).c_str());
     return 1;
   }
-  std::printf("%s\n", summary.dump().c_str());  // the same summary as one JSON line (CONVENTIONS.md)
+  std::printf("%s\n", json_text(summary).c_str());  // the same summary as one JSON line (CONVENTIONS.md)
   std::fprintf(stderr, "aumer sim: %.2f m in %.1f s simulated (%.1f s wall, %.0fx real time)%s%s\n",
                truth.y_m - setup.start.y_m, duration_s, wall_s, duration_s / std::max(wall_s, 1e-9),
                failed ? ": " : "", failed ? failure.c_str() : "");

@@ -29,6 +29,7 @@
 #include "app/cli/commands.h"
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
+#include "app/log/json_text.h"
 
 extern char** environ;
 
@@ -437,8 +438,8 @@ int run_sweep(const SweepOptions& o) {
       first = false;
     }
     csv << line << "\n";
-    jsonl << row.dump() << "\n";
-    std::printf("%s\n", row.dump().c_str());
+    jsonl << json_text(row) << "\n";
+    std::printf("%s\n", json_text(row).c_str());
     ok += row["ok"].get<bool>();
   }
   csv.close();
