@@ -217,6 +217,29 @@ TEST(Navigator, SlowsThenStopsWhenFeaturesAreLostAndResumes) {
 }
 
 // Start only what can run, and say why not (issue: a Start that shows AUTO while nothing can move).
+// Tryout: a recording that ended mid-drive read "ceiling features lost". With the camera reporting a fault,
+// the slowing, the stop and the return are named as the camera's.
+TEST(Navigator, ALossWhileTheCameraIsDownIsNamedAsTheCamera) {
+  control::Navigator nav;
+  control::NavigatorInputs in;
+  in.now_us = 1'000'000;
+  in.pose_valid = true;
+  in.last_vision_us = in.now_us;
+  std::string reason;
+  ASSERT_TRUE(nav.start(in, reason));
+  in.camera_down = true;
+  in.now_us += 1'000'000;
+  EXPECT_EQ(nav.step(in).reason, "camera down: slowing");
+  in.now_us += 2'000'000;
+  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return");
+  EXPECT_EQ(nav.state(), control::AutoState::kStopped);
+  in.camera_down = false;  // plugged back: no frame from it yet, still the camera's loss
+  in.now_us += 100'000;
+  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return");
+  in.last_vision_us = in.now_us;
+  EXPECT_EQ(nav.step(in).resumed, "camera back: tracking");
+}
+
 TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {
   control::Navigator nav;
   control::NavigatorInputs in;
@@ -248,8 +271,6 @@ TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {
   EXPECT_TRUE(nav.start(in, reason)) << reason;
 }
 
-// The approach guard by hand: turning away from the line is cut linearly over the last 0.09 rad before the
-// 0.26 rad (15°) limit, turning back never.
 // The wheel monitor, by hand: telemetry at the control period (65.6 ms), a command of 2.6 rad/s (0.23 m/s).
 // Returns the time of the first report (NaN when none) for a measured speed given as a function of time.
 template <typename Measured>
@@ -262,7 +283,7 @@ double first_report_s(Measured measured, double command_radps = 2.6, double dura
 }
 
 TEST(WheelFollowMonitor, WheelsThatFollowAfterTheirLagAreNeverReported) {
-  // A first-order lag of 0.2 s (the speed loop's τ_s is 54 ms; the ramp is slower still): 86 % after 0.4 s.
+  // A first-order lag of 0.2 s (the speed loop's τ_s is 54 ms; its PI adds to it): 86 % after 0.4 s.
   EXPECT_TRUE(std::isnan(first_report_s([](double t) { return 2.6 * (1 - std::exp(-t / 0.2)); })));
   // Half the command (a weak battery, a slope): still following.
   EXPECT_TRUE(std::isnan(first_report_s([](double) { return 1.3; })));
@@ -302,6 +323,8 @@ TEST(WheelFollowMonitor, AnOscillationAboutZeroIsNotFollowing) {
     EXPECT_TRUE(monitor.update(0.0656, -2.6, -2.6, 2.6 - 0.2 * i, 2.6 - 0.2 * i).empty());
 }
 
+// The approach guard by hand: turning away from the line is cut linearly over the last 0.09 rad before the
+// 0.26 rad (15°) limit, turning back never.
 TEST(ApproachGuard, CutsOnlyTheTurnAwayNearTheLimit) {
   EXPECT_DOUBLE_EQ(control::bound_approach(0.5, 0.0), 0.5);
   EXPECT_DOUBLE_EQ(control::bound_approach(0.5, 0.10), 0.5);                    // room ≥ the ramp

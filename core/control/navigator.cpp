@@ -97,6 +97,7 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
       out.resumed =
           (interruption_ == Interruption::kLink       ? std::string("motor board link back")
            : interruption_ == Interruption::kFeatures ? std::string("ceiling features back")
+           : interruption_ == Interruption::kCamera   ? std::string("camera back")
                                                       : "heading back inside " + heading_limit_text_) +
           ": tracking";
     interruption_ = Interruption::kNone;
@@ -105,12 +106,17 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
     out.speed_mps = settings_.cruise_speed_mps;
     return out;
   }
+  // The camera's loss lasts until a frame from it is taken again, not only while it reports a fault: a
+  // camera plugged back has no frame yet, and its first one is what ends the interruption.
+  const bool camera = in.camera_down ||
+                      (interruption_ == Interruption::kCamera && in.last_vision_us == camera_lost_vision_us_);
+  if (camera && interruption_ != Interruption::kCamera) camera_lost_vision_us_ = in.last_vision_us;
   if (since_vision_s < settings_.features_stop_s && !heading_out) {
     state_ = AutoState::kSlowing;
     out.drive = true;
     out.speed_mps = settings_.slow_factor * settings_.cruise_speed_mps;
-    out.reason = "ceiling features lost: slowing";
-    interruption_ = Interruption::kFeatures;
+    out.reason = camera ? "camera down: slowing" : "ceiling features lost: slowing";
+    interruption_ = camera ? Interruption::kCamera : Interruption::kFeatures;
     return out;
   }
   state_ = AutoState::kStopped;
@@ -118,6 +124,9 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
   if (heading_out) {
     out.reason = "heading beyond " + heading_limit_text_ + ": the runners are out of view; stopped";
     interruption_ = Interruption::kHeading;
+  } else if (camera) {
+    out.reason = "camera down: stopped until its frames return";
+    interruption_ = Interruption::kCamera;
   } else {
     out.reason = "ceiling features lost: stopped until they return";
     interruption_ = Interruption::kFeatures;

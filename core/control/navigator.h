@@ -30,6 +30,9 @@ struct NavigatorInputs {
   double heading_rad = 0.0;
   bool battery_empty = false;
   bool link_up = true;
+  // The camera reports a fault (unplugged, the recording ended): a loss of features is named as the camera's
+  // (tryout: a recording that ended read "ceiling features lost").
+  bool camera_down = false;
   // What the estimator said of the last frame when it gave no pose (empty otherwise): a Start refused for
   // want of a pose quotes it, since the runners may be in plain view and refused.
   std::string last_frame_error;
@@ -60,8 +63,9 @@ class Navigator {
   Mode mode_ = Mode::kManual;
   AutoState state_ = AutoState::kIdle;
   // What interrupted tracking, so that its return can be named.
-  enum class Interruption { kNone, kLink, kFeatures, kHeading };
+  enum class Interruption { kNone, kLink, kFeatures, kCamera, kHeading };
   Interruption interruption_ = Interruption::kNone;
+  std::uint64_t camera_lost_vision_us_ = 0;  // the last vision when the camera went down
 };
 
 }  // namespace aumer::control

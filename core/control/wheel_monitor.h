@@ -13,7 +13,11 @@ struct WheelFollowSettings {
   double average_s = 1.0;          // time constant of the running averages of command and measurement
   double hold_s = 3.0;             // the command must have stood this long before a verdict
   double min_command_radps = 0.5;  // smaller commands are not judged (the wheel's own friction band)
-  double min_fraction = 0.3;       // measured, in the command's direction, below this fraction: not following
+  // Measured, in the command's direction, below this fraction of the command: not following. The thesis'
+  // gains (Kc 2, Ki 1) reach a third of a slow reverse after full speed forward by the time the hold ends
+  // (review: 0.33–0.37, 0.30 with 100 ms of telemetry latency); a blocked wheel reads 0, Kc 255 / Ki 0 about
+  // 0.08.
+  double min_fraction = 0.2;
 };
 
 class WheelFollowMonitor {
