@@ -28,6 +28,9 @@ struct LinkStats {
   std::uint32_t frames_received = 0;
   std::uint32_t frames_malformed = 0;  // bytes from the board that did not make a valid frame
   std::uint32_t rejections = 0;        // <N…> answers from the board
+  // Of those, speed references refused because the drivers are not enabled (<NS5>): expected while the host
+  // has them disabled, a fault (the board's battery empty, or it was reset) while it has them enabled.
+  std::uint32_t speed_refused_not_enabled = 0;
   char last_rejected_id = 0;
   protocol::Reject last_rejection = protocol::Reject::kNone;
 };

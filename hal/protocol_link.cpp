@@ -34,6 +34,12 @@ std::string ProtocolLink::flag(char id, bool on) const {
   char out[protocol::kMaxFrameBytes];
   return {out, protocol::encode_flag(out, id, on, check_mode_)};
 }
+std::string ProtocolLink::check_mode_frame(bool on) const {
+  // Always checked: a checked frame is valid in both modes, so a board left in check mode by an earlier
+  // session takes <K0> too (tryout: an unchecked <K0> was refused with <NK4> and every command after it).
+  char out[protocol::kMaxFrameBytes];
+  return {out, protocol::encode_flag(out, 'K', on, true)};
+}
 std::string ProtocolLink::u16(char id, std::uint16_t value) const {
   char out[protocol::kMaxFrameBytes];
   return {out, protocol::encode_u16(out, id, value, check_mode_)};
@@ -76,6 +82,8 @@ void ProtocolLink::receive(const char* data, std::size_t length, std::uint64_t n
         ++stats_.rejections;
         stats_.last_rejected_id = f.payload[0];
         stats_.last_rejection = static_cast<protocol::Reject>(protocol::hex_value(f.payload[1]));
+        stats_.speed_refused_not_enabled +=
+            f.payload[0] == 'S' && stats_.last_rejection == protocol::Reject::kNotEnabled;
         break;
       default:
         break;

@@ -19,6 +19,7 @@ class ProtocolLink {
   std::string gains(std::uint8_t kc, std::uint8_t ki) const;
   std::string flag(char id, bool on) const;
   std::string u16(char id, std::uint16_t value) const;
+  std::string check_mode_frame(bool on) const;  // <K…>, always checked
   std::string identify() const;
 
   // Feeds received bytes; completes a telemetry sample on each V frame.

@@ -122,7 +122,7 @@ class SerialMotorBoard final : public MotorBoard {
   void send_enable(bool on) override { write(link_.flag('E', on)); }
   void send_watchdog(std::uint16_t ms) override { write(link_.u16('W', ms)); }
   void send_check_mode(bool on) override {
-    write(link_.flag('K', on));
+    write(link_.check_mode_frame(on));
     link_.set_check_mode(on);  // the board answers checked from the next frame on
   }
   void send_identify() override { write(link_.identify()); }

@@ -25,7 +25,7 @@ void SimMotorBoard::queue(const std::string& bytes) {
 }
 
 void SimMotorBoard::send_check_mode(bool on) {
-  queue(link_.flag('K', on));
+  queue(link_.check_mode_frame(on));
   link_.set_check_mode(on);
 }
 

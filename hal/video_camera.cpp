@@ -30,7 +30,8 @@ cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics&
   // Same aspect ratio: the intrinsics scale with the image, so resizing keeps them valid.
   if (std::abs(double(gray.cols) * camera.height - double(gray.rows) * camera.width) > gray.rows) {
     error = "frame is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) + ", the camera is " +
-            std::to_string(camera.width) + "x" + std::to_string(camera.height) + " (another aspect ratio)";
+            std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+            " (another aspect ratio; camera.width and camera.height)";
     return {};
   }
   cv::Mat resized;
@@ -137,6 +138,9 @@ class FileCamera final : public Camera {
     images_.clear();
     if (std::filesystem::is_directory(path_, ec)) {
       for (const auto& entry : std::filesystem::directory_iterator(path_, ec)) {
+        // Regular files only: opening a FIFO blocks until a writer comes (tryout: the console hung for good).
+        std::error_code entry_ec;
+        if (!entry.is_regular_file(entry_ec)) continue;
         std::string ext = entry.path().extension().string();
         std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
         if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".bmp" ||
@@ -149,6 +153,8 @@ class FileCamera final : public Camera {
       }
     } else if (!std::filesystem::exists(path_, ec)) {
       return fail("no such file or folder", error);
+    } else if (!std::filesystem::is_regular_file(path_, ec)) {
+      return fail("is not a regular file or a folder (a FIFO, device or socket)", error);
     } else if (!(video_.open(path_, cv::CAP_FFMPEG) && video_.isOpened()) &&
                !(video_.open(path_, cv::CAP_OPENCV_MJPEG) && video_.isOpened())) {
       // FFmpeg reads what webcams record; OpenCV's own MJPEG reader covers builds without it.
@@ -180,10 +186,7 @@ class FileCamera final : public Camera {
       }
       source = images_[next_++];
       frame = cv::imread(source, cv::IMREAD_UNCHANGED);
-      if (frame.empty()) {
-        fault_ = source + ": unreadable image (skipped)";
-        return std::nullopt;
-      }
+      if (frame.empty()) return skip(source + ": unreadable image (skipped)");
     } else {
       source = path_ + " frame " + std::to_string(next_);
       if (!video_.read(frame) || frame.empty()) {
@@ -197,10 +200,7 @@ class FileCamera final : public Camera {
     std::string error;
     CameraFrame out;
     out.gray = to_configured_gray(frame, intrinsics_, error);
-    if (out.gray.empty()) {
-      fault_ = source + ": " + error;
-      return std::nullopt;
-    }
+    if (out.gray.empty()) return skip(source + ": " + error);
     fault_.clear();
     out.capture_us = now_us;
     out.sequence = sequence_++;
@@ -217,8 +217,19 @@ class FileCamera final : public Camera {
     fault_ = error;
     return false;
   }
+  // A frame that cannot be used is skipped; the count and the last reason stay for the end's message (tryout:
+  // a folder of frames of the wrong size ended as "end of the recording", the reason overwritten).
+  std::optional<CameraFrame> skip(const std::string& why) {
+    fault_ = "camera file:" + why;
+    ++skipped_;
+    last_skip_ = why;
+    return std::nullopt;
+  }
   std::optional<CameraFrame> end() {
-    fault_ = "file:" + path_ + ": end of the recording";
+    fault_ = "camera file:" + path_ + ": end of the recording";
+    if (skipped_)
+      fault_ += " (" + std::to_string(skipped_) + " of " + std::to_string(skipped_ + sequence_) +
+                " frames skipped; the last: " + last_skip_ + ")";
     open_ = false;
     return std::nullopt;
   }
@@ -227,7 +238,8 @@ class FileCamera final : public Camera {
   CaptureSettings settings_;
   cv::VideoCapture video_;
   std::vector<std::string> images_;
-  std::size_t next_ = 0;
+  std::size_t next_ = 0, skipped_ = 0;
+  std::string last_skip_;
   bool open_ = false;
   std::string fault_;
   std::uint64_t next_due_us_ = 0, sequence_ = 0;

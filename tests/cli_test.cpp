@@ -1,7 +1,10 @@
 // The `aumer` command line as scripts use it: exit codes, one-line errors, JSON Lines in input order.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -766,6 +769,48 @@ TEST_F(Cli, HeadlessConsoleWithACameraThatCannotOpenSaysSo) {
     EXPECT_EQ(summary.at("ok"), false) << r.out;
     EXPECT_NE(summary.at("error").get<std::string>().find(source), std::string::npos) << r.out;
   }
+}
+
+// Tryout: a port that is not the motor board (it never answers) gave "ok": true, exit 0 and no message; a
+// FIFO as the camera's recording hung the console for good. Each is one error naming it, and "ok": false.
+TEST_F(Cli, HeadlessConsoleWithABoardThatNeverAnswersOrAFifoCameraSaysSo) {
+  const int master = posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(grantpt(master), 0);
+  ASSERT_EQ(unlockpt(master), 0);
+  const std::string port = ptsname(master);  // held open, never written
+  fs::create_directories(dir_ / "frames");
+  cv::imwrite((dir_ / "frames" / "0.png").string(),
+              aumer::sim::render_ceiling({}, {}, aumer::sim::CeilingScene::corridor(),
+                                         aumer::sim::SensorEffects::clean()));
+  const fs::path config = dir_ / "silent_board.yaml";
+  std::ofstream(config) << "camera: {source: \"file:" << (dir_ / "frames").string() << "\"}\n"
+                        << "motor_board: {port: " << port << "}\n";
+  const CommandResult r = run("console --headless --duration 2 --config " + config.string());
+  close(master);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("motor board: no answer on " + port), std::string::npos) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_EQ(summary.at("ok"), false) << r.out;
+  EXPECT_EQ(summary.at("error"),
+            "the motor board never answered (motor_board.port in " + config.string() + ")");
+  const fs::path fifo = dir_ / "fifo.avi";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  std::ofstream(config) << "camera: {source: \"file:" << fifo.string() << "\"}\n";
+  const CommandResult hung = run("console --headless --duration 2 --config " + config.string());
+  EXPECT_EQ(hung.exit_code, 1) << hung.err;
+  EXPECT_NE(hung.err.find("fifo.avi: is not a regular file"), std::string::npos) << hung.err;
+  // A file name is any bytes: one that is not UTF-8 in the summary line is replaced, not an "internal error"
+  // with nothing on stdout (review: nlohmann's dump() threw on it).
+  const fs::path odd = dir_ / "bad\xff.yaml";
+  std::ofstream(odd) << "camera: {source: \"file:/nonexistent/x.avi\"}\n";
+  const CommandResult named = run("console --headless --duration 1 --config '" + odd.string() + "'");
+  EXPECT_EQ(named.exit_code, 1) << named.err;
+  const auto odd_summary = nlohmann::json::parse(named.out, nullptr, false);
+  ASSERT_TRUE(odd_summary.is_object()) << named.out;
+  EXPECT_EQ(odd_summary.at("ok"), false);
+  EXPECT_NE(odd_summary.at("error").get<std::string>().find("bad\uFFFD.yaml"), std::string::npos)
+      << named.out;
 }
 
 // Operator tryout: an integrator who set motor_board.port and not camera.source still had the rendered

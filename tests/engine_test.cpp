@@ -258,6 +258,8 @@ TEST(ManualOverride, AnArrowHeldWithTheMotorsDisabledSaysWhyNothingMovesOnceAHol
     EXPECT_EQ(count_ignored(), hold + 1) << "said once for each hold, not every step";
   }
   EXPECT_NEAR(rig.pose().y_m, y0_m, 1e-3) << "nothing moved";
+  for (const auto& e : rig.engine.snapshot().events)  // <NS5> is expected with the drivers disabled
+    EXPECT_EQ(e.text.find("motor board refused"), std::string::npos) << e.text;
   rig.engine.set_motors_enabled(true);
   for (int i = 0; i < 100; ++i) {
     rig.engine.set_manual(0.2, 0.0, t);
@@ -287,7 +289,7 @@ TEST(WheelMonitor, GainsThatMakeTheWheelsOscillateStopAutonomousDrivingSayingWhy
   EXPECT_NE(rig.engine.snapshot().reason.find("the wheels do not follow their commands"), std::string::npos)
       << rig.engine.snapshot().reason;
   EXPECT_LT(rig.pose().y_m, 0.2) << "it never got going";
-  // With the thesis' gains again the robot tracks, and the monitor says nothing over 10 s.
+  // With aumer's gains again the robot tracks, and the monitor says nothing over 10 s.
   rig.engine.set_gains(8, 5);
   for (int i = 0; i < 200; ++i)
     rig.step_to(t += 10000);
@@ -297,6 +299,65 @@ TEST(WheelMonitor, GainsThatMakeTheWheelsOscillateStopAutonomousDrivingSayingWhy
     rig.step_to(t += 10000);
   EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto) << rig.engine.snapshot().reason;
   EXPECT_GT(rig.pose().y_m - y0_m, 2.0);
+}
+
+int wheel_reports(const app::Engine& engine) {
+  int n = 0;
+  for (const auto& e : engine.snapshot().events)
+    n += e.text.find("do not follow") != std::string::npos;
+  return n;
+}
+
+// The gains most at risk of a false report: the thesis' (Kc 2, Ki 1), the slowest speed loop. Autonomous
+// driving, then by hand: forward, a slow reverse after it, turns on the spot both ways, full speed, a crawl
+// back (review: a reverse after full speed reached 33–37 % of its command as the hold ended).
+TEST(WheelMonitor, TheThesisGainsNeverReportDrivingThatFollowsSlowly) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  rig.engine.set_gains(2, 1);
+  for (int i = 0; i < 50; ++i)
+    rig.step_to(t += 10000);
+  std::string reason;
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  for (int i = 0; i < 2000; ++i)
+    rig.step_to(t += 10000);
+  EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto) << rig.engine.snapshot().reason;
+  rig.engine.stop_auto();
+  const double holds[][3] = {{0.2, 0, 5}, {-0.2, 0, 5}, {0, 3, 4}, {0, -3, 4}, {1, 0, 3}, {-0.05, 0, 8}};
+  for (const auto& [v_mps, omega_radps, for_s] : holds)
+    for (int i = 0; i < int(for_s * 100); ++i) {
+      rig.engine.set_manual(v_mps, omega_radps, t);
+      rig.step_to(t += 10000);
+    }
+  EXPECT_EQ(wheel_reports(rig.engine), 0);
+}
+
+// Review: with the battery empty the board disables its drivers and refuses every speed; the operator heard
+// "the wheels do not follow" after 3 s. The cause is named instead, and the wheels are not judged.
+TEST(WheelMonitor, AnEmptyBatteryIsNamedNotBlamedOnTheWheels) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  rig.robot.world().battery().set_state_of_charge(0.0);
+  for (int i = 0; i < 600; ++i) {  // 6 s holding an arrow
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t += 10000);
+  }
+  EXPECT_EQ(rig.engine.snapshot().power.state, 'E');
+  EXPECT_EQ(wheel_reports(rig.engine), 0);
+  bool named = false;
+  for (const auto& e : rig.engine.snapshot().events)
+    named |= e.text == "manual driving ignored: the battery is empty (the board has disabled its drivers)";
+  EXPECT_TRUE(named);
+  // The board's refusals of those speeds (<NS5>: its drivers are off, the host's are on) are an event too,
+  // at most one every 5 s.
+  int refusals = 0;
+  for (const auto& e : rig.engine.snapshot().events)
+    refusals += e.text.find("motor board refused") != std::string::npos &&
+                e.text.find("<S>: the drivers are not enabled") != std::string::npos;
+  EXPECT_GE(refusals, 1);
+  EXPECT_LE(refusals, 2) << "6 s of refusals, said at most once every 5 s";
 }
 
 // Issue 16 on the unified loop: from 0.15 m and 5° off the line, every thesis tension (L = 1.2 m) settles,

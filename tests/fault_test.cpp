@@ -257,8 +257,12 @@ TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
   ASSERT_NE(wheels_still_at, 0u);
   const auto& s = rig.engine.snapshot();
   EXPECT_EQ(s.cmd_v_mps, 0.0);
-  EXPECT_NE(s.reason.find("features lost"), std::string::npos) << s.reason;
+  EXPECT_EQ(s.reason, "camera down: stopped until its frames return");
   EXPECT_NE(s.camera_fault.find("unplugged"), std::string::npos) << s.camera_fault;
+  bool said_fault = false;  // the camera's fault is an event of its own, naming it
+  for (const auto& e : s.events)
+    said_fault |= e.text == "camera sim: unplugged (fault injection)";
+  EXPECT_TRUE(said_fault);
   std::printf(
       "camera unplugged at 0.23 m/s: slowing after %.2f s, stopped after %.2f s, wheels still after %.2f s\n",
       (slowing_at - unplugged_at) * 1e-6, (stopped_at - unplugged_at) * 1e-6,
@@ -266,17 +270,69 @@ TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
   EXPECT_LE((stopped_at - unplugged_at) * 1e-6, 3.2);  // features_grace_s + 2 s at the default camera
   rig.robot.camera().set_unplugged(false);
   const std::uint64_t plugged_at = t;
-  bool said_back = false;  // the recovery is an event: the last one shown must not stay "features lost"
+  bool said_back = false;  // the recovery is an event: the last one shown must not stay "camera down"
   for (; t < plugged_at + 2000000; t += 10000) {
     rig.step_to(t);
     for (const auto& e : rig.engine.snapshot().events)
-      said_back |= e.text == "autonomous: ceiling features back: tracking";
+      said_back |= e.text == "autonomous: camera back: tracking";
   }
   EXPECT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking)
       << "resumes when the frames return";
   EXPECT_TRUE(said_back);
   EXPECT_GT(rig.engine.snapshot().cmd_v_mps, 0.2);
   EXPECT_TRUE(rig.engine.snapshot().camera_fault.empty());
+}
+
+// Steps the engine on the real clock (serial board, real pty) until an event containing `text` or
+// `max_seconds` (a hang guard for a loaded machine, not a timing assertion).
+bool step_until_event(app::Engine& engine, const std::string& text, double max_seconds) {
+  const std::uint64_t end = now_us() + std::uint64_t(max_seconds * 1e6);
+  while (now_us() < end) {
+    engine.step(now_us());
+    for (const auto& e : engine.snapshot().events)
+      if (e.text.find(text) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+// Tryout: a port that exists and never answers (not the motor board) gave a silent, "ok" session. It is an
+// event naming the port and what to check; the link never reads up.
+TEST(BoardFault, APortThatNeverAnswersIsAnEventNamingIt) {
+  const int master = posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(grantpt(master), 0);
+  ASSERT_EQ(unlockpt(master), 0);
+  const std::string port = ptsname(master);  // held open, never written: a device that says nothing
+  app::AumerConfig config;
+  std::string error;
+  config.motor_board.port = {app::DeviceSource::Kind::kSerial, port};
+  auto board = hal::make_serial_motor_board(port);
+  auto camera = hal::make_file_camera("/nonexistent/recording", config.camera, {});
+  app::Engine engine(config, *board, *camera);
+  ASSERT_TRUE(engine.open(now_us(), error)) << error;
+  EXPECT_TRUE(step_until_event(engine, "motor board: no answer on " + port, 10))
+      << "no event for a board that never answered";
+  EXPECT_FALSE(engine.snapshot().board_answered);
+  close(master);
+}
+
+// Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without a "link
+// back", so the notice still read "link lost" beside "board up".
+TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-later-" + std::to_string(getpid()))).string();
+  app::AumerConfig config;
+  std::string error;
+  config.motor_board.port = {app::DeviceSource::Kind::kSerial, link};
+  auto board = hal::make_serial_motor_board(link);
+  auto camera = hal::make_file_camera("/nonexistent/recording", config.camera, {});
+  app::Engine engine(config, *board, *camera);
+  ASSERT_TRUE(engine.open(now_us(), error, /*board_may_come_later=*/true)) << error;
+  ASSERT_FALSE(step_until_event(engine, "link back", 1.5));
+  test::FirmwareProcess late(link);  // plugged in
+  EXPECT_TRUE(step_until_event(engine, "motor board link back", 15));
+  EXPECT_TRUE(engine.snapshot().board_answered);
 }
 
 TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {

@@ -11,6 +11,7 @@
 #include "firmware/board.h"
 #include "firmware/host/sim_port.h"
 #include "firmware/protocol.h"
+#include "hal/protocol_link.h"
 
 namespace aumer {
 namespace {
@@ -323,6 +324,16 @@ TEST_F(BoardTest, DisableCoastsAndCheckModeIsEnforced) {
   host.require_check(true);
   for (const auto& e : parse_all(host, telemetry))
     EXPECT_EQ(e.kind, ParseEvent::Kind::kFrame);
+  // The host's <K> is always checked (hal::ProtocolLink::check_mode_frame), so a board left in check mode by
+  // an earlier session takes a <K0> from a host configured without checks (tryout: an unchecked <K0> was
+  // refused, and every command after it).
+  send(hal::ProtocolLink().check_mode_frame(false));
+  take();
+  send("<E0>");  // unchecked again: taken
+  EXPECT_FALSE(board_.enabled());
+  send("<E1>");
+  EXPECT_TRUE(board_.enabled());
+  EXPECT_EQ(take().find("<N"), std::string::npos);
 }
 
 TEST_F(BoardTest, EmptyBatteryDisablesAndRefusesEnable) {

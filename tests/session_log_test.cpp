@@ -3,6 +3,7 @@
 // the file camera into the estimator.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -13,6 +14,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
@@ -260,6 +262,42 @@ TEST(FileCamera, BadSourcesAreNamedAndStayFaulted) {
   EXPECT_FALSE(device->open(error));
   EXPECT_NE(error.find("v4l2:/dev/video99 cannot be opened"), std::string::npos) << error;
   EXPECT_EQ(device->fault(), error);
+}
+
+// Tryout: a folder of frames of another size ended as "end of the recording", the reason overwritten; a FIFO
+// among the images hung the console (opening one blocks until a writer comes). The end names the skips; a
+// FIFO is no image.
+TEST(FileCamera, SkippedFramesAreCountedAtTheEndAndAFifoIsNoImage) {
+  const vision::CameraIntrinsics camera;  // 320 x 240
+  const fs::path folder = fs::path(testing::TempDir()) / "frames_400";
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  for (const char* name : {"a.png", "b.png"})
+    cv::imwrite((folder / name).string(), cv::Mat(240, 400, CV_8U, cv::Scalar(128)));
+  auto source = hal::make_file_camera(folder.string(), camera, {});
+  std::string error;
+  ASSERT_TRUE(source->open(error)) << error;
+  for (std::uint64_t t = 1'000'000; t < 2'000'000; t += 10'000)
+    EXPECT_FALSE(source->grab(t).has_value());
+  EXPECT_NE(source->fault().find("end of the recording (2 of 2 frames skipped; the last: " +
+                                 (folder / "b.png").string() + ": frame is 400x240, the camera is 320x240"),
+            std::string::npos)
+      << source->fault();
+  EXPECT_NE(source->fault().find("camera.width and camera.height"), std::string::npos) << source->fault();
+  const fs::path with_fifo = fs::path(testing::TempDir()) / "frames_fifo";
+  fs::remove_all(with_fifo);
+  fs::create_directories(with_fifo);
+  cv::imwrite((with_fifo / "a.png").string(), cv::Mat(240, 320, CV_8U, cv::Scalar(128)));
+  ASSERT_EQ(mkfifo((with_fifo / "b.png").c_str(), 0600), 0);
+  auto folder_source = hal::make_file_camera(with_fifo.string(), camera, {});
+  ASSERT_TRUE(folder_source->open(error)) << error;
+  int frames = 0;
+  for (std::uint64_t t = 1'000'000; t < 2'000'000; t += 10'000)
+    frames += folder_source->grab(t).has_value();
+  EXPECT_EQ(frames, 1) << "the one image, and the FIFO never opened";
+  std::string fifo_error;
+  EXPECT_FALSE(hal::make_file_camera((with_fifo / "b.png").string(), camera, {})->open(fifo_error));
+  EXPECT_NE(fifo_error.find("is not a regular file"), std::string::npos) << fifo_error;
 }
 
 // The reference reader: tests/node/mcap_check.js runs @mcap/core (installed by tools/install-deps into the
@@ -511,7 +549,8 @@ TEST(Replay, AMissingOrForeignLogIsOneLineNamingTheFile) {
   const fs::path root = fs::path(testing::TempDir()) / "replay_bad";
   std::string err;
   EXPECT_NE(run_console("camera:\n  source: mcap:/nonexistent/session.mcap\n", root / "missing", err), 0);
-  EXPECT_NE(err.find("/nonexistent/session.mcap"), std::string::npos) << err;
+  EXPECT_NE(err.find("camera mcap:/nonexistent/session.mcap: "), std::string::npos) << err;
+  EXPECT_NE(err.find("(camera.source in "), std::string::npos) << "the key to change: " << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   const fs::path text = root / "not.mcap";
   std::ofstream(text) << "not an mcap file";

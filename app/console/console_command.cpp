@@ -11,6 +11,7 @@
 
 #include "app/engine/engine_runner.h"
 #include "app/log/foxglove_server.h"
+#include "app/log/json_text.h"
 #include "app/log/session_log.h"
 #include "app/version/version.h"
 #include "firmware/host/pty_firmware.h"
@@ -79,7 +80,7 @@ int start_failed(const std::string& error) {
   failure["ok"] = false;
   failure["aumer"] = version();
   failure["error"] = error;
-  std::printf("%s\n", failure.dump().c_str());
+  std::printf("%s\n", json_text(failure).c_str());
   return 1;
 }
 
@@ -137,7 +138,10 @@ int run_console(const ConsoleOptions& options) {
   std::signal(SIGPIPE, SIG_IGN);
 
   std::unique_ptr<Robot> robot = Robot::create(config, clock_kind, error);
-  if (!robot) return start_failed(error);
+  if (!robot)
+    return start_failed(error + (config.camera_source.source.kind == DeviceSource::Kind::kMcap
+                                     ? key_hint("camera.source", options)
+                                     : std::string()));
   MonotonicClock monotonic;
   SimulatedClock simulated(1000, [&](std::uint64_t t_us) { robot->lockstep->advance_to(t_us); });
   Clock& clock = simulated_clock ? static_cast<Clock&>(simulated) : monotonic;
@@ -219,10 +223,10 @@ int run_console(const ConsoleOptions& options) {
         auto_pending = false;
         controller.start();
       }
+      // Every event, as the window shows them (tryout: a link lost and back mid-session, headless, said
+      // nothing; only refusals and stops were echoed).
       for (const EngineEvent& event : runner.events_since(events_seen))
-        if (event.text.find("refused") != std::string::npos ||
-            event.text.find("stopped:") != std::string::npos)
-          std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
+        std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
       if (!simulated_clock)
         for (const hal::UsbEvent& event : usb.poll(now_us))
           std::fprintf(stderr, "aumer console: %s\n", controller.usb_event(event, config).c_str());
@@ -257,9 +261,22 @@ int run_console(const ConsoleOptions& options) {
   const EngineSnapshot s = engine.snapshot();
   const bool camera_dead = s.frames == 0 && !s.camera_fault.empty();
   if (camera_dead) {
-    if (failure.empty()) failure = "no frame arrived: " + s.camera_fault + key_hint("camera.source", options);
-    std::fprintf(stderr, "aumer console: no frame arrived: %s%s\n", s.camera_fault.c_str(),
-                 key_hint("camera.source", options).c_str());
+    // The key to change: camera.source, unless the fault names its own (a frame size names camera.width).
+    const std::string dead =
+        "no frame arrived: " + s.camera_fault +
+        (s.camera_fault.find("camera.") == std::string::npos ? key_hint("camera.source", options)
+                                                             : std::string());
+    if (failure.empty()) failure = dead;
+    std::fprintf(stderr, "aumer console: %s\n", dead.c_str());
+    if (code == 0) code = 1;
+  }
+  // A board that never answered is no session (tryout: a port that was not the motor board gave "ok").
+  if (!s.board_answered) {
+    const std::string never =
+        "the motor board never answered" +
+        (config.motor_board.port.is_sim() ? std::string() : key_hint("motor_board.port", options));
+    std::fprintf(stderr, "aumer console: %s\n", never.c_str());
+    if (failure.empty()) failure = never;
     if (code == 0) code = 1;
   }
   nlohmann::ordered_json summary;
@@ -273,6 +290,7 @@ int run_console(const ConsoleOptions& options) {
   summary["worst_step_ms"] = s.worst_step_s * 1e3;
   summary["frames"] = s.frames;
   summary["frames_ok"] = s.frames_ok;
+  summary["link_losses"] = s.link_losses;
   summary["ran_auto"] = ran_auto.load();
   summary["mode"] = control::to_string(last_mode.load());
   summary["y_m"] = s.pose.y_m;
@@ -280,7 +298,7 @@ int run_console(const ConsoleOptions& options) {
   if (log_thread) summary["log_rows_dropped"] = log_thread->dropped();
   if (live_thread) summary["live_messages_dropped"] = live_thread->dropped() + live.dropped();
   if (robot->sim) summary["firmware_stalls"] = robot->sim->stalls();
-  std::printf("%s\n", summary.dump().c_str());
+  std::printf("%s\n", json_text(summary).c_str());
   return code;
 }
 

@@ -100,7 +100,6 @@ void write_layout(const ConsoleUi& ui, const char* path) {
   std::rename(temporary.c_str(), path);  // a reader never sees half a file
 }
 
-// A titled divider between control groups (ImGui 1.86 has no SeparatorText).
 // Wrapped text of at most `max_lines` lines at the current width, cut with "..." and whole in a tooltip: a
 // long notice (a camera path, a refused Start's reason) wrapped to six lines and pushed the Power section
 // (the battery bar) out of the panel (operator tryout).
@@ -120,10 +119,13 @@ void text_wrapped_at_most(const std::string& text, int max_lines) {
     else
       hi = mid - 1;
   }
+  while (lo > 0 && (static_cast<unsigned char>(text[lo]) & 0xC0) == 0x80)
+    --lo;  // not inside a UTF-8 "°"
   ImGui::TextWrapped("%s...", text.substr(0, lo).c_str());
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s", text.c_str());
 }
 
+// A titled divider between control groups (ImGui 1.86 has no SeparatorText).
 void section(const char* title) {
   ImGui::Spacing();
   ImGui::TextColored(ImVec4(0.55f, 0.75f, 1.0f, 1), "%s", title);

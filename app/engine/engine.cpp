@@ -57,11 +57,15 @@ bool Engine::open(std::uint64_t now_us, std::string& error, bool board_may_come_
     // As an unplugged board: the link reads lost, and the device is tried again every second.
     board_.retry_later();
     snapshot_.now_us = now_us;
-    note("motor board link lost: " + error + " (tried again every second)");
+    note("motor board link lost: " + error + " (tried again every second; motor_board.port)");
+    link_lost_ = true;
     error.clear();
   }
   std::string camera_error;
-  if (!camera_.open(camera_error)) snapshot_.camera_fault = camera_error;
+  if (!camera_.open(camera_error)) {
+    snapshot_.camera_fault = camera_error;
+    camera_fault_since_us_ = now_us;
+  }
   board_.poll(now_us);
   configure_board();
   board_.send_speed(0, 0);
@@ -151,6 +155,7 @@ void Engine::set_gains(std::uint8_t kc, std::uint8_t ki) {
 }
 
 void Engine::set_motors_enabled(bool on) {
+  if (on != snapshot_.motors_enabled) motors_changed_us_ = snapshot_.now_us;
   snapshot_.motors_enabled = on;
   board_.send_enable(on);
   if (!on && navigator_.mode() == control::Mode::kAuto) {
@@ -178,8 +183,9 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
   control::TrackerPose pose;
   in.pose_valid = steering_pose(pose);
   in.heading_rad = pose.heading_rad;
-  in.battery_empty = snapshot_.power.known && snapshot_.power.state == 'E';
+  in.battery_empty = battery_empty();
   in.link_up = board_.link_state(now_us) == hal::LinkState::kUp;
+  in.camera_down = !snapshot_.camera_fault.empty();
   return in;
 }
 
@@ -200,27 +206,101 @@ void Engine::step(std::uint64_t now_us) {
       commanded = true;
     }
   }
-  snapshot_.camera_fault = camera_.fault();
+  note_camera_fault(camera_.fault(), now_us);
   snapshot_.link = board_.link_state(now_us);
   // A board that was reset or unplugged has forgotten its settings, and a lost <K1> leaves the two ends
   // disagreeing on checks: while the link is down, say them again every second; once more when it is back.
   const bool up = snapshot_.link == hal::LinkState::kUp;
-  // The link's changes are events: the log must say when the robot drove blind of its wheels.
-  if (previous_link_ == hal::LinkState::kUp && snapshot_.link == hal::LinkState::kSilent)
+  // The link's changes are events: the log must say when the robot drove blind of its wheels. A board that
+  // never answered is one too (tryout: a port that was not the motor board gave a silent, "ok" session), and
+  // a link back is one whichever way it went down (a reopened device passes through kWaiting).
+  if (previous_link_ == hal::LinkState::kUp && snapshot_.link == hal::LinkState::kSilent) {
     note("motor board link lost: no telemetry, so no odometry until it is back");
-  if (up && previous_link_ == hal::LinkState::kSilent) note("motor board link back");
-  if ((up && previous_link_ == hal::LinkState::kSilent) ||
-      (!up && now_us - last_reconfigure_us_ >= 1000000)) {
+    link_lost_ = true;
+    ++snapshot_.link_losses;
+  }
+  if (previous_link_ == hal::LinkState::kWaiting && snapshot_.link == hal::LinkState::kSilent &&
+      !link_lost_ && !snapshot_.board_answered) {
+    const app::DeviceSource& port = config_.motor_board.port;
+    note("motor board: no answer on " +
+         (port.is_sim() ? std::string("the simulated board's pty") : port.target) +
+         " (not the motor board, another baud rate than motor_board.baud, or not powered)");
+    link_lost_ = true;
+  }
+  const bool back = up && link_lost_;
+  if (back) note("motor board link back");
+  if (up) snapshot_.board_answered = true;
+  if (back || (!up && now_us - last_reconfigure_us_ >= 1000000)) {
     configure_board();
     last_reconfigure_us_ = now_us;
   }
+  if (up) link_lost_ = false;
   previous_link_ = snapshot_.link;
   snapshot_.link_stats = board_.stats();
+  note_rejections(now_us);
   snapshot_.power = power_.status(now_us);
   if (!commanded && (manual_changed_ || now_us - last_command_us_ >= command_period_us_)) command(now_us, 0);
   manual_changed_ = false;
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   snapshot_.worst_step_s = std::max(snapshot_.worst_step_s, took);
+}
+
+void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
+  // A camera's fault is an event when it appears or changes (at most one a second: a folder of unreadable
+  // images changes it every frame), and its end once it lasted a second: the log says when vision went blind.
+  if (!fault.empty() && fault != noted_camera_fault_ &&
+      (!camera_fault_noted_us_ || now_us - camera_fault_noted_us_ >= 1000000)) {
+    note(fault.rfind("camera", 0) == 0 ? fault : "camera: " + fault);
+    noted_camera_fault_ = fault;
+    camera_fault_noted_us_ = now_us;
+  }
+  if (!fault.empty() && snapshot_.camera_fault.empty()) camera_fault_since_us_ = now_us;
+  if (fault.empty() && !noted_camera_fault_.empty()) {
+    if (now_us - camera_fault_since_us_ >= 1000000) note("camera back: frames arriving");
+    noted_camera_fault_.clear();
+  }
+  snapshot_.camera_fault = fault;
+}
+
+void Engine::note_rejections(std::uint64_t now_us) {
+  // The board's refusals are events (tryout: a board that refused every command looked healthy), the first
+  // at once and then at most one every 5 s with the count. <NS5> (speed while not enabled) is expected while
+  // the host has the drivers disabled, or within half a second of a change; otherwise it is the board's
+  // doing.
+  const hal::LinkStats& stats = snapshot_.link_stats;
+  const std::uint32_t refused = stats.rejections - rejections_seen_;
+  const std::uint32_t not_enabled = stats.speed_refused_not_enabled - not_enabled_seen_;
+  rejections_seen_ = stats.rejections;
+  not_enabled_seen_ = stats.speed_refused_not_enabled;
+  const bool expected = !snapshot_.motors_enabled || now_us < motors_changed_us_ + 500000;
+  unreported_rejections_ += refused - (expected ? std::min(refused, not_enabled) : 0);
+  if (!unreported_rejections_ || (rejection_noted_us_ && now_us - rejection_noted_us_ < 5000000)) return;
+  const char* why = "";
+  switch (stats.last_rejection) {
+    case protocol::Reject::kMalformed:
+      why = "malformed";
+      break;
+    case protocol::Reject::kUnknown:
+      why = "unknown to the board";
+      break;
+    case protocol::Reject::kOutOfRange:
+      why = "out of the board's range";
+      break;
+    case protocol::Reject::kCheckFailed:
+      why = "its check failed (the board and motor_board.check_mode disagree?)";
+      break;
+    case protocol::Reject::kNotEnabled:
+      why = "the drivers are not enabled (the board's battery empty, or the board reset?)";
+      break;
+    default:
+      why = "for no stated reason";
+      break;
+  }
+  note("motor board refused " + std::to_string(unreported_rejections_) + " command" +
+       (unreported_rejections_ == 1 ? "" : "s") + "; the last, <" + std::string(1, stats.last_rejected_id) +
+       ">: " + why);
+  unreported_rejections_ = 0;
+  rejection_noted_us_ = now_us;
 }
 
 void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
@@ -282,8 +362,12 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
   }
   // The wheels against the commands in force: autonomous driving stops when they do not follow (it would
   // say "tracking" on the spot); a driver by hand is told once.
+  // Not judged while the board has its drivers off for a known reason (the motors disabled, the battery
+  // empty: the review saw an empty battery blamed on the wheels); a zero command ends an episode.
+  const bool drivers_off = !snapshot_.motors_enabled || battery_empty();
   const std::string not_following =
-      wheel_monitor_.update(dt, snapshot_.cmd_left_mradps * 1e-3, snapshot_.cmd_right_mradps * 1e-3,
+      wheel_monitor_.update(dt, drivers_off ? 0.0 : snapshot_.cmd_left_mradps * 1e-3,
+                            drivers_off ? 0.0 : snapshot_.cmd_right_mradps * 1e-3,
                             telemetry.left_speed_mradps * 1e-3, telemetry.right_speed_mradps * 1e-3);
   if (!not_following.empty()) {
     if (navigator_.mode() == control::Mode::kAuto)
@@ -410,7 +494,8 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     // nothing and neither the screen nor the log said so).
     const char* ignored = !snapshot_.motors_enabled ? "the motors are disabled"
                           : !link_up                ? "the motor board link is down"
-                                                    : nullptr;
+                          : battery_empty() ? "the battery is empty (the board has disabled its drivers)"
+                                            : nullptr;
     if (manual_input && ignored && !said_manual_ignored_)
       note(std::string("manual driving ignored: ") + ignored);
     said_manual_ignored_ = manual_input && ignored;

@@ -79,6 +79,8 @@ struct EngineSnapshot {
   std::optional<hal::MotorTelemetry> telemetry;
   hal::LinkState link = hal::LinkState::kClosed;
   hal::LinkStats link_stats;
+  bool board_answered = false;    // the motor board's link has been up in this session
+  std::uint32_t link_losses = 0;  // times it went from up to silent
   hal::PowerStatus power;
   double worst_step_s = 0.0;
   std::vector<EngineEvent> events;  // what happened since the previous snapshot was published
@@ -142,9 +144,16 @@ class Engine {
   std::uint64_t previous_frame_capture_us_ = 0;
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
-  bool said_manual_ignored_ = false;
-  control::WheelFollowMonitor wheel_monitor_;  // a blocked wheel, or gains that make the loop oscillate  //
-                                               // once per hold: a drive input the engine cannot act on
+  bool link_lost_ = false;  // said "lost" (or "no answer"): its return is an event and a reconfigure
+  void note_camera_fault(const std::string& fault, std::uint64_t now_us);
+  std::string noted_camera_fault_;
+  std::uint64_t camera_fault_noted_us_ = 0, camera_fault_since_us_ = 0;
+  void note_rejections(std::uint64_t now_us);
+  bool battery_empty() const { return snapshot_.power.known && snapshot_.power.state == 'E'; }
+  std::uint32_t rejections_seen_ = 0, not_enabled_seen_ = 0, unreported_rejections_ = 0;
+  std::uint64_t rejection_noted_us_ = 0, motors_changed_us_ = 0;
+  bool said_manual_ignored_ = false;  // a drive input the engine cannot act on: said once, until released
+  control::WheelFollowMonitor wheel_monitor_;  // a blocked wheel, or gains that make the loop oscillate
   std::uint64_t last_reconfigure_us_ = 0;
   std::uint64_t manual_stamp_us_ = 0;
   bool manual_changed_ = false;  // a new request goes out at the next step, not the next period

@@ -34,7 +34,12 @@ std::unique_ptr<Robot> Robot::create(const AumerConfig& config, ClockKind clock,
   const bool replay = source.kind == DeviceSource::Kind::kMcap;
   if (replay) {
     robot->device_camera = make_mcap_camera(source.target, config.camera, clock == ClockKind::kMonotonic);
-    if (!robot->device_camera->open(error)) return nullptr;
+    if (!robot->device_camera->open(error)) {
+      // Named as the other cameras' faults are ("camera mcap:PATH: why"); the reader's error starts with
+      // PATH.
+      error = "camera mcap:" + (error.rfind(source.target, 0) == 0 ? error : source.target + ": " + error);
+      return nullptr;
+    }
   }
   if (clock == ClockKind::kSimulated) {
     robot->lockstep = std::make_unique<LockstepRobot>(config, setup);

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "app/log/foxglove_schemas.h"
+#include "app/log/json_text.h"
 
 namespace aumer::app {
 namespace {
@@ -237,7 +238,7 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
     state["wheels"]["left_counts"] = s.telemetry->left_counts;
     state["wheels"]["right_counts"] = s.telemetry->right_counts;
   }
-  out_->write(state_channel_, log_ns, state.dump());
+  out_->write(state_channel_, log_ns, json_text(state));
   const bool new_frame = s.estimate && s.frame_sequence != last_frame_logged_;
   if (new_frame) {
     last_frame_logged_ = s.frame_sequence;
@@ -257,23 +258,27 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
     } else {
       vision["error"] = s.estimate->error;
     }
-    out_->write(vision_channel_, log_ns, vision.dump());
+    out_->write(vision_channel_, log_ns, json_text(vision));
   }
   for (const EngineEvent& event : s.events)
     out_->write(event_channel_, log_ns,
-                nlohmann::json{{"t_s", (event.t_us - first_us_) * 1e-6}, {"text", event.text}}.dump());
+                json_text(nlohmann::json{{"t_s", (event.t_us - first_us_) * 1e-6}, {"text", event.text}}));
   for (const EngineEvent& event : s.events) {
-    // Refusals and stops are warnings (the operator asked for something that did not happen).
-    const bool warning =
-        event.text.find("refused") != std::string::npos || event.text.find("stopped") != std::string::npos;
+    // Refusals and stops are warnings (the operator asked for something that did not happen), and so are the
+    // faults: a board lost, silent, restarted or refusing, wheels not following, an input ignored, a camera
+    // fault (its events start with "camera " and a source; "camera back" is news, not a warning).
+    bool warning = false;
+    for (const char* phrase :
+         {"refused", "stopped", "lost", "no answer", "restarted", "jumped", "do not follow", "ignored",
+          "camera sim:", "camera v4l2:", "camera file:", "camera mcap:"})
+      warning |= event.text.find(phrase) != std::string::npos;
     out_->write(log_channel_, log_ns,
-                json{{"timestamp", stamp(log_ns)},
-                     {"level", warning ? 3 : 2},  // foxglove.LogLevel WARNING, INFO
-                     {"message", event.text},
-                     {"name", "aumer.engine"},
-                     {"file", ""},
-                     {"line", 0}}
-                    .dump());
+                json_text(json{{"timestamp", stamp(log_ns)},
+                               {"level", warning ? 3 : 2},  // foxglove.LogLevel WARNING, INFO
+                               {"message", event.text},
+                               {"name", "aumer.engine"},
+                               {"file", ""},
+                               {"line", 0}}));
   }
   write_foxglove(s, truth, log_ns, new_frame);
   if (csv_ && s.now_us - last_flush_us_ >= kFlushUs) {
@@ -354,11 +359,10 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
     if (png ? cv::imencode(".png", s.frame, encoded)
             : cv::imencode(".jpg", s.frame, encoded, {cv::IMWRITE_JPEG_QUALITY, 85}))
       out_->write(image_channel_, log_ns,
-                  json{{"timestamp", stamp(log_ns)},
-                       {"frame_id", "camera"},
-                       {"data", base64(encoded)},
-                       {"format", png ? "png" : "jpeg"}}
-                      .dump());
+                  json_text(json{{"timestamp", stamp(log_ns)},
+                                 {"frame_id", "camera"},
+                                 {"data", base64(encoded)},
+                                 {"format", png ? "png" : "jpeg"}}));
     json points = json::array(), circles = json::array(), texts = json::array();
     if (s.estimate && s.estimate->ok) {
       const vision::PoseEstimate& e = *s.estimate;
@@ -396,40 +400,36 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
                      {"text_color", color(1, 1, 1)},
                      {"background_color", color(0, 0, 0, 0.5)}});
     out_->write(annotations_channel_, log_ns,
-                json{{"circles", circles}, {"points", points}, {"texts", texts}}.dump());
+                json_text(json{{"circles", circles}, {"points", points}, {"texts", texts}}));
   }
   // Poses: the estimate only once there is one (dead reckoning before the first frame is not a pose).
   if (s.pose_known) {
     out_->write(pose_channel_, log_ns,
-                json{{"timestamp", stamp(log_ns)},
-                     {"frame_id", "world"},
-                     {"pose", pose_json(s.pose.x_m, s.pose.y_m, s.pose.heading_rad)}}
-                    .dump());
+                json_text(json{{"timestamp", stamp(log_ns)},
+                               {"frame_id", "world"},
+                               {"pose", pose_json(s.pose.x_m, s.pose.y_m, s.pose.heading_rad)}}));
     out_->write(tf_channel_, log_ns,
-                json{{"timestamp", stamp(log_ns)},
-                     {"parent_frame_id", "world"},
-                     {"child_frame_id", "base_link"},
-                     {"translation", vec3(s.pose.x_m, s.pose.y_m, 0.0)},
-                     {"rotation", quat(heading_rotation(s.pose.heading_rad))}}
-                    .dump());
+                json_text(json{{"timestamp", stamp(log_ns)},
+                               {"parent_frame_id", "world"},
+                               {"child_frame_id", "base_link"},
+                               {"translation", vec3(s.pose.x_m, s.pose.y_m, 0.0)},
+                               {"rotation", quat(heading_rotation(s.pose.heading_rad))}}));
   }
   if (truth)
     out_->write(true_pose_channel_, log_ns,
-                json{{"timestamp", stamp(log_ns)},
-                     {"frame_id", "world"},
-                     {"pose", pose_json(truth->x_m, truth->y_m, truth->heading_rad)}}
-                    .dump());
+                json_text(json{{"timestamp", stamp(log_ns)},
+                               {"frame_id", "world"},
+                               {"pose", pose_json(truth->x_m, truth->y_m, truth->heading_rad)}}));
   // The scene, ten times a second: the mount, the target line, the spline being followed, the trail.
   if (last_trail_us_ && s.now_us - last_trail_us_ < 100'000) return;
   last_trail_us_ = s.now_us;
   const Eigen::Vector3d& at = settings_.mount.position_m;
   out_->write(tf_channel_, log_ns,
-              json{{"timestamp", stamp(log_ns)},
-                   {"parent_frame_id", "base_link"},
-                   {"child_frame_id", "camera"},
-                   {"translation", vec3(at.x(), at.y(), at.z())},
-                   {"rotation", quat(camera_rotation(settings_.mount))}}
-                  .dump());
+              json_text(json{{"timestamp", stamp(log_ns)},
+                             {"parent_frame_id", "base_link"},
+                             {"child_frame_id", "camera"},
+                             {"translation", vec3(at.x(), at.y(), at.z())},
+                             {"rotation", quat(camera_rotation(settings_.mount))}}));
   json entities = json::array();
   const double y0 = s.pose_known ? s.pose.y_m - 2.0 : -2.0;
   const double x_target = s.tuning.lateral_target_m;
@@ -454,7 +454,7 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
       path.push_back(vec3(x, y, 0.0));
     entities.push_back(line_entity("trail", "world", log_ns, path, color(0.8, 0.3, 0.8), 0.015));
   }
-  out_->write(scene_channel_, log_ns, json{{"deletions", json::array()}, {"entities", entities}}.dump());
+  out_->write(scene_channel_, log_ns, json_text(json{{"deletions", json::array()}, {"entities", entities}}));
 }
 
 }  // namespace aumer::app
