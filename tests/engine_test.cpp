@@ -176,6 +176,8 @@ TEST(Confidence, TheEngineTakesNoPoseFromALowConfidenceAnswer) {
   const auto& s = rig.engine.snapshot();
   EXPECT_GT(s.frames, 4u);
   EXPECT_EQ(s.frames_ok, 0u);
+  EXPECT_EQ(s.frames_taken, 0u);
+  EXPECT_EQ(s.last_taken_capture_us, 0u) << "no fix: the console says so";
   EXPECT_FALSE(s.pose_known);
   ASSERT_TRUE(s.estimate);
   EXPECT_NE(s.estimate->error.find("low confidence"), std::string::npos) << s.estimate->error;
@@ -188,6 +190,10 @@ TEST(Confidence, TheEngineTakesNoPoseFromALowConfidenceAnswer) {
   test::SimulatedRig usual;
   usual.settle();
   EXPECT_TRUE(usual.engine.snapshot().pose_known);
+  EXPECT_GT(usual.engine.snapshot().frames_taken, 0u);
+  EXPECT_LE(usual.engine.snapshot().frames_taken, usual.engine.snapshot().frames_ok);
+  EXPECT_EQ(usual.engine.snapshot().last_taken_capture_us, usual.engine.snapshot().frame_capture_us)
+      << "the last frame was taken, and the console's fix age counts from it";
   ASSERT_TRUE(usual.engine.snapshot().estimate);
   EXPECT_GE(usual.engine.snapshot().estimate->confidence, 0.5);
 }

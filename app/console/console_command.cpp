@@ -290,6 +290,7 @@ int run_console(const ConsoleOptions& options) {
   summary["worst_step_ms"] = s.worst_step_s * 1e3;
   summary["frames"] = s.frames;
   summary["frames_ok"] = s.frames_ok;
+  summary["frames_taken"] = s.frames_taken;  // by the filter (frames_ok includes those its gate refused)
   summary["link_losses"] = s.link_losses;
   summary["ran_auto"] = ran_auto.load();
   summary["mode"] = control::to_string(last_mode.load());

@@ -74,7 +74,6 @@ struct ConsoleUi {
   // The mouse-only drive (thesis listing C.2's two sliders): speed with reverse, and steering.
   float drive_v_mps = 0.2f, drive_omega_radps = 0.0f;
   bool pad_stop_was_down = false;
-  double last_fix_s = -1;  // capture time of the last estimate the filter accepted
   // Screen rectangles of the widgets a test clicks (AUMER_CONSOLE_LAYOUT=FILE writes them as JSON).
   std::map<std::string, ImVec4> layout;
 };
@@ -731,7 +730,10 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ImGui::Text("sigma heading %.2f deg", s.sigma_heading_rad * kRadToDeg);
   // "Fresh" only with a fix less than a second old: with none seen by this window yet, it said "fresh" while
   // the camera had been down for 30 s (operator tryout).
-  const double fix_age_s = ui.last_fix_s >= 0 ? s.now_us * 1e-6 - ui.last_fix_s : INFINITY;
+  // From the engine's own record: the window samples snapshots and could miss the one frame taken (tryout:
+  // "no vision fix seen yet" beside a pose the first frame had set).
+  const double fix_age_s =
+      s.last_taken_capture_us ? (double(s.now_us) - double(s.last_taken_capture_us)) * 1e-6 : INFINITY;
   if (!s.pose_known)
     ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no fix yet: dead reckoning");
   else if (!std::isfinite(fix_age_s))
@@ -807,8 +809,13 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
     fields.push_back({s.camera_name.substr(0, s.camera_name.find(',')), plain, true});
   const double ok_fraction = s.frames ? double(s.frames_ok) / s.frames : 0.0;
   char vision[96];
-  std::snprintf(vision, sizeof vision, "vision %.0f%% of %llu", 100 * ok_fraction,
-                static_cast<unsigned long long>(s.frames));
+  // Answered by the estimator, and of those taken by the filter when fewer (tryout: "vision 100% of 20" while
+  // the filter's gate refused 19 of them).
+  const int n = std::snprintf(vision, sizeof vision, "vision %.0f%% of %llu", 100 * ok_fraction,
+                              static_cast<unsigned long long>(s.frames));
+  if (s.frames_taken < s.frames_ok && n > 0 && n < int(sizeof vision))
+    std::snprintf(vision + n, sizeof vision - n, ", %llu taken",
+                  static_cast<unsigned long long>(s.frames_taken));
   fields.push_back({vision, plain, false});
   fields.push_back({"bad frames " + std::to_string(s.link_stats.frames_malformed), plain, false});
   fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, true});
@@ -944,7 +951,6 @@ int run_console_window(ConsoleSession& session) {
       ui.notice = event.text;  // Start refused, autonomous stopped, gains set: the engine's own word
       ui.notice_t_s = event.t_us * 1e-6;
     }
-    if (s.estimate_accepted) ui.last_fix_s = std::max(ui.last_fix_s, s.frame_capture_us * 1e-6);
     // At most 30 frames a second.
     if (t_s - last_draw_s < 1.0 / 30 - 1e-3) continue;
     if (!moving && !recent_input && s.steps == last_steps_drawn) continue;

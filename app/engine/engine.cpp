@@ -434,6 +434,10 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
   snapshot_.frame_sequence = frame.sequence;
   snapshot_.frame_capture_us = frame.capture_us;
   snapshot_.estimate_accepted = estimate.ok && filter_.gated() == gated_before;
+  if (snapshot_.estimate_accepted) {
+    ++snapshot_.frames_taken;
+    snapshot_.last_taken_capture_us = frame.capture_us;
+  }
   snapshot_.estimate = std::move(estimate);
 }
 

@@ -72,8 +72,10 @@ struct EngineSnapshot {
   double capture_to_command_s = 0.0;  // the last frame's capture to the wheel command it caused
   double capture_to_command_sum_s = 0.0, capture_to_command_max_s = 0.0;
   std::uint64_t capture_to_command_count = 0;
-  std::uint64_t degenerate_splines = 0;  // commands whose spline ran backwards (the guard took over)
-  std::uint64_t frames = 0, frames_ok = 0;
+  std::uint64_t degenerate_splines = 0;     // commands whose spline ran backwards (the guard took over)
+  std::uint64_t frames = 0, frames_ok = 0;  // frames estimated, and those the estimator answered
+  std::uint64_t frames_taken = 0;           // of those, the ones the filter took (not gated out)
+  std::uint64_t last_taken_capture_us = 0;  // capture time of the last one (0: none yet)
   std::string camera_name, camera_fault;
   // Motor board and power.
   std::optional<hal::MotorTelemetry> telemetry;
