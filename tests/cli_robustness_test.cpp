@@ -253,6 +253,11 @@ const std::vector<Case> kPathCases = {
     {"PathLookup", "plot_dir_symlink_loop", "plot {loop}", 2, "{loop}"},
     {"PathLookup", "demo_out_not_a_directory", "demo --out {notdir}", 2, "{notdir}"},
     {"PathLookup", "demo_out_is_a_file", "demo --out {dir}/plain", 2, "{dir}/plain"},
+    // Tryout: the message said only "cannot write to"; now also why.
+    {"PathLookup", "render_out_is_a_file", "render --out {dir}/plain", 2,
+     "{dir}/plain': exists and is not a folder"},
+    {"PathLookup", "sim_out_is_a_file", "sim --config {config} --out {dir}/plain", 2,
+     "{dir}/plain': exists and is not a folder"},
     {"PathLookup", "no_command_demo_out_cannot_be_made", "", 2, "out/demo"},
 };
 

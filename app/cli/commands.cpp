@@ -134,10 +134,8 @@ int run_render(const RenderOptions& options) {
                  preset.c_str());
     return 2;
   }
-  std::error_code ec;
-  std::filesystem::create_directories(options.out_dir, ec);
-  if (ec || !std::filesystem::is_directory(options.out_dir) || ::access(options.out_dir.c_str(), W_OK) != 0) {
-    std::fprintf(stderr, "aumer render: cannot write to '%s'\n", options.out_dir.c_str());
+  if (const std::string why = prepare_output_folder(options.out_dir); !why.empty()) {
+    std::fprintf(stderr, "aumer render: cannot write to '%s': %s\n", options.out_dir.c_str(), why.c_str());
     return 2;
   }
   // A file that cannot be written whole (a full disk) fails the run, on stderr and as an "ok": false line:

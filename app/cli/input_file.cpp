@@ -247,4 +247,15 @@ bool write_image_file(const std::string& path, const cv::Mat& image, std::string
   return write_text_file(path, std::string(encoded.begin(), encoded.end()), error);
 }
 
+std::string prepare_output_folder(const std::string& dir) {
+  std::error_code ec;
+  if (std::filesystem::exists(dir, ec) && !std::filesystem::is_directory(dir, ec))
+    return "exists and is not a folder";
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return ec.message();
+  if (!std::filesystem::is_directory(dir, ec)) return "is not a folder";
+  if (::access(dir.c_str(), W_OK) != 0) return std::strerror(errno);
+  return {};
+}
+
 }  // namespace aumer::app

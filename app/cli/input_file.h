@@ -23,6 +23,11 @@ bool read_input_file(const std::string& path, std::size_t max_bytes, std::string
 // read (read_input_file) or decoded. The decoders' own warnings (libpng, libjpeg) do not reach stderr.
 cv::Mat read_gray_image(const std::string& path, std::string& error);
 
+// Makes `dir` (and its parents) a folder to write into: empty when it is one, else why not ("exists and is
+// not a folder", "Permission denied", "Read-only file system"), for "cannot write to 'DIR': why" (tryout: the
+// message said only "cannot write to").
+std::string prepare_output_folder(const std::string& dir);
+
 // Writes `text` (any bytes) as `path`, whole or not at all: into PATH.tmp beside it, flushed, synced and
 // closed, then renamed over PATH, which must be a regular file if it exists (a symlink, device or FIFO is
 // refused). False with `error` = "PATH: problem" (a full disk, an unwritable directory) and PATH untouched:

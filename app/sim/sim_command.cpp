@@ -124,11 +124,14 @@ int run_sim(const SimOptions& options) {
       return 2;
     }
   }
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  std::ofstream trajectory(std::filesystem::path(o.out_dir) / "trajectory.csv");
-  if (ec || !trajectory) {
-    std::fprintf(stderr, "aumer sim: cannot write to '%s'\n", o.out_dir.c_str());
+  std::string why = prepare_output_folder(o.out_dir);
+  std::ofstream trajectory;
+  if (why.empty()) {
+    trajectory.open(std::filesystem::path(o.out_dir) / "trajectory.csv");
+    if (!trajectory) why = "trajectory.csv cannot be created";
+  }
+  if (!why.empty()) {
+    std::fprintf(stderr, "aumer sim: cannot write to '%s': %s\n", o.out_dir.c_str(), why.c_str());
     return 2;
   }
   const auto wall_start = std::chrono::steady_clock::now();
