@@ -278,15 +278,23 @@ TEST(ManualOverride, AnArrowHeldWithTheMotorsDisabledSaysWhyNothingMovesOnceAHol
 // Operator tryout: gains Kc 255, Ki 0 made the speed loop rock the robot on the spot for 25 s while the
 // console said "auto, tracking". The wheels are watched against their commands: autonomous driving stops,
 // saying why.
-TEST(WheelMonitor, GainsThatMakeTheWheelsOscillateStopAutonomousDrivingSayingWhy) {
-  test::SimulatedRig rig;
+// The rig settled, the board's gains set, half a second, and autonomous driving started; the time after.
+std::uint64_t started_with_gains(test::SimulatedRig& rig, std::uint8_t kc, std::uint8_t ki) {
   std::uint64_t t = rig.settle();
-  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  rig.engine.set_gains(255, 0);
+  EXPECT_TRUE(rig.open_error.empty()) << rig.open_error;
+  rig.engine.set_gains(kc, ki);
   for (int i = 0; i < 50; ++i)
     rig.step_to(t += 10000);
   std::string reason;
-  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  EXPECT_TRUE(rig.engine.start_auto(reason)) << reason;
+  return t;
+}
+
+TEST(WheelMonitor, GainsThatMakeTheWheelsOscillateStopAutonomousDrivingSayingWhy) {
+  test::SimulatedRig rig;
+  std::uint64_t t = started_with_gains(rig, 255, 0);
+  ASSERT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto);
+  std::string reason;
   const std::uint64_t started_us = t;
   while (rig.engine.snapshot().mode == control::Mode::kAuto && t < started_us + 20000000)
     rig.step_to(t += 10000);
@@ -319,13 +327,8 @@ int wheel_reports(const app::Engine& engine) {
 // back (review: a reverse after full speed reached 33–37 % of its command as the hold ended).
 TEST(WheelMonitor, TheThesisGainsNeverReportDrivingThatFollowsSlowly) {
   test::SimulatedRig rig;
-  std::uint64_t t = rig.settle();
-  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  rig.engine.set_gains(2, 1);
-  for (int i = 0; i < 50; ++i)
-    rig.step_to(t += 10000);
-  std::string reason;
-  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  std::uint64_t t = started_with_gains(rig, 2, 1);
+  ASSERT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto);
   for (int i = 0; i < 2000; ++i)
     rig.step_to(t += 10000);
   EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto) << rig.engine.snapshot().reason;
