@@ -45,7 +45,9 @@ class V4l2Camera final : public Camera {
       : device_(std::move(device)), intrinsics_(intrinsics), settings_(settings) {}
 
   bool open(std::string& error) override {
-    const bool is_index = !device_.empty() && std::all_of(device_.begin(), device_.end(), ::isdigit);
+    // An index is at most three digits (the config checks it; a longer one, stoi's overflow, is a path here).
+    const bool is_index =
+        !device_.empty() && device_.size() <= 3 && std::all_of(device_.begin(), device_.end(), ::isdigit);
     const bool opened =
         is_index ? capture_.open(std::stoi(device_), cv::CAP_V4L2) : capture_.open(device_, cv::CAP_V4L2);
     if (!opened || !capture_.isOpened()) {
@@ -64,6 +66,8 @@ class V4l2Camera final : public Camera {
     if (settings_.gain >= 0) capture_.set(cv::CAP_PROP_GAIN, settings_.gain);
     fault_.clear();
     open_ = true;
+    last_frame_us_ =
+        0;  // a reopened device has 2 s for its first frame, as a new one (review: it was lost again)
     return true;
   }
   void close() override {

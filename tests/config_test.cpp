@@ -205,7 +205,8 @@ TEST(Config, DeviceAndControlSectionsAreCheckedByName) {
            {"motor_board: {watchdog_s: 8}", "motor_board.watchdog_s"},
            {"motor_board: {watchdog_s: 0.01}", "motor_board.watchdog_s"},
            {"motor_board: {port: ''}", "'motor_board.port' must not be empty"},
-           {"camera: {source: 'v4l2:-1'}", "must be v4l2:INDEX (0, 1, ...) or v4l2:/dev/videoN"},
+           {"camera: {source: 'v4l2:-1'}", "must be v4l2:INDEX (0 to 999) or v4l2:/dev/videoN"},
+           {"camera: {source: 'v4l2:99999999999'}", "camera.source"},  // review: stoi threw at start
            {"camera: {source: 'v4l2:cam'}", "camera.source"},
            {"control: {controller: pid}", "control.controller"},
            {"control: {drive_lease_s: 9}", "control.drive_lease_s"},

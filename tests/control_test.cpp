@@ -236,8 +236,19 @@ TEST(Navigator, ALossWhileTheCameraIsDownIsNamedAsTheCamera) {
   in.camera_down = false;  // plugged back: no frame from it yet, still the camera's loss
   in.now_us += 100'000;
   EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return");
-  in.last_vision_us = in.now_us;
+  in.last_vision_us = in.last_frame_us = in.now_us;  // its first frame gives a pose
   EXPECT_EQ(nav.step(in).resumed, "camera back: tracking");
+  // Down again; back with frames that give no pose (the runners out of view): the features are lost, not
+  // the camera (review: "camera down" beside the engine's "camera back").
+  in.camera_down = true;
+  in.now_us += 3'000'000;
+  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return");
+  in.camera_down = false;
+  in.now_us += 100'000;
+  in.last_frame_us = in.now_us;
+  EXPECT_EQ(nav.step(in).reason, "ceiling features lost: stopped until they return");
+  in.last_vision_us = in.now_us;
+  EXPECT_EQ(nav.step(in).resumed, "ceiling features back: tracking");
 }
 
 TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {
@@ -321,6 +332,22 @@ TEST(WheelFollowMonitor, AnOscillationAboutZeroIsNotFollowing) {
     EXPECT_TRUE(monitor.update(0.0656, 2.6, 2.6, 2.6, 2.6).empty());
   for (int i = 0; i < 40; ++i)  // then reverse, the wheels still slowing from forward: no verdict yet
     EXPECT_TRUE(monitor.update(0.0656, -2.6, -2.6, 2.6 - 0.2 * i, 2.6 - 0.2 * i).empty());
+}
+
+// Review: the thesis' gains (Kc 2, Ki 1) reversing slowly after full speed reach 33–37 % of the command as
+// the hold ends, 30 % with 100 ms of telemetry latency. At a quarter of the command the wheels still follow.
+TEST(WheelFollowMonitor, AQuarterOfTheCommandAfterAReversalIsStillFollowing) {
+  control::WheelFollowMonitor monitor;
+  const double dt = 0.0656;
+  for (int i = 0; i < 60; ++i)  // 4 s at full speed, following
+    EXPECT_TRUE(monitor.update(dt, 2.6, 2.6, 2.6, 2.6).empty());
+  int reports = 0;
+  for (int i = 0; i < 150; ++i)  // 10 s of a slow reverse, the wheels at a quarter of it
+    reports += !monitor.update(dt, -0.54, -0.54, -0.135, -0.135).empty();
+  EXPECT_EQ(reports, 0);
+  for (int i = 0; i < 150; ++i)  // at a tenth: not following
+    reports += !monitor.update(dt, -0.54, -0.54, -0.054, -0.054).empty();
+  EXPECT_EQ(reports, 1);
 }
 
 // The approach guard by hand: turning away from the line is cut linearly over the last 0.09 rad before the

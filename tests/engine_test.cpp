@@ -359,14 +359,15 @@ TEST(WheelMonitor, AnEmptyBatteryIsNamedNotBlamedOnTheWheels) {
   for (const auto& e : rig.engine.snapshot().events)
     named |= e.text == "manual driving ignored: the battery is empty (the board has disabled its drivers)";
   EXPECT_TRUE(named);
-  // The board's refusals of those speeds (<NS5>: its drivers are off, the host's are on) are an event too,
-  // at most one every 5 s.
-  int refusals = 0;
-  for (const auto& e : rig.engine.snapshot().events)
-    refusals += e.text.find("motor board refused") != std::string::npos &&
-                e.text.find("<S>: the drivers are not enabled") != std::string::npos;
-  EXPECT_GE(refusals, 1);
-  EXPECT_LE(refusals, 2) << "6 s of refusals, said at most once every 5 s";
+  // The empty battery is an event of its own, once; the board's refusals of the speeds (<NS5>) are then
+  // expected, not a warning every 5 s for as long as it stays empty (review).
+  int empties = 0, refusals = 0;
+  for (const auto& e : rig.engine.snapshot().events) {
+    empties += e.text.rfind("battery empty (", 0) == 0;
+    refusals += e.text.find("motor board refused") != std::string::npos;
+  }
+  EXPECT_EQ(empties, 1);
+  EXPECT_EQ(refusals, 0);
 }
 
 // Issue 16 on the unified loop: from 0.15 m and 5° off the line, every thesis tension (L = 1.2 m) settles,

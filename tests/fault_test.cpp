@@ -335,6 +335,57 @@ TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
   EXPECT_TRUE(engine.snapshot().board_answered);
 }
 
+// Tryout: the board's <N…> refusals were counted and never shown, so a board refusing commands looked
+// healthy. A refusal is an event at once, naming the frame and the reason; more within 5 s are counted into
+// the next.
+TEST(BoardFault, TheBoardsRefusalsAreEventsNamingTheFrameAndTheReason) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  auto refusals = [&] {
+    std::vector<std::string> texts;
+    for (const auto& e : rig.engine.snapshot().events)
+      if (e.text.find("motor board refused") != std::string::npos) texts.push_back(e.text);
+    return texts;
+  };
+  EXPECT_TRUE(refusals().empty()) << "a healthy board refuses nothing";
+  rig.robot.board().send_watchdog(10);  // below the board's 50 ms
+  for (int i = 0; i < 20; ++i)
+    rig.step_to(t += 10000);
+  ASSERT_EQ(refusals().size(), 1u);
+  EXPECT_EQ(refusals()[0], "motor board refused 1 command; the last, <W>: out of the board's range");
+  for (int k = 0; k < 3; ++k)  // three more within the next second: one event with the count, 5 s later
+    rig.robot.board().send_watchdog(9000);
+  for (int i = 0; i < 600; ++i)
+    rig.step_to(t += 10000);
+  ASSERT_EQ(refusals().size(), 2u);
+  EXPECT_EQ(refusals()[1], "motor board refused 3 commands; the last, <W>: out of the board's range");
+}
+
+// Review: a brief fault was reported and its end never was. A fault under half a second is no event; a longer
+// one is, and so is its end.
+TEST(CameraFault, AFaultOverHalfASecondIsAnEventAndSoIsItsEnd) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  auto camera_events = [&] {
+    std::vector<std::string> texts;
+    for (const auto& e : rig.engine.snapshot().events)
+      if (e.text.rfind("camera ", 0) == 0) texts.push_back(e.text);
+    return texts;
+  };
+  for (const double unplugged_s : {0.3, 1.0}) {
+    rig.robot.camera().set_unplugged(true);
+    for (double s = 0; s < unplugged_s; s += 0.01)
+      rig.step_to(t += 10000);
+    rig.robot.camera().set_unplugged(false);
+    for (int i = 0; i < 100; ++i)
+      rig.step_to(t += 10000);
+  }
+  EXPECT_EQ(camera_events(), (std::vector<std::string>{"camera sim: unplugged (fault injection)",
+                                                       "camera back: frames arriving"}));
+}
+
 TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
   SimulatedRig rig;
   std::uint64_t t = rig.settle();

@@ -372,9 +372,9 @@ std::optional<DeviceSource> DeviceSource::parse(const std::string& text, std::in
   // v4l2:INDEX is a camera's number, 0 or more; anything else must be a device path (tryout: v4l2:-1 was
   // taken and failed only when the console opened it).
   if (parsed->kind == Kind::kV4l2 && parsed->target[0] != '/' &&
-      !std::all_of(parsed->target.begin(), parsed->target.end(),
-                   [](char c) { return c >= '0' && c <= '9'; })) {
-    error = "must be v4l2:INDEX (0, 1, ...) or v4l2:/dev/videoN, not '" + text + "'";
+      (parsed->target.size() > 3 || !std::all_of(parsed->target.begin(), parsed->target.end(),
+                                                 [](char c) { return c >= '0' && c <= '9'; }))) {
+    error = "must be v4l2:INDEX (0 to 999) or v4l2:/dev/videoN, not '" + text + "'";
     return std::nullopt;
   }
   return parsed;

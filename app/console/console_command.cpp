@@ -264,14 +264,16 @@ int run_console(const ConsoleOptions& options) {
     // The key to change: camera.source, unless the fault names its own (a frame size names camera.width).
     const std::string dead =
         "no frame arrived: " + s.camera_fault +
-        (s.camera_fault.find("camera.") == std::string::npos ? key_hint("camera.source", options)
-                                                             : std::string());
+        (s.camera_fault.find("camera.width") == std::string::npos ? key_hint("camera.source", options)
+                                                                  : std::string());
     if (failure.empty()) failure = dead;
     std::fprintf(stderr, "aumer console: %s\n", dead.c_str());
     if (code == 0) code = 1;
   }
   // A board that never answered is no session (tryout: a port that was not the motor board gave "ok").
-  if (!s.board_answered) {
+  // Only once the port had its chance: a session shorter than the first telemetry (66 ms) is no dead board
+  // (review), and the simulated boards never fall silent.
+  if (!s.board_answered && s.link == hal::LinkState::kSilent) {
     const std::string never =
         "the motor board never answered" +
         (config.motor_board.port.is_sim() ? std::string() : key_hint("motor_board.port", options));

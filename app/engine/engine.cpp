@@ -186,6 +186,7 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
   in.battery_empty = battery_empty();
   in.link_up = board_.link_state(now_us) == hal::LinkState::kUp;
   in.camera_down = !snapshot_.camera_fault.empty();
+  in.last_frame_us = snapshot_.frame_capture_us;
   return in;
 }
 
@@ -197,16 +198,8 @@ void Engine::step(std::uint64_t now_us) {
   board_.poll(now_us);
   if (const auto telemetry = board_.latest(); telemetry && telemetry->stamp_us != last_telemetry_stamp_)
     on_telemetry(*telemetry);
-  bool commanded = false;
-  if (auto frame = camera_.grab(now_us)) {
-    const std::uint64_t capture_us = frame->capture_us;
-    on_frame(std::move(*frame));
-    if (snapshot_.estimate && snapshot_.estimate->ok) {
-      command(now_us, capture_us);  // a new pose acts at once
-      commanded = true;
-    }
-  }
-  note_camera_fault(camera_.fault(), now_us);
+  // The link first: a board back from a reset is configured (enabled) before the step's first command, else
+  // that command meets a disabled board (<NS5>) and the return is logged after the tracking it allowed.
   snapshot_.link = board_.link_state(now_us);
   // A board that was reset or unplugged has forgotten its settings, and a lost <K1> leaves the two ends
   // disagreeing on checks: while the link is down, say them again every second; once more when it is back.
@@ -238,7 +231,26 @@ void Engine::step(std::uint64_t now_us) {
   previous_link_ = snapshot_.link;
   snapshot_.link_stats = board_.stats();
   note_rejections(now_us);
+  bool commanded = false;
+  if (auto frame = camera_.grab(now_us)) {
+    const std::uint64_t capture_us = frame->capture_us;
+    on_frame(std::move(*frame));
+    if (snapshot_.estimate && snapshot_.estimate->ok) {
+      command(now_us, capture_us);  // a new pose acts at once
+      commanded = true;
+    }
+  }
+  note_camera_fault(camera_.fault(), now_us);
   snapshot_.power = power_.status(now_us);
+  // An empty battery is an event once (the board disables its drivers and refuses every speed until it is
+  // charged; review: the refusals were the only word of it, every 5 s).
+  if (battery_empty() && !said_battery_empty_) {
+    char text[96];
+    std::snprintf(text, sizeof text, "battery empty (%.2f V): the board has disabled its drivers; charge it",
+                  snapshot_.power.voltage_v);
+    note(text);
+  }
+  said_battery_empty_ = battery_empty();
   if (!commanded && (manual_changed_ || now_us - last_command_us_ >= command_period_us_)) command(now_us, 0);
   manual_changed_ = false;
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
@@ -246,18 +258,23 @@ void Engine::step(std::uint64_t now_us) {
 }
 
 void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
-  // A camera's fault is an event when it appears or changes (at most one a second: a folder of unreadable
-  // images changes it every frame), and its end once it lasted a second: the log says when vision went blind.
-  if (!fault.empty() && fault != noted_camera_fault_ &&
-      (!camera_fault_noted_us_ || now_us - camera_fault_noted_us_ >= 1000000)) {
-    note(fault.rfind("camera", 0) == 0 ? fault : "camera: " + fault);
-    noted_camera_fault_ = fault;
-    camera_fault_noted_us_ = now_us;
-  }
-  if (!fault.empty() && snapshot_.camera_fault.empty()) camera_fault_since_us_ = now_us;
-  if (fault.empty() && !noted_camera_fault_.empty()) {
-    if (now_us - camera_fault_since_us_ >= 1000000) note("camera back: frames arriving");
-    noted_camera_fault_.clear();
+  // A camera's fault is an event once it has lasted half a second (a frame skipped now and then is none), a
+  // change of it at most every 10 s (a recording's unusable frames name themselves one by one), and its end
+  // whenever it was one: the log says when vision went blind, and when it came back (review).
+  if (fault.empty()) {
+    if (camera_fault_noted_) note("camera back: frames arriving");
+    camera_fault_noted_ = false;
+  } else {
+    if (snapshot_.camera_fault.empty()) camera_fault_since_us_ = now_us;
+    const bool due = camera_fault_noted_
+                         ? fault != noted_camera_fault_ && now_us >= camera_fault_noted_us_ + 10000000
+                         : now_us >= camera_fault_since_us_ + 500000;
+    if (due) {
+      note(fault.rfind("camera", 0) == 0 ? fault : "camera: " + fault);
+      noted_camera_fault_ = fault;
+      camera_fault_noted_us_ = now_us;
+      camera_fault_noted_ = true;
+    }
   }
   snapshot_.camera_fault = fault;
 }
@@ -272,7 +289,7 @@ void Engine::note_rejections(std::uint64_t now_us) {
   const std::uint32_t not_enabled = stats.speed_refused_not_enabled - not_enabled_seen_;
   rejections_seen_ = stats.rejections;
   not_enabled_seen_ = stats.speed_refused_not_enabled;
-  const bool expected = !snapshot_.motors_enabled || now_us < motors_changed_us_ + 500000;
+  const bool expected = !snapshot_.motors_enabled || battery_empty() || now_us < motors_changed_us_ + 500000;
   unreported_rejections_ += refused - (expected ? std::min(refused, not_enabled) : 0);
   if (!unreported_rejections_ || (rejection_noted_us_ && now_us - rejection_noted_us_ < 5000000)) return;
   const char* why = "";

@@ -149,6 +149,7 @@ class Engine {
   bool link_lost_ = false;  // said "lost" (or "no answer"): its return is an event and a reconfigure
   void note_camera_fault(const std::string& fault, std::uint64_t now_us);
   std::string noted_camera_fault_;
+  bool camera_fault_noted_ = false, said_battery_empty_ = false;
   std::uint64_t camera_fault_noted_us_ = 0, camera_fault_since_us_ = 0;
   void note_rejections(std::uint64_t now_us);
   bool battery_empty() const { return snapshot_.power.known && snapshot_.power.state == 'E'; }

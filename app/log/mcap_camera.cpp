@@ -71,7 +71,7 @@ class McapCamera final : public hal::Camera {
 
   std::optional<hal::CameraFrame> grab(std::uint64_t now_us) override {
     if (frames_.empty()) {
-      fault_ = path_ + ": end of the recording";
+      fault_ = "camera mcap:" + path_ + ": end of the recording";
       return std::nullopt;
     }
     // The log's clock and this run's: the same origin when a session is replayed on the simulated clock
@@ -89,7 +89,7 @@ class McapCamera final : public hal::Camera {
         cv::imdecode(cv::Mat(1, static_cast<int>(encoded.size()), CV_8U, const_cast<char*>(encoded.data())),
                      cv::IMREAD_GRAYSCALE);
     if (gray.empty() || gray.cols != intrinsics_.width || gray.rows != intrinsics_.height) {
-      fault_ = path_ + ": a logged image does not decode at the configured size";
+      fault_ = "camera mcap:" + path_ + ": a logged image does not decode at the configured size";
       return std::nullopt;
     }
     return hal::CameraFrame{gray, std::uint64_t(std::int64_t(logged.capture_us) + *offset_us_), ++sequence_};

@@ -270,7 +270,7 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
     bool warning = false;
     for (const char* phrase :
          {"refused", "stopped", "lost", "no answer", "restarted", "jumped", "do not follow", "ignored",
-          "camera sim:", "camera v4l2:", "camera file:", "camera mcap:"})
+          "battery empty", "camera down", "camera sim:", "camera v4l2:", "camera file:", "camera mcap:"})
       warning |= event.text.find(phrase) != std::string::npos;
     out_->write(log_channel_, log_ns,
                 json_text(json{{"timestamp", stamp(log_ns)},

@@ -333,7 +333,9 @@ int run_sim(const SimOptions& options) {
   if (trajectory.fail())
     write_error = (out / "trajectory.csv").string() + ": not all of it could be written";
   else
-    write_text_file((out / "summary.json").string(), summary.dump(2) + "\n", write_error);
+    write_text_file((out / "summary.json").string(),
+                    summary.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n",
+                    write_error);
   if (!write_error.empty()) {
     std::fprintf(stderr, "aumer sim: cannot write %s\n", write_error.c_str());
     nlohmann::ordered_json not_written;  // stdout says so too, as every command's does

@@ -106,11 +106,11 @@ NavigatorOutput Navigator::step(const NavigatorInputs& in) {
     out.speed_mps = settings_.cruise_speed_mps;
     return out;
   }
-  // The camera's loss lasts until a frame from it is taken again, not only while it reports a fault: a
-  // camera plugged back has no frame yet, and its first one is what ends the interruption.
-  const bool camera = in.camera_down ||
-                      (interruption_ == Interruption::kCamera && in.last_vision_us == camera_lost_vision_us_);
-  if (camera && interruption_ != Interruption::kCamera) camera_lost_vision_us_ = in.last_vision_us;
+  // The camera's loss lasts until a frame from it arrives again, not only while it reports a fault: a camera
+  // plugged back has no frame yet. Its first frame ends it; if that gives no pose, the features are lost.
+  const bool camera =
+      in.camera_down || (interruption_ == Interruption::kCamera && in.last_frame_us <= camera_lost_frame_us_);
+  if (camera && interruption_ != Interruption::kCamera) camera_lost_frame_us_ = in.last_frame_us;
   if (since_vision_s < settings_.features_stop_s && !heading_out) {
     state_ = AutoState::kSlowing;
     out.drive = true;

@@ -33,6 +33,7 @@ struct NavigatorInputs {
   // The camera reports a fault (unplugged, the recording ended): a loss of features is named as the camera's
   // (tryout: a recording that ended read "ceiling features lost").
   bool camera_down = false;
+  std::uint64_t last_frame_us = 0;  // capture time of the last frame, whatever the estimator made of it
   // What the estimator said of the last frame when it gave no pose (empty otherwise): a Start refused for
   // want of a pose quotes it, since the runners may be in plain view and refused.
   std::string last_frame_error;
@@ -65,7 +66,7 @@ class Navigator {
   // What interrupted tracking, so that its return can be named.
   enum class Interruption { kNone, kLink, kFeatures, kCamera, kHeading };
   Interruption interruption_ = Interruption::kNone;
-  std::uint64_t camera_lost_vision_us_ = 0;  // the last vision when the camera went down
+  std::uint64_t camera_lost_frame_us_ = 0;  // the last frame when the camera went down
 };
 
 }  // namespace aumer::control
