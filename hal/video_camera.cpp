@@ -66,8 +66,8 @@ class V4l2Camera final : public Camera {
     if (settings_.gain >= 0) capture_.set(cv::CAP_PROP_GAIN, settings_.gain);
     fault_.clear();
     open_ = true;
-    last_frame_us_ =
-        0;  // a reopened device has 2 s for its first frame, as a new one (review: it was lost again)
+    // A reopened device has 2 s for its first frame, as a new one (review: it was lost again at once).
+    last_frame_us_ = 0;
     return true;
   }
   void close() override {

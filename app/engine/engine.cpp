@@ -282,8 +282,8 @@ void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
 void Engine::note_rejections(std::uint64_t now_us) {
   // The board's refusals are events (tryout: a board that refused every command looked healthy), the first
   // at once and then at most one every 5 s with the count. <NS5> (speed while not enabled) is expected while
-  // the host has the drivers disabled, or within half a second of a change; otherwise it is the board's
-  // doing.
+  // the host has the drivers disabled, within half a second of a change, or with the battery empty (the board
+  // then disables them itself; that is an event of its own); otherwise it is the board's doing.
   const hal::LinkStats& stats = snapshot_.link_stats;
   const std::uint32_t refused = stats.rejections - rejections_seen_;
   const std::uint32_t not_enabled = stats.speed_refused_not_enabled - not_enabled_seen_;
