@@ -350,6 +350,23 @@ TEST(WheelFollowMonitor, AQuarterOfTheCommandAfterAReversalIsStillFollowing) {
   EXPECT_EQ(reports, 1);
 }
 
+// A gap in the telemetry (a cut link, a board reset) is no evidence of the wheels: the board's watchdog
+// stopped them while the host could not hear it, and the first sample after the gap, at rest under a
+// command that stood all along, would read as three seconds of not following. The hold starts again.
+TEST(WheelFollowMonitor, AGapInTheTelemetryStartsTheHoldAgain) {
+  control::WheelFollowMonitor monitor;
+  const double dt = 0.0656;
+  for (int i = 0; i < 30; ++i)  // 2 s driving, following
+    EXPECT_TRUE(monitor.update(dt, 2.6, 2.6, 2.6, 2.6).empty());
+  EXPECT_TRUE(monitor.update(3.0, 2.6, 2.6, 0.0, 0.0).empty()) << "3 s without telemetry, then at rest";
+  int reports = 0, samples = 0;
+  for (; samples < 60 && !reports; ++samples)  // then still at rest: reported after a new hold of 3 s
+    reports += !monitor.update(dt, 2.6, 2.6, 0.0, 0.0).empty();
+  EXPECT_EQ(reports, 1);
+  EXPECT_GE(samples * dt, 3.0);
+  EXPECT_LT(samples * dt, 3.1);
+}
+
 // The approach guard by hand: turning away from the line is cut linearly over the last 0.09 rad before the
 // 0.26 rad (15°) limit, turning back never.
 TEST(ApproachGuard, CutsOnlyTheTurnAwayNearTheLimit) {

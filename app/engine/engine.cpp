@@ -368,6 +368,7 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
       }
       counted = false;
       dead_reckoning_.rebase();
+      wheel_monitor_.reset();  // a new board's wheels, from rest
       dt = 0;
       // Autonomous driving does not carry on across a restart (the motion lost with it, a board that may
       // restart again): it stops, and a new Start is the operator's (review).

@@ -22,6 +22,10 @@ bool WheelFollowMonitor::Wheel::update(const WheelFollowSettings& s, double alph
 std::string WheelFollowMonitor::update(double dt_s, double command_left_radps, double command_right_radps,
                                        double measured_left_radps, double measured_right_radps) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return {};
+  if (dt_s > settings_.max_gap_s) {
+    reset();
+    return {};
+  }
   const double alpha = 1.0 - std::exp(-dt_s / settings_.average_s);
   const bool left = left_.update(settings_, alpha, dt_s, command_left_radps, measured_left_radps);
   const bool right = right_.update(settings_, alpha, dt_s, command_right_radps, measured_right_radps);

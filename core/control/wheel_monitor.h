@@ -18,6 +18,10 @@ struct WheelFollowSettings {
   // (review: 0.33–0.37, 0.30 with 100 ms of telemetry latency); a blocked wheel reads 0, Kc 255 / Ki 0 about
   // 0.08.
   double min_fraction = 0.2;
+  // A longer gap between samples (the link's silence, 500 ms) starts everything again: the board's watchdog
+  // stopped the wheels while the host could not hear it, so the first sample after it, at rest, says nothing
+  // of the wheels (it would count as the whole gap of not following).
+  double max_gap_s = 0.5;
 };
 
 class WheelFollowMonitor {
@@ -26,7 +30,7 @@ class WheelFollowMonitor {
   // One telemetry sample: the wheel commands in force and the wheels' measured speeds (rad/s, each wheel's
   // own sign), dt_s since the last. Returns a description the first time the wheels fail to follow in an
   // episode, empty otherwise; an episode ends when a wheel's command drops below the threshold or the wheels
-  // follow again.
+  // follow again, or at a gap of over max_gap_s (nothing is judged on its sample).
   std::string update(double dt_s, double command_left_radps, double command_right_radps,
                      double measured_left_radps, double measured_right_radps);
   bool failing() const { return failing_; }
