@@ -33,6 +33,10 @@ struct LinkStats {
   std::uint32_t speed_refused_not_enabled = 0;
   char last_rejected_id = 0;
   protocol::Reject last_rejection = protocol::Reject::kNone;
+  // The last refusal other than <NS5>: the one to name when the <NS5>s are expected (review: an unexpected
+  // refusal followed by expected ones was labelled <S>).
+  char last_other_rejected_id = 0;
+  protocol::Reject last_other_rejection = protocol::Reject::kNone;
 };
 
 class MotorBoard {

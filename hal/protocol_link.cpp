@@ -82,8 +82,12 @@ void ProtocolLink::receive(const char* data, std::size_t length, std::uint64_t n
         ++stats_.rejections;
         stats_.last_rejected_id = f.payload[0];
         stats_.last_rejection = static_cast<protocol::Reject>(protocol::hex_value(f.payload[1]));
-        stats_.speed_refused_not_enabled +=
-            f.payload[0] == 'S' && stats_.last_rejection == protocol::Reject::kNotEnabled;
+        if (f.payload[0] == 'S' && stats_.last_rejection == protocol::Reject::kNotEnabled) {
+          ++stats_.speed_refused_not_enabled;
+        } else {
+          stats_.last_other_rejected_id = stats_.last_rejected_id;
+          stats_.last_other_rejection = stats_.last_rejection;
+        }
         break;
       default:
         break;

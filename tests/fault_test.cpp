@@ -360,6 +360,18 @@ TEST(BoardFault, TheBoardsRefusalsAreEventsNamingTheFrameAndTheReason) {
     rig.step_to(t += 10000);
   ASSERT_EQ(refusals().size(), 2u);
   EXPECT_EQ(refusals()[1], "motor board refused 3 commands; the last, <W>: out of the board's range");
+  // With the motors disabled, an unexpected refusal followed by expected <NS5>s is named as itself (review:
+  // it was labelled <S>, the last of the batch).
+  rig.engine.set_motors_enabled(false);
+  for (int i = 0; i < 100; ++i)
+    rig.step_to(t += 10000);
+  rig.robot.board().send_watchdog(10);
+  rig.robot.board().send_speed(100, 100);
+  rig.robot.board().send_speed(100, 100);
+  for (int i = 0; i < 600; ++i)
+    rig.step_to(t += 10000);
+  ASSERT_EQ(refusals().size(), 3u);
+  EXPECT_EQ(refusals()[2], "motor board refused 1 command; the last, <W>: out of the board's range");
 }
 
 // Review: a brief fault was reported and its end never was. A fault under half a second is no event; a longer

@@ -290,10 +290,16 @@ void Engine::note_rejections(std::uint64_t now_us) {
   rejections_seen_ = stats.rejections;
   not_enabled_seen_ = stats.speed_refused_not_enabled;
   const bool expected = !snapshot_.motors_enabled || battery_empty() || now_us < motors_changed_us_ + 500000;
-  unreported_rejections_ += refused - (expected ? std::min(refused, not_enabled) : 0);
+  const std::uint32_t unexpected = refused - (expected ? std::min(refused, not_enabled) : 0);
+  unreported_rejections_ += unexpected;
+  // The refusal to name: the last of this poll's, or with the <NS5>s expected the last of the others.
+  if (unexpected) {
+    rejection_to_name_ = expected ? stats.last_other_rejection : stats.last_rejection;
+    rejected_id_to_name_ = expected ? stats.last_other_rejected_id : stats.last_rejected_id;
+  }
   if (!unreported_rejections_ || (rejection_noted_us_ && now_us - rejection_noted_us_ < 5000000)) return;
   const char* why = "";
-  switch (stats.last_rejection) {
+  switch (rejection_to_name_) {
     case protocol::Reject::kMalformed:
       why = "malformed";
       break;
@@ -314,7 +320,7 @@ void Engine::note_rejections(std::uint64_t now_us) {
       break;
   }
   note("motor board refused " + std::to_string(unreported_rejections_) + " command" +
-       (unreported_rejections_ == 1 ? "" : "s") + "; the last, <" + std::string(1, stats.last_rejected_id) +
+       (unreported_rejections_ == 1 ? "" : "s") + "; the last, <" + std::string(1, rejected_id_to_name_) +
        ">: " + why);
   unreported_rejections_ = 0;
   rejection_noted_us_ = now_us;

@@ -154,6 +154,8 @@ class Engine {
   void note_rejections(std::uint64_t now_us);
   bool battery_empty() const { return snapshot_.power.known && snapshot_.power.state == 'E'; }
   std::uint32_t rejections_seen_ = 0, not_enabled_seen_ = 0, unreported_rejections_ = 0;
+  protocol::Reject rejection_to_name_ = protocol::Reject::kNone;
+  char rejected_id_to_name_ = 0;
   std::uint64_t rejection_noted_us_ = 0, motors_changed_us_ = 0;
   bool said_manual_ignored_ = false;  // a drive input the engine cannot act on: said once, until released
   control::WheelFollowMonitor wheel_monitor_;  // a blocked wheel, or gains that make the loop oscillate
