@@ -75,12 +75,15 @@ class SerialMotorBoard final : public MotorBoard {
     tcflush(fd_, TCIOFLUSH);
     opened_us_ = 0;
     wanted_ = true;
+    fault_.clear();
     return true;
   }
 
   void close() override {
     wanted_ = false;
-    drop();
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+    fault_.clear();
   }
   void retry_later() override {
     if (fd_ >= 0) return;
@@ -112,7 +115,10 @@ class SerialMotorBoard final : public MotorBoard {
       }
       if (n < 0 && (errno == EAGAIN || errno == EINTR)) break;
       // EOF or EIO: the device went away (unplugged adapter, firmware exited).
-      if (n == 0 || errno == EIO || errno == ENXIO) drop();
+      if (n == 0)
+        drop("end of file");
+      else if (errno == EIO || errno == ENXIO)
+        drop(std::strerror(errno));
       break;
     }
   }
@@ -136,6 +142,7 @@ class SerialMotorBoard final : public MotorBoard {
     return now_us > last + kSilenceUs ? LinkState::kSilent : LinkState::kUp;
   }
   const LinkStats& stats() const override { return link_.stats(); }
+  std::string device_fault() const override { return fd_ < 0 && wanted_ ? fault_ : std::string(); }
   std::optional<std::uint8_t> identified_version() const override { return link_.version(); }
 
  private:
@@ -143,12 +150,14 @@ class SerialMotorBoard final : public MotorBoard {
     if (fd_ < 0) return;
     // Frames are short and the kernel buffer is large; a short write means the link is gone.
     const ssize_t n = ::write(fd_, frame.data(), frame.size());
-    if (n < 0 && errno != EAGAIN) drop();
+    if (n < 0 && errno != EAGAIN) drop(std::strerror(errno));
   }
-  // The device went away; poll() reopens it while it is wanted.
-  void drop() {
+  // The device went away; poll() reopens it while it is wanted. The reason is the one it went away for, not a
+  // failed reopen's (a vanished device path says less).
+  void drop(const std::string& why) {
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
+    fault_ = device_ + " went away (" + why + ")";
   }
 
   std::string device_;
@@ -157,6 +166,7 @@ class SerialMotorBoard final : public MotorBoard {
   ProtocolLink link_;
   std::uint64_t opened_us_ = 0, now_us_ = 0, last_retry_us_ = 0;
   bool wanted_ = false;  // opened by the user and not closed: a lost device is retried
+  std::string fault_;    // why the device went away
 };
 
 }  // namespace

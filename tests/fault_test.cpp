@@ -317,6 +317,28 @@ TEST(BoardFault, APortThatNeverAnswersIsAnEventNamingIt) {
   close(master);
 }
 
+// Review: a device that went away (EIO: an unplugged adapter, the far end of a pty closed) before it ever
+// answered read "no answer on PORT (not the motor board, …)". It is named as gone.
+TEST(BoardFault, ADeviceGoneBeforeItAnsweredIsNamedAsGoneNotSilent) {
+  const int master = posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(grantpt(master), 0);
+  ASSERT_EQ(unlockpt(master), 0);
+  const std::string port = ptsname(master);
+  app::AumerConfig config;
+  std::string error;
+  config.motor_board.port = {app::DeviceSource::Kind::kSerial, port};
+  auto board = hal::make_serial_motor_board(port);
+  auto camera = hal::make_file_camera("/nonexistent/recording", config.camera, {});
+  app::Engine engine(config, *board, *camera);
+  ASSERT_TRUE(engine.open(now_us(), error)) << error;
+  engine.step(now_us());
+  close(master);  // the far end gone: the next read gives EIO
+  EXPECT_TRUE(step_until_event(engine, "motor board: " + port + " went away (", 10));
+  EXPECT_FALSE(step_until_event(engine, "no answer on", 0.1));
+  EXPECT_FALSE(engine.snapshot().board_answered);
+}
+
 // Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without a "link
 // back", so the notice still read "link lost" beside "board up".
 TEST(BoardFault, ABoardFoundLaterIsALinkBack) {

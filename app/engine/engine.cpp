@@ -207,17 +207,24 @@ void Engine::step(std::uint64_t now_us) {
   // The link's changes are events: the log must say when the robot drove blind of its wheels. A board that
   // never answered is one too (tryout: a port that was not the motor board gave a silent, "ok" session), and
   // a link back is one whichever way it went down (a reopened device passes through kWaiting).
+  // A device that went away (an unplugged adapter: EIO) is said as such, not as a board keeping silent.
+  const std::string device_fault =
+      snapshot_.link == hal::LinkState::kSilent ? board_.device_fault() : std::string();
   if (previous_link_ == hal::LinkState::kUp && snapshot_.link == hal::LinkState::kSilent) {
-    note("motor board link lost: no telemetry, so no odometry until it is back");
+    note("motor board link lost: no telemetry, so no odometry until it is back" +
+         (device_fault.empty() ? std::string() : " (" + device_fault + "; retried every second)"));
     link_lost_ = true;
     ++snapshot_.link_losses;
   }
   if (previous_link_ == hal::LinkState::kWaiting && snapshot_.link == hal::LinkState::kSilent &&
       !link_lost_ && !snapshot_.board_answered) {
     const app::DeviceSource& port = config_.motor_board.port;
-    note("motor board: no answer on " +
-         (port.is_sim() ? std::string("the simulated board's pty") : port.target) +
-         " (not the motor board, another baud rate than motor_board.baud, or not powered)");
+    if (!device_fault.empty())
+      note("motor board: " + device_fault + " before it answered; retried every second");
+    else
+      note("motor board: no answer on " +
+           (port.is_sim() ? std::string("the simulated board's pty") : port.target) +
+           " (not the motor board, another baud rate than motor_board.baud, or not powered)");
     link_lost_ = true;
   }
   const bool back = up && link_lost_;
