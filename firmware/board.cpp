@@ -1,11 +1,14 @@
 // Motor-board firmware logic; see board.h.
 #include "firmware/board.h"
 
+#include "firmware/encoder.h"
+
 namespace aumer::firmware {
 namespace {
 
 constexpr std::int32_t kMaxDuty = 255;
 constexpr std::int32_t kMaxOutputQ8 = kMaxDuty * 256;
+constexpr std::int32_t kMaxCountsPerPeriod = 1 << 20;
 
 std::int32_t clamp32(std::int32_t v, std::int32_t lo, std::int32_t hi) {
   return v < lo ? lo : (v > hi ? hi : v);
@@ -170,8 +173,11 @@ void Board::control_step(std::uint64_t now_us) {
   }
   for (int w = 0; w < 2; ++w) {
     // Speed from the encoder increment over the period, then the sensor lag of eq. 4.46.
+    // The increment modulo 2^32 (the counter wraps), bounded by far more than the wheels can turn in a
+    // period (2 200 counts at PROTOCOL's 3.16 rad/s) so that the product below cannot overflow.
     const std::int32_t counts = port_.encoder_counts(w);
-    const std::int32_t delta = counts - last_counts_[w];
+    const std::int32_t delta =
+        clamp32(count_difference(counts, last_counts_[w]), -kMaxCountsPerPeriod, kMaxCountsPerPeriod);
     last_counts_[w] = counts;
     const std::int64_t raw =
         static_cast<std::int64_t>(delta) * 6283185307LL /

@@ -9,6 +9,7 @@
 
 #include "core/model/speed_loop.h"
 #include "firmware/board.h"
+#include "firmware/encoder.h"
 #include "firmware/host/sim_port.h"
 #include "firmware/protocol.h"
 #include "hal/protocol_link.h"
@@ -562,6 +563,69 @@ TEST(BoardLine, AFasterLineCarriesShorterPeriods) {
     board.receive(c, 1000);
   EXPECT_EQ(port.transmitted, "<NR3>");
   EXPECT_EQ(board.telemetry_ms(), 10);
+}
+
+// Review: the MCU port halved the QEI's 32-bit edge register read as int32, so the count jumped by 2^31 when
+// the register passed 2^31 (17.7 h one way at full speed) and the speed across the jump was a full-reverse
+// kick. The counts stay continuous across both of the register's wraps, either way.
+TEST(EncoderCounts, StayContinuousAcrossTheRegistersWraps) {
+  for (const std::int64_t step : {std::int64_t(1) << 20, -(std::int64_t(1) << 20), std::int64_t(7)}) {
+    firmware::EdgeCounter counter(2);
+    std::uint32_t raw = 0;
+    std::int32_t last = counter.counts(raw);
+    std::int64_t edges = 0;
+    // From 0 past ±2^31 and ±2^32 edges (with 7 edges a step: odd edges floor consistently).
+    const int steps = step == 7 ? 1000 : 8200;
+    for (int i = 0; i < steps; ++i) {
+      raw = static_cast<std::uint32_t>(raw + static_cast<std::uint32_t>(step));
+      edges += step;
+      const std::int32_t now = counter.counts(raw);
+      const std::int64_t expected_counts = edges >= 0 ? edges / 2 : -((-edges - 1) / 2) - 1;
+      ASSERT_EQ(now, static_cast<std::int32_t>(static_cast<std::uint32_t>(expected_counts))) << i;
+      ASSERT_LE(std::abs(std::int64_t(firmware::count_difference(now, last))), std::abs(step) / 2 + 1) << i;
+      last = now;
+    }
+  }
+}
+
+// The board's speed across its counter's wrap (INT32_MAX → INT32_MIN): continuous, never a reverse drive.
+class WrappingEncoderPort final : public firmware::BoardPort {
+ public:
+  std::int32_t encoder_counts(int) override {
+    return static_cast<std::int32_t>(static_cast<std::uint32_t>(start) + static_cast<std::uint32_t>(counts));
+  }
+  void set_drive(int wheel, std::int16_t d) override { duty[wheel] = d; }
+  void enable_drivers(bool) override {}
+  std::uint16_t battery_millivolts() override { return 12600; }
+  void uart_write(const char*, std::size_t) override {}
+  std::int32_t start = INT32_MAX - 20000;
+  std::int64_t counts = 0;
+  std::int16_t duty[2] = {0, 0};
+};
+
+TEST(EncoderCounts, TheBoardsSpeedIsContinuousAcrossTheCountersWrap) {
+  WrappingEncoderPort port;
+  firmware::BoardConfig config;
+  firmware::Board board(config, port);
+  std::uint64_t now_us = 1000;
+  for (char c : std::string("<E1>"))
+    board.receive(c, now_us);
+  // The wheels turn at 1 rad/s (5.34 counts/ms), commanded at 1 rad/s, for 10 s: past the wrap at 3.7 s.
+  double exact_counts = 0;
+  for (int ms = 0; ms < 10000; ++ms) {
+    if (ms % 50 == 0)
+      for (char c : std::string("<S03E803E8>"))
+        board.receive(c, now_us);
+    now_us += 1000;
+    exact_counts += 1.0 * protocol::kCountsPerWheelRev / (2 * M_PI) / 1000.0;
+    port.counts = static_cast<std::int64_t>(exact_counts);
+    board.service(now_us);
+    if (ms > 1000) {
+      ASSERT_NEAR(board.measured_mradps(0), 1000, 30) << ms << " ms";
+      ASSERT_GE(port.duty[0], 0) << ms << " ms";
+    }
+  }
+  EXPECT_LT(port.encoder_counts(0), 0) << "the counter wrapped";
 }
 
 }  // namespace

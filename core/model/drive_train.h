@@ -76,10 +76,11 @@ class DriveTrain {
   double speed_[2] = {0, 0}, angle_[2] = {0, 0}, current_[2] = {0, 0};
 };
 
-// Quadrature encoder on the motor shaft: counts since power-up, floor-quantised (eq. 4.40).
+// Quadrature encoder on the motor shaft: counts since power-up, floor-quantised (eq. 4.40), modulo 2^32 as
+// the board's 32-bit counter (a double beyond the int32 range converted directly is undefined).
 inline std::int32_t encoder_counts(double wheel_angle_rad, double counts_per_wheel_rev) {
-  return static_cast<std::int32_t>(
-      std::floor(wheel_angle_rad * counts_per_wheel_rev / (2.0 * 3.14159265358979323846)));
+  const double counts = std::floor(wheel_angle_rad * counts_per_wheel_rev / (2.0 * 3.14159265358979323846));
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::int64_t>(counts)));
 }
 
 // First-order velocity-sensor lag, eq. 4.46: φ̇'_k = α_s·φ̇'_{k−1} + (1 − α_s)·φ̇_k, with α_s = τ_s/(τ_s + T_s).

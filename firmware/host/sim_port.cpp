@@ -17,8 +17,9 @@ std::int32_t SimulatedDriveTrainPort::encoder_counts(int wheel) {
       static_cast<std::uint32_t>(model::encoder_counts(angle, drive.derived().counts_per_wheel_rev)) -
       static_cast<std::uint32_t>(counts_at_zero_[wheel]));
   if (encoder_noise_counts_ <= 0) return counts;
-  return counts + static_cast<std::int32_t>(
-                      std::lround(std::normal_distribution<double>(0, encoder_noise_counts_)(rng_)));
+  const auto noise = static_cast<std::int32_t>(
+      std::lround(std::normal_distribution<double>(0, encoder_noise_counts_)(rng_)));
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) + static_cast<std::uint32_t>(noise));
 }
 
 void SimulatedDriveTrainPort::zero_encoder_counts() {

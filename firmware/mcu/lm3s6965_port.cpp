@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "firmware/board.h"
+#include "firmware/encoder.h"
 
 // What the firmware last commanded the bridges, kept for a debugger and for tools/test-mcu-qemu, which reads
 // it through QEMU's monitor because QEMU does not model the PWM generator. Written only by the port.
@@ -196,10 +197,8 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
   }
 
   std::int32_t encoder_counts(int wheel) override {
-    // Floor division: truncation would map the edges −1, 0 and 1 all to count 0 around the 2^32 wrap.
-    const std::int32_t edges = static_cast<std::int32_t>(REG(kQei[wheel] + 0x008));
-    const std::int32_t per = static_cast<std::int32_t>(kEncoderEdgesPerCount);
-    return edges >= 0 ? edges / per : -((-(edges + 1)) / per) - 1;
+    // Continuous across the register's wrap (firmware/encoder.h): read in the main loop only.
+    return edge_counters_[wheel].counts(REG(kQei[wheel] + 0x008));
   }
   void set_drive(int wheel, std::int16_t duty) override {
     const std::uintptr_t gen = kPwmGen[wheel];
@@ -237,6 +236,10 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
     for (std::size_t i = 0; i < length; ++i)
       g_tx.push(static_cast<std::uint8_t>(data[i]));
   }
+
+ private:
+  aumer::firmware::EdgeCounter edge_counters_[2] = {aumer::firmware::EdgeCounter(kEncoderEdgesPerCount),
+                                                    aumer::firmware::EdgeCounter(kEncoderEdgesPerCount)};
 };
 
 Lm3s6965Port g_port;
