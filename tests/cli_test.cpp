@@ -577,6 +577,47 @@ TEST_F(Cli, SimTakesTheCamerasLookFromTheConfigUnlessNamed) {
       << console.err;
 }
 
+// Researcher tryout: a config's control values were replaced by the options' defaults without a word. They
+// hold unless an option names another; the sweep's jobs take them as well.
+TEST_F(Cli, SimAndSweepTakeTheConfigsControlValuesUnlessNamed) {
+  const fs::path tuned = dir_ / "tuned.yaml";
+  std::ofstream(tuned)
+      << "control: {speed_mps: 0.15, tension_m: 2.286, lookahead_m: 2.0, lateral_target_m: 0.1, "
+         "controller: pure-pursuit, feedback: vision}\n";
+  ASSERT_EQ(
+      run("sim --config " + tuned.string() + " --distance 0.5 --out " + (dir_ / "c").string()).exit_code, 0);
+  auto summary = nlohmann::json::parse(read_text(dir_ / "c" / "summary.json"));
+  EXPECT_EQ(summary["speed_mps"], 0.15);
+  EXPECT_EQ(summary["tension_m"], 2.286);
+  EXPECT_EQ(summary["lookahead_m"], 2.0);
+  EXPECT_EQ(summary["lateral_target_m"], 0.1);
+  EXPECT_EQ(summary["controller"], "pure-pursuit");
+  EXPECT_EQ(summary["feedback"], "vision");
+  ASSERT_EQ(run("sim --config " + tuned.string() +
+                " --tension 1.0 --controller spline --distance 0.5 --out " + (dir_ / "o").string())
+                .exit_code,
+            0);
+  summary = nlohmann::json::parse(read_text(dir_ / "o" / "summary.json"));
+  EXPECT_EQ(summary["tension_m"], 1.0) << "the option wins";
+  EXPECT_EQ(summary["controller"], "spline");
+  EXPECT_EQ(summary["lookahead_m"], 2.0);
+  // The thesis preset is the thesis experiment, whatever the config's control values
+  ASSERT_EQ(
+      run("sim --config " + tuned.string() + " --preset thesis --distance 0.5 --out " + (dir_ / "t").string())
+          .exit_code,
+      0);
+  summary = nlohmann::json::parse(read_text(dir_ / "t" / "summary.json"));
+  EXPECT_EQ(summary["tension_m"], 1.524);
+  EXPECT_EQ(summary["controller"], "thesis-spline");
+  // The sweep's jobs state the config's values for what is not swept
+  const CommandResult jobs = run("sweep --config " + tuned.string() + " --out " + (dir_ / "s").string() +
+                                 " --seeds 1,2 --distance 0.5 --print-jobs");
+  ASSERT_EQ(jobs.exit_code, 0) << jobs.err;
+  EXPECT_NE(jobs.out.find("--tension 2.286 --lookahead 2 "), std::string::npos) << jobs.out;
+  EXPECT_NE(jobs.out.find("--speed 0.15 "), std::string::npos) << jobs.out;
+  EXPECT_NE(jobs.out.find("--feedback vision --controller pure-pursuit"), std::string::npos) << jobs.out;
+}
+
 TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {
   // GIVEN the thesis experiment as it ran, with nothing overridden: 13.2 m at 0.23 m/s
   const CommandResult r =

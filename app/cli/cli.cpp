@@ -142,19 +142,22 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.sim->add_option("--config", simo.config_path, "Configuration file (YAML)")->required();
   s.sim->add_option("--out", simo.out_dir, "Output directory (trajectory.csv, summary.json)")->required();
   number(s.sim, "--distance", simo.distance_m, "Distance to drive, m (13.2)", {0, 1000, true, "m"});
-  number(s.sim, "--speed", simo.speed_mps, "Driving speed, m/s (0.23)", speed);
-  number(s.sim, "--tension", simo.tension_m, "Cardinal-spline tension, m (1.524)", {0.05, 10, false, "m"});
-  number(s.sim, "--lookahead", simo.lookahead_m, "Look-ahead distance, m (1.2)", {0.1, 10, false, "m"});
-  number(s.sim, "--lateral-target", simo.lateral_target_m, "Desired lateral position, m (0)",
+  number(s.sim, "--speed", simo.speed_mps, "Driving speed, m/s (control.speed_mps: 0.23)", speed);
+  number(s.sim, "--tension", simo.tension_m, "Cardinal-spline tension, m (control.tension_m: 1.524)",
+         {0.05, 10, false, "m"});
+  number(s.sim, "--lookahead", simo.lookahead_m, "Look-ahead distance, m (control.lookahead_m: 1.2)",
+         {0.1, 10, false, "m"});
+  number(s.sim, "--lateral-target", simo.lateral_target_m,
+         "Desired lateral position, m (control.lateral_target_m: 0)",
          {-1, 1, false, "m", "inside the 2 m corridor"});
   number(s.sim, "--start-lateral", simo.start_lateral_m, "Initial lateral position, m (0)",
          {-1, 1, false, "m", "inside the 2 m corridor"});
   number(s.sim, "--start-heading", simo.start_heading_deg, "Initial heading, degrees (0)",
          {-180, 180, false, "degrees"});
-  number(s.sim, "--camera-rate", simo.camera_rate_hz, "Camera frames per second (2, the thesis' rate)",
-         {0.1, 240, false, "Hz"});
-  number(s.sim, "--latency", simo.latency_s, "Capture-to-delivery latency, s (0.5, the thesis')",
-         {0, 5, false, "s"});
+  number(s.sim, "--camera-rate", simo.camera_rate_hz,
+         "Camera frames per second (2, the thesis' rate; not camera.rate_hz)", {0.1, 240, false, "Hz"});
+  number(s.sim, "--latency", simo.latency_s,
+         "Capture-to-delivery latency, s (0.5, the thesis'; not camera.latency_s)", {0, 5, false, "s"});
   number(s.sim, "--seed", simo.seed, "Random seed (1)", kSeed);
   number(s.sim, "--radius-error", simo.radius_error, "Right minus left wheel radius, relative (0.002)",
          {-0.1, 0.1});
@@ -162,15 +165,17 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   number(s.sim, "--slip", simo.slip, "Wheel slip, standard deviation of the fraction lost (0.003)", {0, 0.5});
   number(s.sim, "--encoder-noise", simo.encoder_noise_counts, "Encoder read jitter, counts (1)",
          {0, 1000, false, "counts"});
-  s.sim->add_option("--controller", simo.controller,
-                    "spline (guarded Cardinal spline, §6.6) | pure-pursuit | thesis-spline (listing C.3)");
+  s.sim->add_option(
+      "--controller", simo.controller,
+      "spline (guarded Cardinal spline, §6.6) | pure-pursuit | thesis-spline (listing C.3); default: "
+      "control.controller");
   s.sim
       ->add_option("--preset", simo.preset,
                    "aumer (default) | thesis: the thesis experiment as it ran (its estimator, controller and "
                    "gains, vision feedback, the lab camera, 2 Hz, 0.5 s); other options override it")
       ->check(CLI::IsMember({"aumer", "thesis"}));
   s.sim->add_option("--feedback", simo.feedback,
-                    "ekf (default) | vision (the last frame's pose, as the thesis)");
+                    "ekf | vision (the last frame's pose, as the thesis); default: control.feedback");
   s.sim->add_option(
       "--camera", simo.camera,
       "realistic (webcam noise, blur, lights) | clean (even light) | lab (even light and light "

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "app/config/config.h"
+
 namespace aumer::app {
 
 struct EstimateOptions {
@@ -70,6 +72,9 @@ int run_sim(const SimOptions& options);
 // What aumer sim runs with under `preset` (aumer or thesis) when no option is named: the defaults an
 // aumer sweep fills its unswept parameters with.
 SimOptions sim_options_for_preset(const std::string& preset);
+// Under --preset aumer, the options not named on the command line take the config's control values (speed,
+// tension, look-ahead, lateral target, controller, feedback); see sim_command.cpp.
+void apply_config_options(SimOptions& o, const AumerConfig& config);
 
 // `aumer sweep`: the grid of `aumer sim` parameters × seeds (empty lists: the sim's default), each job the
 // real `aumer sim`, up to `jobs` at once (0: one per core).

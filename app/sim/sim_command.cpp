@@ -63,6 +63,24 @@ void apply_thesis_preset(SimOptions& o, AumerConfig& config) {
 
 }  // namespace
 
+// Without a preset, the config's control values hold unless an option names another (researcher tryout: a
+// config's speed, tension, look-ahead, lateral target, controller and feedback were replaced by the options'
+// defaults without a word; the built-in config has the same values as those defaults). The camera's rate and
+// latency are the experiment's own: --camera-rate and --latency, the thesis' 2 Hz and 0.5 s unless named;
+// camera.rate_hz and latency_s are the console's simulated camera and file playback.
+void apply_config_options(SimOptions& o, const AumerConfig& config) {
+  if (o.preset != "aumer") return;
+  auto unless_given = [&](const char* name, auto& field, auto value) {
+    if (std::find(o.given.begin(), o.given.end(), name) == o.given.end()) field = value;
+  };
+  unless_given("--speed", o.speed_mps, config.control.speed_mps);
+  unless_given("--tension", o.tension_m, config.control.tension_m);
+  unless_given("--lookahead", o.lookahead_m, config.control.lookahead_m);
+  unless_given("--lateral-target", o.lateral_target_m, config.control.lateral_target_m);
+  unless_given("--controller", o.controller, std::string(control::to_string(config.control.controller)));
+  unless_given("--feedback", o.feedback, std::string(to_string(config.control.feedback)));
+}
+
 SimOptions sim_options_for_preset(const std::string& preset) {
   SimOptions o;
   o.preset = preset;
@@ -81,7 +99,9 @@ int run_sim(const SimOptions& options) {
   SimOptions o = options;
   if (o.preset == "thesis")
     apply_thesis_preset(o, config);
-  else if (o.preset != "aumer") {
+  else if (o.preset == "aumer")
+    apply_config_options(o, config);
+  else {
     std::fprintf(stderr, "aumer sim: --preset must be aumer or thesis\n");
     return 2;
   }
@@ -309,6 +329,7 @@ int run_sim(const SimOptions& options) {
   summary["camera"] = o.camera;
   summary["tension_m"] = o.tension_m;
   summary["lookahead_m"] = o.lookahead_m;
+  summary["lateral_target_m"] = o.lateral_target_m;  // tracking_J_m2 is measured from it
   // What was asked for, beside what was measured (distance_m): `aumer sweep --collect` tells a job's run from
   // another's by them.
   summary["requested_distance_m"] = o.distance_m;

@@ -24,6 +24,7 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "app/cli/commands.h"
@@ -263,8 +264,23 @@ int run_sweep(const SweepOptions& o) {
                       double default_value) {
     axes.push_back({option, column, values.empty() ? std::vector<double>{default_value} : values});
   };
-  // Unswept parameters take the preset's values, so that every job states what it runs.
-  const SimOptions defaults = sim_options_for_preset(o.preset);
+  // The config is every job's: read here once, so a bad one is one error rather than a failed job each.
+  std::string config_bytes, error;
+  if (!read_input_file(o.config_path, kMaxTextFileBytes, config_bytes, error)) {
+    std::fprintf(stderr, "aumer sweep: %s\n", error.c_str());
+    return 2;
+  }
+  // And checked as every job will check it: an invalid one is exit 2 naming the key, not a grid of failed
+  // rows whose reason is only in runs/*/stderr.txt.
+  const ConfigResult parsed = parse_config(config_bytes, o.config_path);
+  if (!parsed.config) {
+    std::fprintf(stderr, "aumer sweep: %s\n", parsed.error.c_str());
+    return 2;
+  }
+  // Unswept parameters take the preset's values (under aumer, the config's control values, as aumer sim
+  // takes them), so that every job states what it runs.
+  SimOptions defaults = sim_options_for_preset(o.preset);
+  apply_config_options(defaults, *parsed.config);
   auto named = [&](const char* name) {
     return std::find(o.given.begin(), o.given.end(), name) != o.given.end();
   };
@@ -296,18 +312,6 @@ int run_sweep(const SweepOptions& o) {
     std::fprintf(stderr, "aumer sweep: the grid holds %zu jobs, more than 100000\n", total);
     return 2;
   }
-  // The config is every job's: read here once, so a bad one is one error rather than a failed job each.
-  std::string config_bytes, error;
-  if (!read_input_file(o.config_path, kMaxTextFileBytes, config_bytes, error)) {
-    std::fprintf(stderr, "aumer sweep: %s\n", error.c_str());
-    return 2;
-  }
-  // And checked as every job will check it: an invalid one is exit 2 naming the key, not a grid of failed
-  // rows whose reason is only in runs/*/stderr.txt.
-  if (const ConfigResult parsed = parse_config(config_bytes, o.config_path); !parsed.config) {
-    std::fprintf(stderr, "aumer sweep: %s\n", parsed.error.c_str());
-    return 2;
-  }
   const std::string config = fs::absolute(o.config_path).lexically_normal().string();
   const std::string out_root = fs::absolute(o.out_dir).lexically_normal().string();
 
@@ -337,9 +341,13 @@ int run_sweep(const SweepOptions& o) {
     // Under a preset, what it sets is passed only when named (as aumer sim's own options are); the camera's
     // look likewise, so that the config's (camera.source: sim:clean, sim:lab) holds unless --camera is named.
     if (named("--camera")) job.argv.insert(job.argv.end(), {"--camera", o.camera});
-    for (const auto& [option, value] :
-         {std::pair{"--feedback", &o.feedback}, std::pair{"--controller", &o.controller}})
-      if (o.preset == "aumer" || named(option)) job.argv.insert(job.argv.end(), {option, *value});
+    for (const auto& [option, value, unnamed] :
+         {std::tuple{"--feedback", &o.feedback, &defaults.feedback},
+          std::tuple{"--controller", &o.controller, &defaults.controller}})
+      if (named(option))
+        job.argv.insert(job.argv.end(), {option, *value});
+      else if (o.preset == "aumer")
+        job.argv.insert(job.argv.end(), {option, *unnamed});
     jobs.push_back(std::move(job));
   }
   const std::string self = executable_path();

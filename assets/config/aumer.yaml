@@ -12,8 +12,10 @@ camera:
   source: sim           # sim (rendered ceiling; sim:clean even light, sim:lab the thesis' lab) | v4l2:0
                         # | v4l2:/dev/video0 | file:recording.avi | file:folder/
                         # | mcap:run/session.mcap (replay a session log's images on the simulated robot)
-  rate_hz: 30           # sim and file playback frame rate; requested from a V4L2 camera
-  latency_s: 0.033      # sim: capture to delivery; v4l2: transfer time assumed for the capture stamp
+  rate_hz: 30           # the console's simulated camera and file playback frame rate; requested from a
+                        # V4L2 camera (aumer sim has its own: --camera-rate, the thesis' 2 Hz)
+  latency_s: 0.033      # sim: capture to delivery (aumer sim: --latency, 0.5 s); v4l2: transfer time
+                        # assumed for the capture stamp
   exposure: -1          # v4l2 exposure in driver units; -1 keeps the driver's automatic exposure
   gain: -1              # v4l2 gain in driver units; -1 leaves it alone
   log_every: 1          # the session log keeps every Nth frame (/camera/image); 1: at the camera rate
@@ -48,7 +50,7 @@ vehicle:                        # the vehicle as the engine models it (Table 4.1
   wheel_radius_m: 0.088         # drive-wheel radius r
   half_wheelbase_m: 0.2064      # half the distance between the drive wheels, b
   max_wheel_speed_radps: 2.94   # steady wheel speed at 12 V under load (§4.3.4): the wheel commands' limit
-control:
+control:                        # aumer sim and aumer sweep take these unless an option names another
   controller: spline            # spline (guarded Cardinal spline, §6.6) | pure-pursuit | thesis-spline (C.3)
   feedback: ekf                 # ekf (the filter: aumer's default) | vision (the last frame's pose, as the thesis steered)
   speed_mps: 0.23               # autonomous cruise speed (§7.3)
