@@ -472,6 +472,12 @@ TEST_F(Cli, SimIsDeterministicForASeedAndWritesTheContractFiles) {
   for (const char* column : {"t_s", "x_true_m", "y_true_m", "heading_true_deg", "x_enc_m", "heading_enc_deg",
                              "x_enc_heading_m", "x_vel_heading_lateral_m"})
     EXPECT_NE(header.find(column), std::string::npos) << column;
+  // The last row is the run's final state (researcher tryout: the rows every 50 ms stopped short of it).
+  const std::string last_row = csv.substr(csv.rfind('\n', csv.size() - 2) + 1);
+  EXPECT_NEAR(std::stod(last_row), summary["duration_s"].get<double>(), 5e-4) << last_row;
+  EXPECT_NEAR(std::stod(last_row.substr(last_row.find(',', last_row.find(',') + 1) + 1)),
+              summary["distance_m"].get<double>(), 1e-4)
+      << last_row;
   // A different seed gives a different run (slip and sensor noise are random).
   ASSERT_EQ(run("sim --config " + config_ + " --distance 3 --seed 8 --camera-rate 5 --latency 0.1 --out " +
                 (dir_ / "c").string())
@@ -549,6 +555,15 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
   const auto aumer = nlohmann::json::parse(read_text(dir_ / "aumer" / "summary.json"));
   EXPECT_EQ(aumer["preset"], "aumer");
   EXPECT_FALSE(aumer.contains("thesis_runner_pair_check"));  // the default estimator has no such step
+  // …and a run in which no frame gave a pose has no latency, not one of 0 s (researcher tryout)
+  EXPECT_EQ(run("sim --config " + config_ + " --preset thesis --camera realistic --distance 0.5 --out " +
+                (dir_ / "blind").string())
+                .exit_code,
+            1);
+  const auto blind = nlohmann::json::parse(read_text(dir_ / "blind" / "summary.json"));
+  EXPECT_EQ(blind["failure"], "no pose: no camera frame gave an estimate");
+  EXPECT_TRUE(blind["capture_to_command_latency_s"]["mean"].is_null());
+  EXPECT_TRUE(blind["capture_to_command_latency_s"]["max"].is_null());
   EXPECT_EQ(run("sim --config " + config_ + " --preset fast --out " + (dir_ / "x").string()).exit_code, 2);
 }
 

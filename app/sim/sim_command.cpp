@@ -147,6 +147,13 @@ int run_sim(const SimOptions& options) {
   std::string why = prepare_output_folder(o.out_dir);
   std::ofstream trajectory;
   if (why.empty()) {
+    // An earlier run's summary must not sit beside this run's trajectory (researcher tryout: an interrupted
+    // run left the old, complete summary.json next to its own cut trajectory.csv).
+    std::error_code ec;
+    std::filesystem::remove(std::filesystem::path(o.out_dir) / "summary.json", ec);
+    if (ec) why = "summary.json of an earlier run cannot be removed (" + ec.message() + ")";
+  }
+  if (why.empty()) {
     trajectory.open(std::filesystem::path(o.out_dir) / "trajectory.csv");
     if (!trajectory) why = "trajectory.csv cannot be created";
   }
@@ -185,28 +192,53 @@ int run_sim(const SimOptions& options) {
   for (const auto& scheme : recorder.schemes())
     trajectory << ",x_" << scheme.name() << "_m,heading_" << scheme.name() << "_deg";
   trajectory << ",x_ekf_m,heading_ekf_deg,sigma_x_ekf_m,sigma_heading_ekf_deg\n";
+  // A row every 50 ms of simulated time, and the last step's (the run's final state: researcher tryout).
+  struct RowState {
+    std::uint64_t now_us = 0;
+    vision::VehiclePose truth;
+    double cmd_v_mps = 0, cmd_omega_radps = 0;
+    bool vision_ok = false, pose_known = false;
+    double vision_lateral_m = 0, vision_heading_rad = 0, sigma_x_m = 0, sigma_heading_rad = 0;
+    vision::VehiclePose pose;
+  } last_state;
   std::uint64_t last_row_us = 0;
-  runner.add_observer([&](const EngineSnapshot& s) {
-    const vision::VehiclePose truth = robot.pose();
-    recorder.observe(s, truth);
-    if (last_row_us && s.now_us - last_row_us < 50000) return;
-    last_row_us = s.now_us;
+  auto write_row = [&](const RowState& r) {
+    last_row_us = r.now_us;
     char row[256];
-    const bool vision_ok = s.estimate && s.estimate->ok;
-    std::snprintf(row, sizeof row, "%.3f,%.5f,%.5f,%.4f,%.4f,%.5f,%d,%.5f,%.4f", s.now_us * 1e-6, truth.x_m,
-                  truth.y_m, model::reported_heading_deg(truth.heading_rad), s.cmd_v_mps, s.cmd_omega_radps,
-                  vision_ok ? 1 : 0, vision_ok ? s.estimate->lateral_m : NAN,
-                  vision_ok ? model::reported_heading_deg(s.estimate->heading_rad) : NAN);
+    std::snprintf(row, sizeof row, "%.3f,%.5f,%.5f,%.4f,%.4f,%.5f,%d,%.5f,%.4f", r.now_us * 1e-6, r.truth.x_m,
+                  r.truth.y_m, model::reported_heading_deg(r.truth.heading_rad), r.cmd_v_mps,
+                  r.cmd_omega_radps, r.vision_ok ? 1 : 0, r.vision_ok ? r.vision_lateral_m : NAN,
+                  r.vision_ok ? model::reported_heading_deg(r.vision_heading_rad) : NAN);
     trajectory << row;
-    for (const auto& scheme : recorder.schemes()) {
+    for (const auto& scheme : recorder.schemes()) {  // as of the last observation, which this row is
       std::snprintf(row, sizeof row, ",%.5f,%.4f", scheme.pose().x_m,
                     model::reported_heading_deg(scheme.pose().heading_rad));
       trajectory << row;
     }
-    std::snprintf(row, sizeof row, ",%.5f,%.4f,%.5f,%.4f\n", s.pose_known ? s.pose.x_m : NAN,
-                  s.pose_known ? model::reported_heading_deg(s.pose.heading_rad) : NAN, s.sigma_x_m,
-                  s.sigma_heading_rad * kRadToDeg);
+    std::snprintf(row, sizeof row, ",%.5f,%.4f,%.5f,%.4f\n", r.pose_known ? r.pose.x_m : NAN,
+                  r.pose_known ? model::reported_heading_deg(r.pose.heading_rad) : NAN, r.sigma_x_m,
+                  r.sigma_heading_rad * kRadToDeg);
     trajectory << row;
+  };
+  runner.add_observer([&](const EngineSnapshot& s) {
+    const vision::VehiclePose truth = robot.pose();
+    recorder.observe(s, truth);
+    RowState& r = last_state;
+    r.now_us = s.now_us;
+    r.truth = truth;
+    r.cmd_v_mps = s.cmd_v_mps;
+    r.cmd_omega_radps = s.cmd_omega_radps;
+    r.vision_ok = s.estimate && s.estimate->ok;
+    if (r.vision_ok) {
+      r.vision_lateral_m = s.estimate->lateral_m;
+      r.vision_heading_rad = s.estimate->heading_rad;
+    }
+    r.pose_known = s.pose_known;
+    r.pose = s.pose;
+    r.sigma_x_m = s.sigma_x_m;
+    r.sigma_heading_rad = s.sigma_heading_rad;
+    if (last_row_us && s.now_us - last_row_us < 50000) return;
+    write_row(r);
   });
 
   // The operator of the experiment: Start once the pose is known, then watch for the end or a failure.
@@ -277,6 +309,7 @@ int run_sim(const SimOptions& options) {
     }
     return !failed && truth.y_m - setup.start.y_m < o.distance_m;
   });
+  if (last_state.now_us && last_state.now_us != last_row_us) write_row(last_state);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const EngineSnapshot s = engine.snapshot();
   const vision::VehiclePose truth = robot.pose();
@@ -338,11 +371,13 @@ int run_sim(const SimOptions& options) {
   summary["start_heading_deg"] = model::reported_heading_deg_as_given(o.start_heading_deg);
   summary["degenerate_splines"] = s.degenerate_splines;
   summary["ekf_gated"] = s.filter_gated;
-  summary["capture_to_command_latency_s"] = {
-      {"mean",
-       round_to(s.capture_to_command_count ? s.capture_to_command_sum_s / s.capture_to_command_count : 0.0,
-                4)},
-      {"max", round_to(s.capture_to_command_max_s, 4)}};
+  // Null without a frame that led to a command (a run without poses has no latency, not one of 0 s).
+  summary["capture_to_command_latency_s"] =
+      s.capture_to_command_count
+          ? nlohmann::ordered_json{{"mean",
+                                    round_to(s.capture_to_command_sum_s / s.capture_to_command_count, 4)},
+                                   {"max", round_to(s.capture_to_command_max_s, 4)}}
+          : nlohmann::ordered_json{{"mean", nullptr}, {"max", nullptr}};
   summary["engine_steps"] = s.steps;
   summary["wall_s"] = round_to(wall_s, 3);
   summary["real_time_factor"] = round_to(duration_s / std::max(wall_s, 1e-9), 1);
