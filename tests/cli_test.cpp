@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -1258,8 +1259,10 @@ TEST_F(Cli, SweepPrintsItsJobsAsCommandLinesThatRunElsewhereAndCollects) {
   ASSERT_EQ(collected.exit_code, 0) << collected.err;
   const std::vector<nlohmann::json> rows = lines_of(collected.out);
   ASSERT_EQ(rows.size(), 4u);
-  for (const auto& row : rows)
+  for (const auto& row : rows) {
     EXPECT_TRUE(row["ok"].get<bool>()) << row.dump();
+    EXPECT_TRUE(row["exit_code"].is_null()) << "run elsewhere: its exit code is not known here";
+  }
   EXPECT_TRUE(fs::exists(out / "heatmap_tracking_J_m2.png"));
   // AND a run that is missing gives a row that says so, never a result
   fs::remove_all(rows[1]["out"].get<std::string>());
@@ -1349,6 +1352,78 @@ TEST_F(Cli, SweepRunsThePresetOnEveryJobAndPassesOnlyWhatIsNamed) {
     EXPECT_EQ(line.find("--feedback"), std::string::npos) << line;
   }
   EXPECT_EQ(jobs, 2);
+}
+
+// Researcher tryout: an interrupt lost the whole table, said nothing and left the children running. The
+// table holds what finished, the rest marked; the exit code is 130.
+TEST_F(Cli, AnInterruptedSweepWritesItsPartialTableAndStopsItsJobs) {
+  const fs::path out = dir_ / "stopped";
+  const std::string sweep =
+      std::string(AUMER_BINARY) + " sweep --config " + config_ + " --out " + out.string() +
+      " --tension 1.2,1.5 --lookahead 1,2 --distance 5 --camera-rate 30 --latency 0.033 "
+      "--jobs 1";
+  // The interrupt once the first job's summary is written (a hang guard of 120 s, not a timing assertion).
+  const std::string command = sweep + " >" + (dir_ / "out.jsonl").string() + " 2>" +
+                              (dir_ / "err.txt").string() + " & pid=$!; for i in $(seq 2400); do [ -f " +
+                              (out / "runs" / "00000" / "summary.json").string() +
+                              " ] && break; sleep 0.05; done; kill -INT $pid; wait $pid";
+  const int status = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130) << read_text(dir_ / "err.txt");
+  EXPECT_NE(read_text(dir_ / "err.txt").find("interrupted: 1 of 4 jobs finished"), std::string::npos)
+      << read_text(dir_ / "err.txt");
+  const std::vector<nlohmann::json> rows = lines_of(read_text(out / "sweep.jsonl"));
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_TRUE(rows[0]["ok"].get<bool>()) << rows[0];
+  EXPECT_EQ(rows[0]["exit_code"], 0);
+  EXPECT_FALSE(rows[1]["ok"].get<bool>());
+  EXPECT_EQ(rows[1]["failure"], "interrupted: the sweep was stopped during the run") << rows[1];
+  for (std::size_t i = 2; i < 4; ++i) {
+    EXPECT_EQ(rows[i]["failure"], "not run: the sweep was stopped before it") << rows[i];
+    EXPECT_TRUE(rows[i]["exit_code"].is_null()) << "unknown, not 0";
+  }
+  EXPECT_EQ(read_csv(out / "sweep.csv").size(), 4u);
+  EXPECT_FALSE(fs::exists(out / "runs" / "00001" / "summary.json")) << "the running job was stopped";
+  EXPECT_FALSE(fs::exists(out / "runs" / "00002")) << "and no job started after the interrupt";
+}
+
+// Researcher tryout: a second, smaller sweep into the same folder left the first one's heatmaps and runs
+// beside its own table; two sweeps at once overwrote each other; --collect on nothing wrote failed rows.
+TEST_F(Cli, ASweepReplacesAnEarlierOnesFilesAndHoldsItsFolderAlone) {
+  const fs::path out = dir_ / "again";
+  const std::string base = "sweep --config " + config_ + " --out " + out.string() + " --distance 0.3";
+  ASSERT_EQ(run(base + " --tension 1.2,1.5 --lookahead 1,2").exit_code, 0);
+  ASSERT_TRUE(fs::exists(out / "heatmap_tracking_J_m2.png"));
+  ASSERT_TRUE(fs::exists(out / "runs" / "00003"));
+  const CommandResult second = run(base + " --seeds 1,2");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_FALSE(fs::exists(out / "heatmap_tracking_J_m2.png")) << "no parameter swept: no heatmap";
+  EXPECT_FALSE(fs::exists(out / "runs" / "00002"));
+  EXPECT_FALSE(fs::exists(out / "runs" / "00003"));
+  EXPECT_EQ(read_csv(out / "sweep.csv").size(), 2u);
+  // A sweep holding the folder keeps another out of it
+  const int lock = ::open((out / ".sweep.lock").c_str(), O_RDWR);
+  ASSERT_GE(lock, 0);
+  ASSERT_EQ(::flock(lock, LOCK_EX | LOCK_NB), 0);
+  const CommandResult blocked = run(base + " --seeds 3");
+  EXPECT_EQ(blocked.exit_code, 2);
+  EXPECT_NE(blocked.err.find("another sweep is writing to"), std::string::npos) << blocked.err;
+  ::close(lock);
+  // --collect on a folder without the grid's runs is an error, and it excludes --print-jobs
+  const CommandResult nothing =
+      run("sweep --config " + config_ + " --out " + (dir_ / "empty").string() + " --seeds 1,2 --collect");
+  EXPECT_EQ(nothing.exit_code, 2);
+  EXPECT_NE(nothing.err.find("none of the 2 jobs' folders"), std::string::npos) << nothing.err;
+  EXPECT_FALSE(fs::exists(dir_ / "empty"));
+  EXPECT_EQ(run(base + " --print-jobs --collect").exit_code, 2);
+  // A job refused by aumer sim has its own reason in the row, not "no summary.json"
+  const CommandResult refused = run(base + " --start-lateral 0.9");
+  EXPECT_EQ(refused.exit_code, 1);
+  const std::vector<nlohmann::json> rows = lines_of(read_text(out / "sweep.jsonl"));
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_NE(rows[0]["failure"].get<std::string>().find("puts the wheels at the wall"), std::string::npos)
+      << rows[0];
+  EXPECT_EQ(rows[0]["exit_code"], 2);
 }
 
 TEST_F(Cli, SweepRejectsABadListInOneLineNamingTheOption) {

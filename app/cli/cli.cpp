@@ -218,10 +218,13 @@ Subcommands build(CLI::App& app, CommandLine& line) {
           "options named here override it")
       ->check(CLI::IsMember({"aumer", "thesis"}));
   number(s.sweep, "--jobs", sweep.jobs, "Jobs at once (0: one per core)", {0, 1024});
-  s.sweep->add_flag("--print-jobs", sweep.print_jobs,
-                    "Write the jobs as command lines (for GNU parallel or a Slurm array) and run nothing");
-  s.sweep->add_flag("--collect", sweep.collect,
-                    "Run nothing: build the table and heatmaps from the runs already in --out");
+  CLI::Option* print_jobs = s.sweep->add_flag(
+      "--print-jobs", sweep.print_jobs,
+      "Write the jobs as command lines (for GNU parallel or a Slurm array) and run nothing");
+  s.sweep
+      ->add_flag("--collect", sweep.collect,
+                 "Run nothing: build the table and heatmaps from the runs already in --out")
+      ->excludes(print_jobs);
   s.plot = app.add_subcommand("plot", "Write trajectory.png and heading.png for an aumer sim run");
   s.plot->add_option("dir", line.plot_dir, "The --out directory of aumer sim")->required();
 

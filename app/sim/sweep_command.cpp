@@ -6,14 +6,17 @@
 // output directories.
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -22,6 +25,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <tuple>
@@ -38,6 +42,8 @@ namespace aumer::app {
 namespace {
 
 namespace fs = std::filesystem;
+
+volatile std::sig_atomic_t g_sweep_stop_requested = 0;
 
 // Shortest text that reads back as the same double (the job's command line holds exactly the grid's value).
 std::string number_text(double value) {
@@ -87,14 +93,35 @@ constexpr Metric kHeatmapMetrics[] = {{"tracking_J_m2", "tracking J (m^2), integ
                                       {"max_abs_heading_deg", "max |heading| (deg)"},
                                       {"heading_rms_after_3m_deg", "heading RMS after 3 m (deg)"}};
 
+// What became of a job in this sweep: run here with an exit code, stopped or never started by an interrupt,
+// or run elsewhere (--collect), whose exit code this sweep does not know.
+struct JobOutcome {
+  std::optional<int> exit_code;
+  bool interrupted = false;  // killed by the interrupt, or never started because of it
+  bool started = false;
+};
+
+// The last line a job wrote on stderr: why a run that left no summary ended (its one-line error).
+std::string last_stderr_line(const Job& job) {
+  std::string bytes, error;
+  if (!read_input_file((fs::path(job.out_dir) / "stderr.txt").string(), kMaxTextFileBytes, bytes, error))
+    return {};
+  while (!bytes.empty() && (bytes.back() == '\n' || bytes.back() == '\r'))
+    bytes.pop_back();
+  return bytes.substr(bytes.find_last_of('\n') == std::string::npos ? 0 : bytes.find_last_of('\n') + 1);
+}
+
 // One row of the table from a job's summary.json (null metrics when the run left none).
-nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, int exit_code) {
+nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, const JobOutcome& outcome) {
   nlohmann::ordered_json row;
   row["job"] = job.index;
   for (std::size_t a = 0; a < axes.size(); ++a)
     row[axes[a].column] = job.values[a];
   row["seed"] = job.seed;
-  row["exit_code"] = exit_code;
+  // Null when unknown (run elsewhere, or never started): not 0, which would say it succeeded.
+  row["exit_code"] =
+      outcome.exit_code ? nlohmann::ordered_json(*outcome.exit_code) : nlohmann::ordered_json(nullptr);
+  const int exit_code = outcome.exit_code.value_or(0);
   std::string bytes, error;
   nlohmann::json summary;
   if (read_input_file((fs::path(job.out_dir) / "summary.json").string(), kMaxTextFileBytes, bytes, error)) {
@@ -142,10 +169,21 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, int
   auto field = [&](const char* key) {
     return have && summary.contains(key) ? summary[key] : nlohmann::json();
   };
-  // A run counts as ok only when its own summary says so: no summary, no result.
-  row["ok"] = have && field("ok").is_boolean() && field("ok").get<bool>() && exit_code == 0;
-  row["failure"] = have ? (field("failure").is_string() ? field("failure").get<std::string>() : "")
-                        : (error.empty() ? "no summary.json" : error);
+  // A run counts as ok only when its own summary says so: no summary, no result. Without one, the reason is
+  // the interrupt, or the run's own error line (researcher tryout: a job refused for its start lateral read
+  // "summary.json: no such file"), or what is wrong with the summary.
+  row["ok"] =
+      have && field("ok").is_boolean() && field("ok").get<bool>() && exit_code == 0 && !outcome.interrupted;
+  std::string failure;
+  if (have) failure = field("failure").is_string() ? field("failure").get<std::string>() : "";
+  if (outcome.interrupted && !have)
+    failure = outcome.started ? "interrupted: the sweep was stopped during the run"
+                              : "not run: the sweep was stopped before it";
+  else if (!have)
+    failure = !last_stderr_line(job).empty() && exit_code != 0 ? last_stderr_line(job)
+              : error.empty()                                  ? "no summary.json"
+                                                               : error;
+  row["failure"] = failure;
   // What the run was: a thesis-preset table must not read as an aumer one, nor one build's run (collected
   // from many machines) as another's.
   for (const char* key : {"preset", "camera", "estimator", "controller", "feedback", "aumer"})
@@ -363,13 +401,72 @@ int run_sweep(const SweepOptions& o) {
   }
 
   std::error_code ec;
-  fs::create_directories(fs::path(out_root) / "runs", ec);
-  if (ec) {
-    std::fprintf(stderr, "aumer sweep: cannot write to '%s': %s\n", o.out_dir.c_str(), ec.message().c_str());
+  if (o.collect) {
+    // Nothing to collect is an error, not a table of failed rows (researcher tryout: --collect on an empty
+    // folder created it and wrote a row per job).
+    std::size_t found = 0;
+    for (const Job& job : jobs)
+      found += fs::is_directory(job.out_dir, ec);
+    if (!found) {
+      std::fprintf(
+          stderr,
+          "aumer sweep: --collect: none of the %zu jobs' folders is in %s/runs (run the --print-jobs "
+          "lines first, with the same grid)\n",
+          jobs.size(), out_root.c_str());
+      return 2;
+    }
+  } else {
+    fs::create_directories(fs::path(out_root) / "runs", ec);
+    if (ec) {
+      std::fprintf(stderr, "aumer sweep: cannot write to '%s': %s\n", o.out_dir.c_str(),
+                   ec.message().c_str());
+      return 2;
+    }
+  }
+  // One sweep writes to a folder at a time (researcher tryout: two sweeps into one --out overwrote each
+  // other's runs and tables). The lock is the kernel's, so a killed sweep leaves none behind.
+  const std::string lock_path = (fs::path(out_root) / ".sweep.lock").string();
+  const int lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock < 0) {
+    std::fprintf(stderr, "aumer sweep: cannot write to '%s': %s\n", o.out_dir.c_str(), std::strerror(errno));
     return 2;
   }
-  std::vector<int> exit_codes(jobs.size(), 0);
+  if (::flock(lock, LOCK_EX | LOCK_NB) != 0) {
+    std::fprintf(stderr,
+                 "aumer sweep: another sweep is writing to '%s' (it holds %s); wait for it, or use "
+                 "another --out\n",
+                 o.out_dir.c_str(), lock_path.c_str());
+    ::close(lock);
+    return 2;
+  }
+  // What an earlier sweep left in the folder is not this one's: its tables and heatmaps go, and so do its
+  // runs beyond this grid (researcher tryout: a smaller second sweep's table sat beside the first's
+  // heatmaps and runs). The grid's own run folders are cleared as each job starts; --collect reads them.
+  for (const auto& entry : fs::directory_iterator(out_root, ec)) {
+    const std::string name = entry.path().filename().string();
+    const bool table = name == "sweep.csv" || name == "sweep.jsonl";
+    const bool heatmap = name.rfind("heatmap_", 0) == 0 && entry.path().extension() == ".png";
+    if ((table && !o.collect) || heatmap) fs::remove(entry.path(), ec);
+  }
+  if (!o.collect)
+    for (const auto& entry : fs::directory_iterator(fs::path(out_root) / "runs", ec)) {
+      const std::string name = entry.path().filename().string();
+      if (name.size() == 5 &&
+          std::all_of(name.begin(), name.end(), [](unsigned char c) { return std::isdigit(c); }) &&
+          std::stoul(name) >= jobs.size())
+        fs::remove_all(entry.path(), ec);
+    }
+  std::vector<JobOutcome> outcomes(jobs.size());
+  bool interrupted = false;
   if (!o.collect) {
+    // Ctrl-C or SIGTERM: no new job starts, the running ones are stopped, and the table holds what finished,
+    // marked partial (researcher tryout: an interrupt lost the whole table and left the children running).
+    struct sigaction on_stop {};
+    on_stop.sa_handler = [](int) { g_sweep_stop_requested = 1; };
+    sigemptyset(&on_stop.sa_mask);
+    on_stop.sa_flags = 0;  // no SA_RESTART: waitpid returns EINTR, and the loop sees the request
+    sigaction(SIGINT, &on_stop, nullptr);
+    sigaction(SIGTERM, &on_stop, nullptr);
     const std::size_t parallel =
         o.jobs > 0 ? std::size_t(o.jobs) : std::max(1u, std::thread::hardware_concurrency());
     std::map<pid_t, std::size_t> running;
@@ -379,9 +476,19 @@ int run_sweep(const SweepOptions& o) {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     };
     draw_progress(0, jobs.size(), 0, 0, 0.0);
+    bool children_stopped = false;
     while (done < jobs.size()) {
-      while (running.size() < parallel && next < jobs.size()) {
+      if (g_sweep_stop_requested) {
+        interrupted = true;
+        if (!children_stopped)
+          for (const auto& [child, index] : running)
+            ::kill(child, SIGTERM);
+        children_stopped = true;
+        if (running.empty()) break;
+      }
+      while (!interrupted && running.size() < parallel && next < jobs.size()) {
         Job& job = jobs[next];
+        fs::remove_all(job.out_dir, ec);  // an earlier sweep's files of this job are not its result
         fs::create_directories(job.out_dir, ec);
         // The job's stdout (its summary line) and stderr (its one-line message) are kept with its run.
         posix_spawn_file_actions_t files;
@@ -395,9 +502,20 @@ int run_sweep(const SweepOptions& o) {
         for (std::string& arg : job.argv)
           argv.push_back(arg.data());
         argv.push_back(nullptr);
+        // The job takes SIGINT and SIGTERM as they come (a shell's background sweep would pass them on
+        // ignored), so that an interrupt stops it.
+        posix_spawnattr_t attributes;
+        posix_spawnattr_init(&attributes);
+        sigset_t default_signals;
+        sigemptyset(&default_signals);
+        sigaddset(&default_signals, SIGINT);
+        sigaddset(&default_signals, SIGTERM);
+        posix_spawnattr_setsigdefault(&attributes, &default_signals);
+        posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETSIGDEF);
         pid_t pid = 0;
-        const int spawn_error = posix_spawn(&pid, self.c_str(), &files, nullptr, argv.data(), environ);
+        const int spawn_error = posix_spawn(&pid, self.c_str(), &files, &attributes, argv.data(), environ);
         posix_spawn_file_actions_destroy(&files);
+        posix_spawnattr_destroy(&attributes);
         if (spawn_error) {
           std::fprintf(stderr, "\naumer sweep: cannot start '%s': %s\n", self.c_str(),
                        std::strerror(spawn_error));
@@ -405,9 +523,11 @@ int run_sweep(const SweepOptions& o) {
             ::waitpid(child, nullptr, 0);  // the jobs already running finish; nothing is left behind
           return 1;
         }
+        outcomes[next].started = true;
         running[pid] = next++;
         draw_progress(done, jobs.size(), failed, running.size(), elapsed_s());
       }
+      if (running.empty()) break;
       int status = 0;
       const pid_t pid = ::waitpid(-1, &status, 0);
       if (pid < 0) {
@@ -416,18 +536,25 @@ int run_sweep(const SweepOptions& o) {
       }
       const auto it = running.find(pid);
       if (it == running.end()) continue;
-      exit_codes[it->second] = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      failed += exit_codes[it->second] != 0;
+      JobOutcome& outcome = outcomes[it->second];
+      outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      // A job the interrupt reached (the terminal's Ctrl-C reaches the whole process group) is interrupted.
+      const bool by_signal = WIFSIGNALED(status) || *outcome.exit_code == 128 + SIGINT;
+      outcome.interrupted = (interrupted || g_sweep_stop_requested) && (by_signal || *outcome.exit_code != 0);
+      failed += *outcome.exit_code != 0;
       running.erase(it);
       ++done;
       draw_progress(done, jobs.size(), failed, running.size(), elapsed_s());
     }
     std::fprintf(stderr, "\n");
+    interrupted = interrupted || g_sweep_stop_requested;
+    for (JobOutcome& outcome : outcomes)
+      if (!outcome.started) outcome.interrupted = true;  // only an interrupt leaves a job unstarted
   }
 
   std::vector<nlohmann::ordered_json> rows;
   for (const Job& job : jobs)
-    rows.push_back(row_of(job, axes, exit_codes[job.index]));
+    rows.push_back(row_of(job, axes, outcomes[job.index]));
   std::ofstream csv(fs::path(out_root) / "sweep.csv"), jsonl(fs::path(out_root) / "sweep.jsonl");
   bool header = true;
   std::size_t ok = 0;
@@ -477,6 +604,17 @@ int run_sweep(const SweepOptions& o) {
                  "aumer sweep: %zu of %zu runs ok; sweep.csv, sweep.jsonl and heatmaps over %s%s%s in %s\n",
                  ok, rows.size(), swept[0]->column.c_str(), swept.size() > 1 ? " x " : "",
                  swept.size() > 1 ? swept[1]->column.c_str() : "", out_root.c_str());
+  }
+  if (interrupted) {
+    std::size_t finished = 0;
+    for (const JobOutcome& outcome : outcomes)
+      finished += outcome.started && !outcome.interrupted;
+    std::fprintf(
+        stderr,
+        "aumer sweep: interrupted: %zu of %zu jobs finished; the table in %s is partial, the others' "
+        "rows read \"interrupted\" or \"not run\"\n",
+        finished, rows.size(), out_root.c_str());
+    return 130;
   }
   return ok == rows.size() ? 0 : 1;
 }
