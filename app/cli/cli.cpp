@@ -148,9 +148,12 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   number(s.sim, "--lookahead", simo.lookahead_m, "Look-ahead distance, m (control.lookahead_m: 1.2)",
          {0.1, 10, false, "m"});
   number(s.sim, "--lateral-target", simo.lateral_target_m,
-         "Desired lateral position, m (control.lateral_target_m: 0)",
+         "Desired lateral position, m (control.lateral_target_m: 0); the wheels must clear the walls: "
+         "|x| < 1 m - the half-wheelbase (0.794 m)",
          {-1, 1, false, "m", "inside the 2 m corridor"});
-  number(s.sim, "--start-lateral", simo.start_lateral_m, "Initial lateral position, m (0)",
+  number(s.sim, "--start-lateral", simo.start_lateral_m,
+         "Initial lateral position, m (0); the wheels must clear the walls: |x| < 1 m - the half-wheelbase "
+         "(0.794 m)",
          {-1, 1, false, "m", "inside the 2 m corridor"});
   number(s.sim, "--start-heading", simo.start_heading_deg, "Initial heading, degrees (0)",
          {-180, 180, false, "degrees"});
