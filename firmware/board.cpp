@@ -22,7 +22,7 @@ Board::Board(const BoardConfig& config, BoardPort& port) : config_(config), port
   for (int w = 0; w < 2; ++w)
     last_counts_[w] = port_.encoder_counts(w);
   port_.enable_drivers(false);
-  update_battery();
+  update_battery(/*at_power_up=*/true);
 }
 
 void Board::receive(char byte, std::uint64_t now_us) {
@@ -97,6 +97,9 @@ void Board::handle(const protocol::Frame& frame, std::uint64_t now_us) {
       const char flag = frame.payload[0];
       if (flag != '0' && flag != '1') return reject('E', Reject::kOutOfRange);
       if (flag == '1' && battery_state_ == 'E') return reject('E', Reject::kNotEnabled);
+      // <E1> while enabled changes nothing: a host that says its settings again (after a link loss, every
+      // second while it hears nothing) must not stop a driving robot until its next <S> (review).
+      if (flag == '1' && enabled_) break;
       set_enabled(flag == '1', now_us);
       break;
     }
@@ -139,12 +142,20 @@ void Board::handle(const protocol::Frame& frame, std::uint64_t now_us) {
   ++counters_.frames_ok;
 }
 
-void Board::update_battery() {
+void Board::update_battery(bool at_power_up) {
   battery_mv_ = port_.battery_millivolts();
+  // Empty only after kEmptyReadings readings in a row below the threshold (at power-up, the first): one
+  // reading is one ADC sample at a random phase of the PWM's load, and one low one disabled a driving robot
+  // whose battery stood at 11.7 V (review). Four control periods are 262 ms.
+  low_readings_ = battery_mv_ < config_.empty_mv ? low_readings_ + 1 : 0;
+  const bool empty = at_power_up ? low_readings_ > 0 : low_readings_ >= kEmptyReadings;
   if (battery_state_ == 'E' && battery_mv_ < config_.empty_release_mv)
     return;  // stays empty until it recovers
   auto state_at = [&](std::int32_t mv) {
-    return mv < config_.empty_mv ? 'E' : mv < config_.low_mv ? 'L' : mv < config_.half_mv ? 'H' : 'F';
+    return mv < config_.empty_mv  ? (empty ? 'E' : 'L')
+           : mv < config_.low_mv  ? 'L'
+           : mv < config_.half_mv ? 'H'
+                                  : 'F';
   };
   auto rank = [](char state) { return state == 'F' ? 3 : state == 'H' ? 2 : state == 'L' ? 1 : 0; };
   // Down at once, up only kStateHysteresisMv past the threshold: a battery at 12.30 V under a varying load
@@ -157,20 +168,26 @@ void Board::update_battery() {
     battery_state_ = up;
 }
 
-void Board::control_step(std::uint64_t now_us) {
-  update_battery();
-  if (battery_state_ == 'E' && enabled_) set_enabled(false, now_us);
-  // Watchdog: when commands stop, the drive goes to zero directly and stays there until a new <S> (the
-  // drivers stay enabled, so a zero duty brakes: the MCU port holds both bridge inputs low). The PI loop does
-  // not run meanwhile, so nothing the encoders report can drive the wheels.
-  // A command may carry a later stamp than this period (the host port receives a tick's bytes at its end and
-  // then runs the periods it covered): such a command is fresh, not 584 000 years old (unsigned wrap).
+// Watchdog: when commands stop, the drive goes to zero directly and stays there until a new <S> (the drivers
+// stay enabled, so a zero duty brakes: the MCU port holds both bridge inputs low). The PI loop does not run
+// meanwhile, so nothing the encoders report can drive the wheels. Checked at every service call (every
+// millisecond), not only at the control period: a 50 ms watchdog cut the drive 51–115 ms after the last <S>
+// when checked every 65.6 ms (review), 51 ms now.
+// A command may carry a later stamp than this call (the host port receives a tick's bytes at its end and then
+// runs the periods it covered): such a command is fresh, not 584 000 years old (unsigned wrap).
+void Board::check_watchdog(std::uint64_t now_us) {
   if (enabled_ && !watchdog_stopped_ && now_us > last_speed_command_us_ &&
       now_us - last_speed_command_us_ > std::uint64_t(watchdog_ms_) * 1000) {
     stop_drive();
     watchdog_stopped_ = true;
     ++counters_.watchdog_stops;
   }
+}
+
+void Board::control_step(std::uint64_t now_us) {
+  update_battery();
+  if (battery_state_ == 'E' && enabled_) set_enabled(false, now_us);
+  check_watchdog(now_us);
   for (int w = 0; w < 2; ++w) {
     // Speed from the encoder increment over the period, then the sensor lag of eq. 4.46.
     // The increment modulo 2^32 (the counter wraps), bounded by far more than the wheels can turn in a
@@ -255,6 +272,7 @@ void Board::send_telemetry() {
 void Board::service(std::uint64_t now_us) {
   if (next_control_us_ == 0) next_control_us_ = now_us + config_.control_period_us;
   if (next_telemetry_us_ == 0) next_telemetry_us_ = now_us + std::uint64_t(telemetry_ms_) * 1000;
+  check_watchdog(now_us);
   while (now_us >= next_control_us_) {
     control_step(now_us);
     next_control_us_ += config_.control_period_us;

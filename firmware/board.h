@@ -73,11 +73,12 @@ class Board {
   void handle(const protocol::Frame& frame, std::uint64_t now_us);
   void reject(char id, protocol::Reject reason);
   void send(const char* data, std::size_t length) { port_.uart_write(data, length); }
+  void check_watchdog(std::uint64_t now_us);
   void control_step(std::uint64_t now_us);
   void send_telemetry();
   void set_enabled(bool on, std::uint64_t now_us);
   void stop_drive();
-  void update_battery();
+  void update_battery(bool at_power_up = false);
 
   const BoardConfig& config_;
   BoardPort& port_;
@@ -111,6 +112,8 @@ class Board {
   std::uint64_t next_telemetry_us_ = 0;
   std::uint16_t battery_mv_ = 0;
   char battery_state_ = 'F';
+  static constexpr std::uint32_t kEmptyReadings = 4;  // in a row below empty_mv: state E
+  std::uint32_t low_readings_ = 0;
   BoardCounters counters_;
 };
 

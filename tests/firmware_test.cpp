@@ -341,7 +341,7 @@ TEST_F(BoardTest, EmptyBatteryDisablesAndRefusesEnable) {
   send("<E1>");
   run(0.1);
   port_.battery().set_state_of_charge(0.0);  // open circuit 11.6 V, below 11.3 V under the 150 W load
-  run(0.2);
+  run(0.3);                                  // four control periods below 11.3 V
   EXPECT_EQ(board_.battery_state(), 'E');
   EXPECT_FALSE(board_.enabled());
   take();
@@ -414,12 +414,15 @@ TEST_F(FailedEncoderBoardTest, TheBatteryStateDoesNotFlickerAtAThreshold) {
   EXPECT_EQ(state_after(11790), 'L');
   EXPECT_EQ(state_after(11830), 'L');
   EXPECT_EQ(state_after(12600), 'F') << "a large rise skips the band of the state between";
-  EXPECT_EQ(state_after(11290), 'E') << "empty at 11.3 V, as before";
+  EXPECT_EQ(state_after(11290), 'L') << "one reading below 11.3 V is not yet empty";
+  state_after(11290);
+  state_after(11290);
+  EXPECT_EQ(state_after(11290), 'E') << "four in a row are";
   EXPECT_EQ(state_after(11450), 'E') << "and stays so until 11.5 V";
   EXPECT_EQ(state_after(11500), 'L');
 }
 
-TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveAtTheNextControlPeriod) {
+TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveWithinAMillisecond) {
   const std::uint64_t last_command_us = drive_until_saturated();
   ASSERT_EQ(port_.duty[0], 255);  // the failure: full duty and no measured speed
   ASSERT_EQ(board_.measured_mradps(0), 0);
@@ -427,9 +430,10 @@ TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveAtTheNextControlPerio
   run_ms(int((last_command_us + 500000 - now_us_) / 1000));
   EXPECT_EQ(port_.duty[0], 255);
   EXPECT_EQ(board_.counters().watchdog_stops, 0u);
-  // ... THEN the first control period after expiry (within one period, 65.6 ms) outputs exactly zero,
-  // whatever the feedback says, with the drivers still enabled (a braked stop, not a disable).
-  run_ms(66);
+  // ... THEN within a millisecond of expiry (review: it waited for the next control period, up to 65.6 ms
+  // more) the drive is exactly zero, whatever the feedback says, with the drivers still enabled (a braked
+  // stop, not a disable).
+  run_ms(1);
   EXPECT_EQ(port_.duty[0], 0);
   EXPECT_EQ(port_.duty[1], 0);
   EXPECT_TRUE(port_.drivers_enabled);
@@ -441,6 +445,20 @@ TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveAtTheNextControlPerio
   EXPECT_EQ(port_.duty[0], 0);
   EXPECT_EQ(port_.duty[1], 0);
   EXPECT_EQ(board_.counters().watchdog_stops, 1u);
+}
+
+// Review: <E1> while enabled reset the references and the PI, so a host repeating its settings stopped a
+// driving robot until its next <S>. It changes nothing.
+TEST_F(FailedEncoderBoardTest, EnableWhileEnabledChangesNothing) {
+  drive_until_saturated();
+  run_ms(66);
+  ASSERT_EQ(port_.duty[0], 255);
+  send("<E1>");
+  EXPECT_EQ(board_.reference_mradps(0), 1000);
+  EXPECT_EQ(port_.duty[0], 255);
+  run_ms(66);
+  EXPECT_EQ(port_.duty[0], 255) << "still driving";
+  EXPECT_EQ(board_.counters().frames_rejected, 0u);
 }
 
 TEST_F(FailedEncoderBoardTest, ANewSpeedCommandAfterAWatchdogStopStartsFromAResetIntegrator) {
@@ -504,11 +522,24 @@ TEST_F(FailedEncoderBoardTest, DisableZeroesTheDriveOnTheCommandItself) {
   EXPECT_EQ(port_.duty[0], (config_.default_kc + config_.default_ki) * 1000 / 256);
 }
 
-TEST_F(FailedEncoderBoardTest, EmptyBatteryZeroesTheDriveAtTheNextControlPeriod) {
+TEST_F(FailedEncoderBoardTest, EmptyBatteryZeroesTheDriveAfterFourReadings) {
   drive_until_saturated();
-  // WHEN the battery reads empty (11.0 V < 11.3 V) while commands keep coming THEN the next control period
+  // Review: one low reading (an ADC sample at the PWM's worst phase) disabled a driving robot. It does not.
+  port_.battery_mv = 11250;
+  run_ms(66);
+  port_.battery_mv = 11700;
+  for (int i = 0; i < 8; ++i) {
+    send("<S03E803E8>");
+    run_ms(66);
+  }
+  EXPECT_TRUE(board_.enabled());
+  EXPECT_EQ(port_.duty[0], 255);
+  // WHEN the battery reads empty (11.0 V < 11.3 V) while commands keep coming THEN the fourth control period
   // disables with zero duty.
   port_.battery_mv = 11000;
+  send("<S03E803E8>");
+  run_ms(66 * 3);
+  EXPECT_TRUE(board_.enabled());
   send("<S03E803E8>");
   run_ms(66);
   EXPECT_EQ(board_.battery_state(), 'E');
