@@ -19,6 +19,10 @@ std::int32_t clamp32(std::int32_t v, std::int32_t lo, std::int32_t hi) {
 Board::Board(const BoardConfig& config, BoardPort& port) : config_(config), port_(port) {
   kc_ = config.default_kc;
   ki_ = config.default_ki;
+  // A line slower than 9600 baud cannot carry a telemetry set every 66 ms (at 4800 baud one takes 79 ms, and
+  // the replies fell behind by 1.7 s in 10 s: review): the period starts at the shortest the line carries.
+  if (telemetry_ms_ < protocol::min_telemetry_ms(config.baud, false))
+    telemetry_ms_ = static_cast<std::uint16_t>(protocol::min_telemetry_ms(config.baud, false));
   for (int w = 0; w < 2; ++w)
     last_counts_[w] = port_.encoder_counts(w);
   port_.enable_drivers(false);
@@ -32,6 +36,11 @@ void Board::receive(char byte, std::uint64_t now_us) {
   } else if (event.kind == protocol::ParseEvent::Kind::kFrame) {
     handle(parser_.frame(), now_us);
   }
+}
+
+void Board::receive_error() {
+  const protocol::ParseEvent event = parser_.line_error();
+  if (event.kind == protocol::ParseEvent::Kind::kRejected) reject(event.id, event.reason);
 }
 
 void Board::reject(char id, protocol::Reject reason) {

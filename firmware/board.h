@@ -52,6 +52,8 @@ class Board {
 
   // Feeds one received byte at time `now_us`.
   void receive(char byte, std::uint64_t now_us);
+  // A byte the UART received with an error (framing, parity, break, overrun): its frame is rejected.
+  void receive_error();
   // Runs what is due: the control period and the telemetry period. Call at least every millisecond.
   void service(std::uint64_t now_us);
 

@@ -13,6 +13,14 @@ inline constexpr std::uint8_t kFeatureWatchdog = 1 << 0;
 inline constexpr std::uint8_t kFeatureCrc = 1 << 1;
 
 inline constexpr std::uint32_t kDefaultBaud = 9600;
+// The line rates both ends take (termios' standard ones that a USB serial adapter and the MCU's UART carry):
+// the config's motor_board.baud and aumer-firmware --baud.
+inline constexpr unsigned kStandardBauds[] = {1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400};
+constexpr bool is_standard_baud(long baud) {
+  for (unsigned rate : kStandardBauds)
+    if (long(rate) == baud) return true;
+  return false;
+}
 inline constexpr std::uint16_t kDefaultWatchdogMs = 500, kMinWatchdogMs = 50, kMaxWatchdogMs = 5000;
 inline constexpr std::uint16_t kDefaultTelemetryMs = 66, kMinTelemetryMs = 10, kMaxTelemetryMs = 1000;
 // Largest wheel speed reference accepted: the gearmotor's unloaded nominal speed, 3.16 rad/s (Table 4.3).
@@ -165,6 +173,14 @@ class FrameParser {
   bool check_required() const { return require_check_; }
   const Frame& frame() const { return frame_; }
   std::uint32_t discarded_partials() const { return discarded_partials_; }
+
+  // The UART flagged the next byte (framing, parity, break, overrun): the frame it falls in is rejected as
+  // malformed whatever the byte reads as (a garbled byte can still be a hex digit, and unchecked frames have
+  // no CRC to catch it); outside a frame it is nothing.
+  ParseEvent line_error() {
+    if (state_ == State::kIdle) return {};
+    return reject(state_ == State::kId ? '?' : frame_.id, Reject::kMalformed);
+  }
 
   ParseEvent feed(char c) {
     if (c == '<') {

@@ -355,6 +355,8 @@ const std::vector<Case> kSilentCases = {
      AUMER_FIRMWARE_BINARY},
     {"MissingValue", "firmware_baud_without_value", "--pty {dir}/link --baud", 2, "--baud needs a value", "",
      false, AUMER_FIRMWARE_BINARY},
+    {"OutOfRange", "firmware_baud_not_standard", "--pty {dir}/link --baud 300", 2,
+     "--baud must be a standard rate", "", false, AUMER_FIRMWARE_BINARY},
 };
 
 // Output that cannot be written is a failure; render and plot print JSON Lines.

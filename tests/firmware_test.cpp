@@ -449,6 +449,23 @@ TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveWithinAMillisecond) {
 
 // Review: <E1> while enabled reset the references and the PI, so a host repeating its settings stopped a
 // driving robot until its next <S>. It changes nothing.
+// Review: the MCU's UART handler dropped the receive-error flags, so in unchecked mode a garbled byte that
+// still read as a hex digit changed a speed. A byte received with an error rejects its frame.
+TEST_F(FailedEncoderBoardTest, AByteReceivedWithALineErrorRejectsItsFrame) {
+  send("<E1>");
+  port_.transmitted.clear();
+  send("<S03E8");
+  board_.receive_error();  // the next byte arrived with a framing error
+  send("03E8>");
+  EXPECT_EQ(port_.transmitted, "<NS1>");
+  EXPECT_EQ(board_.reference_mradps(0), 0);
+  port_.transmitted.clear();
+  board_.receive_error();  // between frames: nothing to reject
+  send("<S03E803E8>");
+  EXPECT_EQ(port_.transmitted, "");
+  EXPECT_EQ(board_.reference_mradps(0), 1000);
+}
+
 TEST_F(FailedEncoderBoardTest, EnableWhileEnabledChangesNothing) {
   drive_until_saturated();
   run_ms(66);
@@ -582,6 +599,40 @@ TEST_F(FailedEncoderBoardTest, RefusesATelemetryPeriodTheBaudRateCannotCarry) {
        at = port_.transmitted.find("<V", at + 1))
     ++sets;
   EXPECT_EQ(sets, 20u);
+}
+
+// Review: a flood of requests (each <> draws a 5-byte <N?1>) filled the MCU's transmit buffer and single
+// bytes were dropped mid-frame; the host port's queue had no bound, and replies came seconds late. Both
+// queue a frame whole or not at all, within the MCU's 512 bytes.
+TEST(BoardLine, AFloodOfRequestsDropsWholeRepliesAndTheQueueStaysBounded) {
+  firmware::SimulatedDriveTrainPort port;
+  firmware::BoardConfig config;
+  firmware::Board board(config, port);
+  for (int i = 0; i < 1000; ++i)
+    for (char c : std::string("<>"))
+      board.receive(c, 1000);
+  EXPECT_LE(port.transmit_pending(), firmware::SimulatedDriveTrainPort::kTransmitCapacity);
+  EXPECT_GT(port.frames_dropped(), 0u);
+  const std::string queued = port.take_transmit(port.transmit_pending());
+  std::string whole;
+  for (std::size_t i = 0; i < queued.size() / 5; ++i)
+    whole += "<N?1>";
+  EXPECT_EQ(queued, whole) << "whole frames only";
+}
+
+TEST(BoardLine, ASlowerLineStartsWithAPeriodItCarries) {
+  // GIVEN 4800 baud: one set takes 38 · 10 / 4800 = 79.2 ms, more than the default 66 ms (review: the
+  // replies fell 1.7 s behind in 10 s). The board starts at 80 ms.
+  FailedEncoderPort port;
+  firmware::BoardConfig config;
+  config.baud = 4800;
+  firmware::Board board(config, port);
+  EXPECT_EQ(board.telemetry_ms(), 80);
+  config.baud = 9600;
+  firmware::Board standard(config, port);
+  EXPECT_EQ(standard.telemetry_ms(), protocol::kDefaultTelemetryMs);
+  EXPECT_TRUE(protocol::is_standard_baud(4800));
+  EXPECT_FALSE(protocol::is_standard_baud(300));
 }
 
 TEST(BoardLine, AFasterLineCarriesShorterPeriods) {

@@ -226,8 +226,7 @@ AumerConfig parse(const YAML::Node& root) {
                 {"baud",
                  [&](auto& n, auto& k) {
                    const int baud = read_integer(n, k, 1200, 230400);
-                   static const int kRates[] = {1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400};
-                   if (std::find(std::begin(kRates), std::end(kRates), baud) == std::end(kRates))
+                   if (!protocol::is_standard_baud(baud))
                      throw ConfigFailure{"'" + k + "' must be a standard rate (1200 … 230400)"};
                    board.baud = static_cast<unsigned>(baud);
                  }},

@@ -55,8 +55,12 @@ int main(int argc, char** argv) {
       baud_given = true;
       char* end = nullptr;
       baud = std::strtol(argv[++i], &end, 10);
-      if (!end || *end || baud < 300 || baud > 4000000)
-        return usage("--baud must be a number from 300 to 4000000");
+      // The rates motor_board.baud takes (review: any rate from 300 was taken, and at 300 baud no telemetry
+      // period fits the line).
+      if (!end || *end || !aumer::protocol::is_standard_baud(baud))
+        return usage(
+            "--baud must be a standard rate: 1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200 or "
+            "230400");
     } else if (arg == "--realtime") {
       realtime = true;
     } else {

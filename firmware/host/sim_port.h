@@ -21,7 +21,17 @@ class SimulatedDriveTrainPort : public BoardPort {
   void set_drive(int wheel, std::int16_t duty) override { bridge_.duty[wheel] = duty; }
   void enable_drivers(bool on) override { bridge_.enabled = on; }
   std::uint16_t battery_millivolts() override;
-  void uart_write(const char* data, std::size_t length) override { tx_.append(data, length); }
+  // As the MCU port's 512-byte buffer: a frame is queued whole or not at all (review: unbounded, a flood of
+  // requests queued replies for seconds, and the reply to <Q> came 6.1 s late).
+  static constexpr std::size_t kTransmitCapacity = 511;
+  void uart_write(const char* data, std::size_t length) override {
+    if (tx_.size() + length > kTransmitCapacity) {
+      ++frames_dropped_;
+      return;
+    }
+    tx_.append(data, length);
+  }
+  std::uint32_t frames_dropped() const { return frames_dropped_; }
 
   // Advances the world by dt_s with the present drive outputs (substeps of at most 1 ms).
   void step_physics(double dt_s) { world_.advance(dt_s, bridge_); }
@@ -47,6 +57,7 @@ class SimulatedDriveTrainPort : public BoardPort {
   std::int32_t counts_at_zero_[2] = {0, 0};
   std::mt19937_64 rng_{1};
   std::string tx_;
+  std::uint32_t frames_dropped_ = 0;
 };
 
 }  // namespace aumer::firmware

@@ -1,8 +1,9 @@
 // MCU port of the motor-board firmware for a TI Stellaris LM3S6965 (Cortex-M3, 256 KiB flash, 64 KiB SRAM;
 // also the board QEMU emulates as lm3s6965evb), clocked at 50 MHz from the PLL: UART0 for the link, the two
 // quadrature encoder interfaces (QEI0/QEI1) for the encoders, the PWM module for the two H-bridges
-// (sign-magnitude, one PWM pair per motor), ADC0 channel 0 for the battery through a 15 V full-scale divider,
-// SysTick for the 1 ms time base. No heap; bytes move through fixed ring buffers. See firmware/README.md.
+// (sign-magnitude, one PWM pair per motor, and one enable output per bridge), ADC0 channel 0 for the battery
+// through a 15 V full-scale divider, SysTick for the 1 ms time base, the watchdog timer against a hang. No
+// heap; bytes move through fixed ring buffers. See firmware/README.md.
 #include <cstddef>
 #include <cstdint>
 
@@ -15,7 +16,9 @@ extern "C" {
 struct AumerDriveRecord {
   std::int16_t duty[2];
   std::uint32_t drivers_enabled;
-  std::uint32_t updates;  // set_drive calls: one per wheel and control period while the loop runs
+  std::uint32_t updates;            // set_drive calls: one per wheel and control period while the loop runs
+  std::uint32_t tx_frames_dropped;  // frames not sent whole: the transmit buffer was full
+  std::uint32_t rx_line_errors;     // bytes received with a framing, parity, break or overrun error
 };
 volatile AumerDriveRecord aumer_drive_record;
 }
@@ -32,12 +35,14 @@ constexpr std::uintptr_t kRis = kSysCtl + 0x050, kMisc = kSysCtl + 0x058, kRcc =
 constexpr std::uintptr_t kRcgc0 = kSysCtl + 0x100, kRcgc1 = kSysCtl + 0x104, kRcgc2 = kSysCtl + 0x108;
 constexpr std::uintptr_t kGpioA = 0x40004000, kGpioB = 0x40005000, kGpioC = 0x40006000, kGpioD = 0x40007000,
                          kGpioE = 0x40024000, kGpioF = 0x40025000;
-constexpr std::uintptr_t kGpioAfsel = 0x420, kGpioDen = 0x51C;
+constexpr std::uintptr_t kGpioDir = 0x400, kGpioAfsel = 0x420, kGpioPdr = 0x514, kGpioDen = 0x51C;
 constexpr std::uintptr_t kUart0 = 0x4000C000;
 constexpr std::uintptr_t kQei[2] = {0x4002C000, 0x4002D000};
 constexpr std::uintptr_t kPwm = 0x40028000;
 constexpr std::uintptr_t kPwmGen[2] = {kPwm + 0x040, kPwm + 0x080};  // generator 0 left, 1 right
 constexpr std::uintptr_t kAdc0 = 0x40038000;
+constexpr std::uintptr_t kWatchdog = 0x40000000;  // WDT0: LOAD 0x000, CTL 0x008, ICR 0x00C, LOCK 0xC00
+constexpr std::uint32_t kWatchdogUnlock = 0x1ACCE551;
 constexpr std::uintptr_t kSysTick = 0xE000E010;
 constexpr std::uintptr_t kNvicEnable0 = 0xE000E100;
 
@@ -66,6 +71,10 @@ constexpr std::uint32_t kPwmLoad =
     kCpuHz / 16000;  // 16 kHz, as the thesis' drivers (§3.2.4); PWM clock = CPU
 static_assert(kPwmLoad <= 0x10000, "the PWM counter is 16 bits");
 constexpr std::uint32_t kEncoderEdgesPerCount = 2;  // QEI counts both PhA edges: 1024 per 512-slot wheel
+// The watchdog timer runs from the system clock: a first time-out (100 ms without a feed) raises its flag, a
+// second one with the flag still set resets the chip, which comes back with the drivers off. The main loop
+// feeds it every pass (at least every 1 ms tick).
+constexpr std::uint32_t kWatchdogLoad = kCpuHz / 10;
 
 // ---- pins ------------------------------------------------------------------------------------------------
 // LM3S6965 pin assignment (data sheet signal table; the same in StellarisWare's pin_map.h, PART_LM3S6965):
@@ -74,8 +83,14 @@ constexpr std::uint32_t kEncoderEdgesPerCount = 2;  // QEI counts both PhA edges
 //   PWM2 PB0, PWM3 PB1                   generator 1: right bridge IN1 / IN2
 //   PhA0 PC4, PhB0 PC7                   QEI0: left encoder (PC6 is CCP3, not PhB0)
 //   PhA1 PE3, PhB1 PE2                   QEI1: right encoder
+//   PD2, PD3 (GPIO outputs)              left / right bridge enable (the L298's ENA / ENB, a DRV8833's
+//   nSLEEP)
 // ADC0 (AIN0) is a dedicated analog pin with no GPIO function. The index inputs (IDX0 PD0, IDX1 PF1) and the
 // PWM fault input (PD6) are not used. None of these pins is JTAG-locked.
+// Bridge states (PROTOCOL.md): enable low, the motor terminals float: <E0> coasts. Enable high with both
+// inputs low: on the L298 a fast stop (brake), the watchdog's and a zero duty's. The enable and bridge pins
+// are inputs from reset until init, and get the internal pull-downs first thing in init; the board needs
+// external pull-downs on them as well, so the bridges stay off while the part is held in reset.
 struct AltPins {
   std::uintptr_t port;
   std::uint32_t pins;
@@ -85,7 +100,10 @@ constexpr AltPins kAltPins[] = {
     {kGpioC, (1u << 4) | (1u << 7)}, {kGpioD, 1u << 1},
     {kGpioE, (1u << 2) | (1u << 3)}, {kGpioF, 1u << 0},
 };
-constexpr std::uint32_t kRcgc2Ports = 0x3F;  // GPIO A–F
+constexpr std::uint32_t kRcgc2Ports = 0x3F;                   // GPIO A–F
+constexpr std::uint32_t kEnablePins = (1u << 2) | (1u << 3);  // PD2 left, PD3 right
+// GPIODATA is written through an address mask: bits 9:2 of the address select the pins a write changes.
+constexpr std::uintptr_t kEnableData = kGpioD + (kEnablePins << 2);
 
 // PWM generator actions (PWMnGENA/B): 2 drives low, 3 drives high; ACTLOAD bits 3:2, ACTCMPAD 7:6, ACTCMPBD
 // 11:10.
@@ -126,11 +144,13 @@ bool init_clock() {
 }
 
 // ---- interrupt-fed ring buffers --------------------------------------------------------------------------
-template <std::size_t N>
+template <std::size_t N, typename T = std::uint8_t>
 struct Ring {
   volatile std::uint16_t head = 0, tail = 0;
-  std::uint8_t data[N];
-  bool push(std::uint8_t b) {
+  T data[N];
+  // Room for n more elements (one slot stays empty to tell full from empty).
+  std::size_t room() const { return (tail + N - head - 1) % N; }
+  bool push(T b) {
     const std::uint16_t next = static_cast<std::uint16_t>((head + 1) % N);
     if (next == tail)
       return false;  // full: the byte is dropped (and the frame it belongs to fails its check)
@@ -138,7 +158,7 @@ struct Ring {
     head = next;
     return true;
   }
-  bool pop(std::uint8_t& b) {
+  bool pop(T& b) {
     if (tail == head) return false;
     b = data[tail];
     tail = static_cast<std::uint16_t>((tail + 1) % N);
@@ -146,19 +166,29 @@ struct Ring {
   }
 };
 
-Ring<256> g_rx;
+// Received: the byte in bits 7:0, and kRxError when the UART flagged it (DR bits 11:8: OE BE PE FE).
+constexpr std::uint16_t kRxError = 0x100;
+Ring<256, std::uint16_t> g_rx;
 Ring<512> g_tx;
 volatile std::uint64_t g_now_us = 0;
 
 class Lm3s6965Port final : public aumer::firmware::BoardPort {
  public:
   void init() {
-    REG(kRcgc0) |= (1u << 20) | (1u << 16);            // PWM, ADC0
-    REG(kRcgc1) |= (1u << 0) | (1u << 8) | (1u << 9);  // UART0, QEI0, QEI1
+    REG(kRcgc0) |= (1u << 20) | (1u << 16) | (1u << 3);  // PWM, ADC0, watchdog
+    REG(kRcgc1) |= (1u << 0) | (1u << 8) | (1u << 9);    // UART0, QEI0, QEI1
     REG(kRcgc2) |= kRcgc2Ports;
     (void)REG(kRcgc2);  // a peripheral is reachable 3 clocks after its gate opens: this read spends them
-    // Pins to their peripheral: alternate function and digital enable (outputs stay low until PWM is on).
+    // The bridge enables first: outputs, low (bridges off), with their pull-downs.
+    REG(kGpioD + kGpioPdr) |= kEnablePins;
+    REG(kEnableData) = 0;
+    REG(kGpioD + kGpioDir) |= kEnablePins;
+    REG(kGpioD + kGpioDen) |= kEnablePins;
+    // Pins to their peripheral: alternate function and digital enable (outputs stay low until PWM is on);
+    // the PWM pins pulled down too.
     for (const AltPins& group : kAltPins) {
+      if (group.port != kGpioA && group.port != kGpioC && group.port != kGpioE)  // PWM ports B, D, F
+        REG(group.port + kGpioPdr) |= group.pins;
       REG(group.port + kGpioAfsel) |= group.pins;
       REG(group.port + kGpioDen) |= group.pins;
     }
@@ -194,6 +224,17 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
     REG(kSysTick + 0x4) = kSysTickReload;
     REG(kSysTick + 0x8) = 0;
     REG(kSysTick + 0x0) = 0x7;  // CLKSOURCE | TICKINT | ENABLE
+    // The watchdog: armed for a reset (RESEN), counting (INTEN, which only a reset clears), locked.
+    REG(kWatchdog + 0xC00) = kWatchdogUnlock;
+    REG(kWatchdog + 0x000) = kWatchdogLoad;
+    REG(kWatchdog + 0x008) = 0x3;  // RESEN | INTEN
+    REG(kWatchdog + 0xC00) = 0;
+  }
+  // Reloads the watchdog (a write to ICR clears its flag and reloads LOAD).
+  static void feed_watchdog() {
+    REG(kWatchdog + 0xC00) = kWatchdogUnlock;
+    REG(kWatchdog + 0x00C) = 1;
+    REG(kWatchdog + 0xC00) = 0;
   }
 
   std::int32_t encoder_counts(int wheel) override {
@@ -214,7 +255,10 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
     aumer_drive_record.updates = aumer_drive_record.updates + 1;
   }
   void enable_drivers(bool on) override {
+    // Off: the bridges' enables low (the motors coast) and the PWM outputs held low.
+    if (!on) REG(kEnableData) = 0;
     REG(kPwm + 0x008) = on ? 0xFu : 0u;
+    if (on) REG(kEnableData) = kEnablePins;
     aumer_drive_record.drivers_enabled = on;
   }
   std::uint16_t battery_millivolts() override {
@@ -224,20 +268,38 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
     // the image for the board.
     return 12600;
 #else
-    REG(kAdc0 + 0x028) = 1u << 3;  // PSSI: start SS3
-    for (int spin = 0; spin < 10000 && !(REG(kAdc0 + 0x004) & (1u << 3)); ++spin) {
+    // The mean of four conversions (a sample lands at a random phase of the PWM's load current), each
+    // waited for; a conversion that never completes leaves the last reading, which Board's four-in-a-row
+    // rule for E then does not take as a new one.
+    std::uint32_t sum = 0;
+    int taken = 0;
+    for (int k = 0; k < 4; ++k) {
+      REG(kAdc0 + 0x028) = 1u << 3;  // PSSI: start SS3
+      int spin = 0;
+      while (spin < 10000 && !(REG(kAdc0 + 0x004) & (1u << 3)))
+        ++spin;
+      if (spin == 10000) break;           // no conversion (a dead ADC, or QEMU's): do not wait four times
+      sum += REG(kAdc0 + 0x0A8) & 0x3FF;  // SSFIFO3, 10 bits of 3 V
+      REG(kAdc0 + 0x00C) = 1u << 3;       // ISC
+      ++taken;
     }
-    const std::uint32_t raw = REG(kAdc0 + 0x0A8) & 0x3FF;  // SSFIFO3, 10 bits of 3 V
-    REG(kAdc0 + 0x00C) = 1u << 3;                          // ISC
-    return static_cast<std::uint16_t>(raw * 15000u / 1023u);
+    if (taken) last_battery_mv_ = static_cast<std::uint16_t>(sum * 15000u / (1024u * taken));
+    return last_battery_mv_;
 #endif
   }
   void uart_write(const char* data, std::size_t length) override {
+    // A frame goes whole or not at all: a frame cut by a full buffer is garbage on the line (review: a
+    // flood of requests filled it and single bytes were dropped mid-frame).
+    if (g_tx.room() < length) {
+      aumer_drive_record.tx_frames_dropped = aumer_drive_record.tx_frames_dropped + 1;
+      return;
+    }
     for (std::size_t i = 0; i < length; ++i)
       g_tx.push(static_cast<std::uint8_t>(data[i]));
   }
 
  private:
+  std::uint16_t last_battery_mv_ = 0;
   aumer::firmware::EdgeCounter edge_counters_[2] = {aumer::firmware::EdgeCounter(kEncoderEdgesPerCount),
                                                     aumer::firmware::EdgeCounter(kEncoderEdgesPerCount)};
 };
@@ -251,9 +313,20 @@ extern "C" void SysTick_Handler() {
 }
 
 extern "C" void UART0_Handler() {
-  while (!(REG(kUart0 + 0x018) & (1u << 4)))
-    g_rx.push(static_cast<std::uint8_t>(REG(kUart0 + 0x000)));
-  REG(kUart0 + 0x044) = (1u << 4);
+  REG(kUart0 + 0x044) = (1u << 4);  // clear first: a byte arriving while draining raises it again
+  while (!(REG(kUart0 + 0x018) & (1u << 4))) {
+    const std::uint32_t dr = REG(kUart0 + 0x000);
+    const bool error = dr & 0xF00u;      // OE BE PE FE: the byte is not what was sent
+    if (error) REG(kUart0 + 0x004) = 0;  // ECR: clear the error flags
+    g_rx.push(static_cast<std::uint16_t>((dr & 0xFFu) | (error ? kRxError : 0u)));
+  }
+}
+
+// The drive cut at the registers, for the fault handlers (firmware/mcu/startup.cpp), whatever state the
+// program is in: the bridges' enables low, the PWM outputs off.
+extern "C" void aumer_cut_drive() {
+  REG(kEnableData) = 0;
+  REG(kPwm + 0x008) = 0;
 }
 
 int main() {
@@ -264,11 +337,23 @@ int main() {
   g_port.init();
   static aumer::firmware::Board board(kConfig, g_port);
   for (;;) {
-    const std::uint64_t now = g_now_us;
-    std::uint8_t byte;
-    while (g_rx.pop(byte))
-      board.receive(static_cast<char>(byte), now);
+    Lm3s6965Port::feed_watchdog();
+    // The tick's 64-bit time read as one: SysTick may interrupt between two 32-bit loads.
+    std::uint64_t now;
+    do {
+      now = g_now_us;
+    } while (now != g_now_us);
+    std::uint16_t received;
+    while (g_rx.pop(received)) {
+      if (received & kRxError) {
+        aumer_drive_record.rx_line_errors = aumer_drive_record.rx_line_errors + 1;
+        board.receive_error();
+      } else {
+        board.receive(static_cast<char>(received), now);
+      }
+    }
     board.service(now);
+    std::uint8_t byte;
     while (!(REG(kUart0 + 0x018) & (1u << 5)) && g_tx.pop(byte))
       REG(kUart0 + 0x000) = byte;  // while TX not full
     __asm volatile("wfi");         // sleep until the next tick or byte

@@ -22,7 +22,12 @@ void UART0_Handler();
   }
 }
 
+void aumer_cut_drive();  // lm3s6965_port.cpp
+
+// A fault, or an interrupt nobody handles: the drive is cut at the registers, then the core waits for the
+// watchdog's reset, which restarts the board with its drivers off (review: the PWM kept its last duty).
 [[noreturn]] void Default_Handler() {
+  aumer_cut_drive();
   for (;;) {
   }
 }
