@@ -1362,10 +1362,11 @@ TEST_F(Cli, AnInterruptedSweepWritesItsPartialTableAndStopsItsJobs) {
       std::string(AUMER_BINARY) + " sweep --config " + config_ + " --out " + out.string() +
       " --tension 1.2,1.5 --lookahead 1,2 --distance 5 --camera-rate 30 --latency 0.033 "
       "--jobs 1";
-  // The interrupt once the first job's summary is written (a hang guard of 120 s, not a timing assertion).
+  // The interrupt once the second job has started, the first done (one job at a time); a hang guard of
+  // 120 s, not a timing assertion.
   const std::string command = sweep + " >" + (dir_ / "out.jsonl").string() + " 2>" +
                               (dir_ / "err.txt").string() + " & pid=$!; for i in $(seq 2400); do [ -f " +
-                              (out / "runs" / "00000" / "summary.json").string() +
+                              (out / "runs" / "00001" / "stderr.txt").string() +
                               " ] && break; sleep 0.05; done; kill -INT $pid; wait $pid";
   const int status = std::system(command.c_str());
   ASSERT_TRUE(WIFEXITED(status));

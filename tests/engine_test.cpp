@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -483,8 +484,16 @@ TEST(OneEngine, AumerSimAndTheHeadlessConsoleCommandTheSameWheels) {
                             .c_str()),
             0);
   // The sim's times are the clock's (it starts at 1 ms); the console's start at its first step.
-  const auto sim = commands_by_time(dir / "sim" / "trajectory.csv", -0.001);
+  auto sim = commands_by_time(dir / "sim" / "trajectory.csv", -0.001);
   const auto console = commands_by_time(dir / "console" / "session.csv", 0.0);
+  // The sim's last row is its end (the engine's shutdown stops the wheels there), where the console drives
+  // on.
+  ASSERT_FALSE(sim.empty());
+  const auto last = std::max_element(sim.begin(), sim.end(), [](const auto& a, const auto& b) {
+    return std::stod(a.first) < std::stod(b.first);
+  });
+  EXPECT_EQ(last->second, (std::pair<std::string, std::string>{"0.0000", "0.00000"}));
+  sim.erase(last);
   int compared = 0, moving = 0;
   for (const auto& [t, command] : sim) {
     const auto it = console.find(t);

@@ -291,7 +291,9 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
         continue;
       if (!value.empty() &&
           (value.find(",,") != std::string::npos || value.front() == ',' || value.back() == ',')) {
-        line.error = "aumer: " + name + " '" + value + "' has an empty element (see --help)";
+        // Named as every other usage error is: by the subcommand (the lists are sweep's).
+        line.error = std::string("aumer") + (argc > 1 ? std::string(" ") + argv[1] : std::string()) + ": " +
+                     name + " '" + value + "' has an empty element (see --help)";
         line.exit_code = 2;
         return line;
       }
