@@ -6,7 +6,10 @@
 #include <termios.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <set>
 #include <sstream>
@@ -418,6 +421,47 @@ TEST(CameraFault, AFaultOverHalfASecondIsAnEventAndSoIsItsEnd) {
   }
   EXPECT_EQ(camera_events(), (std::vector<std::string>{"camera sim: unplugged (fault injection)",
                                                        "camera back: frames arriving"}));
+}
+
+// Review: a camera fault that changed within 10 s of the last one noted was never an event, so a short
+// recording whose frames were skipped one by one ended without its "end of the recording" in the events.
+// The session's events end with the camera's last fault.
+TEST(CameraFault, TheLastFaultOfASessionIsAnEventEvenWithin10SOfTheOneBefore) {
+  const std::filesystem::path folder =
+      std::filesystem::path(testing::TempDir()) / ("aumer-skips-" + std::to_string(getpid()));
+  std::filesystem::remove_all(folder);
+  std::filesystem::create_directories(folder);
+  cv::imwrite((folder / "f000.png").string(), cv::Mat(240, 320, CV_8U, cv::Scalar(128)));
+  for (int i = 1; i <= 30; ++i) {  // a second of frames of another size at 30 Hz
+    char name[16];
+    std::snprintf(name, sizeof name, "f%03d.png", i);
+    cv::imwrite((folder / name).string(), cv::Mat(240, 400, CV_8U, cv::Scalar(128)));
+  }
+  const int master = posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(grantpt(master), 0);
+  ASSERT_EQ(unlockpt(master), 0);
+  const std::string port = ptsname(master);
+  app::AumerConfig config;
+  config.motor_board.port = {app::DeviceSource::Kind::kSerial, port};
+  auto board = hal::make_serial_motor_board(port);
+  auto camera = hal::make_file_camera(folder.string(), config.camera, {});
+  app::Engine engine(config, *board, *camera);
+  std::string error;
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(engine.open(t, error)) << error;
+  for (; t < 3000000; t += 10000)
+    engine.step(t);
+  engine.shutdown(t);
+  std::vector<std::string> camera_events;
+  for (const auto& e : engine.snapshot().events)
+    if (e.text.find("camera") != std::string::npos) camera_events.push_back(e.text);
+  ASSERT_GE(camera_events.size(), 2u);
+  EXPECT_NE(camera_events.front().find("frame is 400x240"), std::string::npos) << camera_events.front();
+  EXPECT_NE(camera_events.back().find("end of the recording (30 of 31 frames skipped"), std::string::npos)
+      << camera_events.back();
+  close(master);
+  std::filesystem::remove_all(folder);
 }
 
 TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {

@@ -86,6 +86,11 @@ void Engine::configure_board() {
 void Engine::shutdown(std::uint64_t now_us) {
   snapshot_.now_us = now_us;
   snapshot_.shutting_down = true;
+  // A camera fault that changed within 10 s of the last one noted was not said yet (a short recording's
+  // end after its skipped frames): the events end with what the camera last reported.
+  const std::string& fault = snapshot_.camera_fault;
+  if (camera_fault_noted_ && !fault.empty() && fault != noted_camera_fault_)
+    note(fault.rfind("camera", 0) == 0 ? fault : "camera: " + fault);
   note(navigator_.mode() == control::Mode::kAuto ? "autonomous: stopped: shutting down (motors off)"
                                                  : "shutting down: stopped, motors off");
   navigator_.stop();
