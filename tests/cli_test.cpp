@@ -625,6 +625,14 @@ TEST_F(Cli, SimAndSweepTakeTheConfigsControlValuesUnlessNamed) {
   summary = nlohmann::json::parse(read_text(dir_ / "t" / "summary.json"));
   EXPECT_EQ(summary["tension_m"], 1.524);
   EXPECT_EQ(summary["controller"], "thesis-spline");
+  // A config's target at the wall is refused naming the key, not an option never given (review)
+  const fs::path wall = dir_ / "wall.yaml";
+  std::ofstream(wall) << "control: {lateral_target_m: 0.9}\n";
+  const CommandResult at_wall =
+      run("sim --config " + wall.string() + " --distance 0.5 --out " + (dir_ / "w").string());
+  EXPECT_EQ(at_wall.exit_code, 2);
+  EXPECT_NE(at_wall.err.find("control.lateral_target_m in " + wall.string()), std::string::npos)
+      << at_wall.err;
   // The sweep's jobs state the config's values for what is not swept
   const CommandResult jobs = run("sweep --config " + tuned.string() + " --out " + (dir_ / "s").string() +
                                  " --seeds 1,2 --distance 0.5 --print-jobs");
@@ -1362,6 +1370,9 @@ TEST_F(Cli, AnInterruptedSweepWritesItsPartialTableAndStopsItsJobs) {
       std::string(AUMER_BINARY) + " sweep --config " + config_ + " --out " + out.string() +
       " --tension 1.2,1.5 --lookahead 1,2 --distance 5 --camera-rate 30 --latency 0.033 "
       "--jobs 1";
+  // GIVEN the same grid run to its end before (review: the rows of jobs that did not run showed its results)
+  ASSERT_EQ(std::system((sweep + " >/dev/null 2>&1").c_str()), 0);
+  fs::remove(out / "runs" / "00001" / "stderr.txt");  // the file the interrupt below waits for
   // The interrupt once the second job has started, the first done (one job at a time); a hang guard of
   // 120 s, not a timing assertion.
   const std::string command = sweep + " >" + (dir_ / "out.jsonl").string() + " 2>" +
@@ -1382,6 +1393,7 @@ TEST_F(Cli, AnInterruptedSweepWritesItsPartialTableAndStopsItsJobs) {
   for (std::size_t i = 2; i < 4; ++i) {
     EXPECT_EQ(rows[i]["failure"], "not run: the sweep was stopped before it") << rows[i];
     EXPECT_TRUE(rows[i]["exit_code"].is_null()) << "unknown, not 0";
+    EXPECT_TRUE(rows[i]["tracking_J_m2"].is_null()) << "not the earlier sweep's result";
   }
   EXPECT_EQ(read_csv(out / "sweep.csv").size(), 4u);
   EXPECT_FALSE(fs::exists(out / "runs" / "00001" / "summary.json")) << "the running job was stopped";
@@ -1396,11 +1408,16 @@ TEST_F(Cli, ASweepReplacesAnEarlierOnesFilesAndHoldsItsFolderAlone) {
   ASSERT_EQ(run(base + " --tension 1.2,1.5 --lookahead 1,2").exit_code, 0);
   ASSERT_TRUE(fs::exists(out / "heatmap_tracking_J_m2.png"));
   ASSERT_TRUE(fs::exists(out / "runs" / "00003"));
+  // The user's own files beside the sweep's are left alone (review: they were deleted)
+  std::ofstream(out / "heatmap_my_figure.png") << "mine";
+  std::ofstream(out / "runs" / "00002" / "notes.txt") << "mine";
   const CommandResult second = run(base + " --seeds 1,2");
   ASSERT_EQ(second.exit_code, 0) << second.err;
   EXPECT_FALSE(fs::exists(out / "heatmap_tracking_J_m2.png")) << "no parameter swept: no heatmap";
-  EXPECT_FALSE(fs::exists(out / "runs" / "00002"));
+  EXPECT_FALSE(fs::exists(out / "runs" / "00002" / "summary.json"));
   EXPECT_FALSE(fs::exists(out / "runs" / "00003"));
+  EXPECT_TRUE(fs::exists(out / "heatmap_my_figure.png"));
+  EXPECT_TRUE(fs::exists(out / "runs" / "00002" / "notes.txt"));
   EXPECT_EQ(read_csv(out / "sweep.csv").size(), 2u);
   // A sweep holding the folder keeps another out of it
   const int lock = ::open((out / ".sweep.lock").c_str(), O_RDWR);

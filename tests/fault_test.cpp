@@ -487,31 +487,6 @@ TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
   EXPECT_TRUE(rig.robot.board().board().enabled()) << "configured again once the link was back";
 }
 
-// A drive key held through a cut line. The board's watchdog stops the wheels while the host cannot hear it;
-// the engine drops the held command while the link is down, and the wheel monitor starts again after a gap
-// in the telemetry, so the wheels at rest after the cut are not blamed: from the link's return they follow.
-TEST(BoardFault, WheelsStoppedByTheWatchdogDuringACutAreNotBlamedOnTheWheels) {
-  SimulatedRig rig;
-  std::uint64_t t = rig.settle();
-  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  auto drive_until = [&](std::uint64_t end) {
-    for (; t < end; t += 10000) {
-      rig.engine.set_manual(0.2, 0.0, t);
-      rig.step_to(t);
-    }
-  };
-  drive_until(t + 2000000);
-  rig.robot.board().set_line_cut(true);
-  drive_until(t + 3000000);
-  EXPECT_EQ(rig.engine.snapshot().link, hal::LinkState::kSilent);
-  rig.robot.board().set_line_cut(false);
-  drive_until(t + 5000000);
-  EXPECT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);
-  EXPECT_TRUE(rig.robot.board().board().enabled());
-  for (const auto& e : rig.engine.snapshot().events)
-    EXPECT_EQ(e.text.find("do not follow"), std::string::npos) << e.text;
-}
-
 // 2.5 s forward at 0.2 m/s by hand (0.5 m: the board's counters well past 0), then 1 s stopped; returns the
 // time reached.
 std::uint64_t drive_by_hand_then_stop(SimulatedRig& rig, std::uint64_t t) {

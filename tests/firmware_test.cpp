@@ -447,8 +447,6 @@ TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveWithinAMillisecond) {
   EXPECT_EQ(board_.counters().watchdog_stops, 1u);
 }
 
-// Review: <E1> while enabled reset the references and the PI, so a host repeating its settings stopped a
-// driving robot until its next <S>. It changes nothing.
 // Review: the MCU's UART handler dropped the receive-error flags, so in unchecked mode a garbled byte that
 // still read as a hex digit changed a speed. A byte received with an error rejects its frame.
 TEST_F(FailedEncoderBoardTest, AByteReceivedWithALineErrorRejectsItsFrame) {
@@ -466,6 +464,8 @@ TEST_F(FailedEncoderBoardTest, AByteReceivedWithALineErrorRejectsItsFrame) {
   EXPECT_EQ(board_.reference_mradps(0), 1000);
 }
 
+// Review: <E1> while enabled reset the references and the PI, so a host repeating its settings stopped a
+// driving robot until its next <S>. It changes nothing.
 TEST_F(FailedEncoderBoardTest, EnableWhileEnabledChangesNothing) {
   drive_until_saturated();
   run_ms(66);

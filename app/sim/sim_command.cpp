@@ -133,14 +133,20 @@ int run_sim(const SimOptions& options) {
   // The simulated corridor is 2 m wide: a start or a target where the wheels touch a wall is no experiment
   // (`--start-lateral 0.8` ended at t = 0, "the robot reached the wall"; CLI review).
   const double reach_m = kHalfCorridorM - config.vehicle.drive_train().half_wheelbase_m;
-  for (const auto& [option, value] : {std::pair<const char*, double>{"--start-lateral", o.start_lateral_m},
-                                      {"--lateral-target", o.lateral_target_m}}) {
+  // The target named as where it came from: the option, or the config's key (review: a config's 0.9 was
+  // refused as "--lateral-target 0.9", an option never given).
+  const bool target_given =
+      std::find(o.given.begin(), o.given.end(), "--lateral-target") != o.given.end() || o.preset != "aumer";
+  const std::string target_name =
+      target_given ? "--lateral-target" : "control.lateral_target_m in " + o.config_path + ":";
+  for (const auto& [option, value] : {std::pair<std::string, double>{"--start-lateral", o.start_lateral_m},
+                                      {target_name, o.lateral_target_m}}) {
     if (std::abs(value) >= reach_m) {
       std::fprintf(
           stderr,
           "aumer sim: %s %g puts the wheels at the wall of the 2 m corridor (half-wheelbase %.3f m): "
           "it must be within ±%.3f m\n",
-          option, value, config.vehicle.drive_train().half_wheelbase_m, reach_m);
+          option.c_str(), value, config.vehicle.drive_train().half_wheelbase_m, reach_m);
       return 2;
     }
   }

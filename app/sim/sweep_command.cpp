@@ -19,6 +19,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -124,7 +125,9 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
   const int exit_code = outcome.exit_code.value_or(0);
   std::string bytes, error;
   nlohmann::json summary;
-  if (read_input_file((fs::path(job.out_dir) / "summary.json").string(), kMaxTextFileBytes, bytes, error)) {
+  // A job the interrupt stopped or never started has no result, whatever its folder holds.
+  if (!outcome.interrupted &&
+      read_input_file((fs::path(job.out_dir) / "summary.json").string(), kMaxTextFileBytes, bytes, error)) {
     summary = nlohmann::json::parse(bytes, nullptr, false);
     if (summary.is_discarded() || !summary.is_object()) {
       summary = nlohmann::json();
@@ -176,7 +179,7 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
       have && field("ok").is_boolean() && field("ok").get<bool>() && exit_code == 0 && !outcome.interrupted;
   std::string failure;
   if (have) failure = field("failure").is_string() ? field("failure").get<std::string>() : "";
-  if (outcome.interrupted && !have)
+  if (outcome.interrupted)
     failure = outcome.started ? "interrupted: the sweep was stopped during the run"
                               : "not run: the sweep was stopped before it";
   else if (!have)
@@ -426,6 +429,7 @@ int run_sweep(const SweepOptions& o) {
   // One sweep writes to a folder at a time (researcher tryout: two sweeps into one --out overwrote each
   // other's runs and tables). The lock is the kernel's, so a killed sweep leaves none behind.
   const std::string lock_path = (fs::path(out_root) / ".sweep.lock").string();
+  const bool earlier_sweep = fs::exists(lock_path, ec) || fs::exists(fs::path(out_root) / "sweep.jsonl", ec);
   const int lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (lock < 0) {
     std::fprintf(stderr, "aumer sweep: cannot write to '%s': %s\n", o.out_dir.c_str(), std::strerror(errno));
@@ -439,23 +443,32 @@ int run_sweep(const SweepOptions& o) {
     ::close(lock);
     return 2;
   }
-  // What an earlier sweep left in the folder is not this one's: its tables and heatmaps go, and so do its
-  // runs beyond this grid (researcher tryout: a smaller second sweep's table sat beside the first's
-  // heatmaps and runs). The grid's own run folders are cleared as each job starts; --collect reads them.
-  for (const auto& entry : fs::directory_iterator(out_root, ec)) {
-    const std::string name = entry.path().filename().string();
-    const bool table = name == "sweep.csv" || name == "sweep.jsonl";
-    const bool heatmap = name.rfind("heatmap_", 0) == 0 && entry.path().extension() == ".png";
-    if ((table && !o.collect) || heatmap) fs::remove(entry.path(), ec);
+  // What an earlier sweep left in the folder is not this one's (researcher tryout: a smaller second sweep's
+  // table sat beside the first's heatmaps and runs): its heatmaps go, and before a run its tables and its
+  // jobs' files, in this grid (a job that does not run must not show the earlier one's result) and beyond
+  // it. Only the files a sweep writes, by name, and only in a folder a sweep wrote (review: a user's own
+  // files beside them are theirs); a run folder is removed when nothing else is left in it.
+  for (const Metric& metric : kHeatmapMetrics)
+    fs::remove(fs::path(out_root) / (std::string("heatmap_") + metric.column + ".png"), ec);
+  if (!o.collect) {
+    auto clear_job = [&](const fs::path& dir) {
+      for (const char* file : {"summary.json", "trajectory.csv", "stdout.jsonl", "stderr.txt"})
+        fs::remove(dir / file, ec);
+      fs::remove(dir, ec);  // only if empty
+    };
+    fs::remove(fs::path(out_root) / "sweep.csv", ec);
+    fs::remove(fs::path(out_root) / "sweep.jsonl", ec);
+    for (const Job& job : jobs)
+      clear_job(job.out_dir);
+    if (earlier_sweep)
+      for (const auto& entry : fs::directory_iterator(fs::path(out_root) / "runs", ec)) {
+        const std::string name = entry.path().filename().string();
+        if (name.size() == 5 &&
+            std::all_of(name.begin(), name.end(), [](unsigned char c) { return std::isdigit(c); }) &&
+            std::stoul(name) >= jobs.size())
+          clear_job(entry.path());
+      }
   }
-  if (!o.collect)
-    for (const auto& entry : fs::directory_iterator(fs::path(out_root) / "runs", ec)) {
-      const std::string name = entry.path().filename().string();
-      if (name.size() == 5 &&
-          std::all_of(name.begin(), name.end(), [](unsigned char c) { return std::isdigit(c); }) &&
-          std::stoul(name) >= jobs.size())
-        fs::remove_all(entry.path(), ec);
-    }
   std::vector<JobOutcome> outcomes(jobs.size());
   bool interrupted = false;
   if (!o.collect) {
@@ -488,7 +501,6 @@ int run_sweep(const SweepOptions& o) {
       }
       while (!interrupted && running.size() < parallel && next < jobs.size()) {
         Job& job = jobs[next];
-        fs::remove_all(job.out_dir, ec);  // an earlier sweep's files of this job are not its result
         fs::create_directories(job.out_dir, ec);
         // The job's stdout (its summary line) and stderr (its one-line message) are kept with its run.
         posix_spawn_file_actions_t files;
@@ -519,8 +531,9 @@ int run_sweep(const SweepOptions& o) {
         if (spawn_error) {
           std::fprintf(stderr, "\naumer sweep: cannot start '%s': %s\n", self.c_str(),
                        std::strerror(spawn_error));
-          for (const auto& [child, index] : running)
-            ::waitpid(child, nullptr, 0);  // the jobs already running finish; nothing is left behind
+          for (const auto& [child, index] : running)  // the jobs already running finish; none is left behind
+            while (::waitpid(child, nullptr, 0) < 0 && errno == EINTR) {
+            }
           return 1;
         }
         outcomes[next].started = true;
@@ -528,8 +541,15 @@ int run_sweep(const SweepOptions& o) {
         draw_progress(done, jobs.size(), failed, running.size(), elapsed_s());
       }
       if (running.empty()) break;
+      // Not a blocking wait: an interrupt that arrives just before it would wait for a job's end (no EINTR,
+      // the handler has run). A job's end is seen within 20 ms, an interrupt at once or within 20 ms.
       int status = 0;
-      const pid_t pid = ::waitpid(-1, &status, 0);
+      const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+      if (pid == 0) {
+        const timespec pause{0, 20000000};
+        ::nanosleep(&pause, nullptr);
+        continue;
+      }
       if (pid < 0) {
         if (errno == EINTR) continue;
         break;

@@ -83,14 +83,15 @@ constexpr std::uint32_t kWatchdogLoad = kCpuHz / 10;
 //   PWM2 PB0, PWM3 PB1                   generator 1: right bridge IN1 / IN2
 //   PhA0 PC4, PhB0 PC7                   QEI0: left encoder (PC6 is CCP3, not PhB0)
 //   PhA1 PE3, PhB1 PE2                   QEI1: right encoder
-//   PD2, PD3 (GPIO outputs)              left / right bridge enable (the L298's ENA / ENB, a DRV8833's
-//   nSLEEP)
+//   PD2, PD3 (GPIO outputs)              left / right bridge enable (the L298's ENA / ENB)
 // ADC0 (AIN0) is a dedicated analog pin with no GPIO function. The index inputs (IDX0 PD0, IDX1 PF1) and the
 // PWM fault input (PD6) are not used. None of these pins is JTAG-locked.
 // Bridge states (PROTOCOL.md): enable low, the motor terminals float: <E0> coasts. Enable high with both
-// inputs low: on the L298 a fast stop (brake), the watchdog's and a zero duty's. The enable and bridge pins
-// are inputs from reset until init, and get the internal pull-downs first thing in init; the board needs
-// external pull-downs on them as well, so the bridges stay off while the part is held in reset.
+// inputs low: on the L298 a fast stop (brake), the watchdog's and a zero duty's. (A bridge whose both-low
+// state coasts, as a DRV8833's, would coast on the watchdog too: the port is for the L298 of §3.2.4.) The
+// enable and bridge pins are inputs from reset until init, and get the internal pull-downs first thing in
+// init; the board needs external pull-downs on them as well, so the bridges stay off while the part is held
+// in reset.
 struct AltPins {
   std::uintptr_t port;
   std::uint32_t pins;
@@ -269,8 +270,8 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
     return 12600;
 #else
     // The mean of four conversions (a sample lands at a random phase of the PWM's load current), each
-    // waited for; a conversion that never completes leaves the last reading, which Board's four-in-a-row
-    // rule for E then does not take as a new one.
+    // waited for. A conversion that never completes reads 0 V: an ADC that died must not repeat its last
+    // good reading for ever (review), and four such readings in a row are state E, which cuts the drive.
     std::uint32_t sum = 0;
     int taken = 0;
     for (int k = 0; k < 4; ++k) {
@@ -283,8 +284,7 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
       REG(kAdc0 + 0x00C) = 1u << 3;       // ISC
       ++taken;
     }
-    if (taken) last_battery_mv_ = static_cast<std::uint16_t>(sum * 15000u / (1024u * taken));
-    return last_battery_mv_;
+    return taken ? static_cast<std::uint16_t>(sum * 15000u / (1024u * taken)) : 0;
 #endif
   }
   void uart_write(const char* data, std::size_t length) override {
@@ -299,7 +299,6 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
   }
 
  private:
-  std::uint16_t last_battery_mv_ = 0;
   aumer::firmware::EdgeCounter edge_counters_[2] = {aumer::firmware::EdgeCounter(kEncoderEdgesPerCount),
                                                     aumer::firmware::EdgeCounter(kEncoderEdgesPerCount)};
 };
