@@ -318,6 +318,20 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
     for (const auto* sub : app.get_subcommands())
       where += " " + sub->get_name();
     line.error = where + ": " + e.what() + " (see --help)";
+    // A mistyped option reads better named as such than as CLI11's reversed list of what was not expected
+    // ("not expected: 2 --tensoin": researcher tryout).
+    if (dynamic_cast<const CLI::ExtrasError*>(&e)) {
+      const std::vector<CLI::App*> parsed = app.get_subcommands();
+      for (int i = 1; i < argc && !parsed.empty(); ++i) {
+        const std::string arg = argv[i];
+        if (arg.rfind("--", 0) != 0 || arg == "--") continue;
+        const std::string name = arg.substr(0, arg.find('='));
+        if (parsed.back()->get_option_no_throw(name) == nullptr && app.get_option_no_throw(name) == nullptr) {
+          line.error = where + ": unknown option '" + name + "' (see --help)";
+          break;
+        }
+      }
+    }
     for (char& c : line.error)
       if (c == '\n' || c == '\r') c = ' ';  // one line, whatever the argument held
     line.exit_code = 2;
