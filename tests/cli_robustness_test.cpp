@@ -351,7 +351,7 @@ const std::vector<Case> kSilentCases = {
     {"DuplicateKey", "config_key_twice", "estimate --config {dup} {good}", 2, "line 3: key 'fx'"},
     {"MissingValue", "estimate_config_without_value", "estimate --config", 2, "--config"},
     {"MissingValue", "sim_speed_without_value", "sim --config {config} --out {dir}/s --speed", 2, "--speed"},
-    {"MissingValue", "sweep_option_mistyped", "sweep --config {config} --out {dir}/s --tensoin 2", 2,
+    {"UnknownOption", "sweep_option_mistyped", "sweep --config {config} --out {dir}/s --tensoin 2", 2,
      "aumer sweep: unknown option '--tensoin'"},
     {"MissingValue", "firmware_pty_without_value", "--pty", 2, "--pty needs a value", "", false,
      AUMER_FIRMWARE_BINARY},
