@@ -26,7 +26,11 @@ struct Bounds {
 
 std::string readable(double x) {
   char text[32];
-  std::snprintf(text, sizeof text, "%.6g", x);
+  // Whole numbers in full (a seed's bound read "4.29497e+09": researcher tryout), others to 6 digits.
+  if (x == std::floor(x) && std::abs(x) < 1e15)
+    std::snprintf(text, sizeof text, "%.0f", x);
+  else
+    std::snprintf(text, sizeof text, "%.6g", x);
   return text;
 }
 
