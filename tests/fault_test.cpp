@@ -299,47 +299,64 @@ bool step_until_event(app::Engine& engine, const std::string& text, double max_s
   return false;
 }
 
+// A pseudo-terminal whose far end this test holds and never writes: a serial device that says nothing, and
+// an engine on it with a file camera (a missing recording, unless named).
+struct SilentPort {
+  SilentPort() {
+    master = posix_openpt(O_RDWR | O_NOCTTY);
+    if (master >= 0 && grantpt(master) == 0 && unlockpt(master) == 0) path = ptsname(master);
+  }
+  ~SilentPort() { close_far_end(); }
+  void close_far_end() {
+    if (master >= 0) close(master);
+    master = -1;
+  }
+  int master = -1;
+  std::string path;  // empty when no pty could be had
+};
+struct EngineOnPort {
+  explicit EngineOnPort(const std::string& port, const std::string& recording = "/nonexistent/recording")
+      : config(config_on(port)),
+        board(hal::make_serial_motor_board(port)),
+        camera(hal::make_file_camera(recording, config.camera, {})),
+        engine(config, *board, *camera) {}
+  static app::AumerConfig config_on(const std::string& port) {
+    app::AumerConfig c;
+    c.motor_board.port = {app::DeviceSource::Kind::kSerial, port};
+    return c;
+  }
+  app::AumerConfig config;
+  std::unique_ptr<hal::MotorBoard> board;
+  std::unique_ptr<hal::Camera> camera;
+  app::Engine engine;
+};
+
 // Tryout: a port that exists and never answers (not the motor board) gave a silent, "ok" session. It is an
 // event naming the port and what to check; the link never reads up.
 TEST(BoardFault, APortThatNeverAnswersIsAnEventNamingIt) {
-  const int master = posix_openpt(O_RDWR | O_NOCTTY);
-  ASSERT_GE(master, 0);
-  ASSERT_EQ(grantpt(master), 0);
-  ASSERT_EQ(unlockpt(master), 0);
-  const std::string port = ptsname(master);  // held open, never written: a device that says nothing
-  app::AumerConfig config;
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  EngineOnPort rig(port.path);
   std::string error;
-  config.motor_board.port = {app::DeviceSource::Kind::kSerial, port};
-  auto board = hal::make_serial_motor_board(port);
-  auto camera = hal::make_file_camera("/nonexistent/recording", config.camera, {});
-  app::Engine engine(config, *board, *camera);
-  ASSERT_TRUE(engine.open(now_us(), error)) << error;
-  EXPECT_TRUE(step_until_event(engine, "motor board: no answer on " + port, 10))
+  ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
+  EXPECT_TRUE(step_until_event(rig.engine, "motor board: no answer on " + port.path, 10))
       << "no event for a board that never answered";
-  EXPECT_FALSE(engine.snapshot().board_answered);
-  close(master);
+  EXPECT_FALSE(rig.engine.snapshot().board_answered);
 }
 
 // Review: a device that went away (EIO: an unplugged adapter, the far end of a pty closed) before it ever
 // answered read "no answer on PORT (not the motor board, …)". It is named as gone.
 TEST(BoardFault, ADeviceGoneBeforeItAnsweredIsNamedAsGoneNotSilent) {
-  const int master = posix_openpt(O_RDWR | O_NOCTTY);
-  ASSERT_GE(master, 0);
-  ASSERT_EQ(grantpt(master), 0);
-  ASSERT_EQ(unlockpt(master), 0);
-  const std::string port = ptsname(master);
-  app::AumerConfig config;
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  EngineOnPort rig(port.path);
   std::string error;
-  config.motor_board.port = {app::DeviceSource::Kind::kSerial, port};
-  auto board = hal::make_serial_motor_board(port);
-  auto camera = hal::make_file_camera("/nonexistent/recording", config.camera, {});
-  app::Engine engine(config, *board, *camera);
-  ASSERT_TRUE(engine.open(now_us(), error)) << error;
-  engine.step(now_us());
-  close(master);  // the far end gone: the next read gives EIO
-  EXPECT_TRUE(step_until_event(engine, "motor board: " + port + " went away (", 10));
-  EXPECT_FALSE(step_until_event(engine, "no answer on", 0.1));
-  EXPECT_FALSE(engine.snapshot().board_answered);
+  ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
+  rig.engine.step(now_us());
+  port.close_far_end();  // the next read gives EIO
+  EXPECT_TRUE(step_until_event(rig.engine, "motor board: " + port.path + " went away (", 10));
+  EXPECT_FALSE(step_until_event(rig.engine, "no answer on", 0.1));
+  EXPECT_FALSE(rig.engine.snapshot().board_answered);
 }
 
 // Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without a "link
@@ -437,30 +454,22 @@ TEST(CameraFault, TheLastFaultOfASessionIsAnEventEvenWithin10SOfTheOneBefore) {
     std::snprintf(name, sizeof name, "f%03d.png", i);
     cv::imwrite((folder / name).string(), cv::Mat(240, 400, CV_8U, cv::Scalar(128)));
   }
-  const int master = posix_openpt(O_RDWR | O_NOCTTY);
-  ASSERT_GE(master, 0);
-  ASSERT_EQ(grantpt(master), 0);
-  ASSERT_EQ(unlockpt(master), 0);
-  const std::string port = ptsname(master);
-  app::AumerConfig config;
-  config.motor_board.port = {app::DeviceSource::Kind::kSerial, port};
-  auto board = hal::make_serial_motor_board(port);
-  auto camera = hal::make_file_camera(folder.string(), config.camera, {});
-  app::Engine engine(config, *board, *camera);
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  EngineOnPort rig(port.path, folder.string());
   std::string error;
   std::uint64_t t = 1000;
-  ASSERT_TRUE(engine.open(t, error)) << error;
+  ASSERT_TRUE(rig.engine.open(t, error)) << error;
   for (; t < 3000000; t += 10000)
-    engine.step(t);
-  engine.shutdown(t);
+    rig.engine.step(t);
+  rig.engine.shutdown(t);
   std::vector<std::string> camera_events;
-  for (const auto& e : engine.snapshot().events)
+  for (const auto& e : rig.engine.snapshot().events)
     if (e.text.find("camera") != std::string::npos) camera_events.push_back(e.text);
   ASSERT_GE(camera_events.size(), 2u);
   EXPECT_NE(camera_events.front().find("frame is 400x240"), std::string::npos) << camera_events.front();
   EXPECT_NE(camera_events.back().find("end of the recording (30 of 31 frames skipped"), std::string::npos)
       << camera_events.back();
-  close(master);
   std::filesystem::remove_all(folder);
 }
 
