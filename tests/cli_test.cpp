@@ -1434,14 +1434,13 @@ TEST_F(Cli, ASweepReplacesAnEarlierOnesFilesAndHoldsItsFolderAlone) {
   EXPECT_NE(nothing.err.find("none of the 2 jobs' folders"), std::string::npos) << nothing.err;
   EXPECT_FALSE(fs::exists(dir_ / "empty"));
   EXPECT_EQ(run(base + " --print-jobs --collect").exit_code, 2);
-  // A job refused by aumer sim has its own reason in the row, not "no summary.json"
-  const CommandResult refused = run(base + " --start-lateral 0.9");
-  EXPECT_EQ(refused.exit_code, 1);
-  const std::vector<nlohmann::json> rows = lines_of(read_text(out / "sweep.jsonl"));
-  ASSERT_EQ(rows.size(), 1u);
-  EXPECT_NE(rows[0]["failure"].get<std::string>().find("puts the wheels at the wall"), std::string::npos)
-      << rows[0];
-  EXPECT_EQ(rows[0]["exit_code"], 2);
+  // A start at the wall is refused once, as every job would be (it used to be a grid of failed rows whose
+  // reason read "summary.json: no such file")
+  const CommandResult refused = run(base + " --start-lateral 0,0.9");
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.err.find("aumer sweep: --start-lateral 0.9 puts the wheels at the wall"),
+            std::string::npos)
+      << refused.err;
 }
 
 TEST_F(Cli, SweepRejectsABadListInOneLineNamingTheOption) {

@@ -100,6 +100,7 @@ struct JobOutcome {
   std::optional<int> exit_code;
   bool interrupted = false;  // killed by the interrupt, or never started because of it
   bool started = false;
+  std::string not_run;  // why a job that never started did not
 };
 
 // The last line a job wrote on stderr: why a run that left no summary ended (its one-line error).
@@ -180,8 +181,7 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
   std::string failure;
   if (have) failure = field("failure").is_string() ? field("failure").get<std::string>() : "";
   if (outcome.interrupted)
-    failure = outcome.started ? "interrupted: the sweep was stopped during the run"
-                              : "not run: the sweep was stopped before it";
+    failure = outcome.started ? "interrupted: the sweep was stopped during the run" : outcome.not_run;
   else if (!have)
     failure = !last_stderr_line(job).empty() && exit_code != 0 ? last_stderr_line(job)
               : error.empty()                                  ? "no summary.json"
@@ -338,6 +338,20 @@ int run_sweep(const SweepOptions& o) {
     heading_deg = model::reported_heading_deg_as_given(heading_deg);
   add_axis("--start-heading", "start_heading_deg", start_headings_deg, defaults.start_heading_deg);
   const std::vector<unsigned> seeds = o.seeds.empty() ? std::vector<unsigned>{defaults.seed} : o.seeds;
+  // A start or a target at the wall is refused here, once, as aumer sim would refuse every job (review).
+  for (double start_m : o.start_lateral_m)
+    if (const std::string wall = lateral_at_the_wall(*parsed.config, "--start-lateral", start_m);
+        !wall.empty()) {
+      std::fprintf(stderr, "aumer sweep: %s\n", wall.c_str());
+      return 2;
+    }
+  if (o.preset == "aumer")
+    if (const std::string wall = lateral_at_the_wall(
+            *parsed.config, "control.lateral_target_m in " + o.config_path + ":", defaults.lateral_target_m);
+        !wall.empty()) {
+      std::fprintf(stderr, "aumer sweep: %s\n", wall.c_str());
+      return 2;
+    }
   for (const Axis& axis : axes)
     for (std::size_t i = 0; i < axis.values.size(); ++i)
       for (std::size_t k = 0; k < i; ++k)
@@ -426,6 +440,18 @@ int run_sweep(const SweepOptions& o) {
       return 2;
     }
   }
+  // Ctrl-C or SIGTERM: no new job starts, the running ones are stopped, and the table holds what finished,
+  // marked partial (researcher tryout: an interrupt lost the whole table and left the children running).
+  // From here on, the clearing of an earlier sweep's files included (review: an interrupt during it killed
+  // the sweep with half of them gone and no table).
+  if (!o.collect) {
+    struct sigaction on_stop {};
+    on_stop.sa_handler = [](int) { g_sweep_stop_requested = 1; };
+    sigemptyset(&on_stop.sa_mask);
+    on_stop.sa_flags = 0;  // no SA_RESTART: a wait returns EINTR, and the loop sees the request
+    sigaction(SIGINT, &on_stop, nullptr);
+    sigaction(SIGTERM, &on_stop, nullptr);
+  }
   // One sweep writes to a folder at a time (researcher tryout: two sweeps into one --out overwrote each
   // other's runs and tables). The lock is the kernel's, so a killed sweep leaves none behind.
   const std::string lock_path = (fs::path(out_root) / ".sweep.lock").string();
@@ -450,36 +476,48 @@ int run_sweep(const SweepOptions& o) {
   // files beside them are theirs); a run folder is removed when nothing else is left in it.
   for (const Metric& metric : kHeatmapMetrics)
     fs::remove(fs::path(out_root) / (std::string("heatmap_") + metric.column + ".png"), ec);
+  // A run folder is a real folder (not a symlink, whose target is not the sweep's to clear or write into).
+  auto real_folder = [&](const fs::path& dir) {
+    return fs::symlink_status(dir, ec).type() == fs::file_type::directory;
+  };
   if (!o.collect) {
+    for (const Job& job : jobs)
+      if (fs::symlink_status(job.out_dir, ec).type() != fs::file_type::not_found &&
+          !real_folder(job.out_dir)) {
+        std::fprintf(stderr, "aumer sweep: %s is not a folder (a symlink or a file): move it away\n",
+                     job.out_dir.c_str());
+        return 2;
+      }
+    static const char* const kJobFiles[] = {"summary.json", "summary.json.tmp", "trajectory.csv",
+                                            "stdout.jsonl", "stderr.txt"};
     auto clear_job = [&](const fs::path& dir) {
-      for (const char* file : {"summary.json", "trajectory.csv", "stdout.jsonl", "stderr.txt"})
+      for (const char* file : kJobFiles)
         fs::remove(dir / file, ec);
       fs::remove(dir, ec);  // only if empty
     };
     fs::remove(fs::path(out_root) / "sweep.csv", ec);
     fs::remove(fs::path(out_root) / "sweep.jsonl", ec);
-    for (const Job& job : jobs)
+    for (const Job& job : jobs) {
+      if (g_sweep_stop_requested) break;
       clear_job(job.out_dir);
+    }
+    // Beyond the grid, only a sweep job's folder: one holding the job's own stdout.jsonl or stderr.txt,
+    // which only a sweep writes (review: a user's runs/12345/summary.json is not a sweep's).
     if (earlier_sweep)
       for (const auto& entry : fs::directory_iterator(fs::path(out_root) / "runs", ec)) {
+        if (g_sweep_stop_requested) break;
         const std::string name = entry.path().filename().string();
         if (name.size() == 5 &&
             std::all_of(name.begin(), name.end(), [](unsigned char c) { return std::isdigit(c); }) &&
-            std::stoul(name) >= jobs.size())
+            std::stoul(name) >= jobs.size() && real_folder(entry.path()) &&
+            (fs::exists(entry.path() / "stdout.jsonl", ec) || fs::exists(entry.path() / "stderr.txt", ec)))
           clear_job(entry.path());
       }
   }
   std::vector<JobOutcome> outcomes(jobs.size());
   bool interrupted = false;
+  std::string cannot_start;  // why a job could not be started: no job starts after it
   if (!o.collect) {
-    // Ctrl-C or SIGTERM: no new job starts, the running ones are stopped, and the table holds what finished,
-    // marked partial (researcher tryout: an interrupt lost the whole table and left the children running).
-    struct sigaction on_stop {};
-    on_stop.sa_handler = [](int) { g_sweep_stop_requested = 1; };
-    sigemptyset(&on_stop.sa_mask);
-    on_stop.sa_flags = 0;  // no SA_RESTART: waitpid returns EINTR, and the loop sees the request
-    sigaction(SIGINT, &on_stop, nullptr);
-    sigaction(SIGTERM, &on_stop, nullptr);
     const std::size_t parallel =
         o.jobs > 0 ? std::size_t(o.jobs) : std::max(1u, std::thread::hardware_concurrency());
     std::map<pid_t, std::size_t> running;
@@ -499,7 +537,8 @@ int run_sweep(const SweepOptions& o) {
         children_stopped = true;
         if (running.empty()) break;
       }
-      while (!interrupted && running.size() < parallel && next < jobs.size()) {
+      while (!interrupted && !g_sweep_stop_requested && cannot_start.empty() && running.size() < parallel &&
+             next < jobs.size()) {
         Job& job = jobs[next];
         fs::create_directories(job.out_dir, ec);
         // The job's stdout (its summary line) and stderr (its one-line message) are kept with its run.
@@ -529,12 +568,11 @@ int run_sweep(const SweepOptions& o) {
         posix_spawn_file_actions_destroy(&files);
         posix_spawnattr_destroy(&attributes);
         if (spawn_error) {
-          std::fprintf(stderr, "\naumer sweep: cannot start '%s': %s\n", self.c_str(),
-                       std::strerror(spawn_error));
-          for (const auto& [child, index] : running)  // the jobs already running finish; none is left behind
-            while (::waitpid(child, nullptr, 0) < 0 && errno == EINTR) {
-            }
-          return 1;
+          // No job starts after it; those running finish (or an interrupt stops them), and the table says
+          // which ran (review: the wait for them took no interrupt, and no table was written).
+          cannot_start = "cannot start '" + self + "': " + std::strerror(spawn_error);
+          std::fprintf(stderr, "\naumer sweep: %s\n", cannot_start.c_str());
+          break;
         }
         outcomes[next].started = true;
         running[pid] = next++;
@@ -569,7 +607,11 @@ int run_sweep(const SweepOptions& o) {
     std::fprintf(stderr, "\n");
     interrupted = interrupted || g_sweep_stop_requested;
     for (JobOutcome& outcome : outcomes)
-      if (!outcome.started) outcome.interrupted = true;  // only an interrupt leaves a job unstarted
+      if (!outcome.started) {  // an interrupt, or a job that could not start, leaves a job unstarted
+        outcome.interrupted = true;
+        outcome.not_run = cannot_start.empty() ? "not run: the sweep was stopped before it"
+                                               : "not run: the sweep " + cannot_start;
+      }
   }
 
   std::vector<nlohmann::ordered_json> rows;
@@ -624,6 +666,11 @@ int run_sweep(const SweepOptions& o) {
                  "aumer sweep: %zu of %zu runs ok; sweep.csv, sweep.jsonl and heatmaps over %s%s%s in %s\n",
                  ok, rows.size(), swept[0]->column.c_str(), swept.size() > 1 ? " x " : "",
                  swept.size() > 1 ? swept[1]->column.c_str() : "", out_root.c_str());
+  }
+  if (!cannot_start.empty() && !interrupted) {
+    std::fprintf(stderr, "aumer sweep: %s; the table in %s holds the jobs that ran\n", cannot_start.c_str(),
+                 out_root.c_str());
+    return 1;
   }
   if (interrupted) {
     std::size_t finished = 0;
