@@ -794,6 +794,39 @@ std::string wait_for_auto_rows(const fs::path& csv, int rows) {
 // X's default auto-repeat (first repeat after 660 ms, longer than the 0.5 s lease): the window's key state
 // carries the hold over the gap, so a held arrow never dips to zero; the mouse-only drive control drives
 // while held and stops on release.
+// Operator tryout: Stop with an arrow held (or the mouse drive held) stopped one row, then drove on with the
+// next auto-repeat; headless, focus-lost did nothing while the script's key repeated. Both hold until the
+// input is let go and pressed again.
+TEST_F(Cli, StopAndFocusLossWinOverAHeldInputUntilItIsLetGo) {
+  const fs::path script = dir_ / "stop.txt";
+  std::ofstream(script) << "1.0 key-hold up 3.0\n"
+                           "2.0 stop\n"
+                           "4.5 key-hold up 1.0\n"  // pressed again: drives
+                           "6.0 key-hold up 3.0\n"
+                           "7.0 focus-lost\n"
+                           "10.0 pointer-hold 0.15 0 2.0\n"
+                           "11.0 stop\n"
+                           "12.5 quit\n";
+  const fs::path log = dir_ / "stop";
+  const CommandResult r =
+      run("console --headless --clock sim --script " + script.string() + " --log " + log.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  int before = 0, after_stop = 0, again = 0, after_focus = 0, after_pointer_stop = 0;
+  for (const auto& row : read_csv(log / "session.csv")) {
+    const double t = std::stod(row.at("t_s")), v = std::stod(row.at("cmd_v_mps"));
+    before += t > 1.1 && t < 1.9 && v > 0.1;
+    after_stop += t > 2.1 && t < 4.0 && v != 0.0;
+    again += t > 4.6 && t < 5.4 && v > 0.1;
+    after_focus += t > 7.1 && t < 9.0 && v != 0.0;
+    after_pointer_stop += t > 11.1 && t < 12.0 && v != 0.0;
+  }
+  EXPECT_GT(before, 50);
+  EXPECT_EQ(after_stop, 0) << "Stop holds while Up is held";
+  EXPECT_GT(again, 50) << "released and pressed again, Up drives";
+  EXPECT_EQ(after_focus, 0) << "focus lost: stopped while Up is held";
+  EXPECT_EQ(after_pointer_stop, 0) << "Stop holds while the mouse drive is held";
+}
+
 TEST_F(Cli, HeldKeysWithXDefaultsAndTheMouseDriveNeverDipAndStopOnRelease) {
   const fs::path script = dir_ / "hold.txt";
   std::ofstream(script) << "1.0 key-hold-x up 2.0\n"

@@ -185,6 +185,48 @@ TEST(DriveLease, AnArrowHeldBeforeTheFocusCameDrivesOnlyOnceReleasedAndPressedAg
   EXPECT_EQ(lease.block_until_released(none), -1) << "nothing held: nothing to say";
 }
 
+// Operator tryout: STOP clicked with Up held, and the robot drove on with the next auto-repeat. Stop wins
+// over what is held, until it is let go: keys, the pointer drive, the gamepad's dead-man button.
+TEST(DriveLease, AStopHoldsUntilWhatWasHeldIsLetGo) {
+  DriveLease lease(0.5, 0.2, 0.5);
+  const bool up_down[4] = {true, false, false, false}, none[4] = {false, false, false, false};
+  lease.key(DriveKey::kForward, true, 1'000'000);
+  ASSERT_TRUE(lease.request(1'010'000).active);
+  EXPECT_TRUE(lease.stop_latch());
+  lease.key(DriveKey::kForward, true, 1'033'000);  // the auto-repeat goes on
+  lease.keys_held(up_down, 1'040'000);
+  EXPECT_FALSE(lease.request(1'050'000).active);
+  lease.keys_physically_down(up_down, 1'100'000);
+  lease.keys_physically_down(none, 1'200'000);  // let go
+  lease.keys_physically_down(none, 1'400'000);
+  EXPECT_FALSE(lease.any_blocked());
+  lease.key(DriveKey::kForward, true, 1'500'000);  // pressed again: drives
+  EXPECT_TRUE(lease.request(1'510'000).active);
+  // The pointer drive held through a Stop drives again only after a release
+  lease.release_all();
+  lease.pointer(true, 0.2, 0.0, 2'000'000);
+  ASSERT_TRUE(lease.request(2'010'000).active);
+  lease.stop_latch();
+  lease.pointer(true, 0.2, 0.0, 2'050'000);
+  EXPECT_FALSE(lease.request(2'060'000).active);
+  lease.pointer(false, 0.2, 0.0, 2'100'000);
+  lease.pointer(true, 0.2, 0.0, 2'150'000);
+  EXPECT_TRUE(lease.request(2'160'000).active);
+  // So does the gamepad's dead-man button
+  lease.pointer(false, 0.0, 0.0, 2'200'000);
+  GamepadSample pad{true, true, 1.0, 0.0};
+  lease.gamepad(pad, 3'000'000);
+  ASSERT_TRUE(lease.request(3'000'000).active);
+  lease.stop_latch();
+  lease.gamepad(pad, 3'050'000);
+  EXPECT_FALSE(lease.request(3'050'000).active);
+  pad.enable_held = false;
+  lease.gamepad(pad, 3'100'000);
+  pad.enable_held = true;
+  lease.gamepad(pad, 3'150'000);
+  EXPECT_TRUE(lease.request(3'150'000).active);
+}
+
 TEST(DriveLease, GamepadDrivesOnlyWithTheDeadManButton) {
   DriveLease lease(0.5, 0.2, 0.5);
   GamepadSample pad{true, false, 1.0, 0.0};

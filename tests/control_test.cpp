@@ -216,6 +216,41 @@ TEST(Navigator, SlowsThenStopsWhenFeaturesAreLostAndResumes) {
   EXPECT_EQ(nav.step(in).resumed, "motor board link back: tracking");
 }
 
+// Operator tryout: after 34 s stopped for a lost link, the robot drove off by itself when the link came
+// back. A stop of 5 s ends autonomous driving (a new Start is the operator's); a shorter one resumes.
+TEST(Navigator, AStopOfFiveSecondsEndsAutonomousDriving) {
+  control::Navigator nav;
+  control::NavigatorInputs in;
+  in.now_us = 1'000'000;
+  in.pose_valid = true;
+  in.last_vision_us = in.now_us;
+  std::string reason;
+  ASSERT_TRUE(nav.start(in, reason));
+  in.link_up = false;
+  for (int i = 0; i < 49; ++i, in.now_us += 100'000, in.last_vision_us = in.now_us)
+    EXPECT_FALSE(nav.step(in).drive);
+  EXPECT_EQ(nav.mode(), control::Mode::kAuto) << "4.9 s stopped: still waiting";
+  in.link_up = true;
+  EXPECT_EQ(nav.step(in).resumed, "motor board link back: tracking");
+  in.link_up = false;
+  control::NavigatorOutput out;
+  for (int i = 0; i <= 50; ++i, in.now_us += 100'000, in.last_vision_us = in.now_us)
+    out = nav.step(in);
+  EXPECT_EQ(nav.mode(), control::Mode::kManual);
+  EXPECT_EQ(out.reason, "motor board link down; stopped 5 s: autonomous driving ended, Start again");
+  in.link_up = true;
+  EXPECT_FALSE(nav.step(in).drive) << "the link back does not restart it";
+  EXPECT_EQ(nav.mode(), control::Mode::kManual);
+  // Features lost as well: stopped 2 s after the last frame (features_stop_s), ended 5 s later
+  ASSERT_TRUE(nav.start(in, reason));
+  const std::uint64_t last_frame_us = in.now_us;
+  while (nav.mode() == control::Mode::kAuto && in.now_us < last_frame_us + 20'000'000) {
+    in.now_us += 10'000;
+    nav.step(in);
+  }
+  EXPECT_NEAR((in.now_us - last_frame_us) * 1e-6, 2.0 + 5.0, 0.02);
+}
+
 // Start only what can run, and say why not (issue: a Start that shows AUTO while nothing can move).
 // Tryout: a recording that ended mid-drive read "ceiling features lost". With the camera reporting a fault,
 // the slowing, the stop and the return are named as the camera's.

@@ -54,7 +54,11 @@ bool run_due_steps(const std::vector<ScriptStep>& steps, std::size_t& next, doub
     } else if (s.action == "pointer") {
       pointer = {s.args[2] == "down", std::stod(s.args[0]), std::stod(s.args[1])};
     } else if (s.action == "focus-lost") {
+      // As the window: everything released, and the keys the script still holds drive again only once let
+      // go and pressed again (the window ignores presses while unfocused and blocks keys held when the
+      // focus returns). The script's repeats of a held key went on driving (operator tryout).
       controller.focus_lost();
+      controller.focus_gained(held);
     } else if (s.action == "start") {
       controller.start();
     } else if (s.action == "stop") {
@@ -216,6 +220,9 @@ int run_console(const ConsoleOptions& options) {
       if (g_stop) return false;
       const double elapsed_s = (now_us - begin_us) * 1e-6;
       if (!run_due_steps(script, next_step, elapsed_s, now_us, controller, *robot, input)) return false;
+      // What the keyboard itself holds, as the window polls it: frees keys held through a Stop or a focus
+      // change once the script lets them go.
+      if (controller.lease().any_blocked()) controller.lease().keys_physically_down(input.held, now_us);
       controller.keys_held(input.held, now_us);
       controller.pointer(input.pointer.down, input.pointer.v_mps, input.pointer.omega_radps, now_us);
       const EngineSnapshot now_state = runner.snapshot();

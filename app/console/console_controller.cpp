@@ -48,7 +48,7 @@ bool ConsoleController::focus_gained(const bool physically_down[4]) {
 }
 
 void ConsoleController::stop(const std::string& reason) {
-  lease_.release_all();
+  lease_.stop_latch();  // Stop wins over what is held, until it is let go
   runner_.post([reason](Engine& e) { e.stop_auto(reason); });
 }
 

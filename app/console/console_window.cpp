@@ -12,6 +12,7 @@
 #include <imgui_internal.h>  // ImGuiContext: which item has the keyboard now (io.WantTextInput lags a frame)
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -928,7 +929,13 @@ int run_console_window(ConsoleSession& session) {
     // never saw their press, may not report the release).
     if (session.controller.lease().any_blocked()) {
       bool down[4] = {false, false, false, false};
-      if (arrows_physically_down(window, down)) session.controller.lease().keys_physically_down(down, t_us);
+      // Without X's keymap (another window system), GLFW's own key state, which a release updates: a key
+      // blocked by a Stop must be freed by letting it go there too.
+      if (!arrows_physically_down(window, down))
+        for (int k = 0; k < 4; ++k)
+          down[k] = glfwGetKey(window, std::array{GLFW_KEY_UP, GLFW_KEY_DOWN, GLFW_KEY_LEFT,
+                                                  GLFW_KEY_RIGHT}[k]) == GLFW_PRESS;
+      session.controller.lease().keys_physically_down(down, t_us);
     }
     if (glfwGetWindowAttrib(window, GLFW_FOCUSED)) {
       const bool held[4] = {

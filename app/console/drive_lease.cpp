@@ -55,10 +55,26 @@ void DriveLease::keys_held(const bool held[4], std::uint64_t now_us) {
 }
 
 void DriveLease::pointer(bool held, double v_mps, double omega_radps, std::uint64_t now_us) {
+  if (pointer_latched_) {  // held through a Stop: nothing until released
+    if (!held) pointer_latched_ = false;
+    return;
+  }
   pointer_held_ = held;
   pointer_v_mps_ = v_mps;
   pointer_omega_radps_ = omega_radps;
   if (held) pointer_us_ = now_us;
+}
+
+bool DriveLease::stop_latch() {
+  for (int k = 0; k < 4; ++k)
+    if (held_[k]) {
+      blocked_[k] = true;
+      up_since_us_[k] = 0;
+    }
+  pointer_latched_ = pointer_held_;
+  pad_latched_ = pad_.connected && pad_.enable_held;
+  const bool was_held = release_all() || pad_latched_;
+  return was_held;
 }
 
 bool DriveLease::release_all() {
@@ -76,6 +92,11 @@ bool DriveLease::release_all() {
 }
 
 void DriveLease::gamepad(const GamepadSample& sample, std::uint64_t now_us) {
+  if (pad_latched_) {  // the dead-man button held through a Stop: nothing until it is let go
+    if (!sample.connected || !sample.enable_held) pad_latched_ = false;
+    pad_ = {};
+    return;
+  }
   pad_ = sample;
   if (sample.connected && sample.enable_held) pad_us_ = now_us;
 }

@@ -45,6 +45,12 @@ class DriveLease {
   // the pointer drive was held. Not the gamepad: the console polls it whether or not the window has the
   // focus (its dead-man button is an explicit hold), so its drive resumes at the next poll.
   bool release_all();
+  // Stop: as release_all, and every drive input held now stays ignored until it is released, so that a
+  // held arrow's auto-repeat, the held pointer drive or the gamepad's held dead-man button cannot drive on
+  // after a Stop (operator tryout: STOP clicked with Up held, the robot drove on). A key is freed as a key
+  // held before the focus came is (keys_physically_down); the pointer and the gamepad when reported
+  // released. True when something was held.
+  bool stop_latch();
   // Keys (Up, Down, Left, Right) held down before this window could see their press: their events ignored,
   // auto-repeats and releases alike, until the keyboard's own state (keys_physically_down, polled) has shown
   // them up for 150 ms, longer than an auto-repeat's gap. Returns the first one blocked, or −1. (The window
@@ -68,8 +74,9 @@ class DriveLease {
   std::uint64_t lease_us_, max_hold_us_;
   double speed_mps_, radius_m_;
   bool held_[4] = {false, false, false, false};
-  bool blocked_[4] = {false, false, false, false};  // see block_until_released
-  std::uint64_t up_since_us_[4] = {0, 0, 0, 0};     // + 1; 0: not seen up since blocked
+  bool blocked_[4] = {false, false, false, false};      // see block_until_released
+  bool pointer_latched_ = false, pad_latched_ = false;  // see stop_latch
+  std::uint64_t up_since_us_[4] = {0, 0, 0, 0};         // + 1; 0: not seen up since blocked
   static constexpr std::uint64_t kUnblockAfterUpUs = 150000;
   std::uint64_t last_event_us_ = 0;    // the last press or auto-repeat
   std::uint64_t last_renewal_us_ = 0;  // … or the last poll that found a pressed key still held

@@ -75,6 +75,24 @@ void Navigator::stop() {
 }
 
 NavigatorOutput Navigator::step(const NavigatorInputs& in) {
+  NavigatorOutput out = drive_or_stop(in);
+  if (mode_ != Mode::kAuto || state_ != AutoState::kStopped) {
+    stopped_since_us_ = 0;
+    return out;
+  }
+  if (!stopped_since_us_) stopped_since_us_ = in.now_us ? in.now_us : 1;
+  if (in.now_us >= stopped_since_us_ + std::uint64_t(settings_.max_stopped_s * 1e6)) {
+    char text[64];
+    std::snprintf(text, sizeof text, "; stopped %.0f s: autonomous driving ended, Start again",
+                  settings_.max_stopped_s);
+    out.reason += text;
+    stop();
+    stopped_since_us_ = 0;
+  }
+  return out;
+}
+
+NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
   NavigatorOutput out;
   if (mode_ != Mode::kAuto) return out;
   if (in.battery_empty) {

@@ -19,6 +19,10 @@ struct NavigatorSettings {
   double features_grace_s = 0.6;  // no valid pose this long → slow down
   double features_stop_s = 2.0;   // … this long → stop
   double max_heading_rad = 0.35;  // ±20°: past this the runners leave the view (§7.4)
+  // Stopped this long (link, camera, features or heading lost), autonomous driving ends: a robot that has
+  // stood still must not drive off by itself when its input returns, when someone may have walked up to it
+  // (operator tryout: it drove off when the link came back after 34 s). A shorter interruption resumes.
+  double max_stopped_s = 5.0;
 };
 
 struct NavigatorInputs {
@@ -59,6 +63,7 @@ class Navigator {
   NavigatorOutput step(const NavigatorInputs& in);
 
  private:
+  NavigatorOutput drive_or_stop(const NavigatorInputs& in);
   NavigatorSettings settings_;
   std::string heading_limit_text_;  // "±20°", the configured limit, formatted once (not per control step)
   Mode mode_ = Mode::kManual;
@@ -66,6 +71,7 @@ class Navigator {
   // What interrupted tracking, so that its return can be named.
   enum class Interruption { kNone, kLink, kFeatures, kCamera, kHeading };
   Interruption interruption_ = Interruption::kNone;
+  std::uint64_t stopped_since_us_ = 0;      // when the present stop began; 0 while driving
   std::uint64_t camera_lost_frame_us_ = 0;  // the last frame when the camera went down
 };
 
