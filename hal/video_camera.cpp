@@ -168,14 +168,23 @@ class FileCamera final : public Camera {
     next_due_us_ = 0;
     fault_.clear();
     open_ = true;
+    retry_ = false;
     return true;
   }
   void close() override {
     video_.release();
     open_ = false;
+    retry_ = false;
   }
 
   std::optional<CameraFrame> grab(std::uint64_t now_us) override {
+    // A recording that could not be opened is tried again every second, as a V4L2 camera is (operator
+    // tryout: one created after the console started was never taken up, though the README said so).
+    if (!open_ && retry_ && now_us >= last_retry_us_ + 1000000) {
+      last_retry_us_ = now_us;
+      std::string error;
+      open(error);
+    }
     if (!open_) return std::nullopt;
     if (next_due_us_ == 0) next_due_us_ = now_us;
     if (now_us < next_due_us_) return std::nullopt;
@@ -219,6 +228,7 @@ class FileCamera final : public Camera {
   bool fail(const std::string& why, std::string& error) {
     error = "camera file:" + path_ + ": " + why;
     fault_ = error;
+    retry_ = true;
     return false;
   }
   // A frame that cannot be used is skipped; the count and the last reason stay for the end's message (tryout:
@@ -242,6 +252,8 @@ class FileCamera final : public Camera {
   CaptureSettings settings_;
   cv::VideoCapture video_;
   std::vector<std::string> images_;
+  bool retry_ = false;  // the last open failed: try again every second
+  std::uint64_t last_retry_us_ = 0;
   std::size_t next_ = 0, skipped_ = 0;
   std::string last_skip_;
   bool open_ = false;

@@ -5,6 +5,7 @@
 
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -262,6 +263,26 @@ TEST(FileCamera, BadSourcesAreNamedAndStayFaulted) {
   EXPECT_FALSE(device->open(error));
   EXPECT_NE(error.find("v4l2:/dev/video99 cannot be opened"), std::string::npos) << error;
   EXPECT_EQ(device->fault(), error);
+}
+
+// Operator tryout: a recording missing when the console started was never taken up once it appeared. It is
+// tried again every second, as a V4L2 camera is.
+TEST(FileCamera, AMissingRecordingIsTakenUpOnceItAppears) {
+  const vision::CameraIntrinsics camera;
+  const fs::path folder = fs::path(testing::TempDir()) / ("later_" + std::to_string(getpid()));
+  fs::remove_all(folder);
+  auto later = hal::make_file_camera(folder.string(), camera, {});
+  std::string error;
+  EXPECT_FALSE(later->open(error));
+  EXPECT_FALSE(later->grab(1'000'000).has_value());
+  fs::create_directories(folder);
+  cv::imwrite((folder / "f000.png").string(), cv::Mat(camera.height, camera.width, CV_8U, cv::Scalar(100)));
+  EXPECT_FALSE(later->grab(1'500'000).has_value()) << "not before a second has passed";
+  EXPECT_FALSE(later->fault().empty());
+  const auto frame = later->grab(2'100'000);
+  ASSERT_TRUE(frame.has_value()) << later->fault();
+  EXPECT_TRUE(later->fault().empty());
+  fs::remove_all(folder);
 }
 
 // Tryout: a folder of frames of another size ended as "end of the recording", the reason overwritten; a FIFO

@@ -818,7 +818,8 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
     std::snprintf(vision + n, sizeof vision - n, ", %llu taken",
                   static_cast<unsigned long long>(s.frames_taken));
   fields.push_back({vision, plain, false});
-  fields.push_back({"bad frames " + std::to_string(s.link_stats.frames_malformed), plain, false});
+  // The motor link's, not the camera's (operator tryout: beside the vision count it read as bad images).
+  fields.push_back({"link: " + std::to_string(s.link_stats.frames_malformed) + " bad frames", plain, false});
   fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, true});
   const float gap = ImGui::CalcTextSize("   ").x;
   float width = 0;
