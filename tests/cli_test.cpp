@@ -1043,6 +1043,8 @@ TEST_F(ConsoleWindow, EscStopsAutonomousDrivingWhileATextFieldHasTheKeyboard) {
   EXPECT_FALSE(std::isfinite(run.event_at("lateral target 0.3", typed))) << "a value applied before Enter";
   EXPECT_FALSE(std::isfinite(run.event_at("lateral target 0.000", typed)))
       << "Esc applied the reverted value";
+  EXPECT_FALSE(std::isfinite(run.event_at("lateral target 0.4", typed)))
+      << "Space left the typed value in the field, and Enter applied it";
   int driving = 0, after = 0;
   for (const auto& row : run.rows) {
     const double t = std::stod(row.at("t_s")), v = std::stod(row.at("cmd_v_mps"));

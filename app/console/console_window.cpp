@@ -148,6 +148,9 @@ struct DeferredRelease {
 };
 std::set<int> g_presses_unseen;
 std::vector<DeferredRelease> g_deferred_releases;
+// A Stop (Esc, Space) drops what a text field was being typed into: with Space, the typed value stayed in the
+// field, still focused, and a later Enter applied it (operator tryout). Done at the next frame's start.
+bool g_drop_text_field = false;
 
 void release_deferred_keys(GLFWwindow* window) {
   g_presses_unseen.clear();
@@ -189,6 +192,7 @@ void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
   // Esc while autonomous driving goes on.
   if ((key == GLFW_KEY_ESCAPE || key == GLFW_KEY_SPACE) && action == GLFW_PRESS) {
     c.stop();
+    g_drop_text_field = text_field_has_keyboard();
     return;
   }
   // F5 types nothing into a field: it is Start wherever the keyboard is (it was swallowed, without a word,
@@ -970,6 +974,10 @@ int run_console_window(ConsoleSession& session) {
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
     ImGui::NewFrame();
+    if (g_drop_text_field) {  // the field's edit is discarded: it applies only on Enter
+      ImGui::ClearActiveID();
+      g_drop_text_field = false;
+    }
     const ImVec2 display = ImGui::GetIO().DisplaySize;
     const float status_h = 26, pad_px = 6;
     const float left_w = std::clamp(display.x * 0.5f, 360.0f, 660.0f);
