@@ -469,8 +469,15 @@ void draw_video(ConsoleUi& ui, const EngineSnapshot& s, float width) {
                        : s.estimate->tracked  ? "POSE (narrow search)"
                                               : "POSE (full search)";
   char timing[96];
-  std::snprintf(timing, sizeof timing, " %.1f fps  estimate %.1f ms  frame to wheels %.0f ms",
-                s.frame_rate_hz, s.estimate_ms, s.capture_to_command_s * 1e3);
+  // With the camera down there is no rate and no latency now: the last frame's figures read as the present
+  // ones (operator tryout: "CAMERA DOWN 30.8 fps").
+  if (camera_down && !s.estimate)
+    std::snprintf(timing, sizeof timing, " 0 fps");
+  else if (camera_down)
+    std::snprintf(timing, sizeof timing, " 0 fps  (the last frame's estimate %.1f ms)", s.estimate_ms);
+  else
+    std::snprintf(timing, sizeof timing, " %.1f fps  estimate %.1f ms  frame to wheels %.0f ms",
+                  s.frame_rate_hz, s.estimate_ms, s.capture_to_command_s * 1e3);
   // A long reason (NO POSE: …) wraps, and the timing then takes its own line: nothing is cut at the edge. The
   // block keeps the height of three lines whatever it holds, so that the legend and the plots below stay put
   // when answers and refusals alternate (an operator tryout saw them jump 30 px from frame to frame).
