@@ -967,8 +967,15 @@ int run_console_window(ConsoleSession& session) {
       session.runner.post([text](Engine& e) { e.operator_notice(text); });
     }
     for (const EngineEvent& event : session.runner.events_since(ui.events_seen)) {
-      ui.notice = event.text;  // Start refused, autonomous stopped, gains set: the engine's own word
-      ui.notice_t_s = event.t_us * 1e-6;
+      // Start refused, autonomous stopped, gains set: the engine's own word. Events within half a second of
+      // the one shown join it, newest first (operator tryout: "motor board link back" hid the simultaneous
+      // "autonomous: stopped: the motor board restarted"); the tooltip and the log hold them whole.
+      const double event_s = event.t_us * 1e-6;
+      if (!ui.notice.empty() && event_s - ui.notice_t_s < 0.5 && ui.notice.size() < 600)
+        ui.notice = event.text + "; " + ui.notice;
+      else
+        ui.notice = event.text;
+      ui.notice_t_s = event_s;
     }
     // At most 30 frames a second.
     if (t_s - last_draw_s < 1.0 / 30 - 1e-3) continue;
