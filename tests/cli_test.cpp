@@ -806,6 +806,7 @@ TEST_F(Cli, StopAndFocusLossWinOverAHeldInputUntilItIsLetGo) {
                            "7.0 focus-lost\n"
                            "10.0 pointer-hold 0.15 0 2.0\n"
                            "11.0 stop\n"
+                           "11.3 stop\n"  // a second Stop keeps it held (review)
                            "12.5 quit\n";
   const fs::path log = dir_ / "stop";
   const CommandResult r =

@@ -209,6 +209,9 @@ TEST(DriveLease, AStopHoldsUntilWhatWasHeldIsLetGo) {
   lease.stop_latch();
   lease.pointer(true, 0.2, 0.0, 2'050'000);
   EXPECT_FALSE(lease.request(2'060'000).active);
+  lease.stop_latch();  // a second Stop keeps it held (review: it freed the latch)
+  lease.pointer(true, 0.2, 0.0, 2'070'000);
+  EXPECT_FALSE(lease.request(2'080'000).active);
   lease.pointer(false, 0.2, 0.0, 2'100'000);
   lease.pointer(true, 0.2, 0.0, 2'150'000);
   EXPECT_TRUE(lease.request(2'160'000).active);
@@ -220,6 +223,9 @@ TEST(DriveLease, AStopHoldsUntilWhatWasHeldIsLetGo) {
   lease.stop_latch();
   lease.gamepad(pad, 3'050'000);
   EXPECT_FALSE(lease.request(3'050'000).active);
+  lease.stop_latch();
+  lease.gamepad(pad, 3'070'000);
+  EXPECT_FALSE(lease.request(3'070'000).active) << "a second Stop keeps it held";
   pad.enable_held = false;
   lease.gamepad(pad, 3'100'000);
   pad.enable_held = true;

@@ -266,22 +266,22 @@ TEST(Navigator, ALossWhileTheCameraIsDownIsNamedAsTheCamera) {
   in.now_us += 1'000'000;
   EXPECT_EQ(nav.step(in).reason, "camera down: slowing");
   in.now_us += 2'000'000;
-  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return");
+  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return (5 s at most)");
   EXPECT_EQ(nav.state(), control::AutoState::kStopped);
   in.camera_down = false;  // plugged back: no frame from it yet, still the camera's loss
   in.now_us += 100'000;
-  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return");
+  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return (5 s at most)");
   in.last_vision_us = in.last_frame_us = in.now_us;  // its first frame gives a pose
   EXPECT_EQ(nav.step(in).resumed, "camera back: tracking");
   // Down again; back with frames that give no pose (the runners out of view): the features are lost, not
   // the camera (review: "camera down" beside the engine's "camera back").
   in.camera_down = true;
   in.now_us += 3'000'000;
-  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return");
+  EXPECT_EQ(nav.step(in).reason, "camera down: stopped until its frames return (5 s at most)");
   in.camera_down = false;
   in.now_us += 100'000;
   in.last_frame_us = in.now_us;
-  EXPECT_EQ(nav.step(in).reason, "ceiling features lost: stopped until they return");
+  EXPECT_EQ(nav.step(in).reason, "ceiling features lost: stopped until they return (5 s at most)");
   in.last_vision_us = in.now_us;
   EXPECT_EQ(nav.step(in).resumed, "ceiling features back: tracking");
 }

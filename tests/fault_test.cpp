@@ -260,7 +260,7 @@ TEST(CameraFault, UnpluggedSlowsThenStopsSafelyAndRecoversWithoutARestart) {
   ASSERT_NE(wheels_still_at, 0u);
   const auto& s = rig.engine.snapshot();
   EXPECT_EQ(s.cmd_v_mps, 0.0);
-  EXPECT_EQ(s.reason, "camera down: stopped until its frames return");
+  EXPECT_EQ(s.reason, "camera down: stopped until its frames return (5 s at most)");
   EXPECT_NE(s.camera_fault.find("unplugged"), std::string::npos) << s.camera_fault;
   bool said_fault = false;  // the camera's fault is an event of its own, naming it
   for (const auto& e : s.events)

@@ -57,8 +57,8 @@ bool run_due_steps(const std::vector<ScriptStep>& steps, std::size_t& next, doub
       // As the window: everything released, and the keys the script still holds drive again only once let
       // go and pressed again (the window ignores presses while unfocused and blocks keys held when the
       // focus returns). The script's repeats of a held key went on driving (operator tryout).
-      controller.focus_lost();
-      controller.focus_gained(held);
+      if (controller.focus_lost()) controller.notice("window lost focus: manual driving released");
+      controller.lease().block_until_released(held);
     } else if (s.action == "start") {
       controller.start();
     } else if (s.action == "stop") {

@@ -48,7 +48,8 @@ bool ConsoleController::focus_gained(const bool physically_down[4]) {
 }
 
 void ConsoleController::stop(const std::string& reason) {
-  lease_.stop_latch();  // Stop wins over what is held, until it is let go
+  // Stop wins over what is held, until it is let go; the operator is told why a held input does nothing.
+  if (lease_.stop_latch()) refuse("stopped: what was held drives again only once let go and pressed again");
   runner_.post([reason](Engine& e) { e.stop_auto(reason); });
 }
 

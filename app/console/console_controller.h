@@ -57,6 +57,8 @@ class ConsoleController {
   // Start is queued to the engine; whether it started, or why it was refused, comes back as an event.
   void start();
   void stop(const std::string& reason = "stopped by the operator");
+  // A line for the operator, shown and logged as the engine's own events are.
+  void notice(const std::string& text) { refuse(text); }
   // Applied only inside kTuningLimits / 0–255, or nearer them than the value in force and on its side (the
   // config may set one outside: the way back must be open, not a jump past the range); anything else is
   // refused with a notice naming the range, and nothing changes (never clamped into a value the operator did

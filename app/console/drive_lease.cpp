@@ -71,8 +71,10 @@ bool DriveLease::stop_latch() {
       blocked_[k] = true;
       up_since_us_[k] = 0;
     }
-  pointer_latched_ = pointer_held_;
-  pad_latched_ = pad_.connected && pad_.enable_held;
+  // Kept if already latched: a second Stop must not free what the first holds (review: the pointer drive
+  // and the gamepad drove again after a second Esc, as their latched input no longer read held).
+  pointer_latched_ = pointer_latched_ || pointer_held_;
+  pad_latched_ = pad_latched_ || (pad_.connected && pad_.enable_held);
   const bool was_held = release_all() || pad_latched_;
   return was_held;
 }

@@ -143,10 +143,10 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
     out.reason = "heading beyond " + heading_limit_text_ + ": the runners are out of view; stopped";
     interruption_ = Interruption::kHeading;
   } else if (camera) {
-    out.reason = "camera down: stopped until its frames return";
+    out.reason = "camera down: stopped until its frames return (5 s at most)";
     interruption_ = Interruption::kCamera;
   } else {
-    out.reason = "ceiling features lost: stopped until they return";
+    out.reason = "ceiling features lost: stopped until they return (5 s at most)";
     interruption_ = Interruption::kFeatures;
   }
   return out;
