@@ -450,7 +450,7 @@ TEST(CameraFault, TheLastFaultOfASessionIsAnEventEvenWithin10SOfTheOneBefore) {
   std::filesystem::create_directories(folder);
   cv::imwrite((folder / "f000.png").string(), cv::Mat(240, 320, CV_8U, cv::Scalar(128)));
   for (int i = 1; i <= 30; ++i) {  // a second of frames of another size at 30 Hz
-    char name[16];
+    char name[32];
     std::snprintf(name, sizeof name, "f%03d.png", i);
     cv::imwrite((folder / name).string(), cv::Mat(240, 400, CV_8U, cv::Scalar(128)));
   }
