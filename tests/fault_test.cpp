@@ -377,6 +377,24 @@ TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
   EXPECT_TRUE(engine.snapshot().board_answered);
 }
 
+// Review: a board missing at the start that then turned up and stayed silent (another device, the wrong baud)
+// had no "no answer": only the missing device's event was said.
+TEST(BoardFault, ABoardFoundLaterThatStaysSilentIsNoAnswer) {
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-later-silent-" + std::to_string(getpid()))).string();
+  std::filesystem::remove(link);
+  EngineOnPort rig(link);
+  std::string error;
+  ASSERT_TRUE(rig.engine.open(now_us(), error, /*board_may_come_later=*/true)) << error;
+  ASSERT_FALSE(step_until_event(rig.engine, "no answer on", 1.5));
+  std::filesystem::create_symlink(port.path, link);  // plugged in, and silent
+  EXPECT_TRUE(step_until_event(rig.engine, "motor board: no answer on " + link, 10));
+  std::filesystem::remove(link);
+  EXPECT_FALSE(rig.engine.snapshot().board_answered);
+}
+
 // Tryout: the board's <N…> refusals were counted and never shown, so a board refusing commands looked
 // healthy. A refusal is an event at once, naming the frame and the reason; more within 5 s are counted into
 // the next.

@@ -18,6 +18,11 @@ odometry::OdometryGeometry rig_geometry(const VehicleConfig& vehicle) {
           model::derive(vehicle.drive_train()).counts_per_wheel_rev};
 }
 
+// A camera fault as an event: the backends' texts name the camera ("camera file:…"), others get the prefix.
+std::string camera_event_text(const std::string& fault) {
+  return fault.rfind("camera", 0) == 0 ? fault : "camera: " + fault;
+}
+
 std::string tuning_text(const TrackerTuning& t) {
   char text[128];
   std::snprintf(text, sizeof text, "tuning: lateral target %.3f m, look-ahead %.3f m, tension %.3f m",
@@ -89,8 +94,7 @@ void Engine::shutdown(std::uint64_t now_us) {
   // A camera fault that changed within 10 s of the last one noted was not said yet (a short recording's
   // end after its skipped frames): the events end with what the camera last reported.
   const std::string& fault = snapshot_.camera_fault;
-  if (camera_fault_noted_ && !fault.empty() && fault != noted_camera_fault_)
-    note(fault.rfind("camera", 0) == 0 ? fault : "camera: " + fault);
+  if (camera_fault_noted_ && !fault.empty() && fault != noted_camera_fault_) note(camera_event_text(fault));
   note(navigator_.mode() == control::Mode::kAuto ? "autonomous: stopped: shutting down (motors off)"
                                                  : "shutting down: stopped, motors off");
   navigator_.stop();
@@ -221,15 +225,19 @@ void Engine::step(std::uint64_t now_us) {
     link_lost_ = true;
     ++snapshot_.link_losses;
   }
+  // Each different reason once while the board has never answered (review: a board missing at the start that
+  // turned up silent had no "no answer", its missing device being the one event said).
   if (previous_link_ == hal::LinkState::kWaiting && snapshot_.link == hal::LinkState::kSilent &&
-      !link_lost_ && !snapshot_.board_answered) {
+      !snapshot_.board_answered) {
     const app::DeviceSource& port = config_.motor_board.port;
-    if (!device_fault.empty())
-      note("motor board: " + device_fault + " before it answered; retried every second");
-    else
-      note("motor board: no answer on " +
-           (port.is_sim() ? std::string("the simulated board's pty") : port.target) +
-           " (not the motor board, another baud rate than motor_board.baud, or not powered)");
+    const std::string text =
+        !device_fault.empty()
+            ? "motor board: " + device_fault + " before it answered; retried every second"
+            : "motor board: no answer on " +
+                  (port.is_sim() ? std::string("the simulated board's pty") : port.target) +
+                  " (not the motor board, another baud rate than motor_board.baud, or not powered)";
+    if (text != said_unanswered_) note(text);
+    said_unanswered_ = text;
     link_lost_ = true;
   }
   const bool back = up && link_lost_;
@@ -282,7 +290,7 @@ void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
                          ? fault != noted_camera_fault_ && now_us >= camera_fault_noted_us_ + 10000000
                          : now_us >= camera_fault_since_us_ + 500000;
     if (due) {
-      note(fault.rfind("camera", 0) == 0 ? fault : "camera: " + fault);
+      note(camera_event_text(fault));
       noted_camera_fault_ = fault;
       camera_fault_noted_us_ = now_us;
       camera_fault_noted_ = true;

@@ -146,7 +146,8 @@ class Engine {
   std::uint64_t previous_frame_capture_us_ = 0;
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
-  bool link_lost_ = false;  // said "lost" (or "no answer"): its return is an event and a reconfigure
+  bool link_lost_ = false;       // said "lost" (or "no answer"): its return is an event and a reconfigure
+  std::string said_unanswered_;  // the last reason said for a board that has never answered
   void note_camera_fault(const std::string& fault, std::uint64_t now_us);
   std::string noted_camera_fault_;
   bool camera_fault_noted_ = false, said_battery_empty_ = false;
