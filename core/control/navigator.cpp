@@ -28,6 +28,8 @@ Navigator::Navigator(const NavigatorSettings& settings) : settings_(settings) {
   char text[32];
   std::snprintf(text, sizeof text, "±%.0f°", settings_.max_heading_rad * 180 / M_PI);
   heading_limit_text_ = text;
+  std::snprintf(text, sizeof text, " (%.0f s at most)", settings_.max_stopped_s);
+  at_most_text_ = text;
 }
 
 bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
@@ -143,10 +145,10 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
     out.reason = "heading beyond " + heading_limit_text_ + ": the runners are out of view; stopped";
     interruption_ = Interruption::kHeading;
   } else if (camera) {
-    out.reason = "camera down: stopped until its frames return (5 s at most)";
+    out.reason = "camera down: stopped until its frames return" + at_most_text_;
     interruption_ = Interruption::kCamera;
   } else {
-    out.reason = "ceiling features lost: stopped until they return (5 s at most)";
+    out.reason = "ceiling features lost: stopped until they return" + at_most_text_;
     interruption_ = Interruption::kFeatures;
   }
   return out;

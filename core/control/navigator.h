@@ -66,6 +66,7 @@ class Navigator {
   NavigatorOutput drive_or_stop(const NavigatorInputs& in);
   NavigatorSettings settings_;
   std::string heading_limit_text_;  // "±20°", the configured limit, formatted once (not per control step)
+  std::string at_most_text_;        // " (5 s at most)": how long a stop may last before the run ends
   Mode mode_ = Mode::kManual;
   AutoState state_ = AutoState::kIdle;
   // What interrupted tracking, so that its return can be named.
