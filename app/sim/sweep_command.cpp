@@ -672,10 +672,15 @@ int run_sweep(const SweepOptions& o) {
                  out_root.c_str());
     return 1;
   }
-  if (interrupted) {
-    std::size_t finished = 0;
-    for (const JobOutcome& outcome : outcomes)
-      finished += outcome.started && !outcome.interrupted;
+  std::size_t finished = 0;
+  for (const JobOutcome& outcome : outcomes)
+    finished += outcome.started && !outcome.interrupted;
+  // An interrupt after the last job's end leaves a complete table, and the sweep's own exit code says how
+  // its runs went (review: it read "partial", exit 130).
+  if (interrupted && finished == rows.size())
+    std::fprintf(stderr, "aumer sweep: the interrupt came after the last job; the table in %s is complete\n",
+                 out_root.c_str());
+  else if (interrupted) {
     std::fprintf(
         stderr,
         "aumer sweep: interrupted: %zu of %zu jobs finished; the table in %s is partial, the others' "
