@@ -37,6 +37,7 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr double kHistoryS = 60.0;
+constexpr double kPlotGapS = 0.5;  // samples come every 0.1 s; a longer pause is a gap in the data
 
 // A minute of one signal, for the plots.
 struct Series {
@@ -371,6 +372,7 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
     for (std::size_t i = 1; i < a.samples.size(); ++i) {
       const auto& [t0, v0] = a.samples[i - 1];
       const auto& [t1, v1] = a.samples[i];
+      if (t1 - t0 > kPlotGapS) continue;
       const float s0 = 2 * band->samples[i - 1].second, s1 = 2 * band->samples[i].second;
       const ImVec2 quad[4] = {to_screen(t0, v0 + s0), to_screen(t1, v1 + s1), to_screen(t1, v1 - s1),
                               to_screen(t0, v0 - s0)};
@@ -381,11 +383,22 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
   int index = 0;
   for (const Series* s : {&a, b}) {
     if (s && s->samples.size() > 1) {
+      // One line per run of samples: a gap (wheel speeds while the link was down) stays a gap, not a
+      // straight line across it (operator tryout).
       std::vector<ImVec2> points;
       points.reserve(s->samples.size());
-      for (const auto& [t, v] : s->samples)
+      double previous_t = s->samples.front().first;
+      const auto flush = [&] {
+        if (points.size() > 1) draw->AddPolyline(points.data(), int(points.size()), colours[index], 0, 1.5f);
+        if (points.size() == 1) draw->AddCircleFilled(points[0], 1.5f, colours[index]);
+        points.clear();
+      };
+      for (const auto& [t, v] : s->samples) {
+        if (t - previous_t > kPlotGapS) flush();
         points.push_back(to_screen(t, v));
-      draw->AddPolyline(points.data(), int(points.size()), colours[index], 0, 1.5f);
+        previous_t = t;
+      }
+      flush();
     }
     ++index;
   }
