@@ -276,6 +276,45 @@ TEST(ManualOverride, AnArrowHeldWithTheMotorsDisabledSaysWhyNothingMovesOnceAHol
   EXPECT_EQ(count_ignored(), 2);
 }
 
+// Integrator tryout: an arrow held through a lost link drove off at 0.2 m/s as the link came back, with no
+// new press. A drive input held while it is ignored drives only once let go and pressed again.
+TEST(ManualOverride, AnArrowHeldThroughALostLinkDrivesOnlyOncePressedAgain) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  auto hold = [&](double seconds, double v_mps) {
+    for (int i = 0; i < int(seconds * 100); ++i) {  // the lease renewed every step, as a window does
+      rig.engine.set_manual(v_mps, 0.0, t);
+      rig.step_to(t += 10000);
+    }
+  };
+  auto said = [&](const std::string& text) {
+    int n = 0;
+    for (const auto& e : rig.engine.snapshot().events)
+      n += e.text.find(text) != std::string::npos;
+    return n;
+  };
+  hold(0.5, 0.2);
+  ASSERT_DOUBLE_EQ(rig.engine.snapshot().cmd_v_mps, 0.2) << "a held arrow drives";
+  rig.robot.board().set_line_cut(true);
+  hold(2.0, 0.2);
+  ASSERT_NE(rig.engine.snapshot().link, hal::LinkState::kUp);
+  EXPECT_EQ(said("manual driving ignored: the motor board link is down"), 1);
+  rig.robot.board().set_line_cut(false);
+  hold(2.0, 0.2);  // still held as the link comes back
+  ASSERT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);
+  EXPECT_EQ(rig.engine.snapshot().cmd_v_mps, 0.0) << "the held arrow drove off when the link came back";
+  const double y_held_m = rig.pose().y_m;
+  hold(0.5, 0.2);
+  EXPECT_NEAR(rig.pose().y_m, y_held_m, 1e-3) << "nothing moves while it stays held";
+  EXPECT_EQ(
+      said("manual driving: the input held while it was ignored does not drive; let go and press again"), 1);
+  rig.engine.set_manual(0.0, 0.0, t);  // let go
+  rig.step_to(t += 10000);
+  hold(0.5, 0.2);  // and pressed again
+  EXPECT_DOUBLE_EQ(rig.engine.snapshot().cmd_v_mps, 0.2);
+}
+
 // Operator tryout: gains Kc 255, Ki 0 made the speed loop rock the robot on the spot for 25 s while the
 // console said "auto, tracking". The wheels are watched against their commands: autonomous driving stops,
 // saying why.

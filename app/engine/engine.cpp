@@ -547,6 +547,19 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     if (manual_input && ignored && !said_manual_ignored_)
       note(std::string("manual driving ignored: ") + ignored);
     said_manual_ignored_ = manual_input && ignored;
+    // A drive input held while it could not act does not act when that ends: only once let go and pressed
+    // again, as after a Stop (integrator tryout: an arrow held through a board restart drove off at 0.2 m/s
+    // as the link came back, with no new press).
+    if (manual_input && ignored) manual_held_through_fault_ = true;
+    if (!manual_input) manual_held_through_fault_ = false;
+    if (manual_held_through_fault_) {
+      desired = {0.0, 0.0};
+      if (!ignored && !said_manual_still_held_)
+        note("manual driving: the input held while it was ignored does not drive; let go and press again");
+      said_manual_still_held_ = !ignored;
+    } else {
+      said_manual_still_held_ = false;
+    }
   }
   if (!snapshot_.motors_enabled) desired = {0.0, 0.0};
   const control::WheelCommand wheels = control::wheel_command(

@@ -159,6 +159,8 @@ class Engine {
   char rejected_id_to_name_ = 0;
   std::uint64_t rejection_noted_us_ = 0, motors_changed_us_ = 0;
   bool said_manual_ignored_ = false;  // a drive input the engine cannot act on: said once, until released
+  bool manual_held_through_fault_ = false;  // … and that input, still held: it drives once let go and pressed
+  bool said_manual_still_held_ = false;
   control::WheelFollowMonitor wheel_monitor_;  // a blocked wheel, or gains that make the loop oscillate
   std::uint64_t last_reconfigure_us_ = 0;
   std::uint64_t manual_stamp_us_ = 0;
