@@ -1,5 +1,6 @@
 // Serial (termios) motor-board backend; see motor_board.h.
 #include <fcntl.h>
+#include <sys/file.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -58,6 +59,17 @@ class SerialMotorBoard final : public MotorBoard {
     termios tio{};
     if (tcgetattr(fd_, &tio) != 0) {
       error = device_ + ": not a serial device (" + std::strerror(errno) + ")";
+      close();
+      return false;
+    }
+    // One program on the board at a time (integrator tryout: two consoles on one port both ran "ok", each
+    // reading half of the telemetry, and one's odometry moved with the other's driving). An advisory lock, as
+    // other serial tools take; it goes with the descriptor.
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      error = errno == EWOULDBLOCK
+                  ? device_ +
+                        ": in use by another program (another aumer console?); stop it or choose another port"
+                  : device_ + ": cannot lock it (" + std::strerror(errno) + ")";
       close();
       return false;
     }

@@ -148,6 +148,21 @@ TEST(SerialMotorBoard, ABoardMissingAtTheStartIsTakenUpOnceItAppears) {
       *board, [&] { return board->link_state(now_us()) == LinkState::kUp; }, 15));
 }
 
+// Integrator tryout: two consoles on one port both ran "ok", each reading half of the telemetry. The second
+// is refused, naming the port as in use; once the first lets go, the port is free again.
+TEST(SerialMotorBoard, APortInUseByAnotherProgramIsRefused) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-shared-" + std::to_string(getpid()))).string();
+  FirmwareProcess firmware(link);
+  auto first = make_serial_motor_board(link), second = make_serial_motor_board(link);
+  std::string error;
+  ASSERT_TRUE(first->open(error)) << error;
+  EXPECT_FALSE(second->open(error));
+  EXPECT_NE(error.find(link + ": in use by another program"), std::string::npos) << error;
+  first->close();
+  EXPECT_TRUE(second->open(error)) << error;
+}
+
 TEST(SerialMotorBoard, MissingDeviceIsNamed) {
   auto board = make_serial_motor_board("/dev/does-not-exist");
   std::string error;
