@@ -7,6 +7,7 @@
 // a bad item, stdout valid JSON Lines, and no "ok": true without the data behind it.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -552,6 +553,48 @@ TEST(CliRobustnessFirmware, SecondInstanceIsRefusedAndLinkSurvivesTheFirstsNeigh
   ASSERT_TRUE(fs::is_symlink(link));
   EXPECT_EQ(fs::read_symlink(link), fixture().good);
   fs::remove(link);
+}
+
+// Integrator tryout: after a kill -9 the link stayed, and the next aumer-firmware, given the same /dev/pts/N
+// by the kernel, refused its own device as "in use". A link left by a killed instance is taken over.
+TEST(CliRobustnessFirmware, AStartAfterAKilledInstanceTakesItsLinkOver) {
+  const fs::path link = fixture().dir / "killed-link", log = fixture().dir / "killed-link.txt";
+  fs::remove(link);
+  auto start = [&] {
+    fs::remove(log);  // here, not in the child: the wait below must not read the last instance's log
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      const int err = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(err, 2);
+      ::execl(AUMER_FIRMWARE_BINARY, AUMER_FIRMWARE_BINARY, "--pty", link.c_str(),
+              static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    return pid;
+  };
+  // Up (it says "LINK -> DEVICE" once serving) or gone; a hang guard of 20 s, not a timing assertion.
+  auto serving_or_exited = [&](pid_t pid, int& status) {
+    for (int i = 0; i < 2000; ++i) {
+      if (::waitpid(pid, &status, WNOHANG) == pid) return false;
+      if (slurp(log).find(" -> ") != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  };
+  int status = 0;
+  const pid_t first = start();
+  ASSERT_GT(first, 0);
+  ASSERT_TRUE(serving_or_exited(first, status)) << slurp(log);
+  ::kill(first, SIGKILL);
+  ASSERT_EQ(::waitpid(first, &status, 0), first);
+  ASSERT_TRUE(fs::is_symlink(link)) << "a killed instance cannot remove its link";
+  const pid_t second = start();
+  ASSERT_GT(second, 0);
+  ASSERT_TRUE(serving_or_exited(second, status)) << "the second instance refused: " << slurp(log);
+  ::kill(second, SIGTERM);
+  ASSERT_EQ(::waitpid(second, &status, 0), second);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  EXPECT_FALSE(fs::exists(fs::symlink_status(link)));
 }
 
 }  // namespace

@@ -77,9 +77,11 @@ bool PtyFirmware::open(const std::string& link, std::string& error) {
         return false;
       }
       // A link to a live device (another aumer-firmware's pty, say) is in use: refuse rather than take
-      // it over. A link whose device has gone (its firmware died without removing it) is stale: replace it.
+      // it over. A link whose device has gone (its firmware died without removing it) is stale: replace it,
+      // as is one to the pty just opened here (integrator tryout: after a kill -9 the kernel gave the new
+      // process the dead one's /dev/pts/N, and it refused its own device).
       struct stat target {};
-      if (stat(link.c_str(), &target) == 0 && S_ISCHR(target.st_mode)) {
+      if (stat(link.c_str(), &target) == 0 && S_ISCHR(target.st_mode) && link_target(link) != device_) {
         error = link + " is in use: it points at the live device " + link_target(link) +
                 " (another aumer-firmware?); stop that one or choose another LINK";
         return false;
