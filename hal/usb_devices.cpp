@@ -146,6 +146,18 @@ bool UsbWatcher::open(std::string& error) {
     error = std::string("USB discovery unavailable: ") + libusb_strerror(static_cast<libusb_error>(status));
     return false;
   }
+  // libusb starts without any bus to read (a container without USB passthrough) and lists nothing, which read
+  // as "nothing attached" (integrator tryout): a camera plugged in would not be seen.
+  std::error_code ignored;
+  if (!std::filesystem::exists("/sys/bus/usb", ignored) &&
+      !std::filesystem::exists("/dev/bus/usb", ignored)) {
+    libusb_exit(impl_->context);
+    impl_->context = nullptr;
+    error =
+        "no USB bus visible here (no /sys/bus/usb or /dev/bus/usb: a container without USB passthrough?), "
+        "so USB devices cannot be listed or watched";
+    return false;
+  }
   known_ = list();
   if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG)) {
     hotplug_ = libusb_hotplug_register_callback(

@@ -228,6 +228,23 @@ TEST(UsbDevices, ClassifiesCamerasAndSerialBridges) {
   EXPECT_EQ(classify_usb(0x046D, 0x00, {0x03}), UsbKind::kOther);               // a mouse
 }
 
+// Integrator tryout: in a container without USB, `aumer devices` said "no USB cameras or USB-serial bridges
+// attached" and watched for hot-plug events that could never come. Without a bus to see it says so.
+TEST(UsbDevices, NoBusToSeeIsSaidNotNothingAttached) {
+  std::error_code ignored;
+  const bool bus =
+      std::filesystem::exists("/sys/bus/usb", ignored) || std::filesystem::exists("/dev/bus/usb", ignored);
+  UsbWatcher watcher;
+  std::string error;
+  const bool opened = watcher.open(error);
+  if (!bus) {
+    EXPECT_FALSE(opened);
+    EXPECT_NE(error.find("no USB bus visible here"), std::string::npos) << error;
+  } else if (!opened) {
+    EXPECT_EQ(error.find("no USB bus visible here"), std::string::npos) << "a bus is there: " << error;
+  }
+}
+
 TEST(UsbDevices, FindsTheDeviceNodeInSysfs) {
   namespace fs = std::filesystem;
   const fs::path sysfs = fs::path(testing::TempDir()) / "sysfs_usb";
