@@ -3,6 +3,7 @@
 
 #include <cctype>
 
+#include <filesystem>
 #include <fstream>
 
 #include <cmath>
@@ -147,6 +148,37 @@ TEST(Config, TruncatedFilesAreNamed) {
   const ConfigResult result = load_config(path);
   EXPECT_FALSE(result.config);
   EXPECT_EQ(result.error.rfind(path + ": not valid YAML", 0), 0u) << result.error;
+}
+
+// Integrator tryout: `file:still/` in a config worked from the config's folder and failed from anywhere else
+// (a service started from /). A relative path in a file is relative to that file's folder; absolute paths and
+// V4L2 devices are as written; a config given as text has no folder.
+TEST(Config, RelativePathsInAFileAreRelativeToItsFolder) {
+  const std::string folder = testing::TempDir() + "/relative-config";
+  std::filesystem::create_directories(folder);
+  std::ofstream(folder + "/a.yaml")
+      << "camera: {source: 'file:still/'}\nmotor_board: {port: 'serial:board-link'}\n";
+  std::ofstream(folder + "/b.yaml")
+      << "camera: {source: 'mcap:run/session.mcap'}\nmotor_board: {port: /dev/ttyUSB0}\n";
+  std::ofstream(folder + "/c.yaml") << "camera: {source: 'v4l2:0'}\n";
+  const ConfigResult a = load_config(folder + "/a.yaml");
+  ASSERT_TRUE(a.config) << a.error;
+  EXPECT_EQ(a.config->camera_source.source.target, folder + "/still/");
+  EXPECT_EQ(a.config->motor_board.port.target, folder + "/board-link");
+  const ConfigResult b = load_config(folder + "/b.yaml");
+  ASSERT_TRUE(b.config) << b.error;
+  EXPECT_EQ(b.config->camera_source.source.target, folder + "/run/session.mcap");
+  EXPECT_EQ(b.config->motor_board.port.target, "/dev/ttyUSB0");
+  const ConfigResult c = load_config(folder + "/c.yaml");
+  ASSERT_TRUE(c.config) << c.error;
+  EXPECT_EQ(c.config->camera_source.source.target, "0");
+  // The principal point outside the image names its values and the likely cause
+  const ConfigResult off =
+      parse_config("camera: {width: 320, height: 240, cx: 319.5, cy: 239.5}\n", "o.yaml");
+  EXPECT_NE(off.error.find("(319.5, 239.5) must lie inside the 320x240 image (a calibration made at another "
+                           "size? aumer calibrate --scale-to 320x240)"),
+            std::string::npos)
+      << off.error;
 }
 
 TEST(Config, MotorBoardGainsByPresetOrPair) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <functional>
 #include <iterator>
 #include <map>
@@ -172,9 +173,16 @@ AumerConfig parse(const YAML::Node& root) {
                    camera.distortion = {0, 0, 0, 0, 0};
                    std::copy(values.begin(), values.end(), camera.distortion.begin());
                  }}});
-  if (camera.cx < 0 || camera.cx > camera.width - 1 || camera.cy < 0 || camera.cy > camera.height - 1)
-    throw ConfigFailure{"'camera.cx'/'camera.cy' must lie inside the " + std::to_string(camera.width) + "x" +
-                        std::to_string(camera.height) + " image"};
+  if (camera.cx < 0 || camera.cx > camera.width - 1 || camera.cy < 0 || camera.cy > camera.height - 1) {
+    // Named with the values and the likely cause (integrator tryout: a 640x480 calibration pasted into a
+    // 320x240 config said only "must lie inside").
+    char text[224];
+    std::snprintf(text, sizeof text,
+                  "'camera.cx'/'camera.cy' (%g, %g) must lie inside the %dx%d image (a calibration made at "
+                  "another size? aumer calibrate --scale-to %dx%d)",
+                  camera.cx, camera.cy, camera.width, camera.height, camera.width, camera.height);
+    throw ConfigFailure{text};
+  }
   auto& mount = config.mount;
   read_section(
       root, "mount",
@@ -422,7 +430,20 @@ ConfigResult load_config(const std::string& path) {
   std::string text, error;
   if (!read_input_file(path, kMaxTextFileBytes, text, error))
     return {std::nullopt, error + " (the configuration file)"};
-  return parse_config(text, path);
+  ConfigResult result = parse_config(text, path);
+  // A relative path in the file is relative to the file's folder, not to where aumer was started (integrator
+  // tryout: `file:still/` worked from the config's folder and failed from any other, as a service would).
+  if (result.config) {
+    const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+    for (DeviceSource* source : {&result.config->camera_source.source, &result.config->motor_board.port}) {
+      const bool path_kind = source->kind == DeviceSource::Kind::kFile ||
+                             source->kind == DeviceSource::Kind::kMcap ||
+                             source->kind == DeviceSource::Kind::kSerial;
+      if (path_kind && std::filesystem::path(source->target).is_relative())
+        source->target = (folder / source->target).string();
+    }
+  }
+  return result;
 }
 
 }  // namespace aumer::app

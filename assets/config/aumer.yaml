@@ -11,7 +11,8 @@ camera:
   distortion: [0, 0, 0, 0, 0]   # OpenCV order k1 k2 p1 p2 k3 (4 or 5 numbers)
   source: sim           # sim (rendered ceiling; sim:clean even light, sim:lab the thesis' lab) | v4l2:0
                         # | v4l2:/dev/video0 | file:recording.avi | file:folder/
-                        # | mcap:run/session.mcap (replay a session log's images on the simulated robot)
+                        # | mcap:run/session.mcap (replay a session log's images on the simulated robot);
+                        # a relative path is relative to this file's folder
   rate_hz: 30           # the console's simulated camera and file playback frame rate; requested from a
                         # V4L2 camera (aumer sim has its own: --camera-rate, the thesis' 2 Hz)
   latency_s: 0.033      # sim: capture to delivery (aumer sim: --latency, 0.5 s); v4l2: transfer time
