@@ -27,7 +27,9 @@ const char* to_string(LinkState state);
 struct LinkStats {
   std::uint32_t frames_received = 0;
   std::uint32_t frames_malformed = 0;  // bytes from the board that did not make a valid frame
-  std::uint32_t rejections = 0;        // <N…> answers from the board
+  // Of those, frames well formed but without a check while check mode is on: a board that does not check.
+  std::uint32_t frames_unchecked = 0;
+  std::uint32_t rejections = 0;  // <N…> answers from the board
   // Of those, speed references refused because the drivers are not enabled (<NS5>): expected while the host
   // has them disabled, a fault (the board's battery empty, or it was reset) while it has them enabled.
   std::uint32_t speed_refused_not_enabled = 0;

@@ -51,9 +51,13 @@ std::string ProtocolLink::identify() const {
 
 void ProtocolLink::receive(const char* data, std::size_t length, std::uint64_t now_us) {
   for (std::size_t i = 0; i < length; ++i) {
+    if (data[i] == '<') frame_has_check_ = false;
+    if (data[i] == '*') frame_has_check_ = true;
     const protocol::ParseEvent event = parser_.feed(data[i]);
     if (event.kind == protocol::ParseEvent::Kind::kRejected) {
       ++stats_.frames_malformed;
+      // A well-formed frame without a check, in check mode: a board that does not check (no CRC extension).
+      if (event.reason == protocol::Reject::kCheckFailed && !frame_has_check_) ++stats_.frames_unchecked;
       continue;
     }
     if (event.kind != protocol::ParseEvent::Kind::kFrame) continue;

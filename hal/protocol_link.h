@@ -38,6 +38,7 @@ class ProtocolLink {
   std::uint64_t last_frame_us_ = 0;
   LinkStats stats_;
   std::optional<std::uint8_t> version_;
+  bool frame_has_check_ = false;  // the frame being received has carried a '*' (its check's start)
 };
 
 }  // namespace aumer::hal

@@ -843,7 +843,11 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
                   static_cast<unsigned long long>(s.frames_taken));
   fields.push_back({vision, plain, false});
   // The motor link's, not the camera's (operator tryout: beside the vision count it read as bad images).
-  fields.push_back({"link: " + std::to_string(s.link_stats.frames_malformed) + " bad frames", plain, false});
+  // Garbled frames only: a board's unchecked frames until it takes <K1> again (after its reset) are none
+  // (integrator tryout: "90 bad frames" after a normal restart).
+  fields.push_back({"link: " + std::to_string(s.link_stats.frames_malformed - s.link_stats.frames_unchecked) +
+                        " bad frames",
+                    plain, false});
   fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, true});
   const float gap = ImGui::CalcTextSize("   ").x;
   float width = 0;

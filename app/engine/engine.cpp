@@ -230,11 +230,15 @@ void Engine::step(std::uint64_t now_us) {
   if (previous_link_ == hal::LinkState::kWaiting && snapshot_.link == hal::LinkState::kSilent &&
       !snapshot_.board_answered) {
     const app::DeviceSource& port = config_.motor_board.port;
+    const std::string where = port.is_sim() ? std::string("the simulated board's pty") : port.target;
+    // A board that sends frames without checks is there (integrator tryout: one without the CRC extension
+    // read "no answer … not the motor board").
     const std::string text =
-        !device_fault.empty()
-            ? "motor board: " + device_fault + " before it answered; retried every second"
-            : "motor board: no answer on " +
-                  (port.is_sim() ? std::string("the simulated board's pty") : port.target) +
+        !device_fault.empty() ? "motor board: " + device_fault + " before it answered; retried every second"
+        : board_.stats().frames_unchecked > 0
+            ? "motor board: answers without checks on " + where +
+                  " (a board without the CRC extension?): set motor_board.check_mode: false"
+            : "motor board: no answer on " + where +
                   " (not the motor board, another baud rate than motor_board.baud, or not powered)";
     if (text != said_unanswered_) note(text);
     said_unanswered_ = text;
