@@ -893,6 +893,8 @@ TEST_F(Cli, HeadlessConsoleWithABoardThatNeverAnswersOrAFifoCameraSaysSo) {
   EXPECT_EQ(summary.at("ok"), false) << r.out;
   EXPECT_EQ(summary.at("error"),
             "the motor board never answered (motor_board.port in " + config.string() + ")");
+  EXPECT_EQ(summary.at("board_answered"), false);
+  EXPECT_EQ(summary.at("link_losses"), 0) << "a board that never answered lost no link";
   const fs::path fifo = dir_ / "fifo.avi";
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
   std::ofstream(config) << "camera: {source: \"file:" << fifo.string() << "\"}\n";

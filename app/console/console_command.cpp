@@ -285,7 +285,8 @@ int run_console(const ConsoleOptions& options) {
         "the motor board never answered" +
         (config.motor_board.port.is_sim() ? std::string() : key_hint("motor_board.port", options));
     std::fprintf(stderr, "aumer console: %s\n", never.c_str());
-    if (failure.empty()) failure = never;
+    // Beside a dead camera, not hidden by it (integrator tryout: the summary named only the camera).
+    failure = failure.empty() ? never : failure + "; " + never;
     if (code == 0) code = 1;
   }
   nlohmann::ordered_json summary;
@@ -301,6 +302,7 @@ int run_console(const ConsoleOptions& options) {
   summary["frames_ok"] = s.frames_ok;
   summary["frames_taken"] = s.frames_taken;  // by the filter (frames_ok includes those its gate refused)
   summary["link_losses"] = s.link_losses;
+  summary["board_answered"] = s.board_answered;  // a board that never answered lost no link
   summary["ran_auto"] = ran_auto.load();
   summary["mode"] = control::to_string(last_mode.load());
   summary["y_m"] = s.pose.y_m;

@@ -39,6 +39,15 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr double kHistoryS = 60.0;
 constexpr double kPlotGapS = 0.5;  // samples come every 0.1 s; a longer pause is a gap in the data
 
+// A tooltip wrapped at 40 em: one long line ran past the window's edge (operator tryout).
+void wrapped_tooltip(const std::string& text) {
+  ImGui::BeginTooltip();
+  ImGui::PushTextWrapPos(ImGui::GetFontSize() * 40.0f);
+  ImGui::TextUnformatted(text.c_str());
+  ImGui::PopTextWrapPos();
+  ImGui::EndTooltip();
+}
+
 // A minute of one signal, for the plots.
 struct Series {
   std::deque<std::pair<double, float>> samples;
@@ -123,7 +132,7 @@ void text_wrapped_at_most(const std::string& text, int max_lines) {
   while (lo > 0 && (static_cast<unsigned char>(text[lo]) & 0xC0) == 0x80)
     --lo;  // not inside a UTF-8 "°"
   ImGui::TextWrapped("%s...", text.substr(0, lo).c_str());
-  if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s", text.c_str());
+  if (ImGui::IsItemHovered()) wrapped_tooltip(text);
 }
 
 // A titled divider between control groups (ImGui 1.86 has no SeparatorText).
@@ -812,6 +821,7 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
     std::string text;
     ImVec4 colour;
     bool optional;
+    std::string why = {};  // a tooltip: why the board's link is down, or what the camera reported
   };
   std::vector<Field> fields;
   fields.push_back({clock, plain, false});
@@ -825,11 +835,11 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
   fields.push_back({std::string("board ") +
                         (link == hal::LinkState::kSilent ? "LINK LOST" : hal::to_string(link)) +
                         (session.robot.sim ? " (sim)" : ""),
-                    link == hal::LinkState::kUp ? good : bad, false});
+                    link == hal::LinkState::kUp ? good : bad, false, s.link_fault});
   const bool camera_down = !camera_live(s);
   fields.push_back(
       {camera_down ? (s.camera_fault.empty() ? "camera: NO FRAMES" : "CAMERA DOWN") : "camera up",
-       camera_down ? bad : good, false});
+       camera_down ? bad : good, false, s.camera_fault});
   if (!camera_down && !s.camera_name.empty())
     fields.push_back({s.camera_name.substr(0, s.camera_name.find(',')), plain, true});
   const double ok_fraction = s.frames ? double(s.frames_ok) / s.frames : 0.0;
@@ -864,6 +874,9 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
     if (!first) ImGui::SameLine(0, gap);
     first = false;
     ImGui::TextColored(f.colour, "%s", f.text.c_str());
+    // The notice shows only the latest events: the board's reason can be hidden by the camera's (integrator
+    // tryout: with both missing, the window never said why the link was down).
+    if (!f.why.empty() && ImGui::IsItemHovered()) wrapped_tooltip(f.why);
   }
 }
 

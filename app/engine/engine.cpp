@@ -62,7 +62,9 @@ bool Engine::open(std::uint64_t now_us, std::string& error, bool board_may_come_
     // As an unplugged board: the link reads lost, and the device is tried again every second.
     board_.retry_later();
     snapshot_.now_us = now_us;
-    note("motor board link lost: " + error + " (tried again every second; motor_board.port)");
+    snapshot_.link_fault =
+        "motor board link lost: " + error + " (tried again every second; motor_board.port)";
+    note(snapshot_.link_fault);
     link_lost_ = true;
     error.clear();
   }
@@ -220,8 +222,10 @@ void Engine::step(std::uint64_t now_us) {
   const std::string device_fault =
       snapshot_.link == hal::LinkState::kSilent ? board_.device_fault() : std::string();
   if (previous_link_ == hal::LinkState::kUp && snapshot_.link == hal::LinkState::kSilent) {
-    note("motor board link lost: no telemetry, so no odometry until it is back" +
-         (device_fault.empty() ? std::string() : " (" + device_fault + "; retried every second)"));
+    snapshot_.link_fault =
+        "motor board link lost: no telemetry, so no odometry until it is back" +
+        (device_fault.empty() ? std::string() : " (" + device_fault + "; retried every second)");
+    note(snapshot_.link_fault);
     link_lost_ = true;
     ++snapshot_.link_losses;
   }
@@ -241,11 +245,13 @@ void Engine::step(std::uint64_t now_us) {
             : "motor board: no answer on " + where +
                   " (not the motor board, another baud rate than motor_board.baud, or not powered)";
     if (text != said_unanswered_) note(text);
+    snapshot_.link_fault = text;
     said_unanswered_ = text;
     link_lost_ = true;
   }
   const bool back = up && link_lost_;
   if (back) note("motor board link back");
+  if (up) snapshot_.link_fault.clear();
   if (up) snapshot_.board_answered = true;
   if (back || (!up && now_us - last_reconfigure_us_ >= 1000000)) {
     configure_board();

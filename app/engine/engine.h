@@ -80,6 +80,7 @@ struct EngineSnapshot {
   // Motor board and power.
   std::optional<hal::MotorTelemetry> telemetry;
   hal::LinkState link = hal::LinkState::kClosed;
+  std::string link_fault;  // while the link is not up: the last event saying why (empty once it is up)
   hal::LinkStats link_stats;
   bool board_answered = false;    // the motor board's link has been up in this session
   std::uint32_t link_losses = 0;  // times it went from up to silent
