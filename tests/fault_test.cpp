@@ -636,7 +636,8 @@ TEST(BoardFault, AQuickResetWithoutChecksIsSeenByTheCountersImpossibleJump) {
     rig.step_to(t);
   EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kManual);
   EXPECT_EQ(rig.engine.snapshot().cmd_v_mps, 0.0);
-  EXPECT_EQ(rig.engine.snapshot().reason, "the motor board restarted");
+  EXPECT_EQ(rig.engine.snapshot().reason,
+            "the motor board's wheel counters jumped (most likely it restarted)");
   EXPECT_NEAR(rig.engine.snapshot().pose.y_m, rig.pose().y_m, 0.05) << "odometry still agrees with the truth";
 }
 

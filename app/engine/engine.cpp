@@ -393,12 +393,12 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
             "motor board: its wheel counters restarted from 0 (the board was reset while the link was "
             "down); odometry goes on from the new counts");
       } else {
-        char text[220];
+        char text[256];
         std::snprintf(
             text, sizeof text,
             "motor board: its wheel counters jumped %.1f turns in %.2f s, more than the wheels can turn "
-            "(the board restarted); odometry goes on from the new counts, and the board is configured "
-            "again",
+            "(most likely the board restarted); odometry goes on from the new counts, and the board is "
+            "configured again",
             increment_turns, dt);
         note(text);
       }
@@ -408,7 +408,11 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
       dt = 0;
       // Autonomous driving does not carry on across a restart (the motion lost with it, a board that may
       // restart again): it stops, and a new Start is the operator's (review).
-      if (navigator_.mode() == control::Mode::kAuto) stop_auto("the motor board restarted");
+      // A jump without a silence is a restart's likeliest sign, not proof of one (integrator tryout: a board
+      // paused for 2 s was called restarted).
+      if (navigator_.mode() == control::Mode::kAuto)
+        stop_auto(restarted ? "the motor board restarted"
+                            : "the motor board's wheel counters jumped (most likely it restarted)");
       // A board restarted without the link going quiet has forgotten its settings (enable, watchdog, gains,
       // checks) as one that did; the link-back path below says them again for the other case.
       if (impossible && !restarted) configure_board();
