@@ -148,6 +148,10 @@ TEST(Config, TruncatedFilesAreNamed) {
   const ConfigResult result = load_config(path);
   EXPECT_FALSE(result.config);
   EXPECT_EQ(result.error.rfind(path + ": not valid YAML", 0), 0u) << result.error;
+  // A tab in the indentation is named as such (yaml-cpp says "illegal map value")
+  const ConfigResult tab = parse_config("camera:\n  width: 320\n\theight: 240\n", "tab.yaml");
+  EXPECT_NE(tab.error.find("(line 3 has a tab: YAML indents with spaces only)"), std::string::npos)
+      << tab.error;
 }
 
 // Integrator tryout: `file:still/` in a config worked from the config's folder and failed from anywhere else

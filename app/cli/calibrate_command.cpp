@@ -32,7 +32,9 @@ double round_to(double value, int decimals) {
 std::string camera_section(const vision::CameraIntrinsics& c) {
   std::ostringstream y;
   y << std::setprecision(10);
-  y << "# Written by aumer calibrate; include as the camera: section of an aumer configuration.\n"
+  // How to use it, since a config has no include (integrator tryout: appending it repeated camera:).
+  y << "# Written by aumer calibrate. Copy these keys into the camera: section of an aumer configuration,\n"
+    << "# keeping its source: line; on its own, this file configures the simulated camera with them.\n"
     << "camera:\n  width: " << c.width << "\n  height: " << c.height << "\n  fx: " << c.fx
     << "\n  fy: " << c.fy << "\n  cx: " << c.cx << "\n  cy: " << c.cy << "\n  distortion: ["
     << c.distortion[0] << ", " << c.distortion[1] << ", " << c.distortion[2] << ", " << c.distortion[3]

@@ -119,7 +119,8 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.calibrate->add_option("--out", calibrate.out, "Write the camera: section of the config here");
   s.calibrate->add_option("--camera-info", calibrate.camera_info, "Write a ROS camera_info YAML here");
   s.calibrate->add_option("--model", calibrate.model,
-                          "trial1 (f, principal point; Table 5.1) | trial2 (+ k1 k2 p1 p2) | full (+ k3)");
+                          "trial1 (f, principal point; Table 5.1) | trial2 (+ k1 k2 p1 p2) | full (+ k3; the "
+                          "default)");
   s.calibrate->add_option("--scale-to", calibrate.scale_to,
                           "Rescale the result to WIDTHxHEIGHT (e.g. 320x240)");
   s.calibrate->add_option("--plots", calibrate.plots_dir,

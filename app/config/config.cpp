@@ -421,6 +421,12 @@ ConfigResult parse_config(const std::string& yaml_text, const std::string& origi
     result.error = origin + ": " + failure.message;
   } catch (const YAML::Exception& e) {
     result.error = origin + ": not valid YAML: " + e.what();
+    // yaml-cpp's word for a tab in the indentation is "illegal map value" (integrator tryout).
+    const std::size_t tab = yaml_text.find('\t');
+    if (tab != std::string::npos) {
+      const long line = 1 + std::count(yaml_text.begin(), yaml_text.begin() + long(tab), '\n');
+      result.error += " (line " + std::to_string(line) + " has a tab: YAML indents with spaces only)";
+    }
   }
   return result;
 }
