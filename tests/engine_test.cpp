@@ -307,12 +307,34 @@ TEST(ManualOverride, AnArrowHeldThroughALostLinkDrivesOnlyOncePressedAgain) {
   const double y_held_m = rig.pose().y_m;
   hold(0.5, 0.2);
   EXPECT_NEAR(rig.pose().y_m, y_held_m, 1e-3) << "nothing moves while it stays held";
+  // Held, but renewed more rarely than the lease lasts (a gamepad held still, a window redrawing at 4 Hz or
+  // stalling): a request gone stale between renewals is not a release (review: it freed the latch).
+  for (int renewal = 0; renewal < 5; ++renewal) {
+    rig.engine.set_manual(0.2, 0.0, t);
+    for (int i = 0; i < 70; ++i)  // 0.7 s, beyond the 0.5 s lease
+      rig.step_to(t += 10000);
+  }
+  EXPECT_NEAR(rig.pose().y_m, y_held_m, 1e-3) << "a stale request freed the latch";
   EXPECT_EQ(
       said("manual driving: the input held while it was ignored does not drive; let go and press again"), 1);
   rig.engine.set_manual(0.0, 0.0, t);  // let go
   rig.step_to(t += 10000);
   hold(0.5, 0.2);  // and pressed again
   EXPECT_DOUBLE_EQ(rig.engine.snapshot().cmd_v_mps, 0.2);
+  // Held through the cut again, let go and Start in the same instant (no command between): no latch is left
+  // to swallow a later takeover (review)
+  rig.robot.board().set_line_cut(true);
+  hold(2.0, 0.2);
+  rig.robot.board().set_line_cut(false);
+  hold(1.0, 0.2);
+  ASSERT_EQ(rig.engine.snapshot().cmd_v_mps, 0.0);
+  rig.engine.set_manual(0.0, 0.0, t);
+  std::string reason;
+  rig.engine.start_auto(reason);  // started or refused, either way the release counted
+  for (int i = 0; i < 20; ++i)
+    rig.step_to(t += 10000);
+  hold(0.5, 0.2);
+  EXPECT_DOUBLE_EQ(rig.engine.snapshot().cmd_v_mps, 0.2) << "a fresh press takes over and drives";
 }
 
 // Operator tryout: gains Kc 255, Ki 0 made the speed loop rock the robot on the spot for 25 s while the

@@ -347,24 +347,35 @@ TEST(BoardFault, APortThatNeverAnswersIsAnEventNamingIt) {
 // Integrator tryout: a board without the CRC extension (PROTOCOL.md: optional) sent telemetry without checks,
 // and the console, in check mode, said "no answer … not the motor board". It names the mode instead.
 TEST(BoardFault, ABoardThatAnswersWithoutChecksIsNamedAsSuch) {
-  SilentPort port;
-  ASSERT_FALSE(port.path.empty());
-  EngineOnPort rig(port.path);
-  ASSERT_TRUE(rig.config.motor_board.check_mode) << "the default checks";
-  std::string error;
-  ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
-  const std::string unchecked =
-      "<S00000000><P0000000000000000><V2EE0F>";  // no *XX: a board that does not check
-  bool named = false;
-  for (int i = 0; i < 300 && !named; ++i) {  // a hang guard of 3 s at the board's 10 ms
-    ASSERT_EQ(::write(port.master, unchecked.data(), unchecked.size()), ssize_t(unchecked.size()));
-    named = step_until_event(rig.engine, "motor board: answers without checks on " + port.path, 0.01);
+  // no *XX: the frames of a board that does not check
+  const std::string unchecked = "<S00000000><P0000000000000000><V2EE0F>";
+  const std::string named_text = " carry no check: it did not take <K1>";
+  for (const bool late : {false, true}) {  // its frames from the start, or after a silence (review: a board
+                                           // booting after the port opened kept "no answer")
+    SilentPort port;
+    ASSERT_FALSE(port.path.empty());
+    EngineOnPort rig(port.path);
+    ASSERT_TRUE(rig.config.motor_board.check_mode) << "the default checks";
+    std::string error;
+    ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
+    if (late) {
+      ASSERT_TRUE(step_until_event(rig.engine, "motor board: no answer on " + port.path, 10));
+    }
+    bool named = false;
+    for (int i = 0; i < 300 && !named; ++i) {  // a hang guard of 3 s at the board's 10 ms
+      ASSERT_EQ(::write(port.master, unchecked.data(), unchecked.size()), ssize_t(unchecked.size()));
+      named = step_until_event(rig.engine, "motor board: its frames on " + port.path + named_text, 0.01);
+    }
+    EXPECT_TRUE(named) << "its frames were there, without checks; late " << late;
+    if (!late) {
+      EXPECT_FALSE(step_until_event(rig.engine, "no answer on", 0.01));
+    }
+    EXPECT_NE(rig.engine.snapshot().link_fault.find(named_text), std::string::npos)
+        << rig.engine.snapshot().link_fault;
+    EXPECT_EQ(rig.engine.snapshot().link_stats.frames_malformed,
+              rig.engine.snapshot().link_stats.frames_unchecked)
+        << "none of them was garbled";
   }
-  EXPECT_TRUE(named) << "its frames were there, without checks";
-  EXPECT_FALSE(step_until_event(rig.engine, "no answer on", 0.01));
-  EXPECT_EQ(rig.engine.snapshot().link_stats.frames_malformed,
-            rig.engine.snapshot().link_stats.frames_unchecked)
-      << "none of them was garbled";
 }
 
 // Review: a device that went away (EIO: an unplugged adapter, the far end of a pty closed) before it ever

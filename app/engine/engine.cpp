@@ -115,6 +115,11 @@ void Engine::set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us
   manual_changed_ |= v_mps != snapshot_.manual_v_mps || omega_radps != snapshot_.manual_omega_radps;
   snapshot_.manual_v_mps = v_mps;
   snapshot_.manual_omega_radps = omega_radps;
+  // Let go (the console sends zero once its lease is not held): an input held through a fault may drive
+  // again. Only then, not when a request merely goes stale between two renewals (review: a gamepad held
+  // through a lost link, renewed at 4 Hz against a 0.2 s lease, freed itself and drove off); and here, not in
+  // the next command, so a release and a Start in one UI frame leave no latch behind (review).
+  if (v_mps == 0.0 && omega_radps == 0.0) manual_held_through_fault_ = said_manual_still_held_ = false;
 }
 
 bool Engine::start_auto(std::string& reason) {
@@ -231,17 +236,23 @@ void Engine::step(std::uint64_t now_us) {
   }
   // Each different reason once while the board has never answered (review: a board missing at the start that
   // turned up silent had no "no answer", its missing device being the one event said).
-  if (previous_link_ == hal::LinkState::kWaiting && snapshot_.link == hal::LinkState::kSilent &&
-      !snapshot_.board_answered) {
+  // A board that sends frames without checks is there (integrator tryout: one without the CRC extension read
+  // "no answer … not the motor board"), whenever its frames begin (review: a board booting after the port
+  // opened kept "no answer"). What it means is not known: it did not take <K1>.
+  const bool unchecked_only = !snapshot_.board_answered && snapshot_.link == hal::LinkState::kSilent &&
+                              device_fault.empty() && board_.stats().frames_unchecked > 0;
+  if ((previous_link_ == hal::LinkState::kWaiting && snapshot_.link == hal::LinkState::kSilent &&
+       !snapshot_.board_answered) ||
+      (unchecked_only && !said_unanswered_.empty())) {
     const app::DeviceSource& port = config_.motor_board.port;
     const std::string where = port.is_sim() ? std::string("the simulated board's pty") : port.target;
-    // A board that sends frames without checks is there (integrator tryout: one without the CRC extension
-    // read "no answer … not the motor board").
     const std::string text =
         !device_fault.empty() ? "motor board: " + device_fault + " before it answered; retried every second"
-        : board_.stats().frames_unchecked > 0
-            ? "motor board: answers without checks on " + where +
-                  " (a board without the CRC extension?): set motor_board.check_mode: false"
+        : unchecked_only
+            ? "motor board: its frames on " + where +
+                  " carry no check: it did not take <K1> (a board without the CRC extension, or one that "
+                  "does "
+                  "not hear the host); check the line, or set motor_board.check_mode: false"
             : "motor board: no answer on " + where +
                   " (not the motor board, another baud rate than motor_board.baud, or not powered)";
     if (text != said_unanswered_) note(text);
@@ -554,25 +565,28 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     if (link_up && manual_fresh) desired = {snapshot_.manual_v_mps, snapshot_.manual_omega_radps};
     // A held input that moves nothing says why, once a hold (tryout: with the motors disabled an arrow did
     // nothing and neither the screen nor the log said so).
+    // A board that has not answered yet since the start is not a link down (review), and a hold across
+    // that first half second drives once it answers, as a hold does at any start.
+    const bool first_answer_due =
+        !snapshot_.board_answered && board_.link_state(now_us) == hal::LinkState::kWaiting;
     const char* ignored = !snapshot_.motors_enabled ? "the motors are disabled"
+                          : first_answer_due        ? "the motor board has not answered yet"
                           : !link_up                ? "the motor board link is down"
                           : battery_empty() ? "the battery is empty (the board has disabled its drivers)"
                                             : nullptr;
     if (manual_input && ignored && !said_manual_ignored_)
       note(std::string("manual driving ignored: ") + ignored);
     said_manual_ignored_ = manual_input && ignored;
-    // A drive input held while it could not act does not act when that ends: only once let go and pressed
-    // again, as after a Stop (integrator tryout: an arrow held through a board restart drove off at 0.2 m/s
-    // as the link came back, with no new press).
-    if (manual_input && ignored) manual_held_through_fault_ = true;
-    if (!manual_input) manual_held_through_fault_ = false;
+    // A drive input held while it could not act does not act when that ends: only once let go (set_manual
+    // with zero) and pressed again, as after a Stop (integrator tryout: an arrow held through a board restart
+    // drove off at 0.2 m/s as the link came back, with no new press).
+    if (manual_input && ignored && !first_answer_due) manual_held_through_fault_ = true;
     if (manual_held_through_fault_) {
       desired = {0.0, 0.0};
-      if (!ignored && !said_manual_still_held_)
+      if (manual_input && !ignored && !said_manual_still_held_) {
         note("manual driving: the input held while it was ignored does not drive; let go and press again");
-      said_manual_still_held_ = !ignored;
-    } else {
-      said_manual_still_held_ = false;
+        said_manual_still_held_ = true;
+      }
     }
   }
   if (!snapshot_.motors_enabled) desired = {0.0, 0.0};
