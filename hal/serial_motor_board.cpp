@@ -51,7 +51,7 @@ class SerialMotorBoard final : public MotorBoard {
       error = "unsupported baud rate " + std::to_string(baud_);
       return false;
     }
-    fd_ = ::open(device_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+    fd_ = ::open(device_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);  // no child inherits the lock
     if (fd_ < 0) {
       error = device_ + ": " + std::strerror(errno);
       return false;

@@ -150,8 +150,12 @@ TEST(Config, TruncatedFilesAreNamed) {
   EXPECT_EQ(result.error.rfind(path + ": not valid YAML", 0), 0u) << result.error;
   // A tab in the indentation is named as such (yaml-cpp says "illegal map value")
   const ConfigResult tab = parse_config("camera:\n  width: 320\n\theight: 240\n", "tab.yaml");
-  EXPECT_NE(tab.error.find("(line 3 has a tab: YAML indents with spaces only)"), std::string::npos)
+  EXPECT_NE(tab.error.find("(line 3 is indented with a tab: YAML indents with spaces)"), std::string::npos)
       << tab.error;
+  // A tab in a comment is valid YAML, and not blamed for another error (review)
+  const ConfigResult comment = parse_config("camera:\n  width: 320 #\tnote\n  height: [240\n", "c.yaml");
+  EXPECT_FALSE(comment.config);
+  EXPECT_EQ(comment.error.find("tab"), std::string::npos) << comment.error;
 }
 
 // Integrator tryout: `file:still/` in a config worked from the config's folder and failed from anywhere else

@@ -421,11 +421,18 @@ ConfigResult parse_config(const std::string& yaml_text, const std::string& origi
     result.error = origin + ": " + failure.message;
   } catch (const YAML::Exception& e) {
     result.error = origin + ": not valid YAML: " + e.what();
-    // yaml-cpp's word for a tab in the indentation is "illegal map value" (integrator tryout).
-    const std::size_t tab = yaml_text.find('\t');
-    if (tab != std::string::npos) {
-      const long line = 1 + std::count(yaml_text.begin(), yaml_text.begin() + long(tab), '\n');
-      result.error += " (line " + std::to_string(line) + " has a tab: YAML indents with spaces only)";
+    // yaml-cpp's word for a tab in the indentation is "illegal map value" (integrator tryout). Only a tab in
+    // a line's indentation is named: in a comment or a quoted string a tab is valid YAML (review).
+    long line = 1;
+    for (std::size_t at = 0; at < yaml_text.size(); ++line) {
+      const std::size_t end = std::min(yaml_text.find('\n', at), yaml_text.size());
+      const std::size_t first = yaml_text.find_first_not_of(" \t", at);
+      if (first != std::string::npos && first > at && first < end && yaml_text.find('\t', at) < first) {
+        result.error +=
+            " (line " + std::to_string(line) + " is indented with a tab: YAML indents with spaces)";
+        break;
+      }
+      at = end + 1;
     }
   }
   return result;

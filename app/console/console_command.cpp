@@ -273,7 +273,7 @@ int run_console(const ConsoleOptions& options) {
         "no frame arrived: " + s.camera_fault +
         (s.camera_fault.find("camera.width") == std::string::npos ? key_hint("camera.source", options)
                                                                   : std::string());
-    if (failure.empty()) failure = dead;
+    failure = failure.empty() ? dead : failure + "; " + dead;
     std::fprintf(stderr, "aumer console: %s\n", dead.c_str());
     if (code == 0) code = 1;
   }

@@ -37,7 +37,6 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr double kHistoryS = 60.0;
-constexpr double kPlotGapS = 0.5;  // samples come every 0.1 s; a longer pause is a gap in the data
 
 // A tooltip wrapped at 40 em: one long line ran past the window's edge (operator tryout).
 void wrapped_tooltip(const std::string& text) {
@@ -49,11 +48,28 @@ void wrapped_tooltip(const std::string& text) {
 }
 
 // A minute of one signal, for the plots.
+// A gap in the data (wheel speeds while the link is down, the battery unknown) is a NaN sample: the plot
+// breaks its line there rather than join the ends (operator tryout), and no pause in the window's own
+// sampling reads as one (review).
 struct Series {
   std::deque<std::pair<double, float>> samples;
   void add(double t_s, double value) {
     if (!std::isfinite(value)) return;
-    samples.emplace_back(t_s, static_cast<float>(value));
+    push(t_s, static_cast<float>(value));
+  }
+  void gap(double t_s) {
+    if (!samples.empty() && !std::isnan(samples.back().second)) push(t_s, NAN);
+  }
+  // The last real sample, or null.
+  const std::pair<double, float>* last() const {
+    for (auto it = samples.rbegin(); it != samples.rend(); ++it)
+      if (!std::isnan(it->second)) return &*it;
+    return nullptr;
+  }
+
+ private:
+  void push(double t_s, float value) {
+    samples.emplace_back(t_s, value);
     while (!samples.empty() && samples.front().first < t_s - kHistoryS)
       samples.pop_front();
   }
@@ -284,8 +300,14 @@ void record_history(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession
   if (s.telemetry && s.link == hal::LinkState::kUp) {
     ui.left_radps.add(t, s.telemetry->left_speed_mradps * 1e-3);
     ui.right_radps.add(t, s.telemetry->right_speed_mradps * 1e-3);
+  } else {
+    ui.left_radps.gap(t);
+    ui.right_radps.gap(t);
   }
-  if (s.power.known) ui.battery_v.add(t, s.power.voltage_v);
+  if (s.power.known)
+    ui.battery_v.add(t, s.power.voltage_v);
+  else
+    ui.battery_v.gap(t);
   auto add_trail = [](std::deque<ImVec2>& trail, double x, double y) {
     if (trail.empty() || std::hypot(trail.back().x - x, trail.back().y - y) > 0.02)
       trail.push_back(ImVec2(x, y));
@@ -305,13 +327,11 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
           const char* unit, float min_span, const char* format) {
   const char* point = std::strchr(format, '.');
   const int decimals = point && std::isdigit(static_cast<unsigned char>(point[1])) ? point[1] - '0' : 0;
-  auto last = [&](const Series& s) {
-    return s.samples.empty() ? NAN : readout(s.samples.back().second, decimals);
-  };
+  auto last = [&](const Series& s) { return s.last() ? readout(s.last()->second, decimals) : NAN; };
   char header[160];
   // A series that has stopped (no telemetry: the link lost) must not read as the present value: the wheels'
   // header said +2.30 rad/s with the link silent (operator tryout).
-  const double age_s = a.samples.empty() ? INFINITY : now_s - a.samples.back().first;
+  const double age_s = a.last() ? now_s - a.last()->first : INFINITY;
   auto make_header = [&](const std::string& name) {
     if (age_s > 1.0) {
       if (std::isfinite(age_s))
@@ -335,6 +355,7 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
     make_header(full_title.substr(0, note));
   float lo = 1e9f, hi = -1e9f;
   auto widen = [&](float v) {
+    if (std::isnan(v)) return;  // a gap
     lo = std::min(lo, v);
     hi = std::max(hi, v);
   };
@@ -381,7 +402,7 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
     for (std::size_t i = 1; i < a.samples.size(); ++i) {
       const auto& [t0, v0] = a.samples[i - 1];
       const auto& [t1, v1] = a.samples[i];
-      if (t1 - t0 > kPlotGapS) continue;
+      if (std::isnan(v0) || std::isnan(v1)) continue;
       const float s0 = 2 * band->samples[i - 1].second, s1 = 2 * band->samples[i].second;
       const ImVec2 quad[4] = {to_screen(t0, v0 + s0), to_screen(t1, v1 + s1), to_screen(t1, v1 - s1),
                               to_screen(t0, v0 - s0)};
@@ -396,16 +417,16 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
       // straight line across it (operator tryout).
       std::vector<ImVec2> points;
       points.reserve(s->samples.size());
-      double previous_t = s->samples.front().first;
       const auto flush = [&] {
         if (points.size() > 1) draw->AddPolyline(points.data(), int(points.size()), colours[index], 0, 1.5f);
         if (points.size() == 1) draw->AddCircleFilled(points[0], 1.5f, colours[index]);
         points.clear();
       };
       for (const auto& [t, v] : s->samples) {
-        if (t - previous_t > kPlotGapS) flush();
-        points.push_back(to_screen(t, v));
-        previous_t = t;
+        if (std::isnan(v))
+          flush();
+        else
+          points.push_back(to_screen(t, v));
       }
       flush();
     }

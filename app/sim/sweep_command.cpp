@@ -675,10 +675,11 @@ int run_sweep(const SweepOptions& o) {
   std::size_t finished = 0;
   for (const JobOutcome& outcome : outcomes)
     finished += outcome.started && !outcome.interrupted;
-  // An interrupt after the last job's end leaves a complete table, and the sweep's own exit code says how
-  // its runs went (review: it read "partial", exit 130).
+  // An interrupt that stopped nothing (every job had finished) leaves a complete table, and the sweep's own
+  // exit code says how its runs went (review: it read "partial", exit 130).
   if (interrupted && finished == rows.size())
-    std::fprintf(stderr, "aumer sweep: the interrupt came after the last job; the table in %s is complete\n",
+    std::fprintf(stderr,
+                 "aumer sweep: interrupted, but every job had finished; the table in %s is complete\n",
                  out_root.c_str());
   else if (interrupted) {
     std::fprintf(
