@@ -139,6 +139,13 @@ UsbWatcher::~UsbWatcher() {
   }
 }
 
+bool usb_bus_visible(const std::vector<std::string>& roots) {
+  std::error_code ignored;
+  for (const std::string& root : roots)
+    if (std::filesystem::exists(root, ignored)) return true;
+  return false;
+}
+
 bool UsbWatcher::open(std::string& error) {
   const int status = libusb_init(&impl_->context);
   if (status != 0) {
@@ -148,9 +155,7 @@ bool UsbWatcher::open(std::string& error) {
   }
   // libusb starts without any bus to read (a container without USB passthrough) and lists nothing, which read
   // as "nothing attached" (integrator tryout): a camera plugged in would not be seen.
-  std::error_code ignored;
-  if (!std::filesystem::exists("/sys/bus/usb", ignored) &&
-      !std::filesystem::exists("/dev/bus/usb", ignored)) {
+  if (!usb_bus_visible()) {
     libusb_exit(impl_->context);
     impl_->context = nullptr;
     error =

@@ -35,6 +35,10 @@ UsbKind classify_usb(std::uint16_t vendor_id, std::uint8_t device_class,
 // The /dev node of a device's video or tty child under `sysfs_usb` (normally /sys/bus/usb/devices).
 std::string usb_device_node(const std::string& sysfs_usb, const std::string& port_path, UsbKind kind);
 
+// Whether any of these (by default /sys/bus/usb and /dev/bus/usb) exists: without them libusb starts and
+// lists nothing, as in a container without USB passthrough.
+bool usb_bus_visible(const std::vector<std::string>& roots = {"/sys/bus/usb", "/dev/bus/usb"});
+
 class UsbWatcher {
  public:
   UsbWatcher();

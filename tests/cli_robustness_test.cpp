@@ -585,16 +585,27 @@ TEST(CliRobustnessFirmware, AStartAfterAKilledInstanceTakesItsLinkOver) {
   const pid_t first = start();
   ASSERT_GT(first, 0);
   ASSERT_TRUE(serving_or_exited(first, status)) << slurp(log);
+  // "LINK -> /dev/pts/N, 9600 baud 8N1": the device it serves
+  auto device_in = [](const std::string& text) {
+    const std::size_t at = text.find(" -> ");
+    return at == std::string::npos ? std::string() : text.substr(at + 4, text.find(',', at) - at - 4);
+  };
+  const std::string first_device = device_in(slurp(log));
   ::kill(first, SIGKILL);
   ASSERT_EQ(::waitpid(first, &status, 0), first);
   ASSERT_TRUE(fs::is_symlink(link)) << "a killed instance cannot remove its link";
   const pid_t second = start();
   ASSERT_GT(second, 0);
   ASSERT_TRUE(serving_or_exited(second, status)) << "the second instance refused: " << slurp(log);
+  const std::string second_device = device_in(slurp(log));
   ::kill(second, SIGTERM);
   ASSERT_EQ(::waitpid(second, &status, 0), second);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
   EXPECT_FALSE(fs::exists(fs::symlink_status(link)));
+  // The case under test is the kernel handing back the same pty; another one (a parallel test took it) is the
+  // plain stale link, tested above (review).
+  if (second_device != first_device)
+    GTEST_SKIP() << "the second instance got " << second_device << ", not " << first_device;
 }
 
 }  // namespace

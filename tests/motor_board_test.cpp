@@ -231,16 +231,21 @@ TEST(UsbDevices, ClassifiesCamerasAndSerialBridges) {
 // Integrator tryout: in a container without USB, `aumer devices` said "no USB cameras or USB-serial bridges
 // attached" and watched for hot-plug events that could never come. Without a bus to see it says so.
 TEST(UsbDevices, NoBusToSeeIsSaidNotNothingAttached) {
-  std::error_code ignored;
-  const bool bus =
-      std::filesystem::exists("/sys/bus/usb", ignored) || std::filesystem::exists("/dev/bus/usb", ignored);
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(testing::TempDir()) / "usb_roots";
+  fs::remove_all(root);
+  fs::create_directories(root / "dev");
+  EXPECT_FALSE(usb_bus_visible({(root / "sys/bus/usb").string(), (root / "dev/bus/usb").string()}));
+  fs::create_directories(root / "dev/bus/usb");
+  EXPECT_TRUE(usb_bus_visible({(root / "sys/bus/usb").string(), (root / "dev/bus/usb").string()}));
+  // and the watcher on this machine follows it
   UsbWatcher watcher;
   std::string error;
   const bool opened = watcher.open(error);
-  if (!bus) {
+  if (!usb_bus_visible()) {
     EXPECT_FALSE(opened);
     EXPECT_NE(error.find("no USB bus visible here"), std::string::npos) << error;
-  } else if (!opened) {
+  } else {
     EXPECT_EQ(error.find("no USB bus visible here"), std::string::npos) << "a bus is there: " << error;
   }
 }
