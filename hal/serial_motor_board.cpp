@@ -112,8 +112,12 @@ class SerialMotorBoard final : public MotorBoard {
       if (!wanted_ || now_us - last_retry_us_ < 1000000) return;
       last_retry_us_ = now_us;
       std::string error;
+      const std::string why = fault_;  // open() clears it
       if (!open(error)) {
         wanted_ = true;
+        // Still why it went away, or, for one missing from the start, why it cannot be opened (review: a
+        // failed retry left no reason, and a device gone read as a board keeping silent).
+        fault_ = why.empty() ? error : why;
         return;
       }
       opened_us_ = now_us;

@@ -2,6 +2,8 @@
 // robot on the simulated clock (and once on the real one, through the pseudo-terminal), the drive lease.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -493,6 +495,66 @@ TEST_F(ConsoleStack, LinkLostIsShownAndNothingIsCommanded) {
   robot_->set_line_cut(false);
   EXPECT_TRUE(wait_for([](const EngineSnapshot& x) { return x.link == hal::LinkState::kUp; }, 1500ms))
       << "recovers without a restart";
+}
+
+// Review: an input held through a cut link is latched by the engine until it is let go; a zero the console
+// sends while it is still held (its lease lapsing when the repeats pause, a text field taking the keyboard
+// while the gamepad's dead-man button is held) is no release.
+TEST_F(ConsoleStack, AnInputHeldThroughACutLinkDrivesOnlyOnceLetGo) {
+  auto cut_and_restore = [&](const std::function<void(std::chrono::milliseconds)>& hold) {
+    robot_->set_line_cut(true);
+    ASSERT_TRUE(wait_for([](const EngineSnapshot& x) { return x.link == hal::LinkState::kSilent; }, 1500ms));
+    hold(500ms);
+    robot_->set_line_cut(false);
+    hold(1500ms);  // the link back, the input still held
+  };
+  // An arrow, its repeats pausing for 1.6 s while it stays down (a remote desktop's stall): the lease lapses
+  controller_->key(DriveKey::kForward, true, now());
+  cut_and_restore([&](std::chrono::milliseconds d) { frames_for(d, {DriveKey::kForward}); });
+  frames_for(1600ms);  // no repeats, the key still down: the console's request lapses to zero
+  ASSERT_EQ(runner_->snapshot().link, hal::LinkState::kUp);
+  const double y0 = robot_->true_pose()->y_m;
+  frames_for(1000ms, {DriveKey::kForward});  // the repeats resume
+  EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "a lapsed lease freed the latch";
+  EXPECT_NEAR(robot_->true_pose()->y_m, y0, 0.005);
+  controller_->key(DriveKey::kForward, false, now());  // let go
+  frames_for(100ms);
+  controller_->key(DriveKey::kForward, true, now());  // and pressed again
+  frames_for(500ms, {DriveKey::kForward});
+  EXPECT_GT(runner_->snapshot().cmd_v_mps, 0.1) << "a fresh press drives";
+  controller_->key(DriveKey::kForward, false, now());
+  frames_for(200ms);
+  // The gamepad's dead-man button held with the stick forward; a text field takes the keyboard and gives it
+  // back, the button held all along
+  GamepadSample pad;
+  pad.connected = pad.enable_held = true;
+  pad.forward = 1.0;
+  auto hold_pad = [&](std::chrono::milliseconds d, bool typing) {
+    const std::uint64_t end = now() + std::uint64_t(d.count()) * 1000;
+    std::uint64_t next_frame = now();
+    runner_->run_until(
+        [&](std::uint64_t t) {
+          if (t >= next_frame) {
+            controller_->gamepad(pad, t);
+            controller_->text_focus(typing);
+            controller_->update(t);
+            next_frame = t + 33000;
+          }
+          return t < end;
+        },
+        /*keep_going=*/true);
+  };
+  cut_and_restore([&](std::chrono::milliseconds d) { hold_pad(d, false); });
+  hold_pad(300ms, true);
+  const double y1 = robot_->true_pose()->y_m;
+  hold_pad(1000ms, false);
+  EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "the text field's zero freed the latch";
+  EXPECT_NEAR(robot_->true_pose()->y_m, y1, 0.005);
+  pad.enable_held = false;  // let go
+  hold_pad(100ms, false);
+  pad.enable_held = true;
+  hold_pad(500ms, false);
+  EXPECT_GT(runner_->snapshot().cmd_v_mps, 0.1) << "pressed again, the gamepad drives";
 }
 
 // The real-time stack as the console runs it (the firmware on a pseudo-terminal, the serial backend, the

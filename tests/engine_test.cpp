@@ -316,7 +316,9 @@ TEST(ManualOverride, AnArrowHeldThroughALostLinkDrivesOnlyOncePressedAgain) {
   }
   EXPECT_NEAR(rig.pose().y_m, y_held_m, 1e-3) << "a stale request freed the latch";
   EXPECT_EQ(
-      said("manual driving: the input held while it was ignored does not drive; let go and press again"), 1);
+      said("manual driving: what was held while it was ignored does not drive; let go of every drive input "
+           "and press again"),
+      1);
   rig.engine.set_manual(0.0, 0.0, t);  // let go
   rig.step_to(t += 10000);
   hold(0.5, 0.2);  // and pressed again

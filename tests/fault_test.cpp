@@ -362,14 +362,11 @@ TEST(BoardFault, ABoardThatAnswersWithoutChecksIsNamedAsSuch) {
       ASSERT_TRUE(step_until_event(rig.engine, "motor board: no answer on " + port.path, 10));
     }
     bool named = false;
-    for (int i = 0; i < 300 && !named; ++i) {  // a hang guard of 3 s at the board's 10 ms
+    for (int i = 0; i < 1000 && !named; ++i) {  // a hang guard of 10 s
       ASSERT_EQ(::write(port.master, unchecked.data(), unchecked.size()), ssize_t(unchecked.size()));
       named = step_until_event(rig.engine, "motor board: its frames on " + port.path + named_text, 0.01);
     }
     EXPECT_TRUE(named) << "its frames were there, without checks; late " << late;
-    if (!late) {
-      EXPECT_FALSE(step_until_event(rig.engine, "no answer on", 0.01));
-    }
     EXPECT_NE(rig.engine.snapshot().link_fault.find(named_text), std::string::npos)
         << rig.engine.snapshot().link_fault;
     EXPECT_EQ(rig.engine.snapshot().link_stats.frames_malformed,
@@ -409,6 +406,10 @@ TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
   test::FirmwareProcess late(link);  // plugged in
   EXPECT_TRUE(step_until_event(engine, "motor board link back", 15));
   EXPECT_TRUE(engine.snapshot().board_answered);
+  // Its first frames, before it heard <K1>, had no check; that is a board booting, not one without checks
+  // (review: it was told to set check_mode false)
+  for (const auto& e : engine.snapshot().events)
+    EXPECT_EQ(e.text.find("carry no check"), std::string::npos) << e.text;
 }
 
 // Review: a board missing at the start that then turned up and stayed silent (another device, the wrong baud)

@@ -115,9 +115,15 @@ void ConsoleController::set_motors_enabled(bool on) {
 }
 
 void ConsoleController::update(std::uint64_t now_us) {
-  ManualRequest request = text_focus_ ? ManualRequest{} : lease_.request(now_us);
+  ManualRequest request = lease_.request(now_us);
+  if (text_focus_) {  // the arrows edit the field; a held gamepad is still held (not a release)
+    const bool released = request.released;
+    request = ManualRequest{};
+    request.released = released;
+  }
   runner_.post([request, now_us](Engine& e) {
-    e.set_manual(request.active ? request.v_mps : 0.0, request.active ? request.omega_radps : 0.0, now_us);
+    e.set_manual(request.active ? request.v_mps : 0.0, request.active ? request.omega_radps : 0.0, now_us,
+                 request.released);
   });
 }
 

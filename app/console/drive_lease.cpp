@@ -94,6 +94,7 @@ bool DriveLease::release_all() {
 }
 
 void DriveLease::gamepad(const GamepadSample& sample, std::uint64_t now_us) {
+  pad_button_held_ = sample.connected && sample.enable_held;
   if (pad_latched_) {  // the dead-man button held through a Stop: nothing until it is let go
     if (!sample.connected || !sample.enable_held) pad_latched_ = false;
     pad_ = {};
@@ -105,6 +106,8 @@ void DriveLease::gamepad(const GamepadSample& sample, std::uint64_t now_us) {
 
 ManualRequest DriveLease::request(std::uint64_t now_us) const {
   ManualRequest out;
+  out.released = !(held_[0] || held_[1] || held_[2] || held_[3]) && !any_blocked() && !pointer_held_ &&
+                 !pointer_latched_ && !pad_latched_ && !pad_button_held_;
   // The gamepad first: held dead-man button, sticks proportional.
   if (pad_.connected && pad_.enable_held && pad_us_ && now_us - pad_us_ <= lease_us_) {
     const double forward = deadzone(pad_.forward), turn = deadzone(pad_.turn);

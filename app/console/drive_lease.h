@@ -21,6 +21,10 @@ struct GamepadSample {
 struct ManualRequest {
   double v_mps = 0.0, omega_radps = 0.0;
   bool active = false;  // false: the lease is not held; command zero
+  // Nothing held at all (no key down, the pointer drive and the gamepad's dead-man button up): a release, not
+  // a lease that lapsed under a held input or a text field holding the keyboard (review: either read as a
+  // release, and an input held through a fault drove once the fault ended).
+  bool released = true;
 };
 
 class DriveLease {
@@ -84,6 +88,7 @@ class DriveLease {
   double pointer_v_mps_ = 0.0, pointer_omega_radps_ = 0.0;
   std::uint64_t pointer_us_ = 0;
   GamepadSample pad_;
+  bool pad_button_held_ = false;  // the last sample's dead-man button, whatever release_all did with pad_
   std::uint64_t pad_us_ = 0;
 };
 

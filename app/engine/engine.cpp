@@ -110,16 +110,16 @@ void Engine::shutdown(std::uint64_t now_us) {
   board_.poll(now_us);
 }
 
-void Engine::set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us) {
+void Engine::set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us, bool released) {
   manual_stamp_us_ = stamp_us;
   manual_changed_ |= v_mps != snapshot_.manual_v_mps || omega_radps != snapshot_.manual_omega_radps;
   snapshot_.manual_v_mps = v_mps;
   snapshot_.manual_omega_radps = omega_radps;
-  // Let go (the console sends zero once its lease is not held): an input held through a fault may drive
-  // again. Only then, not when a request merely goes stale between two renewals (review: a gamepad held
-  // through a lost link, renewed at 4 Hz against a 0.2 s lease, freed itself and drove off); and here, not in
-  // the next command, so a release and a Start in one UI frame leave no latch behind (review).
-  if (v_mps == 0.0 && omega_radps == 0.0) manual_held_through_fault_ = said_manual_still_held_ = false;
+  // Let go: an input held through a fault may drive again. Only then, not when a request merely goes stale
+  // between two renewals (review: a gamepad held through a lost link, renewed at 4 Hz against a 0.2 s lease,
+  // freed itself and drove off) nor on a zero from a lapsed lease (review); and here, not in the next
+  // command, so a release and a Start in one UI frame leave no latch behind (review).
+  if (released) manual_held_through_fault_ = said_manual_still_held_ = false;
 }
 
 bool Engine::start_auto(std::string& reason) {
@@ -235,15 +235,28 @@ void Engine::step(std::uint64_t now_us) {
     ++snapshot_.link_losses;
   }
   // Each different reason once while the board has never answered (review: a board missing at the start that
-  // turned up silent had no "no answer", its missing device being the one event said).
+  // turned up silent had no "no answer", its missing device being the one event said). Once one is said, it
+  // is weighed again every step, so a device that goes away, or frames that begin, change it (review).
   // A board that sends frames without checks is there (integrator tryout: one without the CRC extension read
-  // "no answer … not the motor board"), whenever its frames begin (review: a board booting after the port
-  // opened kept "no answer"). What it means is not known: it did not take <K1>.
+  // "no answer … not the motor board"). A board that boots after the port opened sends some before it hears
+  // <K1> (review: a normal board switched on late was told to turn checks off): they are sent for at once,
+  // and named only when they go on arriving for 1.5 s, across <K1>s. What it means is not known: it did not
+  // take <K1>.
+  const std::uint32_t unchecked = board_.stats().frames_unchecked;
+  if (unchecked != unchecked_count_) {
+    if (!unchecked_since_us_ && !up) {
+      unchecked_since_us_ = now_us;
+      last_reconfigure_us_ = 0;  // <K1> now, not within the second
+    }
+    unchecked_count_ = unchecked;
+    last_unchecked_us_ = now_us;
+  }
+  if (up) unchecked_since_us_ = 0;
   const bool unchecked_only = !snapshot_.board_answered && snapshot_.link == hal::LinkState::kSilent &&
-                              device_fault.empty() && board_.stats().frames_unchecked > 0;
-  if ((previous_link_ == hal::LinkState::kWaiting && snapshot_.link == hal::LinkState::kSilent &&
-       !snapshot_.board_answered) ||
-      (unchecked_only && !said_unanswered_.empty())) {
+                              device_fault.empty() && unchecked_since_us_ &&
+                              now_us >= unchecked_since_us_ + 1500000 && now_us < last_unchecked_us_ + 500000;
+  if (!snapshot_.board_answered && snapshot_.link == hal::LinkState::kSilent &&
+      (previous_link_ == hal::LinkState::kWaiting || !said_unanswered_.empty())) {
     const app::DeviceSource& port = config_.motor_board.port;
     const std::string where = port.is_sim() ? std::string("the simulated board's pty") : port.target;
     const std::string text =
@@ -584,7 +597,9 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     if (manual_held_through_fault_) {
       desired = {0.0, 0.0};
       if (manual_input && !ignored && !said_manual_still_held_) {
-        note("manual driving: the input held while it was ignored does not drive; let go and press again");
+        note(
+            "manual driving: what was held while it was ignored does not drive; let go of every drive input "
+            "and press again");
         said_manual_still_held_ = true;
       }
     }

@@ -106,7 +106,12 @@ class Engine {
   // Operator requests, applied from the next step.
   // The operator's manual request at `stamp_us`; it lapses `lease_s` later unless renewed (the console
   // renews it every UI frame), so a hung UI cannot leave the robot driving.
-  void set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us);
+  // `released`: nothing is held (the console knows; a zero from a lapsed lease is no release). An input held
+  // while it could not act drives again only after a release. Without it, a zero request is one.
+  void set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us, bool released);
+  void set_manual(double v_mps, double omega_radps, std::uint64_t stamp_us) {
+    set_manual(v_mps, omega_radps, stamp_us, v_mps == 0.0 && omega_radps == 0.0);
+  }
   bool start_auto(std::string& reason);
   void stop_auto(const std::string& reason = "stopped by the operator");
   void set_tuning(const TrackerTuning& tuning);
@@ -149,6 +154,10 @@ class Engine {
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
   bool link_lost_ = false;       // said "lost" (or "no answer"): its return is an event and a reconfigure
   std::string said_unanswered_;  // the last reason said for a board that has never answered
+  // Frames without checks while the link is not up: when they began (0: none since it was), their count, and
+  // when the last came.
+  std::uint64_t unchecked_since_us_ = 0, last_unchecked_us_ = 0;
+  std::uint32_t unchecked_count_ = 0;
   void note_camera_fault(const std::string& fault, std::uint64_t now_us);
   std::string noted_camera_fault_;
   bool camera_fault_noted_ = false, said_battery_empty_ = false;
