@@ -117,7 +117,10 @@ class SerialMotorBoard final : public MotorBoard {
         wanted_ = true;
         // Still why it went away, or, for one missing from the start, why it cannot be opened (review: a
         // failed retry left no reason, and a device gone read as a board keeping silent).
-        fault_ = why.empty() ? error : why;
+        // A device back but refused (in use, no permission) says that too, as what to act on (review).
+        fault_ = why.empty() || error.find(std::strerror(ENOENT)) != std::string::npos
+                     ? (why.empty() ? error : why)
+                     : why + "; reopening: " + error;
         return;
       }
       opened_us_ = now_us;

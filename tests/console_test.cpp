@@ -235,6 +235,42 @@ TEST(DriveLease, AStopHoldsUntilWhatWasHeldIsLetGo) {
   EXPECT_TRUE(lease.request(3'150'000).active);
 }
 
+// Reviews: the engine frees an input held through a fault only on a release, which the lease reports. Not for
+// a release/press repeat pair split across two UI frames (a remote desktop's auto-repeat), not while a text
+// field holds the keyboard with an arrow down, and not for the gamepad's dead-man button held meanwhile.
+TEST(DriveLease, AReleaseIsNothingHeldFor150Ms) {
+  DriveLease lease(0.5, 0.2, 0.5);
+  const bool up_down[4] = {true, false, false, false}, none[4] = {false, false, false, false};
+  EXPECT_TRUE(lease.request(1'000'000).released) << "nothing held yet";
+  lease.key(DriveKey::kForward, true, 1'000'000);
+  EXPECT_FALSE(lease.request(1'010'000).released);
+  lease.key(DriveKey::kForward, false, 1'040'000);  // a repeat pair's release, its press in the next frame
+  EXPECT_FALSE(lease.request(1'050'000).released) << "a split repeat pair is no release";
+  lease.key(DriveKey::kForward, true, 1'080'000);
+  lease.key(DriveKey::kForward, false, 1'100'000);  // let go
+  EXPECT_FALSE(lease.request(1'200'000).released);
+  EXPECT_TRUE(lease.request(1'260'000).released) << "nothing held for 150 ms";
+  // A text field takes the keyboard with Up down: it is blocked until the keyboard shows it up
+  lease.key(DriveKey::kForward, true, 2'000'000);
+  lease.block_held_keys();
+  lease.release_all();
+  EXPECT_FALSE(lease.request(2'300'000).released);
+  lease.key(DriveKey::kForward, true, 2'400'000);  // its auto-repeat once the field lets the keyboard go
+  EXPECT_FALSE(lease.request(2'410'000).active) << "an arrow still down from the text field drove";
+  lease.keys_physically_down(up_down, 2'450'000);
+  lease.keys_physically_down(none, 2'500'000);
+  lease.keys_physically_down(none, 2'700'000);
+  EXPECT_TRUE(lease.request(2'900'000).released);
+  // The gamepad's dead-man button, whatever release_all (focus, a text field) did with the sample
+  GamepadSample pad{true, true, 1.0, 0.0};
+  lease.gamepad(pad, 3'000'000);
+  lease.release_all();
+  EXPECT_FALSE(lease.request(3'010'000).released);
+  pad.enable_held = false;
+  lease.gamepad(pad, 3'020'000);
+  EXPECT_TRUE(lease.request(3'200'000).released);
+}
+
 TEST(DriveLease, GamepadDrivesOnlyWithTheDeadManButton) {
   DriveLease lease(0.5, 0.2, 0.5);
   GamepadSample pad{true, false, 1.0, 0.0};
@@ -517,8 +553,8 @@ TEST_F(ConsoleStack, AnInputHeldThroughACutLinkDrivesOnlyOnceLetGo) {
   frames_for(1000ms, {DriveKey::kForward});  // the repeats resume
   EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "a lapsed lease freed the latch";
   EXPECT_NEAR(robot_->true_pose()->y_m, y0, 0.005);
-  controller_->key(DriveKey::kForward, false, now());  // let go
-  frames_for(100ms);
+  controller_->key(DriveKey::kForward, false, now());  // let go (for longer than a repeat's gap)
+  frames_for(200ms);
   controller_->key(DriveKey::kForward, true, now());  // and pressed again
   frames_for(500ms, {DriveKey::kForward});
   EXPECT_GT(runner_->snapshot().cmd_v_mps, 0.1) << "a fresh press drives";
@@ -551,7 +587,7 @@ TEST_F(ConsoleStack, AnInputHeldThroughACutLinkDrivesOnlyOnceLetGo) {
   EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "the text field's zero freed the latch";
   EXPECT_NEAR(robot_->true_pose()->y_m, y1, 0.005);
   pad.enable_held = false;  // let go
-  hold_pad(100ms, false);
+  hold_pad(200ms, false);
   pad.enable_held = true;
   hold_pad(500ms, false);
   EXPECT_GT(runner_->snapshot().cmd_v_mps, 0.1) << "pressed again, the gamepad drives";

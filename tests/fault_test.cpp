@@ -367,6 +367,10 @@ TEST(BoardFault, ABoardThatAnswersWithoutChecksIsNamedAsSuch) {
       named = step_until_event(rig.engine, "motor board: its frames on " + port.path + named_text, 0.01);
     }
     EXPECT_TRUE(named) << "its frames were there, without checks; late " << late;
+    if (!late) {  // there from the start: never "no answer" (review)
+      for (const auto& e : rig.engine.snapshot().events)
+        EXPECT_EQ(e.text.find("no answer on"), std::string::npos) << e.text;
+    }
     EXPECT_NE(rig.engine.snapshot().link_fault.find(named_text), std::string::npos)
         << rig.engine.snapshot().link_fault;
     EXPECT_EQ(rig.engine.snapshot().link_stats.frames_malformed,

@@ -17,7 +17,10 @@ ConsoleController::ConsoleController(EngineRunner& runner, const ControlConfig& 
       applied_{control.lateral_target_m, control.lookahead_m, control.tension_m} {}
 
 void ConsoleController::text_focus(bool taken) {
-  if (taken && !text_focus_) lease_.release_all();
+  if (taken && !text_focus_) {
+    lease_.block_held_keys();
+    lease_.release_all();
+  }
   if (!taken) told_typing_ = false;
   text_focus_ = taken;
 }

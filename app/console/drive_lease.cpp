@@ -16,6 +16,7 @@ void DriveLease::key(DriveKey key, bool down, std::uint64_t now_us) {
   // A blocked key's events are not trusted, its releases included: remote-desktop clients send auto-repeat
   // as release/press pairs (review), so only the keyboard's own state frees it (keys_physically_down).
   if (blocked_[k]) return;
+  if (held_[k] || down) held_seen_us_ = now_us;  // held until now
   held_[k] = down;
   if (down) last_event_us_ = last_renewal_us_ = now_us;
 }
@@ -51,6 +52,7 @@ void DriveLease::keys_held(const bool held[4], std::uint64_t now_us) {
     if (!held[k]) held_[k] = false;  // released without an event reaching us (e.g. while unfocused)
     any |= held_[k];
   }
+  if (any) held_seen_us_ = now_us;
   if (any && last_event_us_ && now_us - last_event_us_ <= max_hold_us_) last_renewal_us_ = now_us;
 }
 
@@ -59,18 +61,23 @@ void DriveLease::pointer(bool held, double v_mps, double omega_radps, std::uint6
     if (!held) pointer_latched_ = false;
     return;
   }
+  if (held || pointer_held_) held_seen_us_ = now_us;
   pointer_held_ = held;
   pointer_v_mps_ = v_mps;
   pointer_omega_radps_ = omega_radps;
   if (held) pointer_us_ = now_us;
 }
 
-bool DriveLease::stop_latch() {
+void DriveLease::block_held_keys() {
   for (int k = 0; k < 4; ++k)
     if (held_[k]) {
       blocked_[k] = true;
       up_since_us_[k] = 0;
     }
+}
+
+bool DriveLease::stop_latch() {
+  block_held_keys();
   // Kept if already latched: a second Stop must not free what the first holds (review: the pointer drive
   // and the gamepad drove again after a second Esc, as their latched input no longer read held).
   pointer_latched_ = pointer_latched_ || pointer_held_;
@@ -95,6 +102,7 @@ bool DriveLease::release_all() {
 
 void DriveLease::gamepad(const GamepadSample& sample, std::uint64_t now_us) {
   pad_button_held_ = sample.connected && sample.enable_held;
+  if (pad_button_held_) held_seen_us_ = now_us;
   if (pad_latched_) {  // the dead-man button held through a Stop: nothing until it is let go
     if (!sample.connected || !sample.enable_held) pad_latched_ = false;
     pad_ = {};
@@ -106,8 +114,11 @@ void DriveLease::gamepad(const GamepadSample& sample, std::uint64_t now_us) {
 
 ManualRequest DriveLease::request(std::uint64_t now_us) const {
   ManualRequest out;
+  // … and for 150 ms: a remote desktop's auto-repeat comes as release/press pairs, and a pair split across
+  // two UI frames must not read as a release (review).
   out.released = !(held_[0] || held_[1] || held_[2] || held_[3]) && !any_blocked() && !pointer_held_ &&
-                 !pointer_latched_ && !pad_latched_ && !pad_button_held_;
+                 !pointer_latched_ && !pad_latched_ && !pad_button_held_ &&
+                 now_us >= held_seen_us_ + kUnblockAfterUpUs;
   // The gamepad first: held dead-man button, sticks proportional.
   if (pad_.connected && pad_.enable_held && pad_us_ && now_us - pad_us_ <= lease_us_) {
     const double forward = deadzone(pad_.forward), turn = deadzone(pad_.turn);

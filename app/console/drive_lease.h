@@ -55,6 +55,9 @@ class DriveLease {
   // held before the focus came is (keys_physically_down); the pointer and the gamepad when reported
   // released. True when something was held.
   bool stop_latch();
+  // The keys held now are blocked as a Stop blocks them, freed once the keyboard shows them up (a text field
+  // taking the keyboard: an arrow still down when it gives it back must not drive, review).
+  void block_held_keys();
   // Keys (Up, Down, Left, Right) held down before this window could see their press: their events ignored,
   // auto-repeats and releases alike, until the keyboard's own state (keys_physically_down, polled) has shown
   // them up for 150 ms, longer than an auto-repeat's gap. Returns the first one blocked, or −1. (The window
@@ -88,7 +91,8 @@ class DriveLease {
   double pointer_v_mps_ = 0.0, pointer_omega_radps_ = 0.0;
   std::uint64_t pointer_us_ = 0;
   GamepadSample pad_;
-  bool pad_button_held_ = false;  // the last sample's dead-man button, whatever release_all did with pad_
+  bool pad_button_held_ = false;    // the last sample's dead-man button, whatever release_all did with pad_
+  std::uint64_t held_seen_us_ = 0;  // the last time any drive input was seen held
   std::uint64_t pad_us_ = 0;
 };
 

@@ -246,17 +246,19 @@ void Engine::step(std::uint64_t now_us) {
   if (unchecked != unchecked_count_) {
     if (!unchecked_since_us_ && !up) {
       unchecked_since_us_ = now_us;
-      last_reconfigure_us_ = 0;  // <K1> now, not within the second
+      reconfigure_now_ = true;  // <K1> now, not within the second
     }
     unchecked_count_ = unchecked;
     last_unchecked_us_ = now_us;
   }
-  if (up) unchecked_since_us_ = 0;
+  // A run of them ends with the link up, or with a pause of half a second (review: a stray run long before
+  // left its start set, and a later board was named at once).
+  if (up || (unchecked_since_us_ && now_us >= last_unchecked_us_ + 500000)) unchecked_since_us_ = 0;
   const bool unchecked_only = !snapshot_.board_answered && snapshot_.link == hal::LinkState::kSilent &&
                               device_fault.empty() && unchecked_since_us_ &&
                               now_us >= unchecked_since_us_ + 1500000 && now_us < last_unchecked_us_ + 500000;
   if (!snapshot_.board_answered && snapshot_.link == hal::LinkState::kSilent &&
-      (previous_link_ == hal::LinkState::kWaiting || !said_unanswered_.empty())) {
+      (previous_link_ == hal::LinkState::kWaiting || !said_unanswered_.empty() || unchecked_since_us_)) {
     const app::DeviceSource& port = config_.motor_board.port;
     const std::string where = port.is_sim() ? std::string("the simulated board's pty") : port.target;
     const std::string text =
@@ -268,18 +270,24 @@ void Engine::step(std::uint64_t now_us) {
                   "not hear the host); check the line, or set motor_board.check_mode: false"
             : "motor board: no answer on " + where +
                   " (not the motor board, another baud rate than motor_board.baud, or not powered)";
-    if (text != said_unanswered_) note(text);
-    snapshot_.link_fault = text;
-    said_unanswered_ = text;
+    // While such frames are still being weighed (under 1.5 s), "no answer" would be wrong: the board is there
+    // (review: a board without checks read "no answer" first).
+    const bool weighing = unchecked_since_us_ && !unchecked_only && device_fault.empty();
+    if (!weighing) {
+      if (text != said_unanswered_) note(text);
+      snapshot_.link_fault = text;
+      said_unanswered_ = text;
+    }
     link_lost_ = true;
   }
   const bool back = up && link_lost_;
   if (back) note("motor board link back");
   if (up) snapshot_.link_fault.clear();
   if (up) snapshot_.board_answered = true;
-  if (back || (!up && now_us - last_reconfigure_us_ >= 1000000)) {
+  if (back || (!up && (reconfigure_now_ || now_us - last_reconfigure_us_ >= 1000000))) {
     configure_board();
     last_reconfigure_us_ = now_us;
+    reconfigure_now_ = false;
   }
   if (up) link_lost_ = false;
   previous_link_ = snapshot_.link;

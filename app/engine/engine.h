@@ -158,6 +158,7 @@ class Engine {
   // when the last came.
   std::uint64_t unchecked_since_us_ = 0, last_unchecked_us_ = 0;
   std::uint32_t unchecked_count_ = 0;
+  bool reconfigure_now_ = false;  // frames without checks began: say <K1> at this step
   void note_camera_fault(const std::string& fault, std::uint64_t now_us);
   std::string noted_camera_fault_;
   bool camera_fault_noted_ = false, said_battery_empty_ = false;
