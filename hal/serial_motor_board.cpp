@@ -88,6 +88,7 @@ class SerialMotorBoard final : public MotorBoard {
     opened_us_ = 0;
     wanted_ = true;
     fault_.clear();
+    gone_.clear();
     return true;
   }
 
@@ -96,6 +97,7 @@ class SerialMotorBoard final : public MotorBoard {
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
     fault_.clear();
+    gone_.clear();
   }
   void retry_later() override {
     if (fd_ >= 0) return;
@@ -112,15 +114,17 @@ class SerialMotorBoard final : public MotorBoard {
       if (!wanted_ || now_us - last_retry_us_ < 1000000) return;
       last_retry_us_ = now_us;
       std::string error;
-      const std::string why = fault_;  // open() clears it
+      const std::string gone = gone_;  // open() clears it
       if (!open(error)) {
         wanted_ = true;
         // Still why it went away, or, for one missing from the start, why it cannot be opened (review: a
-        // failed retry left no reason, and a device gone read as a board keeping silent).
-        // A device back but refused (in use, no permission) says that too, as what to act on (review).
-        fault_ = why.empty() || error.find(std::strerror(ENOENT)) != std::string::npos
-                     ? (why.empty() ? error : why)
-                     : why + "; reopening: " + error;
+        // failed retry left no reason, and a device gone read as a board keeping silent). A device back but
+        // refused (in use, no permission) says that too, as what to act on (review); the same text at every
+        // retry, not one growing by a clause a second.
+        gone_ = gone;
+        fault_ = gone.empty()                                             ? error
+                 : error.find(std::strerror(ENOENT)) != std::string::npos ? gone
+                                                                          : gone + "; reopening: " + error;
         return;
       }
       opened_us_ = now_us;
@@ -176,7 +180,7 @@ class SerialMotorBoard final : public MotorBoard {
   void drop(const std::string& why) {
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
-    fault_ = device_ + " went away (" + why + ")";
+    fault_ = gone_ = device_ + " went away (" + why + ")";
   }
 
   std::string device_;
@@ -185,7 +189,8 @@ class SerialMotorBoard final : public MotorBoard {
   ProtocolLink link_;
   std::uint64_t opened_us_ = 0, now_us_ = 0, last_retry_us_ = 0;
   bool wanted_ = false;  // opened by the user and not closed: a lost device is retried
-  std::string fault_;    // why the device went away
+  std::string fault_;    // why the device went away, and why it cannot be opened again
+  std::string gone_;     // why it went away
 };
 
 }  // namespace

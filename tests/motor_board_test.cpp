@@ -163,6 +163,33 @@ TEST(SerialMotorBoard, APortInUseByAnotherProgramIsRefused) {
   EXPECT_TRUE(second->open(error)) << error;
 }
 
+// Review: a device back but held by another program says so beside why it went away, the same text at every
+// retry (a first version added a clause a second).
+TEST(SerialMotorBoard, ADeviceBackButInUseSaysSoOnceNotGrowing) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-back-" + std::to_string(getpid()))).string();
+  auto board = make_serial_motor_board(link), other = make_serial_motor_board(link);
+  std::string error;
+  {
+    FirmwareProcess first(link);
+    ASSERT_TRUE(board->open(error)) << error;
+    ASSERT_TRUE(pump_until(
+        *board, [&] { return board->link_state(now_us()) == LinkState::kUp; }, 10));
+    first.terminate();  // gone
+  }
+  ASSERT_TRUE(pump_until(
+      *board, [&] { return !board->device_fault().empty(); }, 10));
+  FirmwareProcess second(link);  // back, and taken by another program first
+  ASSERT_TRUE(other->open(error)) << error;
+  ASSERT_TRUE(pump_until(
+      *board, [&] { return board->device_fault().find("reopening") != std::string::npos; }, 10));
+  const std::string said = board->device_fault();
+  EXPECT_NE(said.find(" went away ("), std::string::npos) << said;
+  EXPECT_NE(said.find("; reopening: " + link + ": in use by another program"), std::string::npos) << said;
+  pump(*board, 2.5);  // two more retries
+  EXPECT_EQ(board->device_fault(), said);
+}
+
 TEST(SerialMotorBoard, MissingDeviceIsNamed) {
   auto board = make_serial_motor_board("/dev/does-not-exist");
   std::string error;

@@ -598,9 +598,9 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     if (manual_input && ignored && !said_manual_ignored_)
       note(std::string("manual driving ignored: ") + ignored);
     said_manual_ignored_ = manual_input && ignored;
-    // A drive input held while it could not act does not act when that ends: only once let go (set_manual
-    // with zero) and pressed again, as after a Stop (integrator tryout: an arrow held through a board restart
-    // drove off at 0.2 m/s as the link came back, with no new press).
+    // A drive input held while it could not act does not act when that ends: only once let go (set_manual's
+    // `released`) and pressed again, as after a Stop (integrator tryout: an arrow held through a board
+    // restart drove off at 0.2 m/s as the link came back, with no new press).
     if (manual_input && ignored && !first_answer_due) manual_held_through_fault_ = true;
     if (manual_held_through_fault_) {
       desired = {0.0, 0.0};
