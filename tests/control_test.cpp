@@ -216,14 +216,20 @@ TEST(Navigator, SlowsThenStopsWhenFeaturesAreLostAndResumes) {
   EXPECT_EQ(nav.step(in).resumed, "motor board link back: tracking");
 }
 
-// Operator tryout: after 34 s stopped for a lost link, the robot drove off by itself when the link came
-// back. A stop of 5 s ends autonomous driving (a new Start is the operator's); a shorter one resumes.
-TEST(Navigator, AStopOfFiveSecondsEndsAutonomousDriving) {
-  control::Navigator nav;
+// A fresh pose at t = 1 s, the link up: what a Start needs.
+control::NavigatorInputs fresh_pose_at_one_second() {
   control::NavigatorInputs in;
   in.now_us = 1'000'000;
   in.pose_valid = true;
   in.last_vision_us = in.now_us;
+  return in;
+}
+
+// Operator tryout: after 34 s stopped for a lost link, the robot drove off by itself when the link came
+// back. A stop of 5 s ends autonomous driving (a new Start is the operator's); a shorter one resumes.
+TEST(Navigator, AStopOfFiveSecondsEndsAutonomousDriving) {
+  control::Navigator nav;
+  control::NavigatorInputs in = fresh_pose_at_one_second();
   std::string reason;
   ASSERT_TRUE(nav.start(in, reason));
   in.link_up = false;
@@ -256,10 +262,7 @@ TEST(Navigator, AStopOfFiveSecondsEndsAutonomousDriving) {
 // the slowing, the stop and the return are named as the camera's.
 TEST(Navigator, ALossWhileTheCameraIsDownIsNamedAsTheCamera) {
   control::Navigator nav;
-  control::NavigatorInputs in;
-  in.now_us = 1'000'000;
-  in.pose_valid = true;
-  in.last_vision_us = in.now_us;
+  control::NavigatorInputs in = fresh_pose_at_one_second();
   std::string reason;
   ASSERT_TRUE(nav.start(in, reason));
   in.camera_down = true;
