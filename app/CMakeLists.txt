@@ -23,7 +23,7 @@ add_library(aumer_app STATIC
   sim/sim_robot.cpp sim/sim_experiment.cpp sim/sim_command.cpp sim/sweep_command.cpp
   log/session_log.cpp log/mcap_writer.cpp log/mcap_reader.cpp log/mcap_camera.cpp
   log/foxglove_server.cpp
-  console/console_controller.cpp console/drive_lease.cpp console/overlay.cpp
+  console/console_controller.cpp console/drive_lease.cpp console/input_trickle.cpp console/overlay.cpp
   cli/cli.cpp cli/input_file.cpp cli/commands.cpp cli/vp_command.cpp cli/calibrate_command.cpp cli/plot_command.cpp
   cli/devices_command.cpp)
 target_include_directories(aumer_app PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1061,6 +1061,19 @@ TEST_F(ConsoleWindow, EscStopsAutonomousDrivingWhileATextFieldHasTheKeyboard) {
   EXPECT_GT(after, 5);
 }
 
+// A gain typed as xdotool types it, right after the pointer jumps onto the field: every value applied whole
+// (it lost its first digit in 4 of 15 tries: ImGui 1.86 took the 4 in the frame that made Ctrl+A's
+// selection, and the 1 replaced both).
+TEST_F(ConsoleWindow, AGainTypedRightAfterAClickAndCtrlAAppliesWhole) {
+  const WindowRun run = run_window("gain-typing");
+  std::vector<std::string> applied;
+  for (const auto& [t, text] : run.events)
+    if (const auto at = text.find("controller gains: Kc "); at != std::string::npos)
+      applied.push_back(text.substr(at + 21, text.find(',', at) - at - 21));
+  const std::vector<std::string> typed = {"41", "42", "43", "44", "45", "46"};
+  EXPECT_EQ(applied, typed) << run.output;
+}
+
 TEST_F(ConsoleWindow, StartIsRefusedWithTheMotorsOffAndEnablingThemNeverMoves) {
   const WindowRun run = run_window("motors-off");
   const double disabled = run.event_at("motors: disabled");

@@ -12,6 +12,7 @@
 
 #include "app/console/console_controller.h"
 #include "app/console/drive_lease.h"
+#include "app/console/input_trickle.h"
 #include "app/console/overlay.h"
 #include "app/engine/engine.h"
 #include "app/engine/engine_runner.h"
@@ -238,6 +239,67 @@ TEST(DriveLease, AStopHoldsUntilWhatWasHeldIsLetGo) {
 // Reviews: the engine frees an input held through a fault only on a release, which the lease reports. Not for
 // a release/press repeat pair split across two UI frames (a remote desktop's auto-repeat), not while a text
 // field holds the keyboard with an arrow down, and not for the gamepad's dead-man button held meanwhile.
+// Frames worked out by hand from the rule (input_trickle.h) for the operator tryout's sequence, all arriving
+// between two frames: a click on the Kc field, Ctrl+A, "41", Enter (it applied 1: ImGui 1.86 took the 4 in
+// the frame that selected all, before the selection). Ctrl+A must select in a frame before the 4 is typed,
+// each character after its key's press, and Enter after both characters.
+TEST(InputTrickle, ClickCtrlATypeAndEnterArriveAFrameAtATimeInOrder) {
+  using K = UiInputEvent::Kind;
+  constexpr int kPress = 1, kRelease = 0, kCtrl = 341, kA = 65, k4 = 52, k1 = 49, kEnter = 257;
+  InputTrickle trickle;
+  const auto key = [&](int code, int action) { trickle.push({K::kKey, code, 0, action, 0, 0}); };
+  const auto text = [&](unsigned c) { trickle.push({K::kChar, 0, 0, 0, 0, c}); };
+  trickle.push({K::kMouseButton, 0, 0, kPress, 0, 0});
+  trickle.push({K::kMouseButton, 0, 0, kRelease, 0, 0});
+  key(kCtrl, kPress), key(kA, kPress), key(kA, kRelease), key(kCtrl, kRelease);
+  key(k4, kPress), text('4'), key(k4, kRelease);
+  key(k1, kPress), text('1'), key(k1, kRelease);
+  key(kEnter, kPress), key(kEnter, kRelease);
+  std::vector<std::string> frames;
+  while (!trickle.empty()) {
+    std::string frame;
+    trickle.feed_frame([&](const UiInputEvent& e) {
+      if (!frame.empty()) frame += ' ';
+      if (e.kind == K::kChar)
+        frame += "'" + std::string(1, char(e.codepoint)) + "'";
+      else if (e.kind == K::kMouseButton)
+        frame += e.action == kPress ? "click" : "unclick";
+      else
+        frame += std::string(e.code == kCtrl    ? "Ctrl"
+                             : e.code == kEnter ? "Enter"
+                                                : std::string(1, char(e.code))) +
+                 (e.action == kPress ? "v" : "^");
+    });
+    frames.push_back(frame);
+    ASSERT_LT(frames.size(), 20u) << "the queue does not drain";
+  }
+  const std::vector<std::string> expected = {"click", "unclick Ctrlv Av", "A^ Ctrl^ 4v", "'4'", "4^ 1v",
+                                             "'1'",   "1^ Enterv",        "Enter^"};
+  EXPECT_EQ(frames, expected);
+}
+
+// Auto-repeat is no change of state (one frame takes many repeats); typed text alone shares a frame; a focus
+// change ends its frame.
+TEST(InputTrickle, RepeatsAndTextShareAFrameAndAFocusChangeEndsOne) {
+  using K = UiInputEvent::Kind;
+  constexpr int kPress = 1, kRepeat = 2, kRight = 262;
+  InputTrickle trickle;
+  trickle.push({K::kKey, kRight, 0, kPress, 0, 0});
+  for (int i = 0; i < 5; ++i)
+    trickle.push({K::kKey, kRight, 0, kRepeat, 0, 0});
+  int delivered = 0;
+  trickle.feed_frame([&](const UiInputEvent&) { ++delivered; });
+  EXPECT_EQ(delivered, 6);
+  for (unsigned c : {'0', '.', '2', '5'})
+    trickle.push({K::kChar, 0, 0, 0, 0, c});
+  trickle.push({K::kFocus, 0, 0, 0, 0, 0});
+  trickle.push({K::kChar, 0, 0, 0, 0, '7'});
+  delivered = 0;
+  trickle.feed_frame([&](const UiInputEvent&) { ++delivered; });
+  EXPECT_EQ(delivered, 5) << "four characters and the focus loss, then the frame ends";
+  EXPECT_EQ(trickle.size(), 1u);
+}
+
 TEST(DriveLease, AReleaseIsNothingHeldFor150Ms) {
   DriveLease lease(0.5, 0.2, 0.5);
   const bool up_down[4] = {true, false, false, false}, none[4] = {false, false, false, false};

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "app/console/console_command.h"
+#include "app/console/input_trickle.h"
 #include "app/console/overlay.h"
 #include "app/console/physical_keys.h"
 #include "firmware/host/pty_firmware.h"
@@ -165,24 +166,31 @@ std::uint64_t now_us() {
   return firmware::monotonic_us();
 }
 
-// GLFW key events → the drive lease. Repeats renew it like presses; ImGui sees every event too.
-// ImGui 1.86 reads keys as held-down state once a frame, so a press and its release that arrive between two
-// frames (a quick tap; xdotool; a VNC client sending both at once) would never be seen: Enter would not apply
-// a typed value, Backspace would not delete. Such a release is held back until a frame has seen the press.
-struct DeferredRelease {
-  int key, scancode, mods;
-};
-std::set<int> g_presses_unseen;
-std::vector<DeferredRelease> g_deferred_releases;
+// GLFW key events → the drive lease at once; ImGui sees them, with the typed text and the mouse buttons,
+// a frame at a time (input_trickle.h: a quick tap's press and release, or a digit typed right after Ctrl+A,
+// were misread when they came between two frames).
+InputTrickle g_trickle;
 // A Stop (Esc, Space) drops what a text field was being typed into: with Space, the typed value stayed in the
 // field, still focused, and a later Enter applied it (operator tryout). Done at the next frame's start.
 bool g_drop_text_field = false;
 
-void release_deferred_keys(GLFWwindow* window) {
-  g_presses_unseen.clear();
-  for (const DeferredRelease& r : g_deferred_releases)
-    ImGui_ImplGlfw_KeyCallback(window, r.key, r.scancode, GLFW_RELEASE, r.mods);
-  g_deferred_releases.clear();
+void feed_imgui(GLFWwindow* window) {
+  g_trickle.feed_frame([window](const UiInputEvent& e) {
+    switch (e.kind) {
+      case UiInputEvent::Kind::kKey:
+        ImGui_ImplGlfw_KeyCallback(window, e.code, e.scancode, e.action, e.mods);
+        break;
+      case UiInputEvent::Kind::kChar:
+        ImGui_ImplGlfw_CharCallback(window, e.codepoint);
+        break;
+      case UiInputEvent::Kind::kMouseButton:
+        ImGui_ImplGlfw_MouseButtonCallback(window, e.code, e.action, e.mods);
+        break;
+      case UiInputEvent::Kind::kFocus:
+        ImGui_ImplGlfw_WindowFocusCallback(window, e.action);
+        break;
+    }
+  });
 }
 
 // Whether a text field has the keyboard as of the last frame drawn. Not io.WantTextInput: that is the value
@@ -200,18 +208,19 @@ bool text_field_has_keyboard() {
 // effect in the frame that sees it, which must not wait for the 250 ms idle redraw.
 std::uint64_t g_last_input_us = 0;
 
-void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
-  ImGui_ImplGlfw_MouseButtonCallback(window, button, action, mods);
+void on_mouse_button(GLFWwindow*, int button, int action, int mods) {
+  g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0});
+  g_last_input_us = firmware::monotonic_us();
+}
+
+void on_char(GLFWwindow*, unsigned codepoint) {
+  g_trickle.push({UiInputEvent::Kind::kChar, 0, 0, 0, 0, codepoint});
   g_last_input_us = firmware::monotonic_us();
 }
 
 void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
   g_last_input_us = firmware::monotonic_us();
-  if (action == GLFW_PRESS) g_presses_unseen.insert(key);
-  if (action == GLFW_RELEASE && g_presses_unseen.count(key))
-    g_deferred_releases.push_back({key, scancode, mods});
-  else
-    ImGui_ImplGlfw_KeyCallback(window, key, scancode, action, mods);
+  g_trickle.push({UiInputEvent::Kind::kKey, key, scancode, action, mods, 0});
   if (!g_session) return;
   ConsoleController& c = g_session->controller;
   // Stop wins whatever has the keyboard (issue 11): a spinner being typed into must not swallow the first
@@ -257,7 +266,7 @@ void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
 }
 
 void on_focus(GLFWwindow* window, int focused) {
-  ImGui_ImplGlfw_WindowFocusCallback(window, focused);
+  g_trickle.push({UiInputEvent::Kind::kFocus, 0, 0, focused, 0, 0});
   // Never drive a window nobody is looking at. Said (shown and logged through the engine's events, like every
   // other notice) only when it released something: an idle window losing the focus, as every window does
   // under a desktop without a window manager, is no news.
@@ -946,7 +955,7 @@ int run_console_window(ConsoleSession& session) {
   glfwSetWindowFocusCallback(window, on_focus);
   glfwSetMouseButtonCallback(window, on_mouse_button);
   glfwSetScrollCallback(window, ImGui_ImplGlfw_ScrollCallback);
-  glfwSetCharCallback(window, ImGui_ImplGlfw_CharCallback);
+  glfwSetCharCallback(window, on_char);
   glfwSetCursorEnterCallback(window, ImGui_ImplGlfw_CursorEnterCallback);
 
   ConsoleUi ui;
@@ -967,7 +976,8 @@ int run_console_window(ConsoleSession& session) {
     const EngineSnapshot s = session.runner.snapshot();
     const bool moving =
         std::abs(s.cmd_v_mps) > 1e-3 || std::abs(s.cmd_omega_radps) > 1e-3 || s.mode == control::Mode::kAuto;
-    const bool recent_input = now_us() < g_last_input_us + 500'000;
+    // Input still queued for ImGui counts as recent: it is handed over a frame at a time.
+    const bool recent_input = now_us() < g_last_input_us + 500'000 || !g_trickle.empty();
     glfwWaitEventsTimeout(moving || recent_input ? 1.0 / 30 : 0.25);
     const std::uint64_t t_us = now_us();
     const double t_s = (t_us - begin_us) * 1e-6;
@@ -1036,6 +1046,7 @@ int run_console_window(ConsoleSession& session) {
     upload_video(ui, s, session.config);
     record_history(ui, s, session);
 
+    feed_imgui(window);
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
     ImGui::NewFrame();
@@ -1099,7 +1110,6 @@ int run_console_window(ConsoleSession& session) {
     ImGui::End();
 
     ImGui::Render();
-    release_deferred_keys(window);  // this frame saw every press: the next one sees the releases
     if (layout_path && t_s - last_layout_s >= 0.5) {
       write_layout(ui, layout_path);
       last_layout_s = t_s;
