@@ -95,7 +95,9 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   EstimateOptions& estimate = line.estimate;
   s.estimate = app.add_subcommand("estimate", "Vision pose estimate from single ceiling images (§6.5)");
   s.estimate->add_option("--config", estimate.config_path, "Configuration file (YAML)")->required();
-  s.estimate->add_option("--method", estimate.method, "default | thesis (the ten steps of §6.5.1)");
+  s.estimate->add_option("--method", estimate.method,
+                         "default | thesis (the ten steps of §6.5.1 as the thesis ran them: listing C.3, "
+                         "Homography.m) | thesis-chapter (§6.5.1's text: 15 % threshold and thinning)");
   s.estimate->add_flag("--track", estimate.track, "Treat the images as consecutive video frames and track");
   s.estimate->add_option("images", estimate.images, "Images of the ceiling")->required();
 
