@@ -63,11 +63,13 @@ void Board::stop_drive() {
   stopping_periods_ = 0;
   for (int w = 0; w < 2; ++w)
     reversals_[w] = last_sign_[w] = 0;
+  flat_out_periods_[0] = flat_out_periods_[1] = 0;
 }
 
 void Board::set_enabled(bool on, std::uint64_t now_us) {
   stop_drive();
   parked_ = false;  // the PI holds zero, and parks like after any stop
+  drive_fault_ = false;
   enabled_ = on;
   watchdog_stopped_ = false;
   last_speed_command_us_ = now_us;
@@ -83,6 +85,11 @@ void Board::handle(const protocol::Frame& frame, std::uint64_t now_us) {
           right > protocol::kMaxSpeedRefMradps || right < -protocol::kMaxSpeedRefMradps)
         return reject('S', Reject::kOutOfRange);
       if (!enabled_) return reject('S', Reject::kNotEnabled);
+      if (drive_fault_) {  // held at zero until told to stop: a command renews the watchdog, nothing more
+        last_speed_command_us_ = now_us;
+        if (left != 0 || right != 0) break;
+        drive_fault_ = false;
+      }
       if (left == 0 && right == 0) {
         if (reference_[0] != 0 || reference_[1] != 0) stopping_ = true;  // from motion: the PI brakes
       } else {
@@ -212,7 +219,7 @@ void Board::control_step(std::uint64_t now_us) {
         static_cast<std::int32_t>((static_cast<std::int64_t>(config_.sensor_alpha_q8) * measured_[w] +
                                    (256 - config_.sensor_alpha_q8) * raw) /
                                   256);
-    if (!enabled_ || watchdog_stopped_ || parked_) continue;
+    if (!enabled_ || watchdog_stopped_ || parked_ || drive_fault_) continue;
     if (stopping_ && reference_[0] == 0 && reference_[1] == 0) {
       const int sign = (measured_[w] > 0) - (measured_[w] < 0);
       if (sign != 0 && last_sign_[w] != 0 && sign != last_sign_[w]) ++reversals_[w];
@@ -226,6 +233,23 @@ void Board::control_step(std::uint64_t now_us) {
     last_error_[w] = error;
     duty_[w] = static_cast<std::int16_t>(output_q8_[w] / 256);
     port_.set_drive(w, duty_[w]);
+    // Flat out without turning its way: under a quarter of the reference in its direction, at full duty
+    // (review of the MCU port: with an encoder unplugged or wired the other way round the PI ran that motor
+    // at full duty for as long as commands came, and the watchdog never fires while they do; a blocked wheel
+    // burns its motor). A healthy wheel passes a quarter of a full reversal at full duty within one plant
+    // time constant (T_p = 0.104 s, eq. 4.35, with the default drive train); a second of it is a fault.
+    const bool flat_out = output_q8_[w] >= kMaxOutputQ8 || output_q8_[w] <= -kMaxOutputQ8;
+    const std::int32_t along = reference_[w] > 0 ? measured_[w] : -measured_[w];
+    const std::int32_t asked = reference_[w] > 0 ? reference_[w] : -reference_[w];
+    flat_out_periods_[w] = reference_[w] != 0 && flat_out && 4 * along < asked ? flat_out_periods_[w] + 1 : 0;
+  }
+  const std::uint32_t fault_periods =
+      (kDriveFaultUs + config_.control_period_us - 1) / config_.control_period_us;
+  if (enabled_ && !drive_fault_ &&
+      (flat_out_periods_[0] >= fault_periods || flat_out_periods_[1] >= fault_periods)) {
+    stop_drive();  // both wheels: one driven alone would spin the robot on the spot
+    drive_fault_ = true;
+    ++counters_.drive_faults;
   }
   // Parking: told to stop, a wheel whose speed has gone through zero both ways is no longer braking but
   // oscillating about rest (gains the loop cannot carry: Kc 255 rocks a stopped robot at ±0.4 rad/s for as

@@ -44,6 +44,7 @@ struct BoardCounters {
   std::uint32_t frames_ok = 0;
   std::uint32_t frames_rejected = 0;
   std::uint32_t watchdog_stops = 0;
+  std::uint32_t drive_faults = 0;
 };
 
 class Board {
@@ -65,6 +66,10 @@ class Board {
   // True from a park (a wheel oscillating about rest while told to stop) until the next non-zero reference:
   // the drive is held at zero, the PI loop does not run.
   bool parked() const { return parked_; }
+  // True from a drive cut (a wheel driven flat out for a second without turning its way: blocked, or its
+  // encoder unplugged or wired the other way round) until a zero reference or a disable: the drive is held at
+  // zero, the PI loop does not run, and non-zero references are not taken.
+  bool drive_faulted() const { return drive_fault_; }
   std::int16_t reference_mradps(int wheel) const { return reference_[wheel]; }
   std::int16_t measured_mradps(int wheel) const { return static_cast<std::int16_t>(measured_[wheel]); }
   std::int16_t duty(int wheel) const { return duty_[wheel]; }
@@ -109,6 +114,10 @@ class Board {
   static constexpr std::uint32_t kStopCheckUs = 500000;
   static constexpr std::int32_t kCreepMradps = 20;
   int reversals_[2] = {0, 0};
+  // Driving: control periods each wheel has been flat out without turning its way (control_step).
+  bool drive_fault_ = false;
+  std::uint32_t flat_out_periods_[2] = {0, 0};
+  static constexpr std::uint32_t kDriveFaultUs = 1000000;
   int last_sign_[2] = {0, 0};
   std::uint64_t next_control_us_ = 0;
   std::uint64_t next_telemetry_us_ = 0;

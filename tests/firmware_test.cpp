@@ -384,14 +384,16 @@ class FailedEncoderBoardTest : public ::testing::Test {
       board_.service(now_us_);
     }
   }
-  // GIVEN an enabled board driven at +1 rad/s, renewed every 100 ms for 2 s: the PI, seeing no motion,
-  // saturates its output. Returns the time of the last <S>.
+  // GIVEN an enabled board driven at +1 rad/s, renewed every 100 ms until the PI, seeing no motion, saturates
+  // its output (0.8 s; a second later the board would cut the drive). Returns the time of the last <S>.
   std::uint64_t drive_until_saturated() {
     send("<E1>");
-    for (int i = 0; i < 20; ++i) {
+    for (int i = 0; i < 20 && port_.duty[0] < 255; ++i) {
       send("<S03E803E8>");
       run_ms(100);
     }
+    EXPECT_EQ(port_.duty[0], 255);
+    EXPECT_FALSE(board_.drive_faulted());
     const std::uint64_t last_command_us = now_us_;
     send("<S03E803E8>");
     return last_command_us;
@@ -526,6 +528,38 @@ TEST_F(FailedEncoderBoardTest, AStopOfAWheelThatCannotTurnParksItsDrive) {
   EXPECT_EQ(board_.counters().watchdog_stops, 0u) << "the stop's own check, not the watchdog";
 }
 
+// MCU review: driving, a wheel whose encoder reads nothing (unplugged) got full duty for as long as the host
+// sent <S>, and the watchdog never fires while it does: the motor ran flat out (or pushed a blocked wheel).
+// A second flat out without turning its way cuts both drives, held until the host says stop; then it drives
+// again.
+TEST_F(FailedEncoderBoardTest, AWheelDrivenFlatOutThatDoesNotTurnHasItsDriveCut) {
+  drive_until_saturated();
+  const std::uint64_t saturated_us = now_us_;
+  std::uint64_t cut_us = 0;
+  for (int i = 0; i < 30; ++i) {  // the host goes on asking for +1 rad/s for 3 s
+    send("<S03E803E8>");
+    for (int ms = 0; ms < 100; ++ms) {
+      run_ms(1);
+      if (!cut_us && board_.drive_faulted()) cut_us = now_us_;
+    }
+  }
+  ASSERT_GT(cut_us, 0u) << "full duty on a wheel that does not turn, for as long as commands come";
+  EXPECT_GE(cut_us - saturated_us, 900000u);
+  EXPECT_LE(cut_us - saturated_us, 1200000u) << "a second flat out, in whole control periods";
+  EXPECT_EQ(port_.duty[0], 0);
+  EXPECT_EQ(port_.duty[1], 0) << "both wheels: one driven alone would spin the robot";
+  EXPECT_TRUE(port_.drivers_enabled) << "a brake, not a disable";
+  EXPECT_EQ(board_.counters().drive_faults, 1u);
+  EXPECT_EQ(board_.counters().watchdog_stops, 0u);
+  // WHEN the host says stop, and then drives again THEN the PI starts afresh.
+  send("<S00000000>");
+  run_ms(100);
+  EXPECT_FALSE(board_.drive_faulted());
+  send("<S03E803E8>");
+  run_ms(70);
+  EXPECT_EQ(port_.duty[0], (config_.default_kc + config_.default_ki) * 1000 / 256);
+}
+
 TEST_F(FailedEncoderBoardTest, DisableZeroesTheDriveOnTheCommandItself) {
   drive_until_saturated();
   // WHEN <E0> arrives THEN drive and drivers are off at once, before any control period.
@@ -604,6 +638,68 @@ TEST_F(FailedEncoderBoardTest, RefusesATelemetryPeriodTheBaudRateCannotCarry) {
 // Review: a flood of requests (each <> draws a 5-byte <N?1>) filled the MCU's transmit buffer and single
 // bytes were dropped mid-frame; the host port's queue had no bound, and replies came seconds late. Both
 // queue a frame whole or not at all, within the MCU's 512 bytes.
+// An encoder wired the other way round: the PI's feedback is positive and the motor runs away at full duty.
+// The board cuts it within a second and a half of the command, and the wheel brakes to rest.
+class ReversedLeftEncoderPort final : public firmware::SimulatedDriveTrainPort {
+ public:
+  std::int32_t encoder_counts(int wheel) override {
+    const std::int32_t counts = SimulatedDriveTrainPort::encoder_counts(wheel);
+    return wheel == 0 ? -counts : counts;
+  }
+};
+
+TEST(BoardDriveFault, AWheelWhoseEncoderIsReversedIsCutNotRunAway) {
+  ReversedLeftEncoderPort port;
+  firmware::BoardConfig config;
+  firmware::Board board(config, port);
+  std::uint64_t now_us = 1000, cut_us = 0;
+  for (char c : std::string("<E1>"))
+    board.receive(c, now_us);
+  for (int i = 0; i < 30; ++i) {
+    for (char c : std::string("<S03E803E8>"))
+      board.receive(c, now_us);
+    for (int ms = 0; ms < 100; ++ms) {
+      now_us += 1000;
+      board.service(now_us);
+      port.step_physics(0.001);
+      port.take_transmit(1000);
+      if (!cut_us && board.drive_faulted()) cut_us = now_us;
+    }
+  }
+  ASSERT_GT(cut_us, 0u);
+  EXPECT_LE(cut_us, 1500000u);
+  EXPECT_NEAR(port.drive_train().left_speed_radps(), 0.0, 0.05) << "braked to rest, not running away";
+}
+
+// A healthy wheel reversed at full speed, back and forth with the default and with stiff gains, is flat out
+// for a moment each time (a plant time constant, 0.1 s): never a fault. (The thesis' Kc 2, Ki 1 never reach
+// full duty in these reversals.)
+TEST(BoardDriveFault, FullSpeedReversalsOfHealthyWheelsAreNoFault) {
+  for (const char* gains : {"<G0805>", "<GFFFF>"}) {
+    firmware::SimulatedDriveTrainPort port;
+    firmware::BoardConfig config;
+    firmware::Board board(config, port);
+    std::uint64_t now_us = 1000;
+    for (char c : std::string("<E1>") + gains)
+      board.receive(c, now_us);
+    bool flat_out = false;
+    for (int i = 0; i < 60; ++i) {
+      const char* command = (i / 10) % 2 ? "<SF3A80C58>" : "<S0C58F3A8>";  // ±3.16 rad/s, each second
+      for (char c : std::string(command))
+        board.receive(c, now_us);
+      for (int ms = 0; ms < 100; ++ms) {
+        now_us += 1000;
+        board.service(now_us);
+        port.step_physics(0.001);
+        port.take_transmit(1000);
+        flat_out |= board.duty(0) == 255 || board.duty(0) == -255;
+      }
+    }
+    EXPECT_TRUE(flat_out) << gains << ": the reversals must drive the loop to full duty to test anything";
+    EXPECT_EQ(board.counters().drive_faults, 0u) << gains;
+  }
+}
+
 TEST(BoardLine, AFloodOfRequestsDropsWholeRepliesAndTheQueueStaysBounded) {
   firmware::SimulatedDriveTrainPort port;
   firmware::BoardConfig config;
