@@ -120,6 +120,41 @@ TEST(PtyFirmwareStall, AStalledTickIsCaughtUpInMillisecondSteps) {
   ::close(fd);
 }
 
+// Operator tryout: the firmware process paused (SIGSTOP) for 6 s while a frame sat in its pty, and the robot
+// drove on 1.3 m: the frame, read at the resume, was stamped then, so the watchdog saw it fresh all through
+// the gap. GIVEN the same drive WHEN a frame is queued as the thread stalls 1.2 s THEN the watchdog acts in
+// the gap, and the frame drives only from the resume.
+TEST(PtyFirmwareStall, AFrameQueuedDuringAStallDoesNotHideItFromTheWatchdog) {
+  firmware::PtyFirmware firmware;
+  std::string error;
+  ASSERT_TRUE(firmware.open("", error)) << error;
+  const int fd = ::open(firmware.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  ASSERT_GE(fd, 0);
+  std::uint64_t t = firmware::monotonic_us();
+  const std::string enable = "<E1><S03AC03AC>", keep = "<S03AC03AC>";
+  ASSERT_EQ(::write(fd, enable.data(), enable.size()), ssize_t(enable.size()));
+  char drain[256];
+  for (int ms = 0; ms < 2000; ++ms) {
+    if (ms % 100 == 0 && ms > 0) {
+      ASSERT_EQ(::write(fd, keep.data(), keep.size()), ssize_t(keep.size()));
+    }
+    firmware.tick(t += 1000);
+    while (::read(fd, drain, sizeof drain) > 0) {
+    }
+  }
+  const vision::VehiclePose before = firmware.port().world().true_pose();
+  ASSERT_EQ(::write(fd, keep.data(), keep.size()), ssize_t(keep.size()));  // queued as the stall begins
+  firmware.tick(t += 1200000);
+  const vision::VehiclePose after = firmware.port().world().true_pose();
+  EXPECT_EQ(firmware.board().counters().watchdog_stops, 1u) << "the watchdog never saw the gap";
+  EXPECT_LT(after.y_m - before.y_m, 0.94 * 0.088 * 0.8) << "at most the watchdog time at speed, then braking";
+  for (int ms = 0; ms < 300; ++ms)
+    firmware.tick(t += 1000);
+  EXPECT_GT(firmware.port().world().drive_train().left_speed_radps(), 0.5)
+      << "the frame drives from the resume";
+  ::close(fd);
+}
+
 // GIVEN the robot 0.55 m off the line WHEN autonomous driving starts THEN the approach guard holds the
 // heading inside the view (the navigator's ±20° stop never trips) and the robot converges onto the line.
 TEST(Approach, FromFarOffTheLineItConvergesWithoutLeavingTheView) {

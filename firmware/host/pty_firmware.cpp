@@ -105,18 +105,22 @@ void PtyFirmware::tick(std::uint64_t now_us) {
   rx_credit_ = std::min(rx_credit_ + elapsed_us * bytes_per_us_, 64.0);
   tx_credit_ = std::min(tx_credit_ + elapsed_us * bytes_per_us_, 64.0);
   const bool cut = line_cut_;
-  while (!cut && rx_credit_ >= 1.0) {
-    char byte;
-    if (read(master_, &byte, 1) != 1) break;
-    rx_credit_ -= 1.0;
-    board_.receive(byte, now_us);
-  }
+  // The time since the last tick first, then the bytes that came in it, stamped now: they are read at its
+  // end. The other way round, a stall hid itself from the watchdog (operator tryout: the firmware paused 6 s
+  // with a frame queued, and the robot drove on 1.3 m; the frame, stamped at the resume, was fresh all
+  // through the gap).
   if (elapsed_us > 0) port_.world().record_gap(elapsed_us * 1e-6);
   for (std::uint64_t t = now_us - static_cast<std::uint64_t>(elapsed_us); t < now_us;) {
     const std::uint64_t next = std::min<std::uint64_t>(now_us, t + 1000);
     board_.service(next);
     port_.step_physics((next - t) * 1e-6);
     t = next;
+  }
+  while (!cut && rx_credit_ >= 1.0) {
+    char byte;
+    if (read(master_, &byte, 1) != 1) break;
+    rx_credit_ -= 1.0;
+    board_.receive(byte, now_us);
   }
   if (cut) {
     port_.take_transmit(port_.transmit_pending());  // lost on the cut line

@@ -27,9 +27,9 @@ class PtyFirmware {
   bool open(const std::string& link, std::string& error);
   const std::string& device() const { return device_; }
 
-  // One tick at `now_us` (monotonic): bytes in at the baud rate, then the board's service and the physics in
-  // 1 ms substeps over the time since the last tick (a stall is caught up on, and counted by the world, never
-  // handed to one giant step), bytes out.
+  // One tick at `now_us` (monotonic): the board's service and the physics in 1 ms substeps over the time
+  // since the last tick (a stall is caught up on, and counted by the world, never handed to one giant step),
+  // then the bytes that came meanwhile, at the baud rate, then bytes out.
   void tick(std::uint64_t now_us);
   // Ticks every millisecond of wall-clock time until `stop()` returns true; `after_tick` runs after each.
   void run(const std::function<bool()>& stop,
