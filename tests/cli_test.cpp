@@ -856,6 +856,22 @@ TEST_F(Cli, HeldKeysWithXDefaultsAndTheMouseDriveNeverDipAndStopOnRelease) {
 
 // A camera that cannot be opened is one error naming the source and the key to change, never an "ok" run with
 // no frames; for scripts, the summary line is an "ok": false naming it (tryout: stdout was empty).
+// Operator tryout: a camera that delivered nothing without a fault (there, a replayed log whose frames were
+// never due) ended "ok". Here a simulated camera with 5 s of latency in a 3 s session.
+TEST_F(Cli, HeadlessConsoleThatSawNoFrameIsNotOk) {
+  const fs::path config = dir_ / "late_camera.yaml";
+  std::ofstream(config) << "camera: {latency_s: 5}\n";
+  const CommandResult r = run("console --headless --clock sim --duration 3 --config " + config.string());
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_EQ(summary.at("ok"), false) << r.out;
+  EXPECT_EQ(summary.at("frames"), 0);
+  EXPECT_NE(
+      summary.at("error").get<std::string>().find("no frame arrived in 3.0 s from sim: rendered ceiling"),
+      std::string::npos)
+      << r.out;
+}
+
 TEST_F(Cli, HeadlessConsoleWithACameraThatCannotOpenSaysSo) {
   for (const std::string source : {"file:/nonexistent/ceiling.avi", "v4l2:/dev/video-none"}) {
     const fs::path config = dir_ / "badcam.yaml";

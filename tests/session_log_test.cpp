@@ -566,6 +566,30 @@ TEST(Replay, OnTheRealClockTheFramesKeepTheirIntervalsFromTheFirst) {
             logged[1]["capture_us"].get<std::uint64_t>() - logged[0]["capture_us"].get<std::uint64_t>());
 }
 
+// Operator tryout: a log recorded on the real clock (its steps are the computer's uptime) replayed headless
+// on the simulated clock, which starts at 0, had every frame due hours later: no frame, and "ok". It is
+// aligned on its first frame, and every logged frame is replayed.
+TEST(Replay, ARealClockLogReplayedOnTheSimulatedClockPlaysFromItsFirstFrame) {
+  const fs::path root = fs::path(testing::TempDir()) / "replay_real";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  int status = 0;
+  const std::string recorded =
+      shell_output(std::string(AUMER_BINARY) + " console --headless --duration 2.5 --log " +
+                       (root / "rec").string() + " 2>&1 >/dev/null",
+                   status);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << recorded;
+  const auto logged = vision_rows(root / "rec/session.mcap");
+  ASSERT_GE(logged.size(), 10u);
+  ASSERT_GT(logged[0]["step_us"].get<std::uint64_t>(), 60'000'000u) << "a real-clock log: steps are uptime";
+  std::string err;
+  ASSERT_EQ(run_console("camera:\n  source: mcap:" + (root / "rec/session.mcap").string() + "\n",
+                        root / "replay", err),
+            0)
+      << err;
+  EXPECT_EQ(vision_rows(root / "replay/log/session.mcap").size(), logged.size()) << err;
+}
+
 TEST(Replay, AMissingOrForeignLogIsOneLineNamingTheFile) {
   const fs::path root = fs::path(testing::TempDir()) / "replay_bad";
   std::string err;

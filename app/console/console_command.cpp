@@ -277,6 +277,19 @@ int run_console(const ConsoleOptions& options) {
     std::fprintf(stderr, "aumer console: %s\n", dead.c_str());
     if (code == 0) code = 1;
   }
+  // Nor is a session that saw no frame although the camera never said why (operator tryout: a real-clock log
+  // replayed on the simulated clock had every frame due hours later, and the summary said "ok"). Only once
+  // frames were due: 2 s, or three periods of a slower camera.
+  const double session_s = (s.now_us - opened_us) * 1e-6;
+  const double frames_due_s = std::max(2.0, 3.0 / std::max(config.camera_source.rate_hz, 1e-3));
+  if (s.frames == 0 && s.camera_fault.empty() && session_s >= frames_due_s) {
+    char silent[96];
+    std::snprintf(silent, sizeof silent, "no frame arrived in %.1f s from ", session_s);
+    const std::string dead = silent + s.camera_name + key_hint("camera.source", options);
+    failure = failure.empty() ? dead : failure + "; " + dead;
+    std::fprintf(stderr, "aumer console: %s\n", dead.c_str());
+    if (code == 0) code = 1;
+  }
   // A board that never answered is no session (tryout: a port that was not the motor board gave "ok").
   // Only once the port had its chance: a session shorter than the first telemetry (66 ms) is no dead board
   // (review), and the simulated boards never fall silent.

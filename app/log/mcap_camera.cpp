@@ -79,8 +79,16 @@ class McapCamera final : public hal::Camera {
     // computer's uptime. There every frame was already due, the whole log played in 3.6 s at one frame a
     // step, and its capture stamps read 1559 s old (operator tryout). On the real clock the log is aligned on
     // its first frame, keeping the logged intervals.
-    if (!offset_us_)
-      offset_us_ = from_first_frame_ ? std::int64_t(now_us) - std::int64_t(frames_.front().step_us) : 0;
+    // A log from the real clock replayed on the simulated one (its steps are the recording computer's uptime,
+    // hours ahead of a replay that starts at 0: no frame ever came due, operator tryout) is aligned on its
+    // first frame too: a simulated-clock log's first frame comes within its first minute.
+    constexpr std::int64_t kSimulatedLogStartUs = 60'000'000;
+    if (!offset_us_) {
+      const std::int64_t first_us = std::int64_t(frames_.front().step_us);
+      offset_us_ = from_first_frame_ || first_us > std::int64_t(now_us) + kSimulatedLogStartUs
+                       ? std::int64_t(now_us) - first_us
+                       : 0;
+    }
     if (std::int64_t(frames_.front().step_us) + *offset_us_ > std::int64_t(now_us)) return std::nullopt;
     const Logged logged = std::move(frames_.front());
     frames_.pop_front();
