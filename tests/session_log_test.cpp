@@ -105,6 +105,29 @@ TEST(SessionLog, WritesTheConventionsColumnsAndFlushesWithinASecond) {
 
 // Operator tryout: vision_ok stayed 1 for the 15 s a camera was down, and read 1 for a frame the filter had
 // rejected. A row's vision_ok is an estimate the filter took, from a frame less than a second old.
+// Operator tryout: two consoles given one --log tore each other's rows and made the MCAP unreadable, both
+// saying "ok". The second is refused before it truncates anything; once the first closes, the folder is free.
+TEST(SessionLog, ASecondSessionInTheSameFolderIsRefusedAndTheFirstsLogKept) {
+  const fs::path dir = fs::path(testing::TempDir()) / "log_twice";
+  fs::remove_all(dir);
+  std::string error;
+  SessionLog first;
+  ASSERT_TRUE(first.open(dir.string(), error)) << error;
+  EngineSnapshot s;
+  s.now_us = 1000000;
+  first.write(s);
+  const auto size = fs::file_size(dir / "session.csv");  // the header at least, flushed at the open
+  ASSERT_GT(size, 0u);
+  SessionLog second;
+  EXPECT_FALSE(second.open(dir.string(), error));
+  EXPECT_NE(error.find("another aumer session is writing to '" + dir.string() + "'"), std::string::npos)
+      << error;
+  EXPECT_EQ(fs::file_size(dir / "session.csv"), size) << "the first session's rows were truncated";
+  first.close();
+  SessionLog third;
+  EXPECT_TRUE(third.open(dir.string(), error)) << error;
+}
+
 TEST(SessionLog, VisionOkIsAnAcceptedEstimateOfAFreshFrame) {
   const fs::path dir = fs::path(testing::TempDir()) / "session_log_vision";
   fs::remove_all(dir);

@@ -1,9 +1,15 @@
 // See session_log.h.
 #include "app/log/session_log.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <Eigen/Geometry>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -133,6 +139,22 @@ bool SessionLog::open(const std::string& dir, std::string& error, const SessionL
   dir_ = dir;
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
+  // One session writes to a folder at a time (operator tryout: two consoles with one --log tore each other's
+  // rows and made the MCAP unreadable, both saying "ok"), taken before anything there is truncated. The
+  // kernel's lock, as the sweep's: a killed session leaves none behind.
+  const std::string lock_path = (std::filesystem::path(dir) / ".session.lock").string();
+  lock_fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0) {
+    error = "--log: cannot write to '" + dir + "' (" + std::strerror(errno) + ")";
+    return false;
+  }
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    error = "--log: another aumer session is writing to '" + dir + "' (it holds " + lock_path +
+            "); stop it, or choose another --log folder";
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    return false;
+  }
   const std::string csv_path = (std::filesystem::path(dir) / "session.csv").string();
   csv_ = std::fopen(csv_path.c_str(), "w");
   if (ec || !csv_) {
@@ -338,6 +360,8 @@ void SessionLog::close() {
     csv_ = nullptr;
   }
   mcap_.close();
+  if (lock_fd_ >= 0) ::close(lock_fd_);
+  lock_fd_ = -1;
 }
 
 std::string SessionLog::write_error() const {

@@ -50,6 +50,7 @@ class SessionLog {
   void write_foxglove(const EngineSnapshot& s, const std::optional<vision::VehiclePose>& truth,
                       std::uint64_t log_ns, bool new_frame);
   std::FILE* csv_ = nullptr;
+  int lock_fd_ = -1;  // DIR/.session.lock, held while the session writes there
   bool csv_failed_ = false;
   std::string dir_;
   McapWriter mcap_;
