@@ -360,6 +360,11 @@ const std::vector<Case> kSilentCases = {
      false, AUMER_FIRMWARE_BINARY},
     {"OutOfRange", "firmware_baud_not_standard", "--pty {dir}/link --baud 300", 2,
      "--baud must be a standard rate", "", false, AUMER_FIRMWARE_BINARY},
+    // Operator tryout: in the window these did nothing, without a word.
+    {"WindowOnly", "console_auto_in_the_window", "console --auto", 2,
+     "--auto drives a headless session; add --headless"},
+    {"WindowOnly", "console_script_in_the_window", "console --script {config}", 2,
+     "--script drives a headless session; add --headless"},
 };
 
 // Output that cannot be written is a failure; render and plot print JSON Lines.

@@ -246,14 +246,16 @@ Subcommands build(CLI::App& app, CommandLine& line) {
                         "Configuration file (YAML; default: the thesis rig)");
   s.console->add_option("--log", console.log_dir, "Write session.csv and session.mcap here");
   s.console->add_flag("--headless", console.headless, "Run the engine without a window");
-  s.console->add_option("--script", console.script_path,
-                        "Scripted operator input: lines of 'TIME_S ACTION [ARGS]' (key-down up, start, ...)");
+  s.console->add_option(
+      "--script", console.script_path,
+      "Scripted operator input, headless: lines of 'TIME_S ACTION [ARGS]' (key-down up, start, ...)");
   number(s.console, "--duration", console.duration_s, "Quit after this many seconds (0: when stopped)",
          {0, 1e6, false, "s"});
   number(s.console, "--foxglove", console.foxglove_port,
          "Serve the session log's channels live on this port (Foxglove WebSocket, localhost; clients watch)",
          {1, 65535, false, ""});
-  s.console->add_flag("--auto", console.start_auto, "Start autonomous driving once the pose is known");
+  s.console->add_flag("--auto", console.start_auto,
+                      "Headless: start autonomous driving once the pose is known");
   s.console
       ->add_option("--clock", console.clock,
                    "real (default) | sim: with --headless, the simulated robot in simulated time, as fast as "

@@ -106,6 +106,15 @@ int run_console(const ConsoleOptions& options) {
     return 2;
   }
   const AumerConfig& config = *loaded.config;
+  // In the window the operator drives: a script or --auto there did nothing, without a word (operator
+  // tryout), and a robot that starts by itself in a window is not what a window promises.
+  if (!options.headless && (!options.script_path.empty() || options.start_auto)) {
+    std::fprintf(stderr,
+                 "aumer console: %s drives a headless session; add --headless (in the window, the "
+                 "operator drives: F5 starts)\n",
+                 !options.script_path.empty() ? "--script" : "--auto");
+    return 2;
+  }
   std::vector<ScriptStep> script;
   std::string error;
   if (!options.script_path.empty() && !parse_console_script(options.script_path, script, error)) {
