@@ -47,8 +47,9 @@ constexpr std::uintptr_t kSysTick = 0xE000E010;
 constexpr std::uintptr_t kNvicEnable0 = 0xE000E100;
 
 // ---- clock -----------------------------------------------------------------------------------------------
-// The EVB's main oscillator is an 8 MHz crystal; the PLL runs at 400 MHz and is divided by 2 before SYSDIV,
-// so SYSDIV /4 gives 50 MHz, the part's maximum. Everything timed below derives from kCpuHz.
+// The EVB's main oscillator is an 8 MHz crystal; the LM3S6965's PLL puts out 200 MHz (the 400 MHz PLL with
+// DIV400 is a later family's), so SYSDIV /4 gives 50 MHz, the part's maximum. Everything timed below derives
+// from kCpuHz.
 constexpr std::uint32_t kRccMoscDis = 1u << 0;
 constexpr std::uint32_t kRccOscSrcMask = 3u << 4;  // 0: main oscillator
 constexpr std::uint32_t kRccXtalMask = 0xFu << 6, kRccXtal8MHz = 0xEu << 6;
@@ -56,7 +57,7 @@ constexpr std::uint32_t kRccBypass = 1u << 11, kRccOen = 1u << 12, kRccPwrdn = 1
 constexpr std::uint32_t kRccUsePwmDiv = 1u << 20, kRccUseSysDiv = 1u << 22;
 constexpr std::uint32_t kRccSysDivShift = 23, kRccSysDivMask = 0xFu << kRccSysDivShift;
 constexpr std::uint32_t kPllLockBit = 1u << 6;  // RIS.PLLLRIS, cleared through MISC
-constexpr std::uint32_t kPllHz = 400000000 / 2;
+constexpr std::uint32_t kPllHz = 200000000;
 constexpr std::uint32_t kSysDiv = 4;
 constexpr std::uint32_t kCpuHz = kPllHz / kSysDiv;
 static_assert(kCpuHz == 50000000, "the LM3S6965 runs at most 50 MHz");
@@ -89,9 +90,9 @@ constexpr std::uint32_t kWatchdogLoad = kCpuHz / 10;
 // Bridge states (PROTOCOL.md): enable low, the motor terminals float: <E0> coasts. Enable high with both
 // inputs low: on the L298 a fast stop (brake), the watchdog's and a zero duty's. (A bridge whose both-low
 // state coasts, as a DRV8833's, would coast on the watchdog too: the port is for the L298 of §3.2.4.) The
-// enable and bridge pins are inputs from reset until init, and get the internal pull-downs first thing in
-// init; the board needs external pull-downs on them as well, so the bridges stay off while the part is held
-// in reset.
+// enables are driven low first thing in main, before the clock is set up, and the bridge inputs get their
+// pull-downs first thing in init; the board needs external pull-downs on all of them as well, so the bridges
+// stay off while the part is held in reset.
 struct AltPins {
   std::uintptr_t port;
   std::uint32_t pins;
@@ -328,9 +329,22 @@ extern "C" void aumer_cut_drive() {
   REG(kPwm + 0x008) = 0;
 }
 
+// The bridge enables low before anything else, on the internal oscillator that runs from reset (GPIO needs no
+// PLL): from reset through the crystal's settling and the PLL's lock, about 40 ms, and for good if it never
+// locks, they were floating inputs held low only by the board's pull-downs (MCU review).
+static void bridges_off_at_reset() {
+  REG(kRcgc2) |= 1u << 3;  // GPIO port D
+  (void)REG(kRcgc2);       // three clocks before the port answers
+  REG(kGpioD + kGpioPdr) |= kEnablePins;
+  REG(kEnableData) = 0;
+  REG(kGpioD + kGpioDir) |= kEnablePins;
+  REG(kGpioD + kGpioDen) |= kEnablePins;
+}
+
 int main() {
+  bridges_off_at_reset();
   if (!init_clock()) {
-    for (;;) {  // no PLL lock: no link and wrong timing; the PWM stays unclocked and its pins inputs
+    for (;;) {  // no PLL lock: no link and wrong timing; the enables stay low, the PWM unclocked
     }
   }
   g_port.init();
