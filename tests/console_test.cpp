@@ -449,9 +449,13 @@ TEST_F(ConsoleStack, FocusLossAndTextFocusStop) {
   controller_->text_focus(true);  // the operator clicked into the tension spinner
   frames_for(100ms, {DriveKey::kForward});
   EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "arrows edit the field, they do not drive";
-  // and says so once while a field has the keyboard (the window calls this on an arrow's press)
   std::uint64_t seen = 0;
-  runner_->events_since(seen);
+  bool said_released = false;
+  for (const EngineEvent& e : runner_->events_since(seen))
+    said_released |=
+        e.text.find("a text field took the keyboard: manual driving released") != std::string::npos;
+  EXPECT_TRUE(said_released) << "the robot stopped, and nothing said why (operator tryout)";
+  // and says so once while a field has the keyboard (the window calls this on an arrow's press)
   const auto typing_notices = [&] {
     int count = 0;
     for (const EngineEvent& e : runner_->events_since(seen))

@@ -19,7 +19,12 @@ ConsoleController::ConsoleController(EngineRunner& runner, const ControlConfig& 
 void ConsoleController::text_focus(bool taken) {
   if (taken && !text_focus_) {
     lease_.block_held_keys();
-    lease_.release_all();
+    // Said when it stopped something (operator tryout: a click on a spinner with Up held stopped the robot,
+    // and nothing said why).
+    if (lease_.release_all())
+      notice(
+          "a text field took the keyboard: manual driving released (Enter or a click elsewhere gives the "
+          "arrows back)");
   }
   if (!taken) told_typing_ = false;
   text_focus_ = taken;

@@ -828,10 +828,10 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   if (ImGui::Checkbox("motors enabled", &ui.motors)) c.set_motors_enabled(ui.motors);
   mark(ui, "motors");
   if (s.telemetry && s.link != hal::LinkState::kUp)
-    ImGui::Text("wheels: link %s\ncounts %d / %d (last known)", hal::to_string(s.link),
+    ImGui::Text("wheels: link %s\ncounts L %d R %d (last known)", hal::to_string(s.link),
                 s.telemetry->left_counts, s.telemetry->right_counts);
   else if (s.telemetry)
-    ImGui::Text("wheels L %+.2f R %+.2f rad/s\ncounts %d / %d",
+    ImGui::Text("wheels L %+.2f R %+.2f rad/s\ncounts L %d R %d",
                 readout(s.telemetry->left_speed_mradps * 1e-3, 2),
                 readout(s.telemetry->right_speed_mradps * 1e-3, 2), s.telemetry->left_counts,
                 s.telemetry->right_counts);
@@ -1056,7 +1056,9 @@ int run_console_window(ConsoleSession& session) {
     }
     const ImVec2 display = ImGui::GetIO().DisplaySize;
     const float status_h = 26, pad_px = 6;
-    const float left_w = std::clamp(display.x * 0.5f, 360.0f, 660.0f);
+    // Half the width, up to 960 px: on a large screen the video grows too (it stayed 640 px wide at 2560 ×
+    // 1440 while the map took the rest, operator tryout).
+    const float left_w = std::clamp(display.x * 0.5f, 360.0f, 960.0f);
     const float right_w = display.x - left_w - 3 * pad_px;
     const float body_h = display.y - status_h - 2 * pad_px;
     const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
