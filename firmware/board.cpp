@@ -63,7 +63,7 @@ void Board::stop_drive() {
   stopping_periods_ = 0;
   for (int w = 0; w < 2; ++w)
     reversals_[w] = last_sign_[w] = 0;
-  flat_out_periods_[0] = flat_out_periods_[1] = 0;
+  not_turning_periods_[0] = not_turning_periods_[1] = 0;
 }
 
 void Board::set_enabled(bool on, std::uint64_t now_us) {
@@ -233,20 +233,26 @@ void Board::control_step(std::uint64_t now_us) {
     last_error_[w] = error;
     duty_[w] = static_cast<std::int16_t>(output_q8_[w] / 256);
     port_.set_drive(w, duty_[w]);
-    // Flat out without turning its way: under a quarter of the reference in its direction, at full duty
-    // (review of the MCU port: with an encoder unplugged or wired the other way round the PI ran that motor
-    // at full duty for as long as commands came, and the watchdog never fires while they do; a blocked wheel
-    // burns its motor). A healthy wheel passes a quarter of a full reversal at full duty within one plant
-    // time constant (T_p = 0.104 s, eq. 4.35, with the default drive train); a second of it is a fault.
+    // Driven without turning its way, for a second: a fault (review of the MCU port: with an encoder
+    // unplugged or wired the other way round the PI ran that motor at full duty for as long as commands came,
+    // and the watchdog never fires while they do; a blocked wheel burns its motor). Either
+    //  - flat out, and under a quarter of the reference in its direction: a healthy wheel passes a quarter of
+    //    a full reversal at full duty within one plant time constant (T_p = 0.104 s, eq. 4.35, with the
+    //    default drive train); or
+    //  - at a quarter of full duty or more (3 V, five times the friction voltage of eq. 4.55) with not one
+    //    encoder count: an encoder that reads nothing under gains that never reach full duty (Ki 0, or the
+    //    thesis' Kc 2 / Ki 1 at a slow reference: 15 s before the first rule, review).
     const bool flat_out = output_q8_[w] >= kMaxOutputQ8 || output_q8_[w] <= -kMaxOutputQ8;
     const std::int32_t along = reference_[w] > 0 ? measured_[w] : -measured_[w];
     const std::int32_t asked = reference_[w] > 0 ? reference_[w] : -reference_[w];
-    flat_out_periods_[w] = reference_[w] != 0 && flat_out && 4 * along < asked ? flat_out_periods_[w] + 1 : 0;
+    const std::int32_t magnitude = duty_[w] < 0 ? -duty_[w] : duty_[w];
+    const bool not_turning = (flat_out && 4 * along < asked) || (4 * magnitude >= kMaxDuty && delta == 0);
+    not_turning_periods_[w] = reference_[w] != 0 && not_turning ? not_turning_periods_[w] + 1 : 0;
   }
   const std::uint32_t fault_periods =
       (kDriveFaultUs + config_.control_period_us - 1) / config_.control_period_us;
   if (enabled_ && !drive_fault_ &&
-      (flat_out_periods_[0] >= fault_periods || flat_out_periods_[1] >= fault_periods)) {
+      (not_turning_periods_[0] >= fault_periods || not_turning_periods_[1] >= fault_periods)) {
     stop_drive();  // both wheels: one driven alone would spin the robot on the spot
     drive_fault_ = true;
     ++counters_.drive_faults;

@@ -66,8 +66,9 @@ class Board {
   // True from a park (a wheel oscillating about rest while told to stop) until the next non-zero reference:
   // the drive is held at zero, the PI loop does not run.
   bool parked() const { return parked_; }
-  // True from a drive cut (a wheel driven flat out for a second without turning its way: blocked, or its
-  // encoder unplugged or wired the other way round) until a zero reference or a disable: the drive is held at
+  // True from a drive cut (a wheel driven for a second without turning its way: flat out and slow or turning
+  // back, or at a quarter of full duty with no encoder count; blocked, or its encoder unplugged or wired the
+  // other way round) until a zero reference or a disable: the drive is held at
   // zero, the PI loop does not run, and non-zero references are not taken.
   bool drive_faulted() const { return drive_fault_; }
   std::int16_t reference_mradps(int wheel) const { return reference_[wheel]; }
@@ -114,9 +115,9 @@ class Board {
   static constexpr std::uint32_t kStopCheckUs = 500000;
   static constexpr std::int32_t kCreepMradps = 20;
   int reversals_[2] = {0, 0};
-  // Driving: control periods each wheel has been flat out without turning its way (control_step).
+  // Driving: control periods each wheel has been driven without turning its way (control_step).
   bool drive_fault_ = false;
-  std::uint32_t flat_out_periods_[2] = {0, 0};
+  std::uint32_t not_turning_periods_[2] = {0, 0};
   static constexpr std::uint32_t kDriveFaultUs = 1000000;
   int last_sign_[2] = {0, 0};
   std::uint64_t next_control_us_ = 0;

@@ -1090,6 +1090,25 @@ TEST_F(ConsoleWindow, AGainTypedRightAfterAClickAndCtrlAAppliesWhole) {
   EXPECT_EQ(applied, typed) << run.output;
 }
 
+// Review: ImGui sees a click only once the input queued before it has been handed over, a frame a character
+// of typed text, so the window stops on the press itself (its hit test of the STOP button, as Esc is a
+// key callback's). Here that press, behind a burst of 40 characters, stops, and nothing typed is applied.
+TEST_F(ConsoleWindow, AClickOnStopBehindABurstOfTypingStops) {
+  const WindowRun run = run_window("stop-click");
+  const double started = run.event_at("autonomous: started");
+  ASSERT_TRUE(std::isfinite(started)) << run.output;
+  const double stopped = run.event_at("autonomous: stopped: stopped by the operator", started);
+  ASSERT_TRUE(std::isfinite(stopped)) << "the click on STOP did not stop";
+  int after = 0;
+  for (const auto& row : run.rows)
+    if (std::stod(row.at("t_s")) > stopped + 0.1) {
+      ++after;
+      EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << row.at("t_s");
+    }
+  EXPECT_GT(after, 5);
+  EXPECT_FALSE(std::isfinite(run.event_at("lateral target 0.000", started))) << "nothing typed was applied";
+}
+
 TEST_F(ConsoleWindow, StartIsRefusedWithTheMotorsOffAndEnablingThemNeverMoves) {
   const WindowRun run = run_window("motors-off");
   const double disabled = run.event_at("motors: disabled");

@@ -242,16 +242,19 @@ TEST(DriveLease, AStopHoldsUntilWhatWasHeldIsLetGo) {
 // Frames worked out by hand from the rule (input_trickle.h) for the operator tryout's sequence, all arriving
 // between two frames: a click on the Kc field, Ctrl+A, "41", Enter (it applied 1: ImGui 1.86 took the 4 in
 // the frame that selected all, before the selection). Ctrl+A must select in a frame before the 4 is typed,
-// each character after its key's press, and Enter after both characters.
+// and Enter come after both characters; the digits' own keys travel with their text.
 TEST(InputTrickle, ClickCtrlATypeAndEnterArriveAFrameAtATimeInOrder) {
   using K = UiInputEvent::Kind;
   constexpr int kPress = 1, kRelease = 0, kCtrl = 341, kA = 65, k4 = 52, k1 = 49, kEnter = 257;
   InputTrickle trickle;
-  const auto key = [&](int code, int action) { trickle.push({K::kKey, code, 0, action, 0, 0}); };
+  const auto key = [&](int code, int action, int mods = 0) {
+    trickle.push({K::kKey, code, 0, action, mods, 0});
+  };
   const auto text = [&](unsigned c) { trickle.push({K::kChar, 0, 0, 0, 0, c}); };
   trickle.push({K::kMouseButton, 0, 0, kPress, 0, 0});
   trickle.push({K::kMouseButton, 0, 0, kRelease, 0, 0});
-  key(kCtrl, kPress), key(kA, kPress), key(kA, kRelease), key(kCtrl, kRelease);
+  constexpr int kModControl = 2;  // GLFW_MOD_CONTROL: A comes with Ctrl held
+  key(kCtrl, kPress), key(kA, kPress, kModControl), key(kA, kRelease, kModControl), key(kCtrl, kRelease);
   key(k4, kPress), text('4'), key(k4, kRelease);
   key(k1, kPress), text('1'), key(k1, kRelease);
   key(kEnter, kPress), key(kEnter, kRelease);
@@ -273,8 +276,8 @@ TEST(InputTrickle, ClickCtrlATypeAndEnterArriveAFrameAtATimeInOrder) {
     frames.push_back(frame);
     ASSERT_LT(frames.size(), 20u) << "the queue does not drain";
   }
-  const std::vector<std::string> expected = {"click", "unclick Ctrlv Av", "A^ Ctrl^ 4v", "'4'", "4^ 1v",
-                                             "'1'",   "1^ Enterv",        "Enter^"};
+  const std::vector<std::string> expected = {"click",         "unclick Ctrlv Av", "A^ Ctrl^ 4v",
+                                             "'4' 4^ 1v '1'", "1^ Enterv",        "Enter^"};
   EXPECT_EQ(frames, expected);
 }
 

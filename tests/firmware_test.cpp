@@ -352,10 +352,13 @@ TEST_F(BoardTest, EmptyBatteryDisablesAndRefusesEnable) {
   EXPECT_NE(replies.find("E>"), std::string::npos);  // V frames report state E
 }
 
-// A port whose encoders have failed: they read 0 whatever the drive does, so the speed loop sees no motion.
+// A port whose wheels do not turn, whatever the drive does, so the speed loop sees no motion: blocked, the
+// encoders creeping one count a read (the play of a blocked gear train), or, with `unplugged`, reading 0.
 class FailedEncoderPort final : public firmware::BoardPort {
  public:
-  std::int32_t encoder_counts(int) override { return 0; }
+  std::int32_t encoder_counts(int wheel) override { return unplugged ? 0 : ++reads[wheel]; }
+  bool unplugged = false;
+  std::int32_t reads[2] = {0, 0};
   void set_drive(int wheel, std::int16_t d) override { duty[wheel] = d; }
   void enable_drivers(bool on) override { drivers_enabled = on; }
   std::uint16_t battery_millivolts() override { return battery_mv; }
@@ -426,8 +429,8 @@ TEST_F(FailedEncoderBoardTest, TheBatteryStateDoesNotFlickerAtAThreshold) {
 
 TEST_F(FailedEncoderBoardTest, WatchdogExpiryZeroesTheDriveWithinAMillisecond) {
   const std::uint64_t last_command_us = drive_until_saturated();
-  ASSERT_EQ(port_.duty[0], 255);  // the failure: full duty and no measured speed
-  ASSERT_EQ(board_.measured_mradps(0), 0);
+  ASSERT_EQ(port_.duty[0], 255);  // the failure: full duty and next to no measured speed
+  ASSERT_LT(board_.measured_mradps(0), 10);
   // WHEN commands stop: up to the watchdog time (500 ms) the drive is kept ...
   run_ms(int((last_command_us + 500000 - now_us_) / 1000));
   EXPECT_EQ(port_.duty[0], 255);
@@ -558,6 +561,35 @@ TEST_F(FailedEncoderBoardTest, AWheelDrivenFlatOutThatDoesNotTurnHasItsDriveCut)
   send("<S03E803E8>");
   run_ms(70);
   EXPECT_EQ(port_.duty[0], (config_.default_kc + config_.default_ki) * 1000 / 256);
+}
+
+// Review: gains that never reach full duty (Ki 0; the thesis' Kc 2 / Ki 1 at a slow reference) ran a motor
+// with an unplugged encoder open loop, or for 15 s before the flat-out rule. A quarter of full duty or more
+// with not one count for a second is the same fault.
+TEST_F(FailedEncoderBoardTest, AnUnpluggedEncoderUnderGainsThatNeverReachFullDutyIsCutToo) {
+  for (const char* gains : {"<G1900>", "<G0201>"}) {  // Kc 25 / Ki 0 at 1 rad/s; the thesis' at 0.3 rad/s
+    FailedEncoderPort port;
+    port.unplugged = true;
+    firmware::Board board(config_, port);
+    const std::string command = std::string(gains) == "<G1900>" ? "<S03E803E8>" : "<S012C012C>";
+    std::uint64_t t = 1000, quarter_us = 0, cut_us = 0;
+    for (char c : std::string("<E1>") + gains)
+      board.receive(c, t);
+    for (int i = 0; i < 100 && !cut_us; ++i) {  // 10 s at most
+      for (char c : command)
+        board.receive(c, t);
+      for (int ms = 0; ms < 100; ++ms) {
+        board.service(t += 1000);
+        if (!quarter_us && 4 * std::abs(port.duty[0]) >= 255) quarter_us = t;
+        if (!cut_us && board.drive_faulted()) cut_us = t;
+      }
+    }
+    ASSERT_GT(quarter_us, 0u) << gains;
+    ASSERT_GT(cut_us, 0u) << gains << ": an unplugged encoder's motor ran open loop";
+    EXPECT_LE(cut_us - quarter_us, 1200000u) << gains << ": a second at a quarter of full duty, no count";
+    EXPECT_EQ(port.duty[0], 0) << gains;
+    EXPECT_EQ(port.duty[1], 0) << gains;
+  }
 }
 
 TEST_F(FailedEncoderBoardTest, DisableZeroesTheDriveOnTheCommandItself) {

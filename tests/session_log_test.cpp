@@ -610,7 +610,23 @@ TEST(Replay, ARealClockLogReplayedOnTheSimulatedClockPlaysFromItsFirstFrame) {
                         root / "replay", err),
             0)
       << err;
-  EXPECT_EQ(vision_rows(root / "replay/log/session.mcap").size(), logged.size()) << err;
+  const auto replayed = vision_rows(root / "replay/log/session.mcap");
+  EXPECT_EQ(replayed.size(), logged.size()) << err;
+  // The pose filter takes the frames as it took them live (review: capture stamps put before the replay's
+  // origin wrapped below zero, and no frame was taken after the first).
+  const auto accepted = [](const std::vector<nlohmann::json>& rows) {
+    int n = 0;
+    for (const auto& row : rows)
+      n += row["accepted"].get<bool>();
+    return n;
+  };
+  EXPECT_GE(accepted(logged), int(logged.size()) - 2);
+  EXPECT_GE(accepted(replayed), accepted(logged) - 2);
+  for (const auto& row : replayed) {
+    EXPECT_LE(row["capture_us"].get<std::uint64_t>(), row["step_us"].get<std::uint64_t>()) << row;
+    EXPECT_LT(row["step_us"].get<std::uint64_t>(), 60'000'000u)
+        << "a replay from the simulated clock's origin";
+  }
 }
 
 TEST(Replay, AMissingOrForeignLogIsOneLineNamingTheFile) {

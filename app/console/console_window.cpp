@@ -208,9 +208,18 @@ bool text_field_has_keyboard() {
 // effect in the frame that sees it, which must not wait for the 250 ms idle redraw.
 std::uint64_t g_last_input_us = 0;
 
-void on_mouse_button(GLFWwindow*, int button, int action, int mods) {
+void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
   g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0});
   g_last_input_us = firmware::monotonic_us();
+  // A press on the STOP button stops at once, as Esc does: ImGui sees the click only when the input queued
+  // before it has been handed over, a frame a character of typed text (review).
+  if (button != GLFW_MOUSE_BUTTON_LEFT || action != GLFW_PRESS || !g_session || !g_ui) return;
+  const auto stop = g_ui->layout.find("stop");
+  if (stop == g_ui->layout.end()) return;
+  double x = 0, y = 0;
+  glfwGetCursorPos(window, &x, &y);
+  const ImVec4& r = stop->second;
+  if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) g_session->controller.stop();
 }
 
 void on_char(GLFWwindow*, unsigned codepoint) {

@@ -4,7 +4,9 @@
 // digit typed right after Ctrl+A inserted before the selection was made and then replaced by the next
 // (operator tryout: a gain typed as 41 applied as 1, 4 tries in 12). ImGui 1.87 fixed this in its own event
 // queue ("input trickling"); this is that rule for 1.86: within one frame each key and the mouse buttons
-// change at most once, typed text never shares a frame with a key or button change, and a change of focus
+// change at most once, typed text never shares a frame with a button change or with a change of a key ImGui
+// reads as state (all but the printable keys, whose own press and release may come with their text: a
+// frame a character), and a change of focus
 // ends its frame (ImGui clears its keys at the next frame's start: a key after it belongs to the frame
 // after). Pure logic; the window's own safety actions (Stop, Start, the drive lease) do not wait for it.
 #pragma once

@@ -83,11 +83,17 @@ class McapCamera final : public hal::Camera {
     // hours ahead of a replay that starts at 0: no frame ever came due, operator tryout) is aligned on its
     // first frame too: a simulated-clock log's first frame comes within its first minute.
     constexpr std::int64_t kSimulatedLogStartUs = 60'000'000;
+    // There its first capture is put at now and its frame comes after the logged delay: its step at now would
+    // put the capture before the replay's origin, below zero, and the pose filter took no frame after it
+    // (review). On the real clock the replay's now is the computer's uptime, far from zero.
     if (!offset_us_) {
-      const std::int64_t first_us = std::int64_t(frames_.front().step_us);
-      offset_us_ = from_first_frame_ || first_us > std::int64_t(now_us) + kSimulatedLogStartUs
-                       ? std::int64_t(now_us) - first_us
-                       : 0;
+      const Logged& first = frames_.front();
+      if (from_first_frame_)
+        offset_us_ = std::int64_t(now_us) - std::int64_t(first.step_us);
+      else if (std::int64_t(first.step_us) > std::int64_t(now_us) + kSimulatedLogStartUs)
+        offset_us_ = std::int64_t(now_us) - std::int64_t(first.capture_us);
+      else
+        offset_us_ = 0;
     }
     if (std::int64_t(frames_.front().step_us) + *offset_us_ > std::int64_t(now_us)) return std::nullopt;
     const Logged logged = std::move(frames_.front());

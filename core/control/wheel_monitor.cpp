@@ -36,14 +36,13 @@ std::string WheelFollowMonitor::update(double dt_s, double command_left_radps, d
   if (failing_) return {};  // said once an episode
   failing_ = true;
   char text[360];
-  std::snprintf(
-      text, sizeof text,
-      "the wheels do not follow their commands: left %+.2f rad/s for %+.2f, right %+.2f for %+.2f "
-      "(%.0f s averages), commanded for %.0f s (a wheel blocked, or its encoder unplugged or wired "
-      "the other way round: the board cuts the drive after a second at full duty, until told to stop; "
-      "the motor controller's gains; or the board not acting on the commands)",
-      left_.measured_radps, left_.command_radps, right_.measured_radps, right_.command_radps,
-      settings_.average_s, std::max(left_.held_s, right_.held_s));
+  std::snprintf(text, sizeof text,
+                "the wheels do not follow their commands: left %+.2f rad/s for %+.2f, right %+.2f for %+.2f "
+                "(%.0f s averages), commanded for %.0f s (a wheel blocked, or its encoder unplugged or wired "
+                "the other way round: the board cuts the drive after a second of it, until told to stop; "
+                "the motor controller's gains; or the board not acting on the commands)",
+                left_.measured_radps, left_.command_radps, right_.measured_radps, right_.command_radps,
+                settings_.average_s, std::max(left_.held_s, right_.held_s));
   return text;
 }
 
