@@ -236,9 +236,6 @@ TEST(DriveLease, AStopHoldsUntilWhatWasHeldIsLetGo) {
   EXPECT_TRUE(lease.request(3'150'000).active);
 }
 
-// Reviews: the engine frees an input held through a fault only on a release, which the lease reports. Not for
-// a release/press repeat pair split across two UI frames (a remote desktop's auto-repeat), not while a text
-// field holds the keyboard with an arrow down, and not for the gamepad's dead-man button held meanwhile.
 // Frames worked out by hand from the rule (input_trickle.h) for the operator tryout's sequence, all arriving
 // between two frames: a click on the Kc field, Ctrl+A, "41", Enter (it applied 1: ImGui 1.86 took the 4 in
 // the frame that selected all, before the selection). Ctrl+A must select in a frame before the 4 is typed,
@@ -303,6 +300,9 @@ TEST(InputTrickle, RepeatsAndTextShareAFrameAndAFocusChangeEndsOne) {
   EXPECT_EQ(trickle.size(), 1u);
 }
 
+// Reviews: the engine frees an input held through a fault only on a release, which the lease reports. Not for
+// a release/press repeat pair split across two UI frames (a remote desktop's auto-repeat), not while a text
+// field holds the keyboard with an arrow down, and not for the gamepad's dead-man button held meanwhile.
 TEST(DriveLease, AReleaseIsNothingHeldFor150Ms) {
   DriveLease lease(0.5, 0.2, 0.5);
   const bool up_down[4] = {true, false, false, false}, none[4] = {false, false, false, false};

@@ -667,9 +667,6 @@ TEST_F(FailedEncoderBoardTest, RefusesATelemetryPeriodTheBaudRateCannotCarry) {
   EXPECT_EQ(sets, 20u);
 }
 
-// Review: a flood of requests (each <> draws a 5-byte <N?1>) filled the MCU's transmit buffer and single
-// bytes were dropped mid-frame; the host port's queue had no bound, and replies came seconds late. Both
-// queue a frame whole or not at all, within the MCU's 512 bytes.
 // An encoder wired the other way round: the PI's feedback is positive and the motor runs away at full duty.
 // The board cuts it within a second and a half of the command, and the wheel brakes to rest.
 class ReversedLeftEncoderPort final : public firmware::SimulatedDriveTrainPort {
@@ -732,6 +729,9 @@ TEST(BoardDriveFault, FullSpeedReversalsOfHealthyWheelsAreNoFault) {
   }
 }
 
+// Review: a flood of requests (each <> draws a 5-byte <N?1>) filled the MCU's transmit buffer and single
+// bytes were dropped mid-frame; the host port's queue had no bound, and replies came seconds late. Both
+// queue a frame whole or not at all, within the MCU's 512 bytes.
 TEST(BoardLine, AFloodOfRequestsDropsWholeRepliesAndTheQueueStaysBounded) {
   firmware::SimulatedDriveTrainPort port;
   firmware::BoardConfig config;

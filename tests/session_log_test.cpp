@@ -103,8 +103,6 @@ TEST(SessionLog, WritesTheConventionsColumnsAndFlushesWithinASecond) {
   EXPECT_TRUE(read_mcap(read_all(dir / "session.mcap")).footer_ok);
 }
 
-// Operator tryout: vision_ok stayed 1 for the 15 s a camera was down, and read 1 for a frame the filter had
-// rejected. A row's vision_ok is an estimate the filter took, from a frame less than a second old.
 // Operator tryout: two consoles given one --log tore each other's rows and made the MCAP unreadable, both
 // saying "ok". The second is refused before it truncates anything; once the first closes, the folder is free.
 TEST(SessionLog, ASecondSessionInTheSameFolderIsRefusedAndTheFirstsLogKept) {
@@ -128,6 +126,8 @@ TEST(SessionLog, ASecondSessionInTheSameFolderIsRefusedAndTheFirstsLogKept) {
   EXPECT_TRUE(third.open(dir.string(), error)) << error;
 }
 
+// Operator tryout: vision_ok stayed 1 for the 15 s a camera was down, and read 1 for a frame the filter had
+// rejected. A row's vision_ok is an estimate the filter took, from a frame less than a second old.
 TEST(SessionLog, VisionOkIsAnAcceptedEstimateOfAFreshFrame) {
   const fs::path dir = fs::path(testing::TempDir()) / "session_log_vision";
   fs::remove_all(dir);

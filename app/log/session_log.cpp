@@ -143,6 +143,7 @@ bool SessionLog::open(const std::string& dir, std::string& error, const SessionL
   // rows and made the MCAP unreadable, both saying "ok"), taken before anything there is truncated. The
   // kernel's lock, as the sweep's: a killed session leaves none behind.
   const std::string lock_path = (std::filesystem::path(dir) / ".session.lock").string();
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // a log opened again lets its former folder go
   lock_fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (lock_fd_ < 0) {
     error = "--log: cannot write to '" + dir + "' (" + std::strerror(errno) + ")";
