@@ -86,73 +86,67 @@ TEST(EngineStall, OneSecondWithoutStepsKeepsThePhysicsBoundedAndThePoseContinuou
   EXPECT_LT(max_turn_rad, 0.002);
 }
 
-// GIVEN the pty firmware driving at 0.94 rad/s WHEN its thread is stalled 1.2 s (one tick spans the gap) THEN
-// the board's service and the physics run in 1 ms steps through it: the watchdog brakes, no blow-up.
-TEST(PtyFirmwareStall, AStalledTickIsCaughtUpInMillisecondSteps) {
-  firmware::PtyFirmware firmware;
-  std::string error;
-  ASSERT_TRUE(firmware.open("", error)) << error;
-  const int fd = ::open(firmware.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
-  ASSERT_GE(fd, 0);
-  std::uint64_t t = firmware::monotonic_us();
-  const std::string enable = "<E1><S03AC03AC>";  // 0.94 rad/s both wheels
-  ASSERT_EQ(::write(fd, enable.data(), enable.size()), ssize_t(enable.size()));
-  const std::string keep = "<S03AC03AC>";
-  for (int ms = 0; ms < 2000; ++ms) {
-    if (ms % 100 == 0 && ms > 0) {
-      ASSERT_EQ(::write(fd, keep.data(), keep.size()), ssize_t(keep.size()));
-    }
-    firmware.tick(t += 1000);
+// The pty firmware driving both wheels at 0.94 rad/s for 2 s, its <S> renewed every 100 ms through the pty
+// (the client's end, `fd`), on the caller's clock `t`.
+class DrivingPtyFirmware : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string error;
+    ASSERT_TRUE(firmware_.open("", error)) << error;
+    fd_ = ::open(firmware_.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+    ASSERT_GE(fd_, 0);
+    t_ = firmware::monotonic_us();
+    write_frame("<E1>" + keep_);
     char drain[256];
-    while (::read(fd, drain, sizeof drain) > 0) {
+    for (int ms = 0; ms < 2000; ++ms) {
+      if (ms % 100 == 0 && ms > 0) write_frame(keep_);
+      firmware_.tick(t_ += 1000);
+      while (::read(fd_, drain, sizeof drain) > 0) {
+      }
     }
   }
-  const model::DriveTrain& drive = firmware.port().world().drive_train();
+  void TearDown() override {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  void write_frame(const std::string& frame) {
+    ASSERT_EQ(::write(fd_, frame.data(), frame.size()), ssize_t(frame.size()));
+  }
+  firmware::PtyFirmware firmware_;
+  int fd_ = -1;
+  std::uint64_t t_ = 0;
+  const std::string keep_ = "<S03AC03AC>";  // 0.94 rad/s both wheels
+};
+
+// GIVEN the pty firmware driving at 0.94 rad/s WHEN its thread is stalled 1.2 s (one tick spans the gap) THEN
+// the board's service and the physics run in 1 ms steps through it: the watchdog brakes, no blow-up.
+TEST_F(DrivingPtyFirmware, AStalledTickIsCaughtUpInMillisecondSteps) {
+  const model::DriveTrain& drive = firmware_.port().world().drive_train();
   ASSERT_NEAR(drive.left_speed_radps(), 0.94, 0.1);
-  const vision::VehiclePose before = firmware.port().world().true_pose();
-  firmware.tick(t += 1200000);
+  const vision::VehiclePose before = firmware_.port().world().true_pose();
+  firmware_.tick(t_ += 1200000);
   EXPECT_LT(std::abs(drive.left_speed_radps()), 0.2) << "the watchdog acted inside the gap";
   EXPECT_LT(std::abs(drive.left_speed_radps()), no_load_wheel_speed_radps());
-  const vision::VehiclePose after = firmware.port().world().true_pose();
+  const vision::VehiclePose after = firmware_.port().world().true_pose();
   EXPECT_LT(after.y_m - before.y_m, 0.94 * 0.088 * 0.8) << "at most the watchdog time at speed, then braking";
   EXPECT_LT(std::abs(after.heading_rad - before.heading_rad), 0.01) << "no heading jump";
-  EXPECT_EQ(firmware.port().world().stalls(), 1u) << "the stall is reported";
-  ::close(fd);
+  EXPECT_EQ(firmware_.port().world().stalls(), 1u) << "the stall is reported";
 }
 
 // Operator tryout: the firmware process paused (SIGSTOP) for 6 s while a frame sat in its pty, and the robot
 // drove on 1.3 m: the frame, read at the resume, was stamped then, so the watchdog saw it fresh all through
 // the gap. GIVEN the same drive WHEN a frame is queued as the thread stalls 1.2 s THEN the watchdog acts in
 // the gap, and the frame drives only from the resume.
-TEST(PtyFirmwareStall, AFrameQueuedDuringAStallDoesNotHideItFromTheWatchdog) {
-  firmware::PtyFirmware firmware;
-  std::string error;
-  ASSERT_TRUE(firmware.open("", error)) << error;
-  const int fd = ::open(firmware.device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
-  ASSERT_GE(fd, 0);
-  std::uint64_t t = firmware::monotonic_us();
-  const std::string enable = "<E1><S03AC03AC>", keep = "<S03AC03AC>";
-  ASSERT_EQ(::write(fd, enable.data(), enable.size()), ssize_t(enable.size()));
-  char drain[256];
-  for (int ms = 0; ms < 2000; ++ms) {
-    if (ms % 100 == 0 && ms > 0) {
-      ASSERT_EQ(::write(fd, keep.data(), keep.size()), ssize_t(keep.size()));
-    }
-    firmware.tick(t += 1000);
-    while (::read(fd, drain, sizeof drain) > 0) {
-    }
-  }
-  const vision::VehiclePose before = firmware.port().world().true_pose();
-  ASSERT_EQ(::write(fd, keep.data(), keep.size()), ssize_t(keep.size()));  // queued as the stall begins
-  firmware.tick(t += 1200000);
-  const vision::VehiclePose after = firmware.port().world().true_pose();
-  EXPECT_EQ(firmware.board().counters().watchdog_stops, 1u) << "the watchdog never saw the gap";
+TEST_F(DrivingPtyFirmware, AFrameQueuedDuringAStallDoesNotHideItFromTheWatchdog) {
+  const vision::VehiclePose before = firmware_.port().world().true_pose();
+  write_frame(keep_);  // queued as the stall begins
+  firmware_.tick(t_ += 1200000);
+  const vision::VehiclePose after = firmware_.port().world().true_pose();
+  EXPECT_EQ(firmware_.board().counters().watchdog_stops, 1u) << "the watchdog never saw the gap";
   EXPECT_LT(after.y_m - before.y_m, 0.94 * 0.088 * 0.8) << "at most the watchdog time at speed, then braking";
   for (int ms = 0; ms < 300; ++ms)
-    firmware.tick(t += 1000);
-  EXPECT_GT(firmware.port().world().drive_train().left_speed_radps(), 0.5)
+    firmware_.tick(t_ += 1000);
+  EXPECT_GT(firmware_.port().world().drive_train().left_speed_radps(), 0.5)
       << "the frame drives from the resume";
-  ::close(fd);
 }
 
 // GIVEN the robot 0.55 m off the line WHEN autonomous driving starts THEN the approach guard holds the

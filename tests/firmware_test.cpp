@@ -2,6 +2,8 @@
 // encoder, and the board's behaviour against the simulated drive train, in simulated time.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <cmath>
 #include <string>
 #include <utility>
@@ -667,6 +669,24 @@ TEST_F(FailedEncoderBoardTest, RefusesATelemetryPeriodTheBaudRateCannotCarry) {
   EXPECT_EQ(sets, 20u);
 }
 
+// `seconds` of the board against its simulated drive train, the host renewing `command` every 100 ms;
+// `each_ms` after every millisecond.
+void drive_for(firmware::Board& board, firmware::SimulatedDriveTrainPort& port, std::uint64_t& now_us,
+               const std::function<std::string(int)>& command, int seconds,
+               const std::function<void()>& each_ms) {
+  for (int i = 0; i < seconds * 10; ++i) {
+    for (char c : command(i))
+      board.receive(c, now_us);
+    for (int ms = 0; ms < 100; ++ms) {
+      now_us += 1000;
+      board.service(now_us);
+      port.step_physics(0.001);
+      port.take_transmit(1000);
+      each_ms();
+    }
+  }
+}
+
 // An encoder wired the other way round: the PI's feedback is positive and the motor runs away at full duty.
 // The board cuts it within a second and a half of the command, and the wheel brakes to rest.
 class ReversedLeftEncoderPort final : public firmware::SimulatedDriveTrainPort {
@@ -684,17 +704,11 @@ TEST(BoardDriveFault, AWheelWhoseEncoderIsReversedIsCutNotRunAway) {
   std::uint64_t now_us = 1000, cut_us = 0;
   for (char c : std::string("<E1>"))
     board.receive(c, now_us);
-  for (int i = 0; i < 30; ++i) {
-    for (char c : std::string("<S03E803E8>"))
-      board.receive(c, now_us);
-    for (int ms = 0; ms < 100; ++ms) {
-      now_us += 1000;
-      board.service(now_us);
-      port.step_physics(0.001);
-      port.take_transmit(1000);
-      if (!cut_us && board.drive_faulted()) cut_us = now_us;
-    }
-  }
+  drive_for(
+      board, port, now_us, [](int) { return std::string("<S03E803E8>"); }, 3,
+      [&] {
+        if (!cut_us && board.drive_faulted()) cut_us = now_us;
+      });
   ASSERT_GT(cut_us, 0u);
   EXPECT_LE(cut_us, 1500000u);
   EXPECT_NEAR(port.drive_train().left_speed_radps(), 0.0, 0.05) << "braked to rest, not running away";
@@ -712,18 +726,12 @@ TEST(BoardDriveFault, FullSpeedReversalsOfHealthyWheelsAreNoFault) {
     for (char c : std::string("<E1>") + gains)
       board.receive(c, now_us);
     bool flat_out = false;
-    for (int i = 0; i < 60; ++i) {
-      const char* command = (i / 10) % 2 ? "<SF3A80C58>" : "<S0C58F3A8>";  // ±3.16 rad/s, each second
-      for (char c : std::string(command))
-        board.receive(c, now_us);
-      for (int ms = 0; ms < 100; ++ms) {
-        now_us += 1000;
-        board.service(now_us);
-        port.step_physics(0.001);
-        port.take_transmit(1000);
-        flat_out |= board.duty(0) == 255 || board.duty(0) == -255;
-      }
-    }
+    drive_for(
+        board, port, now_us,
+        [](int i) {
+          return std::string((i / 10) % 2 ? "<SF3A80C58>" : "<S0C58F3A8>");
+        },  // ±3.16 rad/s, each second
+        6, [&] { flat_out |= board.duty(0) == 255 || board.duty(0) == -255; });
     EXPECT_TRUE(flat_out) << gains << ": the reversals must drive the loop to full duty to test anything";
     EXPECT_EQ(board.counters().drive_faults, 0u) << gains;
   }
