@@ -1092,7 +1092,8 @@ TEST_F(ConsoleWindow, AGainTypedRightAfterAClickAndCtrlAAppliesWhole) {
 
 // Review: ImGui sees a click only once the input queued before it has been handed over, a frame a character
 // of typed text, so the window stops on the press itself (its hit test of the STOP button, as Esc is a
-// key callback's). Here that press, behind a burst of 40 characters, stops, and nothing typed is applied.
+// key callback's). Here that press, behind a burst of 40 characters, stops, and nothing typed is applied;
+// the pointer then moved onto Start does not restart it.
 TEST_F(ConsoleWindow, AClickOnStopBehindABurstOfTypingStops) {
   const WindowRun run = run_window("stop-click");
   const double started = run.event_at("autonomous: started");
@@ -1107,6 +1108,8 @@ TEST_F(ConsoleWindow, AClickOnStopBehindABurstOfTypingStops) {
     }
   EXPECT_GT(after, 5);
   EXPECT_FALSE(std::isfinite(run.event_at("lateral target 0.000", started))) << "nothing typed was applied";
+  EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started", stopped)))
+      << "the click, handed to ImGui late, was taken where the pointer was by then: on Start (review)";
 }
 
 TEST_F(ConsoleWindow, StartIsRefusedWithTheMotorsOffAndEnablingThemNeverMoves) {

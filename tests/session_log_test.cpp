@@ -121,6 +121,8 @@ TEST(SessionLog, ASecondSessionInTheSameFolderIsRefusedAndTheFirstsLogKept) {
   EXPECT_NE(error.find("another aumer session is writing to '" + dir.string() + "'"), std::string::npos)
       << error;
   EXPECT_EQ(fs::file_size(dir / "session.csv"), size) << "the first session's rows were truncated";
+  EXPECT_FALSE(first.open((dir / "elsewhere").string(), error)) << "a log opened again";
+  EXPECT_NE(error.find("already logs to"), std::string::npos) << error;
   first.close();
   SessionLog third;
   EXPECT_TRUE(third.open(dir.string(), error)) << error;

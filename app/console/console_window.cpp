@@ -23,8 +23,10 @@
 #include <fstream>
 #include <map>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "app/console/console_command.h"
@@ -174,8 +176,16 @@ InputTrickle g_trickle;
 // field, still focused, and a later Enter applied it (operator tryout). Done at the next frame's start.
 bool g_drop_text_field = false;
 
+// ImGui 1.86's GLFW backend takes a press as "held this frame" at the pointer's position at the frame's
+// start, not at the press: a press handed over late would land wherever the pointer is by then (review: a
+// click on STOP behind typed text, the pointer then moved onto Start, restarted the robot). Its frame gets
+// the position of the press (after ImGui_ImplGlfw_NewFrame).
+std::optional<ImVec2> g_press_position;
+
 void feed_imgui(GLFWwindow* window) {
   g_trickle.feed_frame([window](const UiInputEvent& e) {
+    if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS)
+      g_press_position = ImVec2(e.x, e.y);
     switch (e.kind) {
       case UiInputEvent::Kind::kKey:
         ImGui_ImplGlfw_KeyCallback(window, e.code, e.scancode, e.action, e.mods);
@@ -209,15 +219,15 @@ bool text_field_has_keyboard() {
 std::uint64_t g_last_input_us = 0;
 
 void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
-  g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0});
+  double x = 0, y = 0;
+  glfwGetCursorPos(window, &x, &y);
+  g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0, float(x), float(y)});
   g_last_input_us = firmware::monotonic_us();
   // A press on the STOP button stops at once, as Esc does: ImGui sees the click only when the input queued
   // before it has been handed over, a frame a character of typed text (review).
   if (button != GLFW_MOUSE_BUTTON_LEFT || action != GLFW_PRESS || !g_session || !g_ui) return;
   const auto stop = g_ui->layout.find("stop");
   if (stop == g_ui->layout.end()) return;
-  double x = 0, y = 0;
-  glfwGetCursorPos(window, &x, &y);
   const ImVec4& r = stop->second;
   if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) g_session->controller.stop();
 }
@@ -1058,6 +1068,7 @@ int run_console_window(ConsoleSession& session) {
     feed_imgui(window);
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
+    if (g_press_position) ImGui::GetIO().MousePos = *std::exchange(g_press_position, std::nullopt);
     ImGui::NewFrame();
     if (g_drop_text_field) {  // the field's edit is discarded: it applies only on Enter
       ImGui::ClearActiveID();

@@ -26,6 +26,7 @@ struct UiInputEvent {
                            // kFocus: 1 gained, 0 lost
   int mods = 0;            // kKey, kMouseButton
   unsigned codepoint = 0;  // kChar only
+  float x = 0, y = 0;      // kMouseButton: the pointer at the event, window coordinates
 };
 
 class InputTrickle {

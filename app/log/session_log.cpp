@@ -135,6 +135,12 @@ SessionLogSettings SessionLogSettings::from(const AumerConfig& config) {
 }
 
 bool SessionLog::open(const std::string& dir, std::string& error, const SessionLogSettings& settings) {
+  // One folder a log: opened again, its files and lock stay with the first (review: a second open left the
+  // first folder's files open without its lock, and the MCAP writer's tables were the first file's).
+  if (csv_ || lock_fd_ >= 0) {
+    error = "--log: this session already logs to '" + dir_ + "'";
+    return false;
+  }
   settings_ = settings;
   dir_ = dir;
   std::error_code ec;
@@ -143,7 +149,6 @@ bool SessionLog::open(const std::string& dir, std::string& error, const SessionL
   // rows and made the MCAP unreadable, both saying "ok"), taken before anything there is truncated. The
   // kernel's lock, as the sweep's: a killed session leaves none behind.
   const std::string lock_path = (std::filesystem::path(dir) / ".session.lock").string();
-  if (lock_fd_ >= 0) ::close(lock_fd_);  // a log opened again lets its former folder go
   lock_fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (lock_fd_ < 0) {
     error = "--log: cannot write to '" + dir + "' (" + std::strerror(errno) + ")";
