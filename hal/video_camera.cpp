@@ -1,7 +1,15 @@
 // Real cameras: V4L2 through OpenCV's capture, and recordings (video files, image folders); see camera.h.
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -39,6 +47,35 @@ cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics&
   return resized;
 }
 
+bool read_file(const std::string& path, std::vector<unsigned char>& bytes) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return false;
+  bytes.assign(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
+  return !file.bad();
+}
+
+// A PNG or JPEG cut short (a frame still being written, a partial copy), said before the decoder sees it:
+// libpng printed "libpng error: Read Error" on stderr for every such frame, 294 lines in 10 s beside the
+// one event (integrator tryout). nullptr when the file ends as its format says it must.
+const char* truncated_image(const std::vector<unsigned char>& bytes) {
+  static const unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  static const unsigned char kPngEnd[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xAE, 0x42, 0x60, 0x82};
+  const std::size_t n = bytes.size();
+  if (n >= 8 && std::equal(kPngSignature, kPngSignature + 8, bytes.begin()))
+    return n >= 20 && std::equal(kPngEnd, kPngEnd + 12, bytes.end() - 12)
+               ? nullptr
+               : "the PNG is truncated (it does not end with its IEND chunk)";
+  if (n >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) {
+    std::size_t end = n;
+    while (end > 2 && bytes[end - 1] == 0)
+      --end;  // zero padding after the end-of-image marker
+    return end >= 4 && bytes[end - 2] == 0xFF && bytes[end - 1] == 0xD9
+               ? nullptr
+               : "the JPEG is truncated (it does not end with its end-of-image marker)";
+  }
+  return nullptr;  // other formats: the decoder decides
+}
+
 class V4l2Camera final : public Camera {
  public:
   V4l2Camera(std::string device, const vision::CameraIntrinsics& intrinsics, const CaptureSettings& settings)
@@ -51,7 +88,7 @@ class V4l2Camera final : public Camera {
     const bool opened =
         is_index ? capture_.open(std::stoi(device_), cv::CAP_V4L2) : capture_.open(device_, cv::CAP_V4L2);
     if (!opened || !capture_.isOpened()) {
-      error = "camera v4l2:" + device_ + " cannot be opened (no such device, or busy)";
+      error = "camera v4l2:" + device_ + " cannot be opened (" + why_not_a_capture_device() + ")";
       fault_ = error;
       return false;
     }
@@ -69,6 +106,33 @@ class V4l2Camera final : public Camera {
     // A reopened device has 2 s for its first frame, as a new one (review: it was lost again at once).
     last_frame_us_ = 0;
     return true;
+  }
+  // Why OpenCV could not open the device, as far as the file system tells (integrator tryout: /dev/null and a
+  // regular file read "no such device, or busy").
+  std::string why_not_a_capture_device() const {
+    const bool is_index =
+        !device_.empty() && device_.size() <= 3 && std::all_of(device_.begin(), device_.end(), ::isdigit);
+    const std::string path = is_index ? "/dev/video" + device_ : device_;
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) {
+      if (errno != ENOENT) return path + ": " + std::strerror(errno);
+      std::error_code ec;
+      bool any = false;
+      for (const auto& entry : std::filesystem::directory_iterator("/dev", ec))
+        any |= entry.path().filename().string().rfind("video", 0) == 0;
+      return path + " does not exist" + (any ? "" : "; this machine has no /dev/video* device at all");
+    }
+    if (!S_ISCHR(st.st_mode))
+      return path + " is " +
+             (S_ISDIR(st.st_mode)   ? "a folder"
+              : S_ISREG(st.st_mode) ? "a regular file"
+                                    : "not a device") +
+             ", not a V4L2 camera";
+    constexpr unsigned kVideo4LinuxMajor = 81;  // Linux's devices.txt
+    if (major(st.st_rdev) != kVideo4LinuxMajor) return path + " is a device, but not a V4L2 camera";
+    if (::access(path.c_str(), R_OK | W_OK) != 0)
+      return path + ": " + std::strerror(errno) + " (is the user in the video group?)";
+    return "not a V4L2 capture device, or busy";
   }
   void close() override {
     capture_.release();
@@ -198,7 +262,10 @@ class FileCamera final : public Camera {
         next_ = 0;
       }
       source = images_[next_++];
-      frame = cv::imread(source, cv::IMREAD_UNCHANGED);
+      std::vector<unsigned char> bytes;
+      if (!read_file(source, bytes)) return skip(source + ": unreadable image (skipped)");
+      if (const char* why = truncated_image(bytes)) return skip(source + ": " + why + " (skipped)");
+      frame = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
       if (frame.empty()) return skip(source + ": unreadable image (skipped)");
     } else {
       source = path_ + " frame " + std::to_string(next_);

@@ -346,6 +346,47 @@ TEST(FileCamera, SkippedFramesAreCountedAtTheEndAndAFifoIsNoImage) {
   EXPECT_NE(fifo_error.find("is not a regular file"), std::string::npos) << fifo_error;
 }
 
+// Integrator tryout: a truncated PNG in a frame folder made libpng print "libpng error: Read Error" on
+// stderr, one line a frame (294 in 10 s), beside the one camera event. Cut-short PNGs and JPEGs are named and
+// skipped before the decoder sees them; whole ones play.
+TEST(FileCamera, TruncatedImagesAreNamedAndSkippedWithoutTheDecodersNoise) {
+  const vision::CameraIntrinsics camera;  // 320 x 240
+  const fs::path folder = fs::path(testing::TempDir()) / "frames_truncated";
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  cv::Mat gray(240, 320, CV_8U);
+  cv::randu(gray, 0, 255);
+  std::vector<unsigned char> png, jpeg;
+  cv::imencode(".png", gray, png);
+  cv::imencode(".jpg", gray, jpeg);
+  auto write = [&](const char* name, const std::vector<unsigned char>& bytes, std::size_t size) {
+    std::ofstream(folder / name, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), size);
+  };
+  write("a.png", png, png.size());
+  write("b.png", png, png.size() / 2);
+  write("c.jpg", jpeg, jpeg.size() / 2);
+  write("d.jpg", jpeg, jpeg.size());
+  auto source = hal::make_file_camera(folder.string(), camera, {});
+  std::string error;
+  ASSERT_TRUE(source->open(error)) << error;
+  testing::internal::CaptureStderr();
+  int frames = 0;
+  std::vector<std::string> faults;
+  for (std::uint64_t t = 1'000'000; t < 1'200'000; t += 10'000) {
+    frames += source->grab(t).has_value();
+    if (!source->fault().empty() && (faults.empty() || faults.back() != source->fault()))
+      faults.push_back(source->fault());
+  }
+  const std::string noise = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(frames, 2) << "a.png and d.jpg";
+  EXPECT_EQ(noise, "") << "nothing from the decoders";
+  ASSERT_GE(faults.size(), 2u);
+  EXPECT_NE(faults[0].find("b.png: the PNG is truncated (it does not end with its IEND chunk)"),
+            std::string::npos)
+      << faults[0];
+  EXPECT_NE(faults[1].find("c.jpg: the JPEG is truncated"), std::string::npos) << faults[1];
+}
+
 // The reference reader: tests/node/mcap_check.js runs @mcap/core (installed by tools/install-deps into the
 // npm cache) on a file and prints one JSON line.
 std::string shell_output(const std::string& command, int& status) {
