@@ -48,7 +48,7 @@ void SimMotorBoard::advance_to(std::uint64_t now_us) {
     if (tx_credit_ >= 1.0) {
       const std::string bytes = port_.take_transmit(static_cast<std::size_t>(tx_credit_));
       tx_credit_ -= double(bytes.size());
-      if (open_ && !line_cut_) link_.receive(bytes.data(), bytes.size(), now_us_);
+      if (open_ && !line_cut_ && !telemetry_cut_) link_.receive(bytes.data(), bytes.size(), now_us_);
     }
   }
 }

@@ -26,6 +26,8 @@ class SimMotorBoard final : public MotorBoard {
   // Fault injection: a cut line carries no bytes either way; a power cycle restarts the firmware from its
   // power-up state (disabled, default watchdog and gains, no check mode, encoder counters at 0).
   void set_line_cut(bool cut) { line_cut_ = cut; }
+  // Only the board → host wire cut: commands still arrive, no telemetry comes back.
+  void set_telemetry_cut(bool cut) { telemetry_cut_ = cut; }
   void power_cycle_board() {
     port_.zero_encoder_counts();
     board_ = std::make_unique<firmware::Board>(config_, port_);
@@ -50,7 +52,7 @@ class SimMotorBoard final : public MotorBoard {
   firmware::SimulatedDriveTrainPort port_;
   firmware::BoardConfig config_;
   std::unique_ptr<firmware::Board> board_;
-  bool line_cut_ = false;
+  bool line_cut_ = false, telemetry_cut_ = false;
   ProtocolLink link_;
   std::string to_board_;
   bool open_ = false;

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +20,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -739,7 +741,10 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   EXPECT_TRUE(summary["ran_auto"].get<bool>());
   EXPECT_EQ(summary["aumer"], aumer::app::version());
   const auto rows = read_csv(log / "session.csv");
-  ASSERT_EQ(rows.size(), 451u) << "4.5 s at 100 Hz, one row per step, and the shutdown's";
+  // 4.5 s at 100 Hz, one row per step, the shutdown's, and the steps that brake the wheels to rest after it
+  // (the Stop at 4.0 s has not quite stopped them by 4.5 s).
+  ASSERT_GE(rows.size(), 451u);
+  ASSERT_LE(rows.size(), 451u + 300u);
   EXPECT_EQ(rows.back().at("mode"), "manual");
   EXPECT_EQ(std::stod(rows.back().at("cmd_v_mps")), 0.0);
   double forward_from = 1e9, forward_to = -1, auto_from = 1e9, auto_to = -1;
@@ -765,6 +770,93 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   EXPECT_NE(mcap.find("shutting down: stopped, motors off"), std::string::npos) << "the quit is an event";
   EXPECT_EQ(mcap.substr(0, 8), std::string("\x89MCAP0\r\n", 8));
   EXPECT_EQ(mcap.substr(mcap.size() - 8), std::string("\x89MCAP0\r\n", 8));
+}
+
+// Integrator tryout: the quit sent <S0000> and <E0> together, and <E0> opens the bridges, so a robot quit
+// while driving coasted on (0.23 m in 2.3 s from 0.3 m/s) where a Stop brakes it. The shutdown now brakes
+// to rest, then turns the motors off.
+TEST_F(Cli, AQuitWhileDrivingBrakesTheWheelsToRestBeforeTheMotorsGoOff) {
+  const fs::path script = dir_ / "quit.txt";
+  std::ofstream(script) << "1.0 key-hold up 3.0\n"
+                           "2.5 quit\n";
+  const fs::path log = dir_ / "log";
+  const CommandResult r =
+      run("console --headless --clock sim --script " + script.string() + " --log " + log.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = read_csv(log / "session.csv");
+  ASSERT_GT(rows.size(), 250u);
+  double y_at_quit = NAN, speed_at_quit = 0;
+  for (const auto& row : rows) {
+    const double t = std::stod(row.at("t_s"));
+    if (t < 2.5) {
+      y_at_quit = std::stod(row.at("y_m"));
+      speed_at_quit = std::stod(row.at("left_speed_radps"));
+    } else {
+      EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << "at " << t << " s, after the quit";
+    }
+  }
+  ASSERT_GT(speed_at_quit, 1.0) << "the quit comes while the robot drives";
+  const auto& last = rows.back();
+  EXPECT_LE(std::abs(std::stod(last.at("left_speed_radps"))), 0.01) << "the last row is the wheels at rest";
+  EXPECT_LE(std::abs(std::stod(last.at("right_speed_radps"))), 0.01);
+  const double braked_s = std::stod(last.at("t_s")) - 2.5;
+  EXPECT_GT(braked_s, 0.1);
+  EXPECT_LT(braked_s, 3.0);
+  EXPECT_LT(std::stod(last.at("y_m")) - y_at_quit, 0.1) << "braked, not coasting";
+  EXPECT_NE(r.err.find("aumer console: shutting down: stopped, motors off"), std::string::npos)
+      << "the shutdown's events go to stderr too:\n"
+      << r.err;
+}
+
+// With the link down at the quit, nothing would say when the wheels stop, and <E0> reaching a board that only
+// cannot be heard would let them coast: zero speed, then its watchdog brakes; the event says so.
+TEST_F(Cli, AQuitWithTheLinkDownLeavesTheBrakingToTheBoardsWatchdog) {
+  const fs::path script = dir_ / "quit.txt";
+  std::ofstream(script) << "1.0 key-hold up 3.0\n"
+                           "1.5 cut-link on\n"
+                           "2.5 quit\n";
+  const CommandResult r = run("console --headless --clock sim --script " + script.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("motor board link lost"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("shutting down: stopped; motors left on to the board's watchdog"), std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("motors off"), std::string::npos) << r.err;
+}
+
+// Integrator tryout: a hang-up (the terminal or SSH session gone) killed the console outright (exit 129, no
+// summary, the board's watchdog left to stop the robot). It is a quit like SIGTERM now.
+TEST_F(Cli, AHangUpEndsTheConsoleLikeAQuit) {
+  const fs::path script = dir_ / "long.txt";
+  std::ofstream(script) << "0.5 key-hold up 3000\n";
+  const fs::path out = dir_ / "out.txt", err = dir_ / "err.txt", log = dir_ / "log";
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const int out_fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err_fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(out_fd, 1);
+    ::dup2(err_fd, 2);
+    ::signal(SIGHUP, SIG_DFL);
+    ::execl(AUMER_BINARY, AUMER_BINARY, "console", "--headless", "--clock", "sim", "--script", script.c_str(),
+            "--log", log.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Once it drives: a few simulated seconds in its log (a hang guard of 60 s, not a timing assertion).
+  const auto logged_bytes = [&] {
+    std::error_code ec;
+    const auto size = fs::file_size(log / "session.csv", ec);
+    return ec ? 0 : size;
+  };
+  for (int i = 0; i < 6000 && logged_bytes() < 100000; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ::kill(child, SIGHUP);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  EXPECT_EQ(WEXITSTATUS(status), 0) << read_text(err);
+  const auto summary = nlohmann::json::parse(read_text(out));
+  EXPECT_TRUE(summary["ok"].get<bool>());
+  EXPECT_NE(read_text(err).find("shutting down: stopped, motors off"), std::string::npos) << read_text(err);
 }
 
 TEST_F(Cli, ConsoleWithoutADisplaySaysSoInOneLine) {

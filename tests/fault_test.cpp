@@ -699,5 +699,65 @@ TEST(EngineLoad, TenSimulatedMinutesAt30HzCameraAnd100HzControlKeepMemoryFlat) {
   EXPECT_LT(std::abs(rig.pose().x_m), 0.05);
 }
 
+// Integrator tryout: the console stopped (kill -STOP) for 3 s while driving; the board's watchdog braked the
+// robot, and at the resume it drove off again with no event, the summary's worst step 12 ms. The gap
+// between two steps is now an event and a count.
+TEST(HostStall, AGapBetweenStepsIsAnEventThatSaysTheWatchdogBraked) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t);
+  }
+  rig.engine.clear_events();
+  const std::uint32_t watchdog_stops = rig.robot.board().board().counters().watchdog_stops;
+  t += 3000000;  // the host does not run: no step, no command; the board goes on
+  rig.advance_world(t);
+  EXPECT_EQ(rig.robot.board().board().counters().watchdog_stops, watchdog_stops + 1);
+  rig.engine.step(t);
+  const app::EngineSnapshot& s = rig.engine.snapshot();
+  EXPECT_EQ(s.stalls, 1u);
+  EXPECT_NEAR(s.longest_step_gap_s, 3.01, 1e-9);
+  bool said = false;
+  for (const auto& e : s.events)
+    said |= e.text.find(
+                "no control step for 3.01 s (the host stalled): no command meanwhile, so the "
+                "board's watchdog braked the wheels") != std::string::npos;
+  EXPECT_TRUE(said) << "the stall is an event";
+  // Steps at the control rate are no stall.
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000)
+    rig.step_to(t);
+  EXPECT_EQ(rig.engine.snapshot().stalls, 1u);
+  EXPECT_LT(rig.engine.snapshot().longest_step_gap_s, 3.02);
+}
+
+// Integrator tryout: with only the board's telemetry lost, the host stopped sending <S> at "link lost" and
+// the wheels ran on until the board's watchdog, half a second later. One zero goes out at the loss.
+TEST(BoardFault, ALostLinkSendsOneZeroThatABoardStillListeningTakes) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t);
+  }
+  const firmware::Board& board = rig.robot.board().board();
+  ASSERT_GT(board.reference_mradps(0), 0);
+  rig.robot.board().set_telemetry_cut(true);
+  const std::uint32_t watchdog_stops = board.counters().watchdog_stops;
+  while (rig.engine.snapshot().link == hal::LinkState::kUp) {
+    t += 10000;
+    rig.engine.set_manual(0.2, 0.0, t);
+    rig.step_to(t);
+  }
+  const std::uint64_t lost_us = t;
+  rig.step_to(t += 10000);  // the zero on the wire
+  EXPECT_EQ(board.reference_mradps(0), 0) << "the board took the zero";
+  EXPECT_EQ(board.reference_mradps(1), 0);
+  EXPECT_EQ(board.counters().watchdog_stops, watchdog_stops) << "not the watchdog's stop";
+  EXPECT_LT(t - lost_us, 50000u);
+}
+
 }  // namespace
 }  // namespace aumer

@@ -68,7 +68,14 @@ bool run_due_steps(const std::vector<ScriptStep>& steps, std::size_t& next, doub
     } else if (s.action == "motors") {
       controller.set_motors_enabled(s.args[0] == "on");
     } else if (s.action == "cut-link") {
-      robot.set_line_cut(s.args[0] == "on");
+      // Fault injection exists only in the simulated robot's line (integrator tryout: on a serial board the
+      // step did nothing, without a word).
+      if (robot.simulated())
+        robot.set_line_cut(s.args[0] == "on");
+      else
+        controller.notice("script: cut-link " + s.args[0] +
+                          " ignored: only a simulated motor board's line can be cut (motor_board.port is " +
+                          robot.describe_board() + ")");
     } else if (s.action == "quit") {
       return false;
     }
@@ -148,6 +155,12 @@ int run_console(const ConsoleOptions& options) {
   }
   std::signal(SIGTERM, on_signal);
   std::signal(SIGINT, on_signal);
+  // A hang-up (the terminal or the SSH session that started it went away) is a quit too: it killed the
+  // console outright, and the board's watchdog had to stop the robot (integrator tryout). Under nohup it
+  // stays ignored.
+  struct sigaction hangup {};
+  if (sigaction(SIGHUP, nullptr, &hangup) == 0 && hangup.sa_handler != SIG_IGN)
+    std::signal(SIGHUP, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
 
   std::unique_ptr<Robot> robot = Robot::create(config, clock_kind, error);
@@ -257,6 +270,10 @@ int run_console(const ConsoleOptions& options) {
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
       runner.stop();
     }
+    // The shutdown's events too (integrator tryout: "shutting down: stopped, motors off" was only in the
+    // MCAP, though headless every event goes to stderr).
+    for (const EngineEvent& event : runner.events_since(events_seen))
+      std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
   } else {
     runner.start();
     ConsoleSession session{config, *robot, runner, controller, options, usb, usb_status};
@@ -320,6 +337,10 @@ int run_console(const ConsoleOptions& options) {
   summary["duration_s"] = (s.now_us - opened_us) * 1e-6;
   summary["missed_deadlines"] = runner.missed_deadlines();
   summary["worst_step_ms"] = s.worst_step_s * 1e3;
+  summary["longest_step_gap_ms"] = s.longest_step_gap_s * 1e3;
+  summary["stalls"] = s.stalls;
+  summary["link_frames_received"] = s.link_stats.frames_received;
+  summary["link_frames_malformed"] = s.link_stats.frames_malformed;  // from the board: dropped bytes
   summary["frames"] = s.frames;
   summary["frames_ok"] = s.frames_ok;
   summary["frames_taken"] = s.frames_taken;  // by the filter (frames_ok includes those its gate refused)

@@ -90,22 +90,67 @@ void Engine::configure_board() {
   board_.send_enable(snapshot_.motors_enabled);
 }
 
-void Engine::shutdown(std::uint64_t now_us) {
+void Engine::begin_shutdown(std::uint64_t now_us) {
+  if (shutting_down_) return;
+  shutting_down_ = true;
+  shutdown_began_us_ = now_us;
   snapshot_.now_us = now_us;
   snapshot_.shutting_down = true;
   // A camera fault that changed within 10 s of the last one noted was not said yet (a short recording's
   // end after its skipped frames): the events end with what the camera last reported.
   const std::string& fault = snapshot_.camera_fault;
   if (camera_fault_noted_ && !fault.empty() && fault != noted_camera_fault_) note(camera_event_text(fault));
-  note(navigator_.mode() == control::Mode::kAuto ? "autonomous: stopped: shutting down (motors off)"
-                                                 : "shutting down: stopped, motors off");
+  if (navigator_.mode() == control::Mode::kAuto) note("autonomous: stopped: shutting down");
   navigator_.stop();
   snapshot_.mode = navigator_.mode();
   snapshot_.auto_state = navigator_.state();
   snapshot_.manual_v_mps = snapshot_.manual_omega_radps = 0.0;
+  manual_stamp_us_ = 0;
   snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
   snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
   board_.send_speed(0, 0);
+  last_command_us_ = now_us;
+  board_.poll(now_us);
+}
+
+bool Engine::shutdown_may_disable() const {
+  if (!snapshot_.motors_enabled || battery_empty()) return true;
+  if (snapshot_.link != hal::LinkState::kUp) return true;
+  const auto& t = snapshot_.telemetry;
+  constexpr int kAtRestMradps = 10;  // the board's speed at rest reads 0; a wheel still creeping, a few
+  return t && t->stamp_us > shutdown_began_us_ && std::abs(t->left_speed_mradps) <= kAtRestMradps &&
+         std::abs(t->right_speed_mradps) <= kAtRestMradps;
+}
+
+void Engine::shutdown(std::uint64_t now_us) {
+  const bool braked = shutting_down_;
+  begin_shutdown(now_us);
+  snapshot_.now_us = now_us;
+  snapshot_.shutting_down = true;
+  snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
+  snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
+  board_.send_speed(0, 0);
+  const auto& t = snapshot_.telemetry;
+  char text[200];
+  if (snapshot_.board_answered && snapshot_.link != hal::LinkState::kUp && snapshot_.motors_enabled) {
+    // Without telemetry the stop cannot be seen; <E0> reaching a board that only cannot be heard would let
+    // its wheels coast. Zero speed and then silence: its watchdog brakes them.
+    std::snprintf(text, sizeof text,
+                  "shutting down: stopped; motors left on to the board's watchdog, which brakes (the motor "
+                  "board's link is down: no telemetry to see the wheels stop)");
+    note(text);
+    board_.poll(now_us);
+    return;
+  }
+  if (!braked || shutdown_may_disable() || !t)
+    std::snprintf(text, sizeof text, "shutting down: stopped, motors off");
+  else
+    std::snprintf(text, sizeof text,
+                  "shutting down: motors off %.1f s after the stop with the wheels still turning (L %+.2f, R "
+                  "%+.2f rad/s)",
+                  (now_us - shutdown_began_us_) * 1e-6, t->left_speed_mradps * 1e-3,
+                  t->right_speed_mradps * 1e-3);
+  note(text);
   board_.send_enable(false);
   board_.poll(now_us);
 }
@@ -127,7 +172,9 @@ bool Engine::start_auto(std::string& reason) {
   const auto lease_us = static_cast<std::uint64_t>(config_.control.drive_lease_s * 1e6);
   const bool manual_held = manual_stamp_us_ && snapshot_.now_us <= manual_stamp_us_ + lease_us &&
                            (snapshot_.manual_v_mps != 0.0 || snapshot_.manual_omega_radps != 0.0);
-  if (!snapshot_.motors_enabled) {
+  if (shutting_down_) {
+    reason = "the session is shutting down";
+  } else if (!snapshot_.motors_enabled) {
     reason = "the motors are disabled: enable them first";  // else ticking them on would drive off by itself
   } else if (manual_held) {
     // Operator tryout: Left held, then F5: autonomous driving started and steered right the whole time the
@@ -208,8 +255,27 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
 
 void Engine::step(std::uint64_t now_us) {
   const auto started = std::chrono::steady_clock::now();
+  // A gap between two steps is a host that did not run the loop (kill -STOP, a frozen VM, swapping): nothing
+  // was commanded meanwhile. Said, because the robot then drives on from the present command (integrator
+  // tryout: after a 3 s stop of the console the board had braked on its watchdog, and the robot drove off
+  // again at the resume with no word of it, the summary's worst step 12 ms).
+  if (snapshot_.steps > 0 && now_us > snapshot_.now_us) {
+    const double gap_s = (now_us - snapshot_.now_us) * 1e-6;
+    snapshot_.longest_step_gap_s = std::max(snapshot_.longest_step_gap_s, gap_s);
+    if (gap_s >= kStallS) {
+      ++snapshot_.stalls;
+      char text[240];
+      const double watchdog_s = config_.motor_board.watchdog_s;
+      std::snprintf(text, sizeof text, "no control step for %.2f s (the host stalled): %s", gap_s,
+                    gap_s > watchdog_s ? "no command meanwhile, so the board's watchdog braked the wheels; "
+                                         "driving goes on from now"
+                                       : "the last command held meanwhile");
+      snapshot_.now_us = now_us;
+      note(text);
+    }
+  }
   snapshot_.now_us = now_us;
-  snapshot_.shutting_down = false;
+  snapshot_.shutting_down = shutting_down_;
   ++snapshot_.steps;
   board_.poll(now_us);
   if (const auto telemetry = board_.latest(); telemetry && telemetry->stamp_us != last_telemetry_stamp_)
@@ -233,6 +299,9 @@ void Engine::step(std::uint64_t now_us) {
     note(snapshot_.link_fault);
     link_lost_ = true;
     ++snapshot_.link_losses;
+    // One zero, then silence: a line broken only from the board still carries it, and the board brakes at
+    // once instead of at its watchdog, half a second on (integrator tryout: 0.5 s, about 0.12 m, later).
+    board_.send_speed(0, 0);
   }
   // Each different reason once while the board has never answered (review: a board missing at the start that
   // turned up silent had no "no answer", its missing device being the one event said). Once one is said, it
@@ -293,6 +362,7 @@ void Engine::step(std::uint64_t now_us) {
   previous_link_ = snapshot_.link;
   snapshot_.link_stats = board_.stats();
   note_rejections(now_us);
+  note_line_noise(now_us);
   bool commanded = false;
   if (auto frame = camera_.grab(now_us)) {
     const std::uint64_t capture_us = frame->capture_us;
@@ -372,7 +442,14 @@ void Engine::note_rejections(std::uint64_t now_us) {
       why = "out of the board's range";
       break;
     case protocol::Reject::kCheckFailed:
-      why = "its check failed (the board and motor_board.check_mode disagree?)";
+      // The host checks every frame it sends when check_mode is on, so a failed check is then bytes changed
+      // on the line (integrator tryout: corrupted frames were blamed on the configuration).
+      why =
+          config_.motor_board.check_mode
+              ? "its check failed: bytes changed on the way to the board (electrical noise, a loose or "
+                "too long cable, or another baud rate than motor_board.baud)"
+              : "its check failed: the board wants checked frames (it took <K1>) and motor_board.check_mode "
+                "is off";
       break;
     case protocol::Reject::kNotEnabled:
       why = "the drivers are not enabled (the board's battery empty, or the board reset?)";
@@ -386,6 +463,22 @@ void Engine::note_rejections(std::uint64_t now_us) {
        ">: " + why);
   unreported_rejections_ = 0;
   rejection_noted_us_ = now_us;
+}
+
+void Engine::note_line_noise(std::uint64_t now_us) {
+  // Bytes from the board that made no valid frame (a checked frame whose check failed, garbage), those
+  // without a check aside (named as a board without the extension): an event at most every 5 s. They were
+  // counted only in the window's status bar; headless, and in the log, a noisy line looked clean
+  // (integrator tryout).
+  const hal::LinkStats& stats = snapshot_.link_stats;
+  const std::uint32_t noise = stats.frames_malformed - stats.frames_unchecked;
+  if (noise == noise_said_ || (noise_noted_us_ && now_us - noise_noted_us_ < 5000000)) return;
+  note("motor board line: " + std::to_string(noise - noise_said_) + " stretch" +
+       (noise - noise_said_ == 1 ? "" : "es") +
+       " of bytes from the board made no valid frame and were dropped (noise on the line, a loose cable, "
+       "or another baud rate than motor_board.baud)");
+  noise_said_ = noise;
+  noise_noted_us_ = now_us;
 }
 
 void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
@@ -533,6 +626,12 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
 
 void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
   last_command_us_ = now_us;
+  if (shutting_down_) {  // braking before the motors go off: zero, whatever was asked
+    snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
+    snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
+    board_.send_speed(0, 0);
+    return;
+  }
   const auto& cov = filter_.state().covariance;
   snapshot_.sigma_x_m = std::sqrt(cov(0, 0));
   snapshot_.sigma_heading_rad = std::sqrt(cov(2, 2));

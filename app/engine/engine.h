@@ -39,6 +39,9 @@ struct EngineEvent {
 };
 
 // What the operator and the session log see after a step.
+// A gap between two control steps this long is a stall of the host (an event; EngineSnapshot::stalls).
+inline constexpr double kStallS = 0.25;
+
 struct EngineSnapshot {
   bool shutting_down = false;  // the last snapshot: Engine::shutdown's stop (motors off)
   std::uint64_t now_us = 0;
@@ -86,6 +89,10 @@ struct EngineSnapshot {
   std::uint32_t link_losses = 0;  // times it went from up to silent
   hal::PowerStatus power;
   double worst_step_s = 0.0;
+  // The longest time between two steps, and how many were over kStallS: a host that stalled (stopped, swapped
+  // out) sent no command meanwhile; its board's watchdog braked the robot if it was longer than the watchdog.
+  double longest_step_gap_s = 0.0;
+  std::uint32_t stalls = 0;
   std::vector<EngineEvent> events;  // what happened since the previous snapshot was published
 };
 
@@ -100,7 +107,16 @@ class Engine {
   bool open(std::uint64_t now_us, std::string& error, bool board_may_come_later = false);
   // One control step at `now_us` (monotonic microseconds).
   void step(std::uint64_t now_us);
-  // Zero speed, motors off.
+  // The end of a session, in two parts. begin_shutdown: autonomous driving stopped, every drive input
+  // dropped, zero speed sent, and from then every step commands zero (the board's PI brakes the wheels).
+  // shutdown: motors off (<E0>), once the wheels are at rest (shutdown_may_disable) or braking took too long.
+  // <E0> straight after the zero let the wheels coast: a quit at 0.3 m/s rolled on 0.23 m for 2.3 s where a
+  // Stop brakes in 0.04 m and 0.55 s (integrator tryout).
+  void begin_shutdown(std::uint64_t now_us);
+  // True when braking has nothing more to wait for: telemetry since begin_shutdown reads both wheels at
+  // rest, the motors are off or the battery is empty (the wheels coast either way), or the link is down
+  // (nothing would say when they stop).
+  bool shutdown_may_disable() const;
   void shutdown(std::uint64_t now_us);
 
   // Operator requests, applied from the next step.
@@ -164,6 +180,9 @@ class Engine {
   bool camera_fault_noted_ = false, said_battery_empty_ = false;
   std::uint64_t camera_fault_noted_us_ = 0, camera_fault_since_us_ = 0;
   void note_rejections(std::uint64_t now_us);
+  void note_line_noise(std::uint64_t now_us);
+  std::uint32_t noise_said_ = 0;  // malformed stretches from the board already in an event
+  std::uint64_t noise_noted_us_ = 0;
   bool battery_empty() const { return snapshot_.power.known && snapshot_.power.state == 'E'; }
   std::uint32_t rejections_seen_ = 0, not_enabled_seen_ = 0, unreported_rejections_ = 0;
   protocol::Reject rejection_to_name_ = protocol::Reject::kNone;
@@ -172,6 +191,8 @@ class Engine {
   bool said_manual_ignored_ = false;  // a drive input the engine cannot act on: said once, until released
   bool manual_held_through_fault_ = false;  // … and that input, still held: it drives once let go and pressed
   bool said_manual_still_held_ = false;
+  bool shutting_down_ = false;  // begin_shutdown was called: every command is zero
+  std::uint64_t shutdown_began_us_ = 0;
   control::WheelFollowMonitor wheel_monitor_;  // a blocked wheel, or gains that make the loop oscillate
   std::uint64_t last_reconfigure_us_ = 0;
   std::uint64_t manual_stamp_us_ = 0;

@@ -118,9 +118,27 @@ void EngineRunner::shutdown() {
   }
   for (Request& request : requests)
     request(engine_);  // a Stop queued with the quit still counts
-  engine_.shutdown(clock_.now_us());
+  // Zero speed, then steps (commanding zero; requests are no longer taken) until the wheels are seen at rest,
+  // and only then the motors off: <E0> at once let them coast (Engine::begin_shutdown). At most
+  // kShutdownBrakeUs: a robot braked in 0.55 s from 0.3 m/s (integrator tryout).
+  constexpr std::uint64_t kShutdownBrakeUs = 3000000;
+  std::uint64_t now = clock_.now_us();
+  engine_.begin_shutdown(now);
   // The stop is published like a step's state, so the session log has its row and its event (closing the
   // window during autonomous driving logged nothing: the last rows read auto at 0.23 m/s).
+  publish();
+  const std::uint64_t deadline = now + kShutdownBrakeUs;
+  std::uint64_t next = now;
+  while (!engine_.shutdown_may_disable()) {
+    next += period_us_;
+    if (clock_.real_time() && clock_.now_us() > next) next = clock_.now_us();
+    clock_.wait_until(next);
+    now = clock_.now_us();
+    if (now >= deadline) break;
+    engine_.step(now);
+    publish();
+  }
+  engine_.shutdown(clock_.now_us());
   publish();
 }
 

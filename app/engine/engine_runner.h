@@ -35,8 +35,8 @@ class EngineRunner {
 
   void add_observer(Observer observer) { observers_.push_back(std::move(observer)); }
 
-  // The loop on its own thread until stop(); stop() ends with a last step that commands zero and disables
-  // the motors.
+  // The loop on its own thread until stop(); stop() ends with the engine's shutdown: zero speed, steps that
+  // brake the wheels to rest (at most 3 s; no request is taken any more), then the motors off.
   void start();
   void stop();
   // The loop on this thread until `before_step` says false; then, unless `keep_going`, the same shutdown as

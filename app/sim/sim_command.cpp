@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "app/cli/commands.h"
 #include "app/cli/input_file.h"
@@ -233,8 +234,17 @@ int run_sim(const SimOptions& options) {
                   r.sigma_heading_rad * kRadToDeg);
     trajectory << row;
   };
+  // The run ends at the shutdown's first snapshot (the stop); the steps that then brake the wheels to rest
+  // before the motors go off are not part of the experiment.
+  std::optional<EngineSnapshot> end_snapshot;
+  vision::VehiclePose end_truth;
   runner.add_observer([&](const EngineSnapshot& s) {
+    if (end_snapshot) return;
     const vision::VehiclePose truth = robot.pose();
+    if (s.shutting_down) {
+      end_snapshot = s;
+      end_truth = truth;
+    }
     recorder.observe(s, truth);
     RowState& r = last_state;
     r.now_us = s.now_us;
@@ -324,8 +334,8 @@ int run_sim(const SimOptions& options) {
   });
   if (last_state.now_us && last_state.now_us != last_row_us) write_row(last_state);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  const EngineSnapshot s = engine.snapshot();
-  const vision::VehiclePose truth = robot.pose();
+  const EngineSnapshot s = end_snapshot ? *end_snapshot : engine.snapshot();
+  const vision::VehiclePose truth = end_snapshot ? end_truth : robot.pose();
   const double duration_s = s.now_us * 1e-6;
 
   nlohmann::ordered_json summary;
