@@ -331,6 +331,45 @@ struct EngineOnPort {
   app::Engine engine;
 };
 
+// Integrator tryout: 190 kB of garbage on the line from the board went by without a word, headless and in
+// the log (the count was only in the window's status bar). Such bytes are an event, at most every 5 s.
+TEST(BoardFault, NoiseOnTheLineFromTheBoardIsAnEventAtMostEveryFiveSeconds) {
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  EngineOnPort rig(port.path);
+  std::string error;
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(rig.engine.open(t, error)) << error;
+  std::vector<std::string> noise_events;
+  auto step_for = [&](std::uint64_t duration_us) {
+    for (const std::uint64_t end = t + duration_us; t < end; t += 10000) {
+      rig.engine.step(t);
+      for (const auto& e : rig.engine.snapshot().events)
+        if (e.text.rfind("motor board line: ", 0) == 0) noise_events.push_back(e.text);
+      rig.engine.clear_events();
+    }
+  };
+  step_for(200000);
+  EXPECT_TRUE(noise_events.empty());
+  const std::string garbage = "<S12><V1*00><P1234567*ZZ><S0000*00>";
+  auto inject = [&] {
+    ASSERT_EQ(::write(port.master, garbage.data(), garbage.size()), ssize_t(garbage.size()));
+  };
+  inject();
+  step_for(200000);
+  ASSERT_EQ(noise_events.size(), 1u);
+  EXPECT_NE(noise_events[0].find("of bytes from the board made no valid frame and were dropped (noise on the "
+                                 "line"),
+            std::string::npos)
+      << noise_events[0];
+  inject();  // within 5 s: counted, said with the next
+  step_for(1000000);
+  EXPECT_EQ(noise_events.size(), 1u);
+  step_for(4500000);
+  ASSERT_EQ(noise_events.size(), 2u);
+  EXPECT_GT(rig.engine.snapshot().link_stats.frames_malformed, 0u);
+}
+
 // Tryout: a port that exists and never answers (not the motor board) gave a silent, "ok" session. It is an
 // event naming the port and what to check; the link never reads up.
 TEST(BoardFault, APortThatNeverAnswersIsAnEventNamingIt) {

@@ -286,8 +286,16 @@ TEST(FileCamera, BadSourcesAreNamedAndStayFaulted) {
   EXPECT_EQ(folder->fault(), error);
   auto device = hal::make_v4l2_camera("/dev/video99", camera, {});
   EXPECT_FALSE(device->open(error));
-  EXPECT_NE(error.find("v4l2:/dev/video99 cannot be opened"), std::string::npos) << error;
+  EXPECT_NE(error.find("v4l2:/dev/video99 cannot be opened (/dev/video99 does not exist"), std::string::npos)
+      << error;
   EXPECT_EQ(device->fault(), error);
+  // What the path is, rather than "no such device, or busy" for all (integrator tryout).
+  EXPECT_FALSE(hal::make_v4l2_camera("/dev/null", camera, {})->open(error));
+  EXPECT_NE(error.find("(/dev/null is a device, but not a V4L2 camera)"), std::string::npos) << error;
+  EXPECT_FALSE(hal::make_v4l2_camera(junk.string(), camera, {})->open(error));
+  EXPECT_NE(error.find("is a regular file, not a V4L2 camera"), std::string::npos) << error;
+  EXPECT_FALSE(hal::make_v4l2_camera(empty.string(), camera, {})->open(error));
+  EXPECT_NE(error.find("is a folder, not a V4L2 camera"), std::string::npos) << error;
 }
 
 // Operator tryout: a recording missing when the console started was never taken up once it appeared. It is
