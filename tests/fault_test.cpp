@@ -592,18 +592,19 @@ TEST(BoardFault, LostLinkRecoversAndTheBoardIsConfiguredAgain) {
   EXPECT_TRUE(rig.robot.board().board().enabled()) << "configured again once the link was back";
 }
 
-// 2.5 s forward at 0.2 m/s by hand (0.5 m: the board's counters well past 0), then 1 s stopped; returns the
-// time reached.
-std::uint64_t drive_by_hand_then_stop(SimulatedRig& rig, std::uint64_t t) {
-  for (const std::uint64_t end = t + 2500000; t < end; t += 10000) {
-    rig.engine.set_manual(0.2, 0.0, t);
-    rig.step_to(t);
-  }
-  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
-    rig.engine.set_manual(0.0, 0.0, t);
+// The operator holds `v_mps` straight for `duration_us` of 10 ms steps from `t`; returns the time reached.
+std::uint64_t drive_by_hand(SimulatedRig& rig, std::uint64_t t, double v_mps, std::uint64_t duration_us) {
+  for (const std::uint64_t end = t + duration_us; t < end; t += 10000) {
+    rig.engine.set_manual(v_mps, 0.0, t);
     rig.step_to(t);
   }
   return t;
+}
+
+// 2.5 s forward at 0.2 m/s by hand (0.5 m: the board's counters well past 0), then 1 s stopped; returns the
+// time reached.
+std::uint64_t drive_by_hand_then_stop(SimulatedRig& rig, std::uint64_t t) {
+  return drive_by_hand(rig, drive_by_hand(rig, t, 0.2, 2500000), 0.0, 1000000);
 }
 
 // Operator tryout: a motor board that came back after a restart counts from 0 again, and its first counts
@@ -745,10 +746,7 @@ TEST(HostStall, AGapBetweenStepsIsAnEventThatSaysTheWatchdogBraked) {
   SimulatedRig rig;
   std::uint64_t t = rig.settle();
   ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
-    rig.engine.set_manual(0.2, 0.0, t);
-    rig.step_to(t);
-  }
+  t = drive_by_hand(rig, t, 0.2, 1000000);
   rig.engine.clear_events();
   const std::uint32_t watchdog_stops = rig.robot.board().board().counters().watchdog_stops;
   t += 3000000;  // the host does not run: no step, no command; the board goes on
@@ -777,10 +775,7 @@ TEST(BoardFault, ALostLinkSendsOneZeroThatABoardStillListeningTakes) {
   SimulatedRig rig;
   std::uint64_t t = rig.settle();
   ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  for (const std::uint64_t end = t + 1000000; t < end; t += 10000) {
-    rig.engine.set_manual(0.2, 0.0, t);
-    rig.step_to(t);
-  }
+  t = drive_by_hand(rig, t, 0.2, 1000000);
   const firmware::Board& board = rig.robot.board().board();
   ASSERT_GT(board.reference_mradps(0), 0);
   rig.robot.board().set_telemetry_cut(true);
