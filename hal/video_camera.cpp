@@ -56,22 +56,26 @@ bool read_file(const std::string& path, std::vector<unsigned char>& bytes) {
 
 // A PNG or JPEG cut short (a frame still being written, a partial copy), said before the decoder sees it:
 // libpng printed "libpng error: Read Error" on stderr for every such frame, 294 lines in 10 s beside the
-// one event (integrator tryout). nullptr when the file ends as its format says it must.
+// one event (integrator tryout). A file is cut short when its end marker is missing, not when bytes follow
+// it (a newline, padding, a camera's metadata trailer: the decoder takes those, review): a PNG needs its
+// IEND chunk, a JPEG an end-of-image marker after its last start-of-scan (an EXIF thumbnail before it has
+// its own; entropy-coded data cannot hold FF D9, as an FF there is followed by 00 or a restart marker).
+// nullptr when the file is whole.
 const char* truncated_image(const std::vector<unsigned char>& bytes) {
   static const unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   static const unsigned char kPngEnd[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xAE, 0x42, 0x60, 0x82};
+  static const unsigned char kStartOfScan[2] = {0xFF, 0xDA}, kEndOfImage[2] = {0xFF, 0xD9};
   const std::size_t n = bytes.size();
   if (n >= 8 && std::equal(kPngSignature, kPngSignature + 8, bytes.begin()))
-    return n >= 20 && std::equal(kPngEnd, kPngEnd + 12, bytes.end() - 12)
+    return std::search(bytes.begin() + 8, bytes.end(), kPngEnd, kPngEnd + 12) != bytes.end()
                ? nullptr
-               : "the PNG is truncated (it does not end with its IEND chunk)";
+               : "the PNG is truncated (its IEND chunk is missing)";
   if (n >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) {
-    std::size_t end = n;
-    while (end > 2 && bytes[end - 1] == 0)
-      --end;  // zero padding after the end-of-image marker
-    return end >= 4 && bytes[end - 2] == 0xFF && bytes[end - 1] == 0xD9
+    const auto last_scan = std::find_end(bytes.begin() + 2, bytes.end(), kStartOfScan, kStartOfScan + 2);
+    return last_scan != bytes.end() &&
+                   std::search(last_scan + 2, bytes.end(), kEndOfImage, kEndOfImage + 2) != bytes.end()
                ? nullptr
-               : "the JPEG is truncated (it does not end with its end-of-image marker)";
+               : "the JPEG is truncated (no end-of-image marker after its image data)";
   }
   return nullptr;  // other formats: the decoder decides
 }

@@ -783,6 +783,9 @@ TEST_F(Cli, AQuitWhileDrivingBrakesTheWheelsToRestBeforeTheMotorsGoOff) {
   const CommandResult r =
       run("console --headless --clock sim --script " + script.string() + " --log " + log.string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_EQ(summary["stalls"], 0) << "the braking steps are steps like any other: no stall";
+  EXPECT_EQ(summary["longest_step_gap_ms"], 10.0);
   const auto rows = read_csv(log / "session.csv");
   ASSERT_GT(rows.size(), 250u);
   double y_at_quit = NAN, speed_at_quit = 0;

@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "app/engine/engine.h"
+#include "app/engine/engine_runner.h"
 #include "core/model/drive_train.h"
 #include "firmware/host/pty_firmware.h"
 #include "hal/camera.h"
@@ -769,6 +770,22 @@ TEST(HostStall, AGapBetweenStepsIsAnEventThatSaysTheWatchdogBraked) {
   EXPECT_LT(rig.engine.snapshot().longest_step_gap_s, 3.02);
 }
 
+// Review: the watchdog is named only when something was driving; a robot at rest says so.
+TEST(HostStall, AStallStandingStillSaysNothingWasDriving) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  rig.engine.clear_events();
+  t += 1000000;
+  rig.advance_world(t);
+  rig.engine.step(t);
+  bool said = false;
+  for (const auto& e : rig.engine.snapshot().events)
+    said |= e.text == "no control step for 1.01 s (the host stalled): nothing was driving";
+  EXPECT_TRUE(said);
+  EXPECT_EQ(rig.engine.snapshot().stalls, 1u);
+}
+
 // Integrator tryout: with only the board's telemetry lost, the host stopped sending <S> at "link lost" and
 // the wheels ran on until the board's watchdog, half a second later. One zero goes out at the loss.
 TEST(BoardFault, ALostLinkSendsOneZeroThatABoardStillListeningTakes) {
@@ -785,12 +802,65 @@ TEST(BoardFault, ALostLinkSendsOneZeroThatABoardStillListeningTakes) {
     rig.engine.set_manual(0.2, 0.0, t);
     rig.step_to(t);
   }
-  const std::uint64_t lost_us = t;
-  rig.step_to(t += 10000);  // the zero on the wire
+  rig.step_to(t += 10000);  // the zero on the wire, before the board's watchdog (0.5 s) could have stopped it
   EXPECT_EQ(board.reference_mradps(0), 0) << "the board took the zero";
   EXPECT_EQ(board.reference_mradps(1), 0);
   EXPECT_EQ(board.counters().watchdog_stops, watchdog_stops) << "not the watchdog's stop";
-  EXPECT_LT(t - lost_us, 50000u);
+}
+
+// Review: with the link down at the quit, <E0> must not go out (a board that only cannot be heard would let
+// its wheels coast), yet the robot must brake: the zero, the 50 ms watchdog and silence reach it, and its
+// watchdog stop brakes the wheels to rest. Run by the runner's own shutdown, on the simulated clock.
+TEST(Shutdown, WithOnlyTheTelemetryLostTheBoardBrakesToRestAndIsNotDisabled) {
+  SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  t = drive_by_hand(rig, t, 0.2, 1000000);
+  const firmware::Board& board = rig.robot.board().board();
+  rig.robot.board().set_telemetry_cut(true);
+  while (rig.engine.snapshot().link == hal::LinkState::kUp)
+    t = drive_by_hand(rig, t, 0.2, 10000);
+  ASSERT_GT(std::abs(board.measured_mradps(0)), 100) << "the quit comes with the wheels still turning";
+  app::SimulatedClock clock(t, [&](std::uint64_t until) { rig.advance_world(until); });
+  app::EngineRunner runner(rig.engine, clock, 100.0);
+  std::string last_event;
+  runner.add_observer([&](const app::EngineSnapshot& s) {
+    for (const auto& e : s.events)
+      last_event = e.text;
+  });
+  runner.run_until([](std::uint64_t) { return false; });  // the quit
+  EXPECT_NE(last_event.find("motors left on to the board's watchdog"), std::string::npos) << last_event;
+  rig.advance_world(clock.now_us() + 2000000);
+  EXPECT_TRUE(board.enabled()) << "no <E0>: it would have let the wheels coast";
+  EXPECT_TRUE(board.watchdog_stopped()) << "braked by its watchdog";
+  EXPECT_LE(std::abs(board.measured_mradps(0)), 10) << "at rest";
+  EXPECT_LE(std::abs(board.measured_mradps(1)), 10);
+}
+
+// Review: braking through the PI with zero references was slower than coasting under the thesis' gains (Kc 2,
+// Ki 1: 0.165 m, still turning after 3 s). The shutdown brakes by the board's watchdog stop instead: at rest
+// well within the 3 s, with either preset's gains, and then the motors off.
+TEST(Shutdown, AQuitBrakesToRestWithTheThesisGainsAsWithAumers) {
+  for (const char* gains : {"aumer", "thesis"}) {
+    app::AumerConfig config;
+    if (std::string(gains) == "thesis") config.motor_board.kc = 2, config.motor_board.ki = 1;
+    SimulatedRig rig(config, app::SimSetup::from(config));
+    std::uint64_t t = rig.settle();
+    ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+    t = drive_by_hand(rig, t, 0.2, 2000000);
+    ASSERT_GT(rig.engine.snapshot().cmd_v_mps, 0.15) << gains;
+    const double y_at_quit_m = rig.pose().y_m;
+    app::SimulatedClock clock(t, [&](std::uint64_t until) { rig.advance_world(until); });
+    app::EngineRunner runner(rig.engine, clock, 100.0);
+    runner.run_until([](std::uint64_t) { return false; });
+    const double braked_s = (clock.now_us() - t) * 1e-6;
+    EXPECT_LT(braked_s, 1.5) << gains;
+    const double y_at_rest_m = rig.pose().y_m;
+    rig.advance_world(clock.now_us() + 2000000);
+    EXPECT_FALSE(rig.robot.board().board().enabled()) << gains << ": the motors off once at rest";
+    EXPECT_LT(y_at_rest_m - y_at_quit_m, 0.06) << gains;
+    EXPECT_LT(rig.pose().y_m - y_at_rest_m, 0.002) << gains << ": at rest when the motors went off";
+  }
 }
 
 }  // namespace

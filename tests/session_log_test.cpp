@@ -374,23 +374,28 @@ TEST(FileCamera, TruncatedImagesAreNamedAndSkippedWithoutTheDecodersNoise) {
   write("b.png", png, png.size() / 2);
   write("c.jpg", jpeg, jpeg.size() / 2);
   write("d.jpg", jpeg, jpeg.size());
+  // Whole files with bytes after their end (a newline, padding, a metadata trailer) are no truncation: the
+  // decoder takes them, and so they play (review).
+  write("e.png", png, png.size());
+  std::ofstream(folder / "e.png", std::ios::binary | std::ios::app) << "trailing text after IEND\n";
+  write("f.jpg", jpeg, jpeg.size());
+  std::ofstream(folder / "f.jpg", std::ios::binary | std::ios::app) << std::string(64, '\xFF') << "\n";
   auto source = hal::make_file_camera(folder.string(), camera, {});
   std::string error;
   ASSERT_TRUE(source->open(error)) << error;
   testing::internal::CaptureStderr();
   int frames = 0;
   std::vector<std::string> faults;
-  for (std::uint64_t t = 1'000'000; t < 1'200'000; t += 10'000) {
+  for (std::uint64_t t = 1'000'000; t < 1'300'000; t += 10'000) {
     frames += source->grab(t).has_value();
     if (!source->fault().empty() && (faults.empty() || faults.back() != source->fault()))
       faults.push_back(source->fault());
   }
   const std::string noise = testing::internal::GetCapturedStderr();
-  EXPECT_EQ(frames, 2) << "a.png and d.jpg";
+  EXPECT_EQ(frames, 4) << "a.png, d.jpg, e.png and f.jpg";
   EXPECT_EQ(noise, "") << "nothing from the decoders";
   ASSERT_GE(faults.size(), 2u);
-  EXPECT_NE(faults[0].find("b.png: the PNG is truncated (it does not end with its IEND chunk)"),
-            std::string::npos)
+  EXPECT_NE(faults[0].find("b.png: the PNG is truncated (its IEND chunk is missing)"), std::string::npos)
       << faults[0];
   EXPECT_NE(faults[1].find("c.jpg: the JPEG is truncated"), std::string::npos) << faults[1];
 }

@@ -109,6 +109,7 @@ void Engine::begin_shutdown(std::uint64_t now_us) {
   snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
   snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
   board_.send_speed(0, 0);
+  board_.send_watchdog(protocol::kMinWatchdogMs);  // then silence: its watchdog stop brakes in 50 ms
   last_command_us_ = now_us;
   board_.poll(now_us);
 }
@@ -129,7 +130,7 @@ void Engine::shutdown(std::uint64_t now_us) {
   snapshot_.shutting_down = true;
   snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
   snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
-  board_.send_speed(0, 0);
+  if (!braked) board_.send_speed(0, 0);
   const auto& t = snapshot_.telemetry;
   char text[200];
   if (snapshot_.board_answered && snapshot_.link != hal::LinkState::kUp && snapshot_.motors_enabled) {
@@ -142,8 +143,13 @@ void Engine::shutdown(std::uint64_t now_us) {
     board_.poll(now_us);
     return;
   }
-  if (!braked || shutdown_may_disable() || !t)
+  if (!braked || shutdown_may_disable())
     std::snprintf(text, sizeof text, "shutting down: stopped, motors off");
+  else if (!t || t->stamp_us <= shutdown_began_us_)
+    std::snprintf(text, sizeof text,
+                  "shutting down: motors off %.1f s after the stop, with no telemetry since it to see the "
+                  "wheels stop",
+                  (now_us - shutdown_began_us_) * 1e-6);
   else
     std::snprintf(text, sizeof text,
                   "shutting down: motors off %.1f s after the stop with the wheels still turning (L %+.2f, R "
@@ -259,17 +265,27 @@ void Engine::step(std::uint64_t now_us) {
   // was commanded meanwhile. Said, because the robot then drives on from the present command (integrator
   // tryout: after a 3 s stop of the console the board had braked on its watchdog, and the robot drove off
   // again at the resume with no word of it, the summary's worst step 12 ms).
+  // The gap is from one step's start to the next, so a step that itself took long (a device that blocked in
+  // it) is named as that, not as the host; and the watchdog only when something was driving (review).
   if (snapshot_.steps > 0 && now_us > snapshot_.now_us) {
     const double gap_s = (now_us - snapshot_.now_us) * 1e-6;
     snapshot_.longest_step_gap_s = std::max(snapshot_.longest_step_gap_s, gap_s);
     if (gap_s >= kStallS) {
       ++snapshot_.stalls;
+      char cause[64];
+      if (last_step_s_ >= 0.5 * gap_s)
+        std::snprintf(cause, sizeof cause, "the step before it took %.2f s", last_step_s_);
+      else
+        std::snprintf(cause, sizeof cause, "the host stalled");
+      const bool driving = snapshot_.link == hal::LinkState::kUp && snapshot_.motors_enabled &&
+                           (snapshot_.cmd_left_mradps != 0 || snapshot_.cmd_right_mradps != 0);
+      const char* consequence =
+          !driving ? "nothing was driving"
+          : gap_s > config_.motor_board.watchdog_s
+              ? "no command meanwhile, so the board's watchdog braked the wheels; driving goes on from now"
+              : "the last command held meanwhile";
       char text[240];
-      const double watchdog_s = config_.motor_board.watchdog_s;
-      std::snprintf(text, sizeof text, "no control step for %.2f s (the host stalled): %s", gap_s,
-                    gap_s > watchdog_s ? "no command meanwhile, so the board's watchdog braked the wheels; "
-                                         "driving goes on from now"
-                                       : "the last command held meanwhile");
+      std::snprintf(text, sizeof text, "no control step for %.2f s (%s): %s", gap_s, cause, consequence);
       snapshot_.now_us = now_us;
       note(text);
     }
@@ -353,7 +369,8 @@ void Engine::step(std::uint64_t now_us) {
   if (back) note("motor board link back");
   if (up) snapshot_.link_fault.clear();
   if (up) snapshot_.board_answered = true;
-  if (back || (!up && (reconfigure_now_ || now_us - last_reconfigure_us_ >= 1000000))) {
+  // Not while braking to shut down: <W> and <E1> again would undo the brake (begin_shutdown).
+  if (!shutting_down_ && (back || (!up && (reconfigure_now_ || now_us - last_reconfigure_us_ >= 1000000)))) {
     configure_board();
     last_reconfigure_us_ = now_us;
     reconfigure_now_ = false;
@@ -387,6 +404,7 @@ void Engine::step(std::uint64_t now_us) {
   manual_changed_ = false;
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   snapshot_.worst_step_s = std::max(snapshot_.worst_step_s, took);
+  last_step_s_ = took;
 }
 
 void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
@@ -626,10 +644,9 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
 
 void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
   last_command_us_ = now_us;
-  if (shutting_down_) {  // braking before the motors go off: zero, whatever was asked
+  if (shutting_down_) {  // braking before the motors go off: zero, and no <S> to feed the watchdog
     snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
     snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
-    board_.send_speed(0, 0);
     return;
   }
   const auto& cov = filter_.state().covariance;

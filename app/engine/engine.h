@@ -38,12 +38,13 @@ struct EngineEvent {
   std::string text;
 };
 
-// What the operator and the session log see after a step.
-// A gap between two control steps this long is a stall of the host (an event; EngineSnapshot::stalls).
+// A gap between two control steps this long is a stall (an event; EngineSnapshot::stalls).
 inline constexpr double kStallS = 0.25;
 
+// What the operator and the session log see after a step.
+
 struct EngineSnapshot {
-  bool shutting_down = false;  // the last snapshot: Engine::shutdown's stop (motors off)
+  bool shutting_down = false;  // from Engine::begin_shutdown's stop on: the braking steps and the last
   std::uint64_t now_us = 0;
   std::uint64_t steps = 0;
   control::Mode mode = control::Mode::kManual;
@@ -108,10 +109,14 @@ class Engine {
   // One control step at `now_us` (monotonic microseconds).
   void step(std::uint64_t now_us);
   // The end of a session, in two parts. begin_shutdown: autonomous driving stopped, every drive input
-  // dropped, zero speed sent, and from then every step commands zero (the board's PI brakes the wheels).
-  // shutdown: motors off (<E0>), once the wheels are at rest (shutdown_may_disable) or braking took too long.
+  // dropped, zero speed sent, the board's watchdog set to its shortest (50 ms) and no <S> sent after it, so
+  // the board's watchdog stop brakes the wheels (PROTOCOL.md: "the wheels are braked to a stop"); the steps
+  // between go on reading telemetry. shutdown: motors off (<E0>), once the wheels are at rest
+  // (shutdown_may_disable) or braking took too long; called without begin_shutdown it is both at once.
   // <E0> straight after the zero let the wheels coast: a quit at 0.3 m/s rolled on 0.23 m for 2.3 s where a
-  // Stop brakes in 0.04 m and 0.55 s (integrator tryout).
+  // Stop brakes in 0.04 m and 0.55 s (integrator tryout). Braking by zero references through the PI loop
+  // instead was slower with the thesis' gains (Kc 2, Ki 1: 0.165 m, still turning after 3 s) than coasting
+  // (review); the watchdog's brake does not depend on the gains.
   void begin_shutdown(std::uint64_t now_us);
   // True when braking has nothing more to wait for: telemetry since begin_shutdown reads both wheels at
   // rest, the motors are off or the battery is empty (the wheels coast either way), or the link is down
@@ -191,7 +196,8 @@ class Engine {
   bool said_manual_ignored_ = false;  // a drive input the engine cannot act on: said once, until released
   bool manual_held_through_fault_ = false;  // … and that input, still held: it drives once let go and pressed
   bool said_manual_still_held_ = false;
-  bool shutting_down_ = false;  // begin_shutdown was called: every command is zero
+  bool shutting_down_ = false;  // begin_shutdown was called: every command is zero, none is sent
+  double last_step_s_ = 0.0;    // how long the previous step took (a stall's cause)
   std::uint64_t shutdown_began_us_ = 0;
   control::WheelFollowMonitor wheel_monitor_;  // a blocked wheel, or gains that make the loop oscillate
   std::uint64_t last_reconfigure_us_ = 0;
