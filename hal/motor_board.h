@@ -34,6 +34,9 @@ struct LinkStats {
   // has them disabled, a fault (the board's battery empty, or it was reset) while it has them enabled.
   std::uint32_t speed_refused_not_enabled = 0;
   char last_rejected_id = 0;
+  // The board answered <W> with "unknown" (<NW2>): it has no command watchdog (the extension), so nothing
+  // stops it but a zero <S> or <E0>.
+  bool watchdog_unknown = false;
   protocol::Reject last_rejection = protocol::Reject::kNone;
   // The last refusal other than <NS5>: the one to name when the <NS5>s are expected (review: an unexpected
   // refusal followed by expected ones was labelled <S>).

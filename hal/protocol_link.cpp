@@ -86,6 +86,8 @@ void ProtocolLink::receive(const char* data, std::size_t length, std::uint64_t n
         ++stats_.rejections;
         stats_.last_rejected_id = f.payload[0];
         stats_.last_rejection = static_cast<protocol::Reject>(protocol::hex_value(f.payload[1]));
+        if (f.payload[0] == 'W' && stats_.last_rejection == protocol::Reject::kUnknown)
+          stats_.watchdog_unknown = true;
         if (f.payload[0] == 'S' && stats_.last_rejection == protocol::Reject::kNotEnabled) {
           ++stats_.speed_refused_not_enabled;
         } else {

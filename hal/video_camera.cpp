@@ -56,27 +56,54 @@ bool read_file(const std::string& path, std::vector<unsigned char>& bytes) {
 
 // A PNG or JPEG cut short (a frame still being written, a partial copy), said before the decoder sees it:
 // libpng printed "libpng error: Read Error" on stderr for every such frame, 294 lines in 10 s beside the
-// one event (integrator tryout). A file is cut short when its end marker is missing, not when bytes follow
-// it (a newline, padding, a camera's metadata trailer: the decoder takes those, review): a PNG needs its
-// IEND chunk, a JPEG an end-of-image marker after its last start-of-scan (an EXIF thumbnail before it has
-// its own; entropy-coded data cannot hold FF D9, as an FF there is followed by 00 or a restart marker).
-// nullptr when the file is whole.
+// one event (integrator tryout). A file is cut short when its structure ends before its end marker, not when
+// bytes follow that marker (a newline, padding, a camera's metadata trailer: the decoder takes those; and
+// searching the bytes for markers mistook trailers and thumbnails for the image's end, review). So both are
+// walked: a PNG's chunks by their lengths to IEND; a JPEG's segments by their lengths (an EXIF thumbnail
+// inside APP1 is skipped whole), each scan's entropy-coded data to its next marker (an FF there is followed
+// by 00, a restart marker or fill), until the end-of-image marker. nullptr when the file is whole.
+const char* truncated_png(const std::vector<unsigned char>& bytes) {
+  std::size_t at = 8;  // after the signature
+  while (at + 12 <= bytes.size()) {
+    const std::size_t length = (std::size_t(bytes[at]) << 24) | (std::size_t(bytes[at + 1]) << 16) |
+                               (std::size_t(bytes[at + 2]) << 8) | bytes[at + 3];
+    if (std::equal(bytes.begin() + at + 4, bytes.begin() + at + 8, "IEND")) return nullptr;
+    if (length > bytes.size()) break;
+    at += 12 + length;  // length, type, data, CRC
+  }
+  return "the PNG is truncated (its IEND chunk is missing)";
+}
+
+const char* truncated_jpeg(const std::vector<unsigned char>& bytes) {
+  const char* const cut = "the JPEG is truncated (it ends before its end-of-image marker)";
+  const std::size_t n = bytes.size();
+  std::size_t at = 2;  // after SOI
+  while (true) {
+    while (at < n && bytes[at] == 0xFF && at + 1 < n && bytes[at + 1] == 0xFF)
+      ++at;  // fill
+    if (at + 1 >= n || bytes[at] != 0xFF) return cut;
+    const unsigned char marker = bytes[at + 1];
+    at += 2;
+    if (marker == 0xD9) return nullptr;                                  // EOI
+    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) continue;  // no length
+    if (at + 2 > n) return cut;
+    const std::size_t length = (std::size_t(bytes[at]) << 8) | bytes[at + 1];  // includes its own 2 bytes
+    if (length < 2 || at + length > n) return cut;
+    at += length;
+    if (marker != 0xDA) continue;
+    // SOS: entropy-coded data up to the next marker that is not stuffing, a restart or fill.
+    while (at + 1 < n && !(bytes[at] == 0xFF && bytes[at + 1] != 0x00 &&
+                           !(bytes[at + 1] >= 0xD0 && bytes[at + 1] <= 0xD7) && bytes[at + 1] != 0xFF))
+      ++at;
+    if (at + 1 >= n) return cut;
+  }
+}
+
 const char* truncated_image(const std::vector<unsigned char>& bytes) {
   static const unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-  static const unsigned char kPngEnd[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xAE, 0x42, 0x60, 0x82};
-  static const unsigned char kStartOfScan[2] = {0xFF, 0xDA}, kEndOfImage[2] = {0xFF, 0xD9};
-  const std::size_t n = bytes.size();
-  if (n >= 8 && std::equal(kPngSignature, kPngSignature + 8, bytes.begin()))
-    return std::search(bytes.begin() + 8, bytes.end(), kPngEnd, kPngEnd + 12) != bytes.end()
-               ? nullptr
-               : "the PNG is truncated (its IEND chunk is missing)";
-  if (n >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) {
-    const auto last_scan = std::find_end(bytes.begin() + 2, bytes.end(), kStartOfScan, kStartOfScan + 2);
-    return last_scan != bytes.end() &&
-                   std::search(last_scan + 2, bytes.end(), kEndOfImage, kEndOfImage + 2) != bytes.end()
-               ? nullptr
-               : "the JPEG is truncated (no end-of-image marker after its image data)";
-  }
+  if (bytes.size() >= 8 && std::equal(kPngSignature, kPngSignature + 8, bytes.begin()))
+    return truncated_png(bytes);
+  if (bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) return truncated_jpeg(bytes);
   return nullptr;  // other formats: the decoder decides
 }
 

@@ -961,9 +961,10 @@ TEST_F(Cli, HeadlessConsoleThatSawNoFrameIsNotOk) {
   const auto summary = nlohmann::json::parse(r.out);
   EXPECT_EQ(summary.at("ok"), false) << r.out;
   EXPECT_EQ(summary.at("frames"), 0);
-  EXPECT_NE(
-      summary.at("error").get<std::string>().find("no frame arrived in 3.0 s from sim: rendered ceiling"),
-      std::string::npos)
+  // 3 s, and the shutdown's wait for telemetry after the stop (at rest: its first frames past the brake).
+  EXPECT_NE(summary.at("error").get<std::string>().find("no frame arrived in 3."), std::string::npos)
+      << r.out;
+  EXPECT_NE(summary.at("error").get<std::string>().find(" s from sim: rendered ceiling"), std::string::npos)
       << r.out;
 }
 

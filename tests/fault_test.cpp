@@ -830,6 +830,8 @@ TEST(Shutdown, WithOnlyTheTelemetryLostTheBoardBrakesToRestAndIsNotDisabled) {
   });
   runner.run_until([](std::uint64_t) { return false; });  // the quit
   EXPECT_NE(last_event.find("motors left on to the board's watchdog"), std::string::npos) << last_event;
+  rig.advance_world(clock.now_us() + 100000);
+  EXPECT_TRUE(board.watchdog_stopped()) << "its watchdog, set to 50 ms with the stop, has braked by 0.1 s";
   rig.advance_world(clock.now_us() + 2000000);
   EXPECT_TRUE(board.enabled()) << "no <E0>: it would have let the wheels coast";
   EXPECT_TRUE(board.watchdog_stopped()) << "braked by its watchdog";

@@ -380,24 +380,42 @@ TEST(FileCamera, TruncatedImagesAreNamedAndSkippedWithoutTheDecodersNoise) {
   std::ofstream(folder / "e.png", std::ios::binary | std::ios::app) << "trailing text after IEND\n";
   write("f.jpg", jpeg, jpeg.size());
   std::ofstream(folder / "f.jpg", std::ios::binary | std::ios::app) << std::string(64, '\xFF') << "\n";
+  // A trailer holding a start-of-scan's bytes after the end (a vendor block) is still whole; a file cut in
+  // its image data after an EXIF thumbnail (a whole JPEG of its own inside APP1) is still cut (review).
+  write("g.jpg", jpeg, jpeg.size());
+  std::ofstream(folder / "g.jpg", std::ios::binary | std::ios::app)
+      << std::string("\xFF\xDA\x00\x0C vendor", 12);
+  std::vector<unsigned char> thumbnail;
+  cv::imencode(".jpg", cv::Mat(16, 16, CV_8U, cv::Scalar(90)), thumbnail);
+  std::vector<unsigned char> with_exif = {0xFF, 0xD8, 0xFF, 0xE1};
+  const std::size_t app1_length = 2 + 6 + thumbnail.size();
+  with_exif.push_back(static_cast<unsigned char>(app1_length >> 8));
+  with_exif.push_back(static_cast<unsigned char>(app1_length & 0xFF));
+  for (char c : std::string("Exif\0\0", 6))
+    with_exif.push_back(static_cast<unsigned char>(c));
+  with_exif.insert(with_exif.end(), thumbnail.begin(), thumbnail.end());
+  with_exif.insert(with_exif.end(), jpeg.begin() + 2, jpeg.end());
+  write("h.jpg", with_exif, with_exif.size() - jpeg.size() / 2);
   auto source = hal::make_file_camera(folder.string(), camera, {});
   std::string error;
   ASSERT_TRUE(source->open(error)) << error;
   testing::internal::CaptureStderr();
   int frames = 0;
   std::vector<std::string> faults;
-  for (std::uint64_t t = 1'000'000; t < 1'300'000; t += 10'000) {
+  for (std::uint64_t t = 1'000'000; t < 1'400'000; t += 10'000) {
     frames += source->grab(t).has_value();
     if (!source->fault().empty() && (faults.empty() || faults.back() != source->fault()))
       faults.push_back(source->fault());
   }
   const std::string noise = testing::internal::GetCapturedStderr();
-  EXPECT_EQ(frames, 4) << "a.png, d.jpg, e.png and f.jpg";
+  EXPECT_EQ(frames, 5) << "a.png, d.jpg, e.png, f.jpg and g.jpg";
   EXPECT_EQ(noise, "") << "nothing from the decoders";
   ASSERT_GE(faults.size(), 2u);
   EXPECT_NE(faults[0].find("b.png: the PNG is truncated (its IEND chunk is missing)"), std::string::npos)
       << faults[0];
   EXPECT_NE(faults[1].find("c.jpg: the JPEG is truncated"), std::string::npos) << faults[1];
+  ASSERT_GE(faults.size(), 3u);
+  EXPECT_NE(faults[2].find("h.jpg: the JPEG is truncated"), std::string::npos) << faults[2];
 }
 
 // The reference reader: tests/node/mcap_check.js runs @mcap/core (installed by tools/install-deps into the

@@ -119,7 +119,13 @@ bool Engine::shutdown_may_disable() const {
   if (snapshot_.link != hal::LinkState::kUp) return true;
   const auto& t = snapshot_.telemetry;
   constexpr int kAtRestMradps = 10;  // the board's speed at rest reads 0; a wheel still creeping, a few
-  return t && t->stamp_us > shutdown_began_us_ && std::abs(t->left_speed_mradps) <= kAtRestMradps &&
+  // A frame is stamped when it arrives, and it says what the board measured up to a control period before it
+  // was sent, on the wire for 42 ms: one that arrived soon after the stop can describe the moment before it
+  // (a wheel just starting, read as at rest, review). Only frames from after the watchdog's brake and two
+  // telemetry periods count.
+  const std::uint64_t settled_us =
+      shutdown_began_us_ + protocol::kMinWatchdogMs * 1000u + 2 * command_period_us_;
+  return t && t->stamp_us > settled_us && std::abs(t->left_speed_mradps) <= kAtRestMradps &&
          std::abs(t->right_speed_mradps) <= kAtRestMradps;
 }
 
@@ -158,6 +164,10 @@ void Engine::shutdown(std::uint64_t now_us) {
                   t->right_speed_mradps * 1e-3);
   note(text);
   board_.send_enable(false);
+  // The board keeps a watchdog until told otherwise, and 50 ms would cut the next host's driving into
+  // pulses if its <W> were lost (review): the configured one again, harmless now that it is disabled.
+  if (braked)
+    board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
   board_.poll(now_us);
 }
 
@@ -278,10 +288,13 @@ void Engine::step(std::uint64_t now_us) {
       else
         std::snprintf(cause, sizeof cause, "the host stalled");
       const bool driving = snapshot_.link == hal::LinkState::kUp && snapshot_.motors_enabled &&
+                           !battery_empty() &&
                            (snapshot_.cmd_left_mradps != 0 || snapshot_.cmd_right_mradps != 0);
+      // The board's watchdog counts from the last <S> it got, not from the last step.
+      const double since_command_s = (now_us - last_command_us_) * 1e-6;
       const char* consequence =
           !driving ? "nothing was driving"
-          : gap_s > config_.motor_board.watchdog_s
+          : since_command_s > config_.motor_board.watchdog_s
               ? "no command meanwhile, so the board's watchdog braked the wheels; driving goes on from now"
               : "the last command held meanwhile";
       char text[240];
@@ -558,7 +571,7 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
                             : "the motor board's wheel counters jumped (most likely it restarted)");
       // A board restarted without the link going quiet has forgotten its settings (enable, watchdog, gains,
       // checks) as one that did; the link-back path below says them again for the other case.
-      if (impossible && !restarted) configure_board();
+      if (impossible && !restarted && !shutting_down_) configure_board();
     }
   }
   // The wheels against the commands in force: autonomous driving stops when they do not follow (it would
@@ -647,6 +660,9 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
   if (shutting_down_) {  // braking before the motors go off: zero, and no <S> to feed the watchdog
     snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
     snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
+    // A board without the watchdog has only the zero to stop on: said again every period, as a lost one would
+    // leave it driving (review).
+    if (board_.stats().watchdog_unknown) board_.send_speed(0, 0);
     return;
   }
   const auto& cov = filter_.state().covariance;
