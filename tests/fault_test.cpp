@@ -786,22 +786,26 @@ TEST(HostStall, AStallStandingStillSaysNothingWasDriving) {
   EXPECT_EQ(rig.engine.snapshot().stalls, 1u);
 }
 
+// Forward by hand for a second, then only the board → host wire cut (commands still arrive), driving on
+// until the engine reads the link lost; returns the time reached. The board is driving then.
+std::uint64_t drive_until_the_telemetry_is_lost(SimulatedRig& rig, std::uint64_t t) {
+  t = drive_by_hand(rig, t, 0.2, 1000000);
+  EXPECT_GT(rig.robot.board().board().reference_mradps(0), 0);
+  rig.robot.board().set_telemetry_cut(true);
+  while (rig.engine.snapshot().link == hal::LinkState::kUp)
+    t = drive_by_hand(rig, t, 0.2, 10000);
+  return t;
+}
+
 // Integrator tryout: with only the board's telemetry lost, the host stopped sending <S> at "link lost" and
 // the wheels ran on until the board's watchdog, half a second later. One zero goes out at the loss.
 TEST(BoardFault, ALostLinkSendsOneZeroThatABoardStillListeningTakes) {
   SimulatedRig rig;
   std::uint64_t t = rig.settle();
   ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  t = drive_by_hand(rig, t, 0.2, 1000000);
   const firmware::Board& board = rig.robot.board().board();
-  ASSERT_GT(board.reference_mradps(0), 0);
-  rig.robot.board().set_telemetry_cut(true);
   const std::uint32_t watchdog_stops = board.counters().watchdog_stops;
-  while (rig.engine.snapshot().link == hal::LinkState::kUp) {
-    t += 10000;
-    rig.engine.set_manual(0.2, 0.0, t);
-    rig.step_to(t);
-  }
+  t = drive_until_the_telemetry_is_lost(rig, t);
   rig.step_to(t += 10000);  // the zero on the wire, before the board's watchdog (0.5 s) could have stopped it
   EXPECT_EQ(board.reference_mradps(0), 0) << "the board took the zero";
   EXPECT_EQ(board.reference_mradps(1), 0);
@@ -815,11 +819,8 @@ TEST(Shutdown, WithOnlyTheTelemetryLostTheBoardBrakesToRestAndIsNotDisabled) {
   SimulatedRig rig;
   std::uint64_t t = rig.settle();
   ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  t = drive_by_hand(rig, t, 0.2, 1000000);
+  t = drive_until_the_telemetry_is_lost(rig, t);
   const firmware::Board& board = rig.robot.board().board();
-  rig.robot.board().set_telemetry_cut(true);
-  while (rig.engine.snapshot().link == hal::LinkState::kUp)
-    t = drive_by_hand(rig, t, 0.2, 10000);
   ASSERT_GT(std::abs(board.measured_mradps(0)), 100) << "the quit comes with the wheels still turning";
   app::SimulatedClock clock(t, [&](std::uint64_t until) { rig.advance_world(until); });
   app::EngineRunner runner(rig.engine, clock, 100.0);

@@ -131,12 +131,8 @@ bool Engine::shutdown_may_disable() const {
 
 void Engine::shutdown(std::uint64_t now_us) {
   const bool braked = shutting_down_;
-  begin_shutdown(now_us);
+  begin_shutdown(now_us);  // its zero, if it had not been said (every command since has been zero)
   snapshot_.now_us = now_us;
-  snapshot_.shutting_down = true;
-  snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
-  snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
-  if (!braked) board_.send_speed(0, 0);
   const auto& t = snapshot_.telemetry;
   char text[200];
   if (snapshot_.board_answered && snapshot_.link != hal::LinkState::kUp && snapshot_.motors_enabled) {
