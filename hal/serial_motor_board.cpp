@@ -1,10 +1,14 @@
 // Serial (termios) motor-board backend; see motor_board.h.
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <termios.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <climits>
+#include <cstdlib>
 #include <cstring>
 
 #include "hal/motor_board.h"
@@ -14,6 +18,64 @@ namespace aumer::hal {
 namespace {
 
 constexpr std::uint64_t kSilenceUs = 500000;  // ~7 telemetry periods at the default 66 ms
+
+// What a port path is, as far as telling a pseudo-terminal's number given to someone else goes.
+struct PortIdentity {
+  bool via_link = false;  // the path is a symbolic link (aumer-firmware's --pty LINK)
+  ino_t link_inode = 0;
+  timespec link_changed{};
+  bool pseudo_terminal = false;  // the device is a UNIX 98 pty slave (/dev/pts/N, majors 136-143)
+  dev_t device = 0;
+  timespec device_changed{};  // set when the kernel creates the pty (and by grantpt's chown)
+};
+
+PortIdentity identify(const std::string& path) {
+  PortIdentity id;
+  struct stat link {
+  }, device{};
+  if (lstat(path.c_str(), &link) == 0 && S_ISLNK(link.st_mode)) {
+    id.via_link = true;
+    id.link_inode = link.st_ino;
+    id.link_changed = link.st_ctim;
+  }
+  if (stat(path.c_str(), &device) == 0 && S_ISCHR(device.st_mode) && major(device.st_rdev) >= 136 &&
+      major(device.st_rdev) <= 143) {
+    id.pseudo_terminal = true;
+    id.device = device.st_rdev;
+    id.device_changed = device.st_ctim;
+  }
+  return id;
+}
+
+bool same_time(const timespec& a, const timespec& b) {
+  return a.tv_sec == b.tv_sec && a.tv_nsec == b.tv_nsec;
+}
+
+// Why the lost port `path` (opened as `was`) must not be opened again as it is now, or empty. A pty whose far
+// end closed is gone for good, and the kernel hands its number to the next pty opened: a terminal, an SSH
+// session (integrator tryout: after kill -KILL of aumer-firmware its link still named /dev/pts/N, and the
+// console reopened that path every second, to put it in raw mode and write speed frames into whatever had
+// the number). A restarted aumer-firmware replaces its link, even for the same number, so a link that
+// changed is followed; a link unchanged, or a pty named by its number, to a pty created since is refused.
+std::string reused_pseudo_terminal(const std::string& path, const PortIdentity& was) {
+  if (!was.pseudo_terminal) return {};
+  const PortIdentity now = identify(path);
+  if (!now.pseudo_terminal || now.device != was.device || same_time(now.device_changed, was.device_changed))
+    return {};
+  char resolved[PATH_MAX];
+  const std::string number = realpath(path.c_str(), resolved) ? std::string(resolved) : path;
+  if (was.via_link) {
+    if (!now.via_link || now.link_inode != was.link_inode || !same_time(now.link_changed, was.link_changed))
+      return {};
+    return "it still points at " + number +
+           ", a new pseudo-terminal that is not the board's: not reopened until aumer-firmware is started "
+           "again on " +
+           path;
+  }
+  return number +
+         " is now a new pseudo-terminal, not the board's: not reopened (name aumer-firmware's "
+         "--pty LINK as the port to reconnect after a restart)";
+}
 
 speed_t to_speed(unsigned baud) {
   switch (baud) {
@@ -85,6 +147,7 @@ class SerialMotorBoard final : public MotorBoard {
       return false;
     }
     tcflush(fd_, TCIOFLUSH);
+    identity_ = identify(device_);
     opened_us_ = 0;
     wanted_ = true;
     fault_.clear();
@@ -115,6 +178,10 @@ class SerialMotorBoard final : public MotorBoard {
       last_retry_us_ = now_us;
       std::string error;
       const std::string gone = gone_;  // open() clears it
+      if (const std::string reused = reused_pseudo_terminal(device_, identity_); !reused.empty()) {
+        fault_ = gone.empty() ? reused : gone + "; " + reused;
+        return;
+      }
       if (!open(error)) {
         wanted_ = true;
         // Still why it went away, or, for one missing from the start, why it cannot be opened (review: a
@@ -188,9 +255,10 @@ class SerialMotorBoard final : public MotorBoard {
   int fd_ = -1;
   ProtocolLink link_;
   std::uint64_t opened_us_ = 0, now_us_ = 0, last_retry_us_ = 0;
-  bool wanted_ = false;  // opened by the user and not closed: a lost device is retried
-  std::string fault_;    // why the device went away, and why it cannot be opened again
-  std::string gone_;     // why it went away
+  bool wanted_ = false;    // opened by the user and not closed: a lost device is retried
+  std::string fault_;      // why the device went away, and why it cannot be opened again
+  std::string gone_;       // why it went away
+  PortIdentity identity_;  // what the port was when last opened
 };
 
 }  // namespace

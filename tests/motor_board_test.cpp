@@ -2,13 +2,17 @@
 // in-process board (same firmware code) in simulated time.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <thread>
+#include <vector>
 
 #include "hal/motor_board.h"
 #include "hal/power_monitor.h"
@@ -188,6 +192,100 @@ TEST(SerialMotorBoard, ADeviceBackButInUseSaysSoOnceNotGrowing) {
   EXPECT_NE(said.find("; reopening: " + link + ": in use by another program"), std::string::npos) << said;
   pump(*board, 2.5);  // two more retries
   EXPECT_EQ(board->device_fault(), said);
+}
+
+// A pseudo-terminal held by this test, as aumer-firmware holds one: the far end (master) and its path.
+struct HeldPty {
+  HeldPty() {
+    master = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK);
+    if (master >= 0 && grantpt(master) == 0 && unlockpt(master) == 0) path = ptsname(master);
+  }
+  ~HeldPty() { close_far_end(); }
+  void close_far_end() {
+    if (master >= 0) ::close(master);
+    master = -1;
+  }
+  std::size_t bytes_waiting() const {
+    char buffer[256];
+    std::size_t total = 0;
+    for (ssize_t n; (n = ::read(master, buffer, sizeof buffer)) > 0;)
+      total += std::size_t(n);
+    return total;
+  }
+  int master = -1;
+  std::string path;
+};
+
+// Integrator tryout: after kill -KILL of aumer-firmware its link still named /dev/pts/N, and the console
+// reopened that path every second; the kernel gives the number to the next pty opened (a terminal, an SSH
+// session), which would be put in raw mode and sent speed frames. Through an unchanged link, or named by its
+// number, a pty created since is refused; a link replaced (a restarted aumer-firmware) is followed.
+void expect_a_reused_number_is_refused(bool via_link) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-reused-" + std::to_string(getpid()))).string();
+  std::filesystem::remove(link);
+  auto first = std::make_unique<HeldPty>();
+  ASSERT_FALSE(first->path.empty());
+  const std::string number = first->path;
+  if (via_link) std::filesystem::create_symlink(number, link);
+  const std::string port = via_link ? link : number;
+  auto board = make_serial_motor_board(port);
+  std::string error;
+  ASSERT_TRUE(board->open(error)) << error;
+  board->send_speed(0, 0);
+  pump(*board, 0.05);  // the pty's creation time and the next one's differ by more than the clock's tick
+  EXPECT_GT(first->bytes_waiting(), 0u) << "the board's frames reach the firmware's end";
+  // WHEN the firmware is killed (its end closes; nothing removes the link)
+  first.reset();
+  ASSERT_TRUE(pump_until(
+      *board, [&] { return !board->device_fault().empty(); }, 10));
+  // AND the next pty opened gets its number (the kernel hands out the lowest free one)
+  std::vector<std::unique_ptr<HeldPty>> others;
+  while (others.size() < 16 && (others.empty() || others.back()->path != number))
+    others.push_back(std::make_unique<HeldPty>());
+  if (others.back()->path != number)
+    GTEST_SKIP() << "no new pty got " << number << " (a parallel test has it)";
+  HeldPty& stranger = *others.back();
+  termios before{};
+  const int stranger_side = ::open(number.c_str(), O_RDWR | O_NOCTTY);
+  ASSERT_GE(stranger_side, 0);
+  tcgetattr(stranger_side, &before);
+  // THEN two retries later it is not opened: nothing written to it, its mode untouched, and the fault says
+  // why
+  pump(*board, 2.5, [&] { board->send_speed(100, 100); });
+  EXPECT_EQ(stranger.bytes_waiting(), 0u);
+  termios after{};
+  tcgetattr(stranger_side, &after);
+  EXPECT_EQ(after.c_lflag, before.c_lflag) << "not put in raw mode";
+  const std::string said = board->device_fault();
+  EXPECT_NE(said.find(port + " went away ("), std::string::npos) << said;
+  EXPECT_NE(
+      said.find(via_link
+                    ? "; it still points at " + number + ", a new pseudo-terminal that is not the board's"
+                    : "; " + number + " is now a new pseudo-terminal, not the board's: not reopened"),
+      std::string::npos)
+      << said;
+  EXPECT_NE(board->link_state(now_us()), LinkState::kUp);
+  if (via_link) {
+    // WHEN aumer-firmware starts again on the link (it replaces the link, even to the same number)
+    std::filesystem::remove(link);
+    std::filesystem::create_symlink(number, link);
+    // THEN the board takes it up
+    EXPECT_TRUE(pump_until(
+        *board, [&] { return board->device_fault().empty(); }, 10, [&] { board->send_speed(0, 0); }));
+    pump(*board, 0.2, [&] { board->send_speed(0, 0); });
+    EXPECT_GT(stranger.bytes_waiting(), 0u);
+    std::filesystem::remove(link);
+  }
+  ::close(stranger_side);
+}
+
+TEST(SerialMotorBoard, AKilledFirmwaresPtyNumberGivenToAnotherProgramIsNotReopenedThroughItsLink) {
+  expect_a_reused_number_is_refused(true);
+}
+
+TEST(SerialMotorBoard, APtyNamedByItsNumberIsNotReopenedOnceTheNumberIsAnotherPtys) {
+  expect_a_reused_number_is_refused(false);
 }
 
 TEST(SerialMotorBoard, MissingDeviceIsNamed) {
