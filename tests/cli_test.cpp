@@ -521,6 +521,25 @@ TEST_F(Cli, SimThesisRunShowsOdometryDriftThatVisionRemoves) {
   EXPECT_EQ(run("sim --config " + config_ + " --distance -1 --out " + (dir_ / "x").string()).exit_code, 2);
 }
 
+// Review: the thesis' schemes take a vision pose when it arrives (as its log stamped it), so off the line at
+// 0.5 s latency their J was mostly the pose's staleness (v·τ·sin θ), while the EKF puts each frame at its
+// capture. J_at_capture_m2 has the same schemes with each pose at its capture time.
+TEST_F(Cli, SimReportsTheSchemesJWithEachVisionPoseAtItsCaptureTimeBesideTheThesis) {
+  const CommandResult r =
+      run("sim --config " + config_ +
+          " --start-lateral 0.3 --start-heading 5 --distance 8 --seed 1 --latency 0.5 --out " +
+          (dir_ / "capture").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "capture" / "summary.json"));
+  const auto &J = summary["J_m2"], &at_capture = summary["J_at_capture_m2"];
+  ASSERT_EQ(at_capture.size(), 6u) << at_capture;
+  EXPECT_FALSE(at_capture.contains("ekf"));
+  for (const char* odometry_only : {"enc", "vel"})
+    EXPECT_EQ(at_capture[odometry_only], J[odometry_only]);
+  for (const char* lateral : {"enc_heading_lateral", "vel_heading_lateral"})
+    EXPECT_LT(4 * at_capture[lateral].get<double>(), J[lateral].get<double>()) << lateral;
+}
+
 }  // namespace
 
 namespace {

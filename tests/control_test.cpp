@@ -478,6 +478,63 @@ TEST(Odometry, VelocityIntegrationOnAnArc) {
   EXPECT_NEAR(odo.pose().y_m, R, 1e-9);
 }
 
+// A vision pose applied late at its capture time gives the pose a scheme applying it on time has, for either
+// odometry (both are rigid-motion equivariant: turning the start turns every later step with it).
+TEST(Odometry, AVisionPoseCarriedFromItsCaptureEqualsOneAppliedOnTime) {
+  using odometry::FusionScheme;
+  using odometry::VisionTime;
+  using odometry::VisionUse;
+  for (const bool from_encoders : {true, false})
+    for (const VisionUse use : {VisionUse::kHeading, VisionUse::kHeadingAndLateral}) {
+      FusionScheme on_time("on time", from_encoders, use, {}, VisionTime::kArrival);
+      FusionScheme late("late", from_encoders, use, {}, VisionTime::kCapture);
+      FusionScheme stale("stale", from_encoders, use, {}, VisionTime::kArrival);
+      for (FusionScheme* s : {&on_time, &late, &stale})
+        s->reset({0.05, 0.0, 0.02});  // a wrong start
+      std::int32_t left = 0, right = 0;
+      std::uint64_t capture_us = 0;
+      double stale_heading_gap_rad = 0.0;
+      for (int k = 0; k <= 40; ++k) {  // 66 ms samples along an S-bend
+        const std::uint64_t t = 1000 + std::uint64_t(k) * 66000;
+        const double left_radps = 2.0 + 0.4 * std::sin(0.3 * k), right_radps = 2.0 - 0.3 * std::cos(0.2 * k);
+        left += std::int32_t(std::lround(left_radps * 0.066 * 33536 / (2 * M_PI)));
+        right += std::int32_t(std::lround(right_radps * 0.066 * 33536 / (2 * M_PI)));
+        for (FusionScheme* s : {&on_time, &late, &stale})
+          s->on_telemetry(left, right, left_radps, right_radps, 0.066, t);
+        if (k == 12) {
+          capture_us = t;
+          on_time.on_vision(-0.01, 0.003, 0);  // the frame of this instant, on time
+        }
+        if (k == 20) {  // the same frame, 8 samples late
+          late.on_vision(-0.01, 0.003, capture_us);
+          stale.on_vision(-0.01, 0.003, capture_us);
+        }
+        if (k == 29) stale_heading_gap_rad = std::abs(stale.pose().heading_rad - on_time.pose().heading_rad);
+        if (k == 30) {  // and one more, each at its capture
+          on_time.on_vision(0.004, -0.002, 0);
+          late.on_vision(0.004, -0.002, t);
+          stale.on_vision(0.004, -0.002, t);
+        }
+      }
+      EXPECT_NEAR(late.pose().x_m, on_time.pose().x_m, 1e-9) << from_encoders;
+      EXPECT_NEAR(late.pose().y_m, on_time.pose().y_m, 1e-9) << from_encoders;
+      EXPECT_NEAR(late.pose().heading_rad, on_time.pose().heading_rad, 1e-12) << from_encoders;
+      // The same frame applied when it arrived, as the thesis' log had it, loses the turn between capture and
+      // arrival (8 samples of an S-bend).
+      EXPECT_GT(stale_heading_gap_rad, 0.01) << from_encoders;
+    }
+}
+
+// carried_onto by hand: a pose 1 m ahead of the odometry's pose then, the correction a quarter turn left
+// about it, lands 1 m to the left of the corrected pose.
+TEST(Odometry, CarriedOntoIsARigidMotionAboutThePoseThen) {
+  const odometry::Pose2 then{0.0, 0.0, 0.0}, corrected{0.1, 0.0, M_PI / 2}, ahead{0.0, 1.0, 0.0};
+  const odometry::Pose2 moved = odometry::carried_onto(ahead, then, corrected);
+  EXPECT_NEAR(moved.x_m, 0.1 - 1.0, 1e-12);
+  EXPECT_NEAR(moved.y_m, 0.0, 1e-12);
+  EXPECT_NEAR(moved.heading_rad, M_PI / 2, 1e-12);
+}
+
 TEST(PoseFilter, DelayedMeasurementsAreAppliedAtTheirCaptureTime) {
   // GIVEN odometry that believes it drives straight while the vehicle turns 0.005 rad per metre
   fusion::PoseFilter filter;

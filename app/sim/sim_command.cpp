@@ -370,6 +370,12 @@ int run_sim(const SimOptions& options) {
     thesis_j[recorder.schemes()[i].name()] = round_to(recorder.thesis_scheme_J_m2()[i], 5);
   summary["thesis_J_m2"] = thesis_j;
   summary["thesis_J_filter_alpha"] = FusionRecorder::kThesisFilterAlpha;
+  // The six schemes with each vision pose at its capture time (J_m2's take effect when they arrive, as the
+  // thesis' log stamped them): the latency's part of J_m2, and a like-for-like comparison with the EKF.
+  nlohmann::ordered_json at_capture_j;
+  for (std::size_t i = 0; i < recorder.schemes().size(); ++i)
+    at_capture_j[recorder.schemes()[i].name()] = round_to(recorder.at_capture_J_m2()[i], 5);
+  summary["J_at_capture_m2"] = at_capture_j;
   summary["gains"] = {{"kc", s.kc}, {"ki", s.ki}};
   summary["frames"] = s.frames;
   summary["camera_rate_hz"] = o.camera_rate_hz;

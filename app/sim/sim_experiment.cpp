@@ -9,16 +9,27 @@ FusionRecorder::FusionRecorder(const odometry::OdometryGeometry& geometry, const
                                double lateral_target_m)
     : start_y_m_(start.y_m), lateral_target_m_(lateral_target_m), previous_y_m_(start.y_m) {
   using odometry::VisionUse;
-  schemes_ = {{"enc", true, VisionUse::kNone, geometry},
-              {"enc_heading", true, VisionUse::kHeading, geometry},
-              {"enc_heading_lateral", true, VisionUse::kHeadingAndLateral, geometry},
-              {"vel", false, VisionUse::kNone, geometry},
-              {"vel_heading", false, VisionUse::kHeading, geometry},
-              {"vel_heading_lateral", false, VisionUse::kHeadingAndLateral, geometry}};
+  struct Row {
+    const char* name;
+    bool from_encoders;
+    VisionUse use;
+  };
+  constexpr Row kRows[] = {{"enc", true, VisionUse::kNone},
+                           {"enc_heading", true, VisionUse::kHeading},
+                           {"enc_heading_lateral", true, VisionUse::kHeadingAndLateral},
+                           {"vel", false, VisionUse::kNone},
+                           {"vel_heading", false, VisionUse::kHeading},
+                           {"vel_heading_lateral", false, VisionUse::kHeadingAndLateral}};
+  for (const Row& row : kRows) {
+    schemes_.emplace_back(row.name, row.from_encoders, row.use, geometry, odometry::VisionTime::kArrival);
+    at_capture_.emplace_back(row.name, row.from_encoders, row.use, geometry, odometry::VisionTime::kCapture);
+  }
   // The thesis' schemes start from the known start pose (its runs began on the line).
-  for (auto& scheme : schemes_)
-    scheme.reset({start.x_m, start.y_m, start.heading_rad});
+  for (auto* set : {&schemes_, &at_capture_})
+    for (auto& scheme : *set)
+      scheme.reset({start.x_m, start.y_m, start.heading_rad});
   scheme_J_m2_.assign(schemes_.size(), 0.0);
+  at_capture_J_m2_.assign(schemes_.size(), 0.0);
   thesis_filtered_.assign(schemes_.size(), {start.x_m, start.y_m});
   thesis_scheme_J_m2_.assign(schemes_.size(), 0.0);
 }
@@ -28,9 +39,10 @@ void FusionRecorder::observe(const EngineSnapshot& s, const vision::VehiclePose&
     const hal::MotorTelemetry& t = *s.telemetry;
     const double dt_s = last_telemetry_stamp_us_ ? (t.stamp_us - last_telemetry_stamp_us_) * 1e-6 : 0.0;
     last_telemetry_stamp_us_ = t.stamp_us;
-    for (auto& scheme : schemes_)
-      scheme.on_telemetry(t.left_counts, t.right_counts, t.left_speed_mradps * 1e-3,
-                          t.right_speed_mradps * 1e-3, dt_s);
+    for (auto* set : {&schemes_, &at_capture_})
+      for (auto& scheme : *set)
+        scheme.on_telemetry(t.left_counts, t.right_counts, t.left_speed_mradps * 1e-3,
+                            t.right_speed_mradps * 1e-3, dt_s, t.stamp_us);
     // The thesis' J: one filtered sample per odometry sample, over the estimated Δy.
     constexpr double a = kThesisFilterAlpha;
     for (std::size_t i = 0; i < schemes_.size(); ++i) {
@@ -44,14 +56,17 @@ void FusionRecorder::observe(const EngineSnapshot& s, const vision::VehiclePose&
   if (s.estimate && s.frame_sequence != last_frame_sequence_) {
     last_frame_sequence_ = s.frame_sequence;
     if (s.estimate->ok)
-      for (auto& scheme : schemes_)
-        scheme.on_vision(s.estimate->heading_rad, s.estimate->lateral_m);
+      for (auto* set : {&schemes_, &at_capture_})
+        for (auto& scheme : *set)
+          scheme.on_vision(s.estimate->heading_rad, s.estimate->lateral_m, s.frame_capture_us);
   }
   // eq. 7.1: ∫|x_est − x_true| dy.
   const double dy = std::abs(truth.y_m - previous_y_m_);
   previous_y_m_ = truth.y_m;
-  for (std::size_t i = 0; i < schemes_.size(); ++i)
+  for (std::size_t i = 0; i < schemes_.size(); ++i) {
     scheme_J_m2_[i] += std::abs(schemes_[i].pose().x_m - truth.x_m) * dy;
+    at_capture_J_m2_[i] += std::abs(at_capture_[i].pose().x_m - truth.x_m) * dy;
+  }
   if (s.pose_known) {
     filter_J_m2_ += std::abs(s.pose.x_m - truth.x_m) * dy;
     filter_seen_ = true;

@@ -23,6 +23,11 @@ class FusionRecorder {
   const std::vector<odometry::FusionScheme>& schemes() const { return schemes_; }
   // J (eq. 7.1, ∫|x_est − x_true| dy, m²) per scheme, in schemes() order.
   const std::vector<double>& scheme_J_m2() const { return scheme_J_m2_; }
+  // J of the same schemes with each vision pose put at its frame's capture time and the odometry since
+  // carried onto it (odometry::VisionTime::kCapture), as the engine's filter takes frames: scheme_J_m2() is
+  // the thesis' (each pose taking effect when computed, as its log stamped it), so the filter's lead over it
+  // is partly the camera's latency. In schemes() order.
+  const std::vector<double>& at_capture_J_m2() const { return at_capture_J_m2_; }
   // The engine's filter: J over the part of the run where it had a pose (none without a single frame).
   std::optional<double> filter_J_m2() const;
   // J as the thesis computed it (§7.2.3, §7.3.1): each scheme's pose low-pass filtered at every odometry
@@ -41,6 +46,8 @@ class FusionRecorder {
  private:
   std::vector<odometry::FusionScheme> schemes_;
   std::vector<double> scheme_J_m2_;
+  std::vector<odometry::FusionScheme> at_capture_;
+  std::vector<double> at_capture_J_m2_;
   struct Filtered {
     double x_m, y_m;
   };

@@ -30,8 +30,9 @@ double curvature(const BodyVelocity& b);
 
 // Velocity scaling that keeps the curvature when a wheel would saturate (§4.2.1): both v and ω are divided by
 // σ = max(1, |φ̇_l|/φ̇_max, |φ̇_r|/φ̇_max). The thesis' σ = max(|v|/v_max, |ω|/ω_max, 1) bounds v and ω
-// separately and can still ask one wheel for more than it has (v = v_max/2 with ω = ω_max/2 needs
-// 1.5·φ̇_max on the outer wheel); bounding the wheels themselves is what keeps the path.
+// separately and can still ask one wheel for more than it has: with v_max = r·φ̇_max and ω_max = v_max/b (eq.
+// 4.14's OCR reads (r/b)·v_max, not a turn rate), v = 0.75·v_max with ω = 0.75·ω_max has σ = 1 there but
+// needs (v + b·ω)/r = 1.5·φ̇_max on the outer wheel; bounding the wheels themselves is what keeps the path.
 BodyVelocity scale_to_wheel_limits(const DriveGeometry& g, const BodyVelocity& desired,
                                    double* sigma = nullptr);
 

@@ -2,6 +2,7 @@
 #include "core/odometry/odometry.h"
 
 #include <cmath>
+#include <iterator>
 
 namespace aumer::odometry {
 
@@ -42,27 +43,70 @@ void VelocityOdometry::update(double left_radps, double right_radps, double dt_s
   }
 }
 
-FusionScheme::FusionScheme(std::string name, bool from_encoders, VisionUse use, const OdometryGeometry& g)
-    : name_(std::move(name)), from_encoders_(from_encoders), use_(use), encoder_(g), velocity_(g) {}
+Pose2 carried_onto(const Pose2& p, const Pose2& odometry_then, const Pose2& corrected_then) {
+  const double turn = corrected_then.heading_rad - odometry_then.heading_rad;
+  const double dx = p.x_m - odometry_then.x_m, dy = p.y_m - odometry_then.y_m;
+  const double c = std::cos(turn), s = std::sin(turn);
+  return {corrected_then.x_m + c * dx - s * dy, corrected_then.y_m + s * dx + c * dy, p.heading_rad + turn};
+}
+
+FusionScheme::FusionScheme(std::string name, bool from_encoders, VisionUse use, const OdometryGeometry& g,
+                           VisionTime when)
+    : name_(std::move(name)),
+      from_encoders_(from_encoders),
+      use_(use),
+      when_(when),
+      encoder_(g),
+      velocity_(g) {}
 
 void FusionScheme::reset(const Pose2& pose) {
   encoder_.reset(pose);
   velocity_.reset(pose);
+  history_.clear();
 }
 
 void FusionScheme::on_telemetry(std::int32_t left_counts, std::int32_t right_counts, double left_radps,
-                                double right_radps, double dt_s) {
+                                double right_radps, double dt_s, std::uint64_t stamp_us) {
   if (from_encoders_)
     encoder_.update(left_counts, right_counts);
   else
     velocity_.update(left_radps, right_radps, dt_s);
+  if (when_ != VisionTime::kCapture) return;
+  history_.push_back({stamp_us, pose()});
+  constexpr std::uint64_t kKeptUs = 10000000;
+  while (history_.size() > 1 && history_.front().stamp_us + kKeptUs < stamp_us)
+    history_.pop_front();
 }
 
-void FusionScheme::on_vision(double heading_rad, double lateral_m) {
+void FusionScheme::on_vision(double heading_rad, double lateral_m, std::uint64_t capture_us) {
   if (use_ == VisionUse::kNone) return;
-  Pose2& pose = from_encoders_ ? encoder_.mutable_pose() : velocity_.mutable_pose();
-  pose.heading_rad = heading_rad;
-  if (use_ == VisionUse::kHeadingAndLateral) pose.x_m = lateral_m;
+  // The first sample after the capture; the odometry's pose at the capture lies between it and the one
+  // before (interpolated: telemetry comes every 66 ms, and the sample before a capture can be most of that
+  // older, its heading a turn behind).
+  auto after = history_.begin();
+  while (after != history_.end() && after->stamp_us <= capture_us)
+    ++after;
+  if (when_ != VisionTime::kCapture || after == history_.begin() || history_.empty()) {
+    Pose2& pose = odometry_pose();  // on arrival, or a capture older than the odometry kept
+    pose.heading_rad = heading_rad;
+    if (use_ == VisionUse::kHeadingAndLateral) pose.x_m = lateral_m;
+    if (!history_.empty()) history_.back().pose = pose;
+    return;
+  }
+  const Sample& before = *std::prev(after);
+  Pose2 odometry_then = before.pose;
+  if (after != history_.end()) {
+    const double f = double(capture_us - before.stamp_us) / double(after->stamp_us - before.stamp_us);
+    odometry_then.x_m += f * (after->pose.x_m - before.pose.x_m);
+    odometry_then.y_m += f * (after->pose.y_m - before.pose.y_m);
+    odometry_then.heading_rad += f * (after->pose.heading_rad - before.pose.heading_rad);
+  }
+  Pose2 corrected_then = odometry_then;
+  corrected_then.heading_rad = heading_rad;
+  if (use_ == VisionUse::kHeadingAndLateral) corrected_then.x_m = lateral_m;
+  for (auto it = after; it != history_.end(); ++it)
+    it->pose = carried_onto(it->pose, odometry_then, corrected_then);
+  odometry_pose() = carried_onto(odometry_pose(), odometry_then, corrected_then);
 }
 
 const Pose2& FusionScheme::pose() const {
