@@ -48,7 +48,11 @@ double damped_lookahead_m(double lookahead_m, double tension_m, double min_dampi
 // The law as it ran (listing C.3): κ(0) of the same spline with no loop guard, its radius clamped to the
 // listing's ±1024 in (`if (r(1) < -1024) radius = -1024; elseif (r(1) > 1024) radius = 1024;`). The clamp
 // bounds the radius, not the curvature: |κ| never falls below 1/1024 in, and a straight spline (r = +Inf in
-// MATLAB) turns at +1/1024 in, i.e. left in aumer's sign.
+// MATLAB) turns at +1/1024 in, i.e. left in aumer's sign. The spline itself is the chapter's (§6.6: from the
+// robot, tangent s·t, to the target on the line, κ at the robot): Homography.m's control points cannot be
+// read from the OCR (`P_1` is never defined, `P2 = P1 − t(θ0)` is built from the robot's point, and the GUI's
+// three parameters arrive as `Cx_desired, s_desired, Cy_desired`), so only the clamp is taken from the
+// listing (review).
 constexpr double kThesisMaxTurningRadius_m = 1024 * 0.0254;
 SteeringCommand thesis_spline_steering(const TrackerPose& pose, double lateral_target_m, double lookahead_m,
                                        double tension_m);
