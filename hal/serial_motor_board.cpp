@@ -77,6 +77,24 @@ std::string reused_pseudo_terminal(const std::string& path, const PortIdentity& 
          "--pty LINK as the port to reconnect after a restart)";
 }
 
+bool later(const timespec& a, const timespec& b) {
+  return a.tv_sec != b.tv_sec ? a.tv_sec > b.tv_sec : a.tv_nsec > b.tv_nsec;
+}
+
+// Why the link `path` must not be opened, or empty: it names a pty created after the link was made. The
+// program that made it (aumer-firmware makes its pty, then the link) is gone, and the number is another
+// pty's now (a console started after a kill -KILL of aumer-firmware would open whatever had the number).
+std::string stale_link(const std::string& path) {
+  const PortIdentity id = identify(path);
+  if (!id.via_link || !id.pseudo_terminal || !later(id.device_changed, id.link_changed)) return {};
+  char resolved[PATH_MAX];
+  const std::string number = realpath(path.c_str(), resolved) ? std::string(resolved) : "its pty";
+  return path + " points at " + number +
+         ", a pseudo-terminal newer than the link: the program that made the link is gone and the number is "
+         "another program's now; not opened (start aumer-firmware again with --pty " +
+         path + ")";
+}
+
 speed_t to_speed(unsigned baud) {
   switch (baud) {
     case 1200:
@@ -111,6 +129,10 @@ class SerialMotorBoard final : public MotorBoard {
     const speed_t speed = to_speed(baud_);
     if (speed == 0) {
       error = "unsupported baud rate " + std::to_string(baud_);
+      return false;
+    }
+    if (const std::string stale = stale_link(device_); !stale.empty()) {
+      error = stale;
       return false;
     }
     fd_ = ::open(device_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);  // no child inherits the lock

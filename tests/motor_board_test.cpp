@@ -288,6 +288,44 @@ TEST(SerialMotorBoard, APtyNamedByItsNumberIsNotReopenedOnceTheNumberIsAnotherPt
   expect_a_reused_number_is_refused(false);
 }
 
+// The same at the start: a console started after the firmware was killed finds its link naming a pty newer
+// than the link, someone else's; it is refused, and taken once the firmware makes its link again.
+TEST(SerialMotorBoard, ALinkToAPtyNewerThanTheLinkIsRefusedAtTheStart) {
+  const std::string link =
+      (std::filesystem::temp_directory_path() / ("aumer-stale-" + std::to_string(getpid()))).string();
+  std::filesystem::remove(link);
+  auto killed = std::make_unique<HeldPty>();
+  ASSERT_FALSE(killed->path.empty());
+  const std::string number = killed->path;
+  std::filesystem::create_symlink(number, link);               // the firmware's pty, then its link
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the next pty's creation time is later
+  killed.reset();                                              // killed: the link stays
+  std::vector<std::unique_ptr<HeldPty>> others;
+  while (others.size() < 16 && (others.empty() || others.back()->path != number))
+    others.push_back(std::make_unique<HeldPty>());
+  if (others.back()->path != number)
+    GTEST_SKIP() << "no new pty got " << number << " (a parallel test has it)";
+  HeldPty& stranger = *others.back();
+  auto board = make_serial_motor_board(link);
+  std::string error;
+  EXPECT_FALSE(board->open(error));
+  EXPECT_NE(error.find(link + " points at " + number + ", a pseudo-terminal newer than the link"),
+            std::string::npos)
+      << error;
+  board->retry_later();
+  pump(*board, 1.2, [&] { board->send_speed(100, 100); });
+  EXPECT_EQ(stranger.bytes_waiting(), 0u);
+  EXPECT_NE(board->device_fault().find("newer than the link"), std::string::npos) << board->device_fault();
+  // WHEN the firmware makes its link again (to its new pty: here the same number, held by this test)
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink(number, link);
+  EXPECT_TRUE(pump_until(
+      *board, [&] { return board->device_fault().empty(); }, 10, [&] { board->send_speed(0, 0); }));
+  pump(*board, 0.2, [&] { board->send_speed(0, 0); });
+  EXPECT_GT(stranger.bytes_waiting(), 0u);
+  std::filesystem::remove(link);
+}
+
 TEST(SerialMotorBoard, MissingDeviceIsNamed) {
   auto board = make_serial_motor_board("/dev/does-not-exist");
   std::string error;
