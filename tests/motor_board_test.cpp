@@ -216,6 +216,26 @@ struct HeldPty {
   std::string path;
 };
 
+// Opens ptys (held in `held`) until one gets `number`, as the next terminal would after the firmware's closed
+// (the kernel hands out the lowest free number); null when none did (a parallel test has it).
+HeldPty* a_new_pty_numbered(const std::string& number, std::vector<std::unique_ptr<HeldPty>>& held) {
+  while (held.size() < 16 && (held.empty() || held.back()->path != number))
+    held.push_back(std::make_unique<HeldPty>());
+  return held.back()->path == number ? held.back().get() : nullptr;
+}
+
+// A restarted aumer-firmware makes its link again (here to `pty`, the same number): the board takes it up
+// and its frames reach it.
+void expect_taken_up_through_the_link_made_again(MotorBoard& board, const std::string& link, HeldPty& pty) {
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink(pty.path, link);
+  EXPECT_TRUE(pump_until(
+      board, [&] { return board.device_fault().empty(); }, 10, [&] { board.send_speed(0, 0); }));
+  pump(board, 0.2, [&] { board.send_speed(0, 0); });
+  EXPECT_GT(pty.bytes_waiting(), 0u);
+  std::filesystem::remove(link);
+}
+
 // Integrator tryout: after kill -KILL of aumer-firmware its link still named /dev/pts/N, and the console
 // reopened that path every second; the kernel gives the number to the next pty opened (a terminal, an SSH
 // session), which would be put in raw mode and sent speed frames. Through an unchanged link, or named by its
@@ -241,11 +261,9 @@ void expect_a_reused_number_is_refused(bool via_link) {
       *board, [&] { return !board->device_fault().empty(); }, 10));
   // AND the next pty opened gets its number (the kernel hands out the lowest free one)
   std::vector<std::unique_ptr<HeldPty>> others;
-  while (others.size() < 16 && (others.empty() || others.back()->path != number))
-    others.push_back(std::make_unique<HeldPty>());
-  if (others.back()->path != number)
-    GTEST_SKIP() << "no new pty got " << number << " (a parallel test has it)";
-  HeldPty& stranger = *others.back();
+  HeldPty* const taker = a_new_pty_numbered(number, others);
+  if (!taker) GTEST_SKIP() << "no new pty got " << number << " (a parallel test has it)";
+  HeldPty& stranger = *taker;
   termios before{};
   const int stranger_side = ::open(number.c_str(), O_RDWR | O_NOCTTY);
   ASSERT_GE(stranger_side, 0);
@@ -268,14 +286,7 @@ void expect_a_reused_number_is_refused(bool via_link) {
   EXPECT_NE(board->link_state(now_us()), LinkState::kUp);
   if (via_link) {
     // WHEN aumer-firmware starts again on the link (it replaces the link, even to the same number)
-    std::filesystem::remove(link);
-    std::filesystem::create_symlink(number, link);
-    // THEN the board takes it up
-    EXPECT_TRUE(pump_until(
-        *board, [&] { return board->device_fault().empty(); }, 10, [&] { board->send_speed(0, 0); }));
-    pump(*board, 0.2, [&] { board->send_speed(0, 0); });
-    EXPECT_GT(stranger.bytes_waiting(), 0u);
-    std::filesystem::remove(link);
+    expect_taken_up_through_the_link_made_again(*board, link, stranger);
   }
   ::close(stranger_side);
 }
@@ -301,11 +312,9 @@ TEST(SerialMotorBoard, ALinkToAPtyNewerThanTheLinkIsRefusedAtTheStart) {
   std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the next pty's creation time is later
   killed.reset();                                              // killed: the link stays
   std::vector<std::unique_ptr<HeldPty>> others;
-  while (others.size() < 16 && (others.empty() || others.back()->path != number))
-    others.push_back(std::make_unique<HeldPty>());
-  if (others.back()->path != number)
-    GTEST_SKIP() << "no new pty got " << number << " (a parallel test has it)";
-  HeldPty& stranger = *others.back();
+  HeldPty* const taker = a_new_pty_numbered(number, others);
+  if (!taker) GTEST_SKIP() << "no new pty got " << number << " (a parallel test has it)";
+  HeldPty& stranger = *taker;
   auto board = make_serial_motor_board(link);
   std::string error;
   EXPECT_FALSE(board->open(error));
@@ -317,13 +326,7 @@ TEST(SerialMotorBoard, ALinkToAPtyNewerThanTheLinkIsRefusedAtTheStart) {
   EXPECT_EQ(stranger.bytes_waiting(), 0u);
   EXPECT_NE(board->device_fault().find("newer than the link"), std::string::npos) << board->device_fault();
   // WHEN the firmware makes its link again (to its new pty: here the same number, held by this test)
-  std::filesystem::remove(link);
-  std::filesystem::create_symlink(number, link);
-  EXPECT_TRUE(pump_until(
-      *board, [&] { return board->device_fault().empty(); }, 10, [&] { board->send_speed(0, 0); }));
-  pump(*board, 0.2, [&] { board->send_speed(0, 0); });
-  EXPECT_GT(stranger.bytes_waiting(), 0u);
-  std::filesystem::remove(link);
+  expect_taken_up_through_the_link_made_again(*board, link, stranger);
 }
 
 TEST(SerialMotorBoard, MissingDeviceIsNamed) {
