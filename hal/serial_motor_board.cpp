@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "firmware/host/pty_link.h"
 #include "hal/motor_board.h"
 #include "hal/protocol_link.h"
 
@@ -33,13 +34,15 @@ PortIdentity identify(const std::string& path) {
   PortIdentity id;
   struct stat link {
   }, device{};
-  if (lstat(path.c_str(), &link) == 0 && S_ISLNK(link.st_mode)) {
+  // The link that names the device (the last of a chain: a fixed ~/port to a /tmp link that the firmware
+  // makes again at each start, review), not the first.
+  const std::string named_by = firmware::last_link(path);
+  if (!named_by.empty() && lstat(named_by.c_str(), &link) == 0) {
     id.via_link = true;
     id.link_inode = link.st_ino;
     id.link_changed = link.st_ctim;
   }
-  if (stat(path.c_str(), &device) == 0 && S_ISCHR(device.st_mode) && major(device.st_rdev) >= 136 &&
-      major(device.st_rdev) <= 143) {
+  if (stat(path.c_str(), &device) == 0 && S_ISCHR(device.st_mode) && firmware::is_pty_slave(device.st_rdev)) {
     id.pseudo_terminal = true;
     id.device = device.st_rdev;
     id.device_changed = device.st_ctim;
@@ -70,29 +73,20 @@ std::string reused_pseudo_terminal(const std::string& path, const PortIdentity& 
     return "it still points at " + number +
            ", a new pseudo-terminal that is not the board's: not reopened until aumer-firmware is started "
            "again on " +
-           path;
+           path + " (it replaces the link)";
   }
   return number +
          " is now a new pseudo-terminal, not the board's: not reopened (name aumer-firmware's "
          "--pty LINK as the port to reconnect after a restart)";
 }
 
-bool later(const timespec& a, const timespec& b) {
-  return a.tv_sec != b.tv_sec ? a.tv_sec > b.tv_sec : a.tv_nsec > b.tv_nsec;
-}
-
-// Why the link `path` must not be opened, or empty: it names a pty created after the link was made. The
-// program that made it (aumer-firmware makes its pty, then the link) is gone, and the number is another
-// pty's now (a console started after a kill -KILL of aumer-firmware would open whatever had the number).
+// Why the link `path` must not be opened, or empty: it names a pty made after the link (firmware::
+// stale_pty_link). A console started after a kill -KILL of aumer-firmware would open whatever had the number.
 std::string stale_link(const std::string& path) {
-  const PortIdentity id = identify(path);
-  if (!id.via_link || !id.pseudo_terminal || !later(id.device_changed, id.link_changed)) return {};
-  char resolved[PATH_MAX];
-  const std::string number = realpath(path.c_str(), resolved) ? std::string(resolved) : "its pty";
-  return path + " points at " + number +
-         ", a pseudo-terminal newer than the link: the program that made the link is gone and the number is "
-         "another program's now; not opened (start aumer-firmware again with --pty " +
-         path + ")";
+  const std::string why = firmware::stale_pty_link(path);
+  return why.empty() ? why
+                     : why + "; not opened (start aumer-firmware again with --pty " + path +
+                           ": it replaces such a link)";
 }
 
 speed_t to_speed(unsigned baud) {

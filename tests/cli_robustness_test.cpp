@@ -607,6 +607,35 @@ TEST(CliRobustnessFirmware, AStartAfterAKilledInstanceTakesItsLinkOver) {
   ASSERT_EQ(::waitpid(second, &status, 0), second);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
   EXPECT_FALSE(fs::exists(fs::symlink_status(link)));
+  // Review: killed again, and its number taken by another program (a terminal) meanwhile, the link names a
+  // live pty made after it. The console says to start aumer-firmware again on the link; that start replaces
+  // the link (it refused it as "in use"), and the new instance serves its own pty.
+  const pid_t third = start();
+  ASSERT_TRUE(serving_or_exited(third, status)) << slurp(log);
+  const std::string third_device = device_in(slurp(log));
+  std::this_thread::sleep_for(std::chrono::milliseconds(3200));  // more than the rule's slack after the link
+  ::kill(third, SIGKILL);
+  ASSERT_EQ(::waitpid(third, &status, 0), third);
+  std::vector<int> held;  // ptys opened until one has the killed instance's number
+  while (held.size() < 16) {
+    const int master = posix_openpt(O_RDWR | O_NOCTTY);
+    if (master < 0 || grantpt(master) != 0 || unlockpt(master) != 0) break;
+    held.push_back(master);
+    if (ptsname(master) == third_device) break;
+  }
+  const bool taken = !held.empty() && ptsname(held.back()) == third_device;
+  if (taken) {
+    const pid_t fourth = start();
+    ASSERT_TRUE(serving_or_exited(fourth, status))
+        << "a link to another program's pty was refused: " << slurp(log);
+    EXPECT_NE(device_in(slurp(log)), third_device);
+    ::kill(fourth, SIGTERM);
+    ASSERT_EQ(::waitpid(fourth, &status, 0), fourth);
+    EXPECT_FALSE(fs::exists(fs::symlink_status(link)));
+  }
+  for (const int master : held)
+    ::close(master);
+  fs::remove(link);
   // The case under test is the kernel handing back the same pty; another one (a parallel test took it) is the
   // plain stale link, tested above (review).
   if (second_device != first_device)

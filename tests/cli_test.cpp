@@ -791,6 +791,22 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   EXPECT_EQ(mcap.substr(mcap.size() - 8), std::string("\x89MCAP0\r\n", 8));
 }
 
+// Researcher tryout: a second session given the same --log replaced the first's files without a word, and a
+// --log that could not be opened left stdout empty. It is refused with the summary line, the first log kept.
+TEST_F(Cli, ASecondSessionIntoAFolderHoldingALogIsRefusedAndTheLogKept) {
+  const fs::path log = dir_ / "log";
+  ASSERT_EQ(run("console --headless --clock sim --duration 1 --log " + log.string()).exit_code, 0);
+  const std::string first_csv = read_text(log / "session.csv"), first_mcap = read_text(log / "session.mcap");
+  const CommandResult again = run("console --headless --clock sim --duration 2 --log " + log.string());
+  EXPECT_EQ(again.exit_code, 2);
+  const auto summary = nlohmann::json::parse(again.out);
+  EXPECT_FALSE(summary["ok"].get<bool>());
+  EXPECT_NE(summary["error"].get<std::string>().find("already holds a session's log"), std::string::npos)
+      << summary;
+  EXPECT_EQ(read_text(log / "session.csv"), first_csv);
+  EXPECT_EQ(read_text(log / "session.mcap"), first_mcap);
+}
+
 // Integrator tryout: the quit sent <S0000> and <E0> together, and <E0> opens the bridges, so a robot quit
 // while driving coasted on (0.23 m in 2.3 s from 0.3 m/s) where a Stop brakes it. The shutdown now brakes
 // to rest, then turns the motors off.

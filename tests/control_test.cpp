@@ -525,6 +525,27 @@ TEST(Odometry, AVisionPoseCarriedFromItsCaptureEqualsOneAppliedOnTime) {
     }
 }
 
+// Review: two frames captured within one telemetry interval (a camera faster than the telemetry), the second
+// interpolated from the first's correction, not counted twice; and near ±180° the interpolation wraps.
+TEST(Odometry, TwoCapturesInOneTelemetryIntervalEachCountOnce) {
+  using odometry::FusionScheme;
+  for (const double heading : {0.0, M_PI - 0.001}) {
+    FusionScheme scheme("late", false, odometry::VisionUse::kHeadingAndLateral, {},
+                        odometry::VisionTime::kCapture);
+    scheme.reset({0.0, 0.0, heading});
+    for (int k = 0; k <= 10; ++k)
+      scheme.on_telemetry(0, 0, 2.0, 2.0, 0.066, 1000 + std::uint64_t(k) * 66000);
+    // Both captured between the samples at 1000 + 5·66000 and 1000 + 6·66000 µs; straight ahead, so the
+    // odometry since only moves along the heading and x stays the last frame's.
+    // Near 180° the frames give the heading a turn round (−180° + 0.06°), as an estimator may.
+    const double seen = heading == 0.0 ? heading : heading - 2 * M_PI;
+    scheme.on_vision(seen, 0.10, 1000 + 5 * 66000 + 20000);
+    scheme.on_vision(seen, 0.20, 1000 + 5 * 66000 + 40000);
+    EXPECT_NEAR(scheme.pose().x_m, 0.20, 1e-3) << heading;
+    EXPECT_NEAR(std::remainder(scheme.pose().heading_rad - heading, 2 * M_PI), 0.0, 1e-9) << heading;
+  }
+}
+
 // carried_onto by hand: a pose 1 m ahead of the odometry's pose then, the correction a quarter turn left
 // about it, lands 1 m to the left of the corrected pose.
 TEST(Odometry, CarriedOntoIsARigidMotionAboutThePoseThen) {

@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "firmware/host/pty_link.h"
 #include "hal/motor_board.h"
 #include "hal/power_monitor.h"
 #include "hal/sim_motor_board.h"
@@ -299,8 +300,9 @@ TEST(SerialMotorBoard, APtyNamedByItsNumberIsNotReopenedOnceTheNumberIsAnotherPt
   expect_a_reused_number_is_refused(false);
 }
 
-// The same at the start: a console started after the firmware was killed finds its link naming a pty newer
-// than the link, someone else's; it is refused, and taken once the firmware makes its link again.
+// The same at the start: a console started after the firmware was killed finds its link naming a pty made
+// after the link, someone else's; it is refused, and taken once the firmware makes its link again. A link to
+// a link is judged by the last one, which names the pty.
 TEST(SerialMotorBoard, ALinkToAPtyNewerThanTheLinkIsRefusedAtTheStart) {
   const std::string link =
       (std::filesystem::temp_directory_path() / ("aumer-stale-" + std::to_string(getpid()))).string();
@@ -308,9 +310,14 @@ TEST(SerialMotorBoard, ALinkToAPtyNewerThanTheLinkIsRefusedAtTheStart) {
   auto killed = std::make_unique<HeldPty>();
   ASSERT_FALSE(killed->path.empty());
   const std::string number = killed->path;
-  std::filesystem::create_symlink(number, link);               // the firmware's pty, then its link
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the next pty's creation time is later
-  killed.reset();                                              // killed: the link stays
+  std::filesystem::create_symlink(number, link);  // the firmware's pty, then its link
+  const std::string fixed = link + "-fixed";      // and a user's own link to that link, made once
+  std::filesystem::remove(fixed);
+  std::filesystem::create_symlink(link, fixed);
+  // The firmware ran a while: the next pty is made more than the rule's slack (firmware::kLinkSlackS, for
+  // links kept in whole seconds) after the link.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000 * firmware::kLinkSlackS + 1200));
+  killed.reset();  // killed: the link stays
   std::vector<std::unique_ptr<HeldPty>> others;
   HeldPty* const taker = a_new_pty_numbered(number, others);
   if (!taker) GTEST_SKIP() << "no new pty got " << number << " (a parallel test has it)";
@@ -318,14 +325,23 @@ TEST(SerialMotorBoard, ALinkToAPtyNewerThanTheLinkIsRefusedAtTheStart) {
   auto board = make_serial_motor_board(link);
   std::string error;
   EXPECT_FALSE(board->open(error));
-  EXPECT_NE(error.find(link + " points at " + number + ", a pseudo-terminal newer than the link"),
+  EXPECT_NE(error.find(link + " points at " + number + ", a pseudo-terminal made "), std::string::npos)
+      << error;
+  EXPECT_NE(error.find(" s after the link: most likely the program that made the link is gone"),
             std::string::npos)
       << error;
   board->retry_later();
   pump(*board, 1.2, [&] { board->send_speed(100, 100); });
   EXPECT_EQ(stranger.bytes_waiting(), 0u);
-  EXPECT_NE(board->device_fault().find("newer than the link"), std::string::npos) << board->device_fault();
-  // WHEN the firmware makes its link again (to its new pty: here the same number, held by this test)
+  EXPECT_NE(board->device_fault().find("s after the link"), std::string::npos) << board->device_fault();
+  // WHEN the firmware makes its link again (to its new pty: here the same number, held by this test), the
+  // user's older link to it opens: judged by the link that names the pty
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink(number, link);
+  auto through_fixed = make_serial_motor_board(fixed);
+  EXPECT_TRUE(through_fixed->open(error)) << error;
+  through_fixed->close();
+  std::filesystem::remove(fixed);
   expect_taken_up_through_the_link_made_again(*board, link, stranger);
 }
 

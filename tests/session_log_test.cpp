@@ -76,6 +76,31 @@ TEST(Mcap, WritesChunksAFooterAndStaysReadableWhenCutShort) {
   const McapSummary cut = read_mcap(data.substr(0, data.find("{\"i\": 25}")));
   EXPECT_EQ(cut.messages, 20);
   EXPECT_EQ(cut.bad_chunk_crcs, 0);
+  // The product's reader: the whole file is whole; the cut one gives its 20 and says where it stops; one
+  // whose second chunk's length is damaged, its closing magic intact, is refused, not read as a shorter
+  // session (researcher tryout).
+  std::vector<McapMessage> messages;
+  std::string error;
+  std::size_t cut_at = 1;
+  ASSERT_TRUE(read_mcap_messages(data, "whole.mcap", {}, messages, error, &cut_at)) << error;
+  EXPECT_EQ(messages.size(), 30u);
+  EXPECT_EQ(cut_at, 0u);
+  messages.clear();
+  const std::string cut_bytes = data.substr(0, data.find("{\"i\": 25}"));
+  ASSERT_TRUE(read_mcap_messages(cut_bytes, "cut.mcap", {}, messages, error, &cut_at)) << error;
+  EXPECT_EQ(messages.size(), 20u);
+  EXPECT_GT(cut_at, 8u);
+  EXPECT_LT(cut_at, cut_bytes.size());
+  std::string damaged = data;
+  const std::size_t second_chunk =
+      damaged.find('\x06', damaged.find("{\"i\": 9}"));  // the opcode after chunk 1
+  ASSERT_NE(second_chunk, std::string::npos);
+  damaged[second_chunk + 8] = '\x01';  // the length's top byte: far past the end
+  messages.clear();
+  EXPECT_FALSE(read_mcap_messages(damaged, "damaged.mcap", {}, messages, error, &cut_at));
+  EXPECT_NE(error.find("damaged.mcap: damaged: the record at byte " + std::to_string(second_chunk)),
+            std::string::npos)
+      << error;
 }
 
 TEST(SessionLog, WritesTheConventionsColumnsAndFlushesWithinASecond) {
@@ -124,7 +149,17 @@ TEST(SessionLog, ASecondSessionInTheSameFolderIsRefusedAndTheFirstsLogKept) {
   EXPECT_FALSE(first.open((dir / "elsewhere").string(), error)) << "a log opened again";
   EXPECT_NE(error.find("already logs to"), std::string::npos) << error;
   first.close();
+  // Once the first has closed, its log is still not replaced (researcher tryout: a second run with the same
+  // --log replaced the first's files without a word); a new folder is needed.
   SessionLog third;
+  EXPECT_FALSE(third.open(dir.string(), error));
+  EXPECT_NE(error.find("'" + dir.string() + "' already holds a session's log (session.csv)"),
+            std::string::npos)
+      << error;
+  EXPECT_GE(fs::file_size(dir / "session.csv"), size) << "the first session's rows are kept";
+  fs::rename(dir / "session.csv", dir / "kept.csv");
+  EXPECT_FALSE(third.open(dir.string(), error)) << "the MCAP is kept too";
+  fs::rename(dir / "session.mcap", dir / "kept.mcap");
   EXPECT_TRUE(third.open(dir.string(), error)) << error;
 }
 
@@ -170,6 +205,51 @@ TEST(SessionLog, VisionOkIsAnAcceptedEstimateOfAFreshFrame) {
   }
   EXPECT_EQ(vision_ok, (std::vector<std::string>{"1", "1", "0", "0", "0"}))
       << "fresh, fresh, 1.1 s old, 15 s old, rejected";
+}
+
+// Researcher tryout: an image's timestamp was the step that received it, so Foxglove showed it (and its
+// annotations) half a second late against /tf at 0.5 s latency; and the battery read 0 V before any
+// telemetry. The image keeps the step as its log time (the replay pairs it with that step's /aumer/vision),
+// stamped with its capture; no telemetry, no voltage.
+TEST(SessionLog, AnImageIsStampedWithItsCaptureAndAnUnknownBatteryHasNoVoltage) {
+  const fs::path dir = fs::path(testing::TempDir()) / "session_log_stamps";
+  fs::remove_all(dir);
+  SessionLog log;
+  std::string error;
+  ASSERT_TRUE(log.open(dir.string(), error)) << error;
+  EngineSnapshot s;
+  vision::PoseEstimate estimate;
+  estimate.ok = false;
+  estimate.error = "no runners";
+  s.estimate = estimate;
+  s.frame = cv::Mat(24, 32, CV_8UC1, cv::Scalar(128));
+  s.frame_sequence = 1;
+  s.frame_capture_us = 5'000'000;
+  s.now_us = 5'500'000;
+  log.write(s);
+  log.close();
+  std::vector<McapMessage> messages;
+  const fs::path mcap = dir / "session.mcap";
+  ASSERT_TRUE(read_mcap_messages(read_all(mcap), mcap.string(),
+                                 {"/camera/image", "/camera/annotations", "/aumer/state"}, messages, error))
+      << error;
+  int images = 0, annotations = 0;
+  for (const McapMessage& m : messages) {
+    const auto j = nlohmann::json::parse(m.data);
+    if (m.topic == "/aumer/state") {
+      EXPECT_TRUE(j["battery"]["voltage_v"].is_null()) << j["battery"];
+      continue;
+    }
+    const auto& stamp = m.topic == "/camera/image" ? j["timestamp"] : j["texts"][0]["timestamp"];
+    const std::int64_t stamp_ns =
+        stamp["sec"].get<std::int64_t>() * 1'000'000'000 + stamp["nsec"].get<std::int64_t>();
+    EXPECT_EQ(static_cast<std::int64_t>(m.log_time_ns) - stamp_ns, 500'000'000) << m.topic;
+    ++(m.topic == "/camera/image" ? images : annotations);
+  }
+  EXPECT_EQ(images, 1);
+  EXPECT_EQ(annotations, 1);
+  const std::string csv = read_all(dir / "session.csv");
+  EXPECT_NE(csv.find(",nan,?,"), std::string::npos) << csv;
 }
 
 // CLI review: on a full disk the console's log was 4 kB of a session and its summary said ok. A log that

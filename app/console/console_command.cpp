@@ -85,14 +85,14 @@ bool run_due_steps(const std::vector<ScriptStep>& steps, std::size_t& next, doub
 
 // A session that could not start: the error on stderr and, for scripts that read the summary line, an
 // "ok": false line naming it (tryout: a headless start-up failure printed nothing on stdout).
-int start_failed(const std::string& error) {
+int start_failed(const std::string& error, int exit_code = 1) {
   std::fprintf(stderr, "aumer console: %s\n", error.c_str());
   nlohmann::ordered_json failure;
   failure["ok"] = false;
   failure["aumer"] = version();
   failure["error"] = error;
   std::printf("%s\n", json_text(failure).c_str());
-  return 1;
+  return exit_code;
 }
 
 // Where a device's fault is set: the key and the file, so the message says what to change.
@@ -189,10 +189,10 @@ int run_console(const ConsoleOptions& options) {
   }
   const std::uint64_t opened_us = clock.now_us();
   SessionLog log;
-  if (!options.log_dir.empty() && !log.open(options.log_dir, error, SessionLogSettings::from(config))) {
-    std::fprintf(stderr, "aumer console: %s\n", error.c_str());
-    return 2;
-  }
+  // A --log that cannot be written is a usage error (exit 2), with the summary line as every failed start
+  // (researcher tryout: stdout was empty).
+  if (!options.log_dir.empty() && !log.open(options.log_dir, error, SessionLogSettings::from(config)))
+    return start_failed(error, 2);
   EngineRunner runner(engine, clock, config.control.rate_hz);
   std::unique_ptr<SessionLogThread> log_thread;
   if (!options.log_dir.empty()) {

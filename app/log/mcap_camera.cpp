@@ -46,7 +46,9 @@ class McapCamera final : public hal::Camera {
     std::string bytes;
     if (!read_input_file(path_, kMaxDataFileBytes, bytes, error)) return false;
     std::vector<McapMessage> messages;
-    if (!read_mcap_messages(bytes, path_, {"/camera/image", "/aumer/vision"}, messages, error)) return false;
+    std::size_t cut_short_at = 0;
+    if (!read_mcap_messages(bytes, path_, {"/camera/image", "/aumer/vision"}, messages, error, &cut_short_at))
+      return false;
     // An image and the vision row of the step that received it share the log time.
     std::map<std::uint64_t, nlohmann::json> vision;
     for (const McapMessage& m : messages)
@@ -64,6 +66,12 @@ class McapCamera final : public hal::Camera {
       error = path_ + ": no /camera/image frames with their /aumer/vision step (a log of an older aumer?)";
       return false;
     }
+    // A log cut short (its session crashed, or lost power) replays up to its last whole chunk, and says so at
+    // its end: it is not the whole session (researcher tryout: it ended as "end of the recording" only).
+    end_note_ = cut_short_at ? " (the log is cut short at byte " + std::to_string(cut_short_at) + " of " +
+                                   std::to_string(bytes.size()) +
+                                   ": its session did not end cleanly, so this is not all of it)"
+                             : std::string();
     fault_.clear();
     return true;
   }
@@ -71,7 +79,7 @@ class McapCamera final : public hal::Camera {
 
   std::optional<hal::CameraFrame> grab(std::uint64_t now_us) override {
     if (frames_.empty()) {
-      fault_ = "camera mcap:" + path_ + ": end of the recording";
+      fault_ = "camera mcap:" + path_ + ": end of the recording" + end_note_;
       return std::nullopt;
     }
     // The log's clock and this run's: the same origin when a session is replayed on the simulated clock
@@ -123,6 +131,7 @@ class McapCamera final : public hal::Camera {
   std::optional<std::int64_t> offset_us_;  // this run's clock minus the log's (see grab)
   std::uint64_t sequence_ = 0;
   std::string fault_;
+  std::string end_note_;  // why the recording ends before its session did, or empty
 };
 
 }  // namespace

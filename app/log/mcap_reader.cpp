@@ -23,13 +23,18 @@ struct Scan {
   std::vector<McapMessage>& messages;
   std::map<std::uint16_t, std::string> channels;
   std::string error;
+  std::size_t cut_at = 0;  // where a record ran past the end, 0 when none did
+  bool ended = false;      // the data end record was read
 
   // The records in [pos, end); false on an error (a truncated tail just ends the scan).
   bool records(const std::string& bytes, std::size_t pos, std::size_t end) {
     while (pos + 9 <= end) {
       const auto opcode = static_cast<unsigned char>(bytes[pos]);
       const auto length = get<std::uint64_t>(bytes, pos + 1);
-      if (length > end - pos - 9) return true;  // cut short here
+      if (length > end - pos - 9) {  // cut short here
+        cut_at = pos;
+        return true;
+      }
       const std::size_t body = pos + 9;
       if (opcode == 0x04 && length >= 8) {  // Channel: id, schema id, topic
         const auto topic_length = get<std::uint32_t>(bytes, body + 4);
@@ -54,10 +59,12 @@ struct Scan {
           return fail("a chunk's CRC does not match");
         if (!records(bytes, at, at + records_length)) return false;
       } else if (opcode == 0x0F) {
+        ended = true;
         return true;  // data end: the summary repeats what was read
       }
       pos = body + length;
     }
+    if (pos < end) cut_at = pos;  // a few bytes, less than a record's header
     return true;
   }
   bool fail(const std::string& why) {
@@ -70,7 +77,7 @@ struct Scan {
 
 bool read_mcap_messages(const std::string& bytes, const std::string& name,
                         const std::vector<std::string>& topics, std::vector<McapMessage>& messages,
-                        std::string& error) {
+                        std::string& error, std::size_t* cut_short_at) {
   if (bytes.size() < 8 || bytes.compare(0, 8, std::string("\x89MCAP0\r\n", 8)) != 0) {
     error = name + ": not an MCAP file";
     return false;
@@ -80,6 +87,17 @@ bool read_mcap_messages(const std::string& bytes, const std::string& name,
     error = name + ": " + scan.error;
     return false;
   }
+  // Without its data end, a file that still closes with the magic is damaged inside (a length that runs
+  // past the end: researcher tryout, a byte changed in a chunk's length replayed 284 of 906 frames as a
+  // whole session); one without the magic was cut short (its writer stopped), its complete part readable.
+  const bool closed =
+      bytes.size() >= 16 && bytes.compare(bytes.size() - 8, 8, std::string("\x89MCAP0\r\n", 8)) == 0;
+  if (!scan.ended && closed) {
+    error = name + ": damaged: the record at byte " + std::to_string(scan.cut_at) +
+            " runs past the end of the file, which has its closing magic (not a file cut short)";
+    return false;
+  }
+  if (cut_short_at) *cut_short_at = scan.ended ? 0 : std::max<std::size_t>(scan.cut_at, 8);
   return true;
 }
 

@@ -16,9 +16,11 @@ struct McapMessage {
 };
 
 // The messages on `topics` (all when empty), in file order. False with `error` naming `name` when the bytes
-// are not MCAP, a chunk's CRC is wrong or a chunk is compressed.
+// are not MCAP, a chunk's CRC is wrong, a chunk is compressed, or a record runs past the end of a file that
+// has its closing magic (damaged, not cut short). `cut_short_at`, when given, is set to the byte at which a
+// file without its end (a crash, a power loss) stops, or 0 for a whole one.
 bool read_mcap_messages(const std::string& bytes, const std::string& name,
                         const std::vector<std::string>& topics, std::vector<McapMessage>& messages,
-                        std::string& error);
+                        std::string& error, std::size_t* cut_short_at = nullptr);
 
 }  // namespace aumer::app

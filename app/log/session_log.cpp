@@ -161,6 +161,18 @@ bool SessionLog::open(const std::string& dir, std::string& error, const SessionL
     lock_fd_ = -1;
     return false;
   }
+  // An earlier session's log is kept (researcher tryout: a second run with the same --log replaced a 3 s
+  // session's files without a word). Checked under the lock, so a session that ends meanwhile is seen. A
+  // file only: a link or a device put there (/dev/full, a named pipe) is where the user wants the log.
+  for (const char* file : {"session.csv", "session.mcap"})
+    if (std::error_code missing; std::filesystem::is_regular_file(
+            std::filesystem::symlink_status(std::filesystem::path(dir) / file, missing))) {
+      error = "--log: '" + dir + "' already holds a session's log (" + file +
+              "); choose another --log folder, or move that log away";
+      ::close(lock_fd_);
+      lock_fd_ = -1;
+      return false;
+    }
   const std::string csv_path = (std::filesystem::path(dir) / "session.csv").string();
   csv_ = std::fopen(csv_path.c_str(), "w");
   if (ec || !csv_) {
@@ -216,6 +228,9 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
   const bool speeds_fresh = s.telemetry && s.link == hal::LinkState::kUp;
   const double left = speeds_fresh ? s.telemetry->left_speed_mradps * 1e-3 : NAN;
   const double right = speeds_fresh ? s.telemetry->right_speed_mradps * 1e-3 : NAN;
+  // No voltage without fresh telemetry: a 0 read as an empty battery (below 11.3 V) and dipped a plot to 0 V
+  // (researcher tryout); NaN in the CSV and null in the MCAP, as the wheel speeds.
+  const double battery_v = s.power.known ? s.power.voltage_v : NAN;
   std::string reason = s.reason;
   for (char& c : reason)
     if (c == ',' || c == '\n' || c == '"') c = ';';
@@ -227,10 +242,9 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
           "%llu,%s,%s\n",
           t_s, control::to_string(s.mode), s.cmd_v_mps, s.cmd_omega_radps, control::to_string(s.auto_state),
           s.cmd_left_mradps * 1e-3, s.cmd_right_mradps * 1e-3, left, right,
-          s.telemetry ? s.telemetry->left_counts : 0, s.telemetry ? s.telemetry->right_counts : 0,
-          s.power.voltage_v, s.power.state, s.pose.x_m, s.pose.y_m,
-          model::reported_heading_deg(s.pose.heading_rad), s.sigma_x_m, s.sigma_heading_rad * kRadToDeg,
-          vision_fresh ? 1 : 0, vision_fresh ? s.estimate->lateral_m : NAN,
+          s.telemetry ? s.telemetry->left_counts : 0, s.telemetry ? s.telemetry->right_counts : 0, battery_v,
+          s.power.state, s.pose.x_m, s.pose.y_m, model::reported_heading_deg(s.pose.heading_rad), s.sigma_x_m,
+          s.sigma_heading_rad * kRadToDeg, vision_fresh ? 1 : 0, vision_fresh ? s.estimate->lateral_m : NAN,
           vision_fresh ? model::reported_heading_deg(s.estimate->heading_rad) : NAN,
           static_cast<unsigned long long>(s.frames), hal::to_string(s.link), reason.c_str()) < 0)
     csv_failed_ = true;
@@ -257,7 +271,7 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
         {"sigma_x_m", s.sigma_x_m}}},
       {"wheels",
        {{"cmd_left_radps", s.cmd_left_mradps * 1e-3}, {"cmd_right_radps", s.cmd_right_mradps * 1e-3}}},
-      {"battery", {{"voltage_v", s.power.voltage_v}, {"state", std::string(1, s.power.state)}}},
+      {"battery", {{"voltage_v", battery_v}, {"state", std::string(1, s.power.state)}}},
       {"link", hal::to_string(s.link)},
       {"reason", s.reason}};
   if (s.telemetry) {
@@ -384,12 +398,20 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
   const vision::CameraIntrinsics& cam = settings_.camera;
   // The image and what the estimator found in it, stamped with the frame's capture time.
   if (new_frame && !s.frame.empty() && frames_seen_++ % settings_.image_every == 0) {
+    // Logged at the step that received it (a replay pairs it with that step's /aumer/vision by log time), but
+    // its timestamp is the exposure: Foxglove lines images and their annotations up with /tf and the poses by
+    // it (researcher tryout: at 0.5 s of latency they were shown half a second, 0.115 m, late).
+    const std::uint64_t capture_ns =
+        s.frame_capture_us && s.frame_capture_us <= s.now_us
+            ? static_cast<std::uint64_t>(static_cast<std::int64_t>(s.frame_capture_us * 1000) +
+                                         epoch_offset_ns_)
+            : log_ns;
     std::vector<unsigned char> encoded;
     const bool png = settings_.png;
     if (png ? cv::imencode(".png", s.frame, encoded)
             : cv::imencode(".jpg", s.frame, encoded, {cv::IMWRITE_JPEG_QUALITY, 85}))
       out_->write(image_channel_, log_ns,
-                  json_text(json{{"timestamp", stamp(log_ns)},
+                  json_text(json{{"timestamp", stamp(capture_ns)},
                                  {"frame_id", "camera"},
                                  {"data", base64(encoded)},
                                  {"format", png ? "png" : "jpeg"}}));
@@ -406,16 +428,16 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
           const double y = (v - cam.cy) / cam.fy;
           ends.push_back(pixel(cam.cx + cam.fx * (-(l.y() * y + l.z()) / l.x()), v));
         }
-        points.push_back(image_points(log_ns, 4, ends, color(0.1, 0.9, 0.2), 2.0));  // LINE_LIST
+        points.push_back(image_points(capture_ns, 4, ends, color(0.1, 0.9, 0.2), 2.0));  // LINE_LIST
       }
-      circles.push_back({{"timestamp", stamp(log_ns)},
+      circles.push_back({{"timestamp", stamp(capture_ns)},
                          {"position", pixel(e.vp_px.x(), e.vp_px.y())},
                          {"diameter", 10.0},
                          {"thickness", 2.0},
                          {"fill_color", color(0, 0, 0, 0)},
                          {"outline_color", color(1.0, 0.3, 0.1)}});
       points.push_back(
-          image_points(log_ns, 1,  // POINTS: the hypothetical points of §6.5.3
+          image_points(capture_ns, 1,  // POINTS: the hypothetical points of §6.5.3
                        json::array({pixel(e.hypothetical_left_px.x(), e.hypothetical_left_px.y()),
                                     pixel(e.hypothetical_right_px.x(), e.hypothetical_right_px.y())}),
                        color(0.2, 0.5, 1.0), 6.0));
@@ -423,7 +445,7 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
     const std::string caption = s.estimate && s.estimate->ok
                                     ? (s.estimate->tracked ? "narrow search" : "full search")
                                     : s.estimate->error;
-    texts.push_back({{"timestamp", stamp(log_ns)},
+    texts.push_back({{"timestamp", stamp(capture_ns)},
                      {"position", pixel(4, 14)},
                      {"text", caption},
                      {"font_size", 12.0},

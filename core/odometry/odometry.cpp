@@ -99,7 +99,9 @@ void FusionScheme::on_vision(double heading_rad, double lateral_m, std::uint64_t
     const double f = double(capture_us - before.stamp_us) / double(after->stamp_us - before.stamp_us);
     odometry_then.x_m += f * (after->pose.x_m - before.pose.x_m);
     odometry_then.y_m += f * (after->pose.y_m - before.pose.y_m);
-    odometry_then.heading_rad += f * (after->pose.heading_rad - before.pose.heading_rad);
+    // Wrapped: a corrected sample's heading can differ from the one before by a turn (review).
+    odometry_then.heading_rad +=
+        f * std::remainder(after->pose.heading_rad - before.pose.heading_rad, 2 * M_PI);
   }
   Pose2 corrected_then = odometry_then;
   corrected_then.heading_rad = heading_rad;
@@ -107,6 +109,10 @@ void FusionScheme::on_vision(double heading_rad, double lateral_m, std::uint64_t
   for (auto it = after; it != history_.end(); ++it)
     it->pose = carried_onto(it->pose, odometry_then, corrected_then);
   odometry_pose() = carried_onto(odometry_pose(), odometry_then, corrected_then);
+  // The corrected pose is a sample too: a second frame captured in the same telemetry interval (a camera
+  // faster than the telemetry) interpolates from it, not from the uncorrected one before (review: the first
+  // correction was counted again, x 0.2348 for 0.2000).
+  history_.insert(after, {capture_us, corrected_then});
 }
 
 const Pose2& FusionScheme::pose() const {

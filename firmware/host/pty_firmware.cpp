@@ -1,6 +1,8 @@
 // See pty_firmware.h.
 #include "firmware/host/pty_firmware.h"
 
+#include "firmware/host/pty_link.h"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <termios.h>
@@ -80,8 +82,11 @@ bool PtyFirmware::open(const std::string& link, std::string& error) {
       // it over. A link whose device has gone (its firmware died without removing it) is stale: replace it,
       // as is one to the pty just opened here (integrator tryout: after a kill -9 the kernel gave the new
       // process the dead one's /dev/pts/N, and it refused its own device).
+      // A link to a pty made after it is stale too: a killed instance's number handed to another pty, a
+      // terminal say (review: the console's advice, start aumer-firmware again on the link, was refused).
       struct stat target {};
-      if (stat(link.c_str(), &target) == 0 && S_ISCHR(target.st_mode) && link_target(link) != device_) {
+      if (stat(link.c_str(), &target) == 0 && S_ISCHR(target.st_mode) && link_target(link) != device_ &&
+          stale_pty_link(link).empty()) {
         error = link + " is in use: it points at the live device " + link_target(link) +
                 " (another aumer-firmware?); stop that one or choose another LINK";
         return false;
