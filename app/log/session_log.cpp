@@ -472,7 +472,8 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
                 json_text(json{{"timestamp", stamp(log_ns)},
                                {"frame_id", "world"},
                                {"pose", pose_json(truth->x_m, truth->y_m, truth->heading_rad)}}));
-  // The scene, ten times a second: the mount, the target line, the spline being followed, the trail.
+  // The scene, ten times a second: the mount, the target line, the spline being followed; the trail once a
+  // second.
   if (last_trail_us_ && s.now_us - last_trail_us_ < 100'000) return;
   last_trail_us_ = s.now_us;
   const Eigen::Vector3d& at = settings_.mount.position_m;
@@ -500,7 +501,10 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
     trail_.emplace_back(s.pose.x_m, s.pose.y_m);
     if (trail_.size() > 3000) trail_.pop_front();  // five minutes
   }
-  if (trail_.size() >= 2) {
+  // The trail once a second, not with every scene: its entity lives until replaced, and sent ten times a
+  // second its up to 3000 points were most of a log (tryout: /scene 454 of a 400 s session's 720 MB).
+  if (trail_.size() >= 2 && (!last_trail_sent_us_ || s.now_us - last_trail_sent_us_ >= 1'000'000)) {
+    last_trail_sent_us_ = s.now_us;
     json path = json::array();
     for (const auto& [x, y] : trail_)
       path.push_back(vec3(x, y, 0.0));
