@@ -741,6 +741,27 @@ TEST(Replay, OnTheRealClockTheFramesKeepTheirIntervalsFromTheFirst) {
   ASSERT_TRUE(second);
   EXPECT_EQ(second->capture_us - first->capture_us,
             logged[1]["capture_us"].get<std::uint64_t>() - logged[0]["capture_us"].get<std::uint64_t>());
+  // At its end a whole log says so; one cut short (a crash, a power loss) says that it is, and where
+  // (researcher tryout: it replayed as a shorter session, "end of the recording" only).
+  const auto played_out = [&](const fs::path& mcap) {
+    auto c = make_mcap_camera(mcap.string(), vision::CameraIntrinsics{}, /*from_first_frame=*/true);
+    std::string error;
+    EXPECT_TRUE(c->open(error)) << error;
+    int frames = 0;
+    for (std::uint64_t t = origin_us; c->fault().empty() && frames < 10000; t += 100'000)
+      frames += bool(c->grab(t));
+    return std::make_pair(frames, c->fault());
+  };
+  const auto [whole_frames, whole_end] = played_out(root / "log/log/session.mcap");
+  EXPECT_EQ(whole_frames, int(logged.size()));
+  EXPECT_EQ(whole_end.find("cut short"), std::string::npos) << whole_end;
+  const std::string bytes = read_all(root / "log/log/session.mcap");
+  std::ofstream(root / "cut.mcap", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  const auto [cut_frames, cut_end] = played_out(root / "cut.mcap");
+  EXPECT_GT(cut_frames, 0);
+  EXPECT_LT(cut_frames, whole_frames);
+  EXPECT_NE(cut_end.find("end of the recording (the log is cut short at byte "), std::string::npos)
+      << cut_end;
 }
 
 // Operator tryout: a log recorded on the real clock (its steps are the computer's uptime) replayed headless

@@ -93,34 +93,45 @@ bool jpeg_complete(const std::string& bytes) {
 
 }  // namespace
 
-bool read_input_file(const std::string& path, std::size_t max_bytes, std::string& bytes, std::string& error) {
-  bytes.clear();
+int open_input_file(const std::string& path, std::uint64_t& size, std::string& error) {
   if (path.empty()) {
     error = "(empty path): no file named";
-    return false;
+    return -1;
   }
   // O_NONBLOCK: opening a FIFO with no writer must not wait; the type is checked on the open descriptor.
   const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) {
     error = path + ": " + problem(errno);
-    return false;
+    return -1;
   }
   struct stat info {};
-  bool ok = false;
-  if (::fstat(fd, &info) != 0) {
+  if (::fstat(fd, &info) != 0)
     error = path + ": " + problem(errno);
-  } else if (S_ISDIR(info.st_mode)) {
+  else if (S_ISDIR(info.st_mode))
     error = path + ": is a directory, not a file";
-  } else if (!S_ISREG(info.st_mode)) {
+  else if (!S_ISREG(info.st_mode))
     error = path + ": is not a regular file (a FIFO, device or socket)";
-  } else if (static_cast<std::size_t>(info.st_size) > max_bytes) {
+  else {
+    size = static_cast<std::uint64_t>(info.st_size);
+    return fd;
+  }
+  ::close(fd);
+  return -1;
+}
+
+bool read_input_file(const std::string& path, std::size_t max_bytes, std::string& bytes, std::string& error) {
+  bytes.clear();
+  std::uint64_t size = 0;
+  const int fd = open_input_file(path, size, error);
+  if (fd < 0) return false;
+  bool ok = true;
+  if (size > max_bytes) {
     error = path + ": is larger than the limit of " + size_text(max_bytes);
-  } else {
-    ok = true;
+    ok = false;
   }
   if (ok) {
     // Read to the end, but never past the limit (the file may grow while it is read).
-    bytes.resize(static_cast<std::size_t>(info.st_size));
+    bytes.resize(static_cast<std::size_t>(size));
     std::size_t used = 0;
     char chunk[65536];
     for (;;) {

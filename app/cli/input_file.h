@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -14,6 +15,10 @@ namespace aumer::app {
 // Limits on what is read as a whole file.
 inline constexpr std::size_t kMaxTextFileBytes = 4u << 20;    // configuration, script: 4 MiB
 inline constexpr std::size_t kMaxDataFileBytes = 256u << 20;  // an image or a sim run's CSV: 256 MiB
+
+// Opens `path` for reading as read_input_file checks it (a regular file, nothing that blocks), for a file
+// read in parts: the descriptor and the size, or −1 with `error` = "PATH: problem".
+int open_input_file(const std::string& path, std::uint64_t& size, std::string& error);
 
 // Reads all of `path` into `bytes`. False with `error` = "PATH: problem" when the path cannot be looked up
 // or opened, is not a regular file, or holds more than `max_bytes`.

@@ -1,6 +1,8 @@
 // See mcap_camera.h.
 #include "app/log/mcap_camera.h"
 
+#include <unistd.h>
+
 #include <deque>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -43,12 +45,17 @@ class McapCamera final : public hal::Camera {
 
   bool open(std::string& error) override {
     if (!frames_.empty()) return true;  // opened already (Robot::create checks the file before the engine)
-    std::string bytes;
-    if (!read_input_file(path_, kMaxDataFileBytes, bytes, error)) return false;
+    // Read a record at a time, the images left in the file until their step comes (researcher tryout: read
+    // whole, with a limit of 256 MiB, a session of more than about 3.5 minutes could not be replayed).
     std::vector<McapMessage> messages;
     std::size_t cut_short_at = 0;
-    if (!read_mcap_messages(bytes, path_, {"/camera/image", "/aumer/vision"}, messages, error, &cut_short_at))
+    if (!scan_mcap_file(path_, {"/camera/image", "/aumer/vision"}, {"/aumer/vision"}, messages, error,
+                        &cut_short_at))
       return false;
+    std::uint64_t file_size = 0;
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = open_input_file(path_, file_size, error);
+    if (fd_ < 0) return false;
     // An image and the vision row of the step that received it share the log time.
     std::map<std::uint64_t, nlohmann::json> vision;
     for (const McapMessage& m : messages)
@@ -57,25 +64,29 @@ class McapCamera final : public hal::Camera {
       if (m.topic != "/camera/image") continue;
       const auto row = vision.find(m.log_time_ns);
       if (row == vision.end() || !row->second.is_object() || !row->second.contains("step_us")) continue;
-      const auto image = nlohmann::json::parse(m.data, nullptr, false);
-      if (!image.is_object() || !image.contains("data")) continue;
-      frames_.push_back({row->second["step_us"].get<std::uint64_t>(),
-                         row->second["capture_us"].get<std::uint64_t>(), image["data"].get<std::string>()});
+      frames_.push_back(
+          {row->second["step_us"].get<std::uint64_t>(), row->second["capture_us"].get<std::uint64_t>(), m});
     }
     if (frames_.empty()) {
       error = path_ + ": no /camera/image frames with their /aumer/vision step (a log of an older aumer?)";
+      close();
       return false;
     }
     // A log cut short (its session crashed, or lost power) replays up to its last whole chunk, and says so at
     // its end: it is not the whole session (researcher tryout: it ended as "end of the recording" only).
     end_note_ = cut_short_at ? " (the log is cut short at byte " + std::to_string(cut_short_at) + " of " +
-                                   std::to_string(bytes.size()) +
+                                   std::to_string(file_size) +
                                    ": its session did not end cleanly, so this is not all of it)"
                              : std::string();
     fault_.clear();
     return true;
   }
-  void close() override { frames_.clear(); }
+  void close() override {
+    frames_.clear();
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  ~McapCamera() override { close(); }
 
   std::optional<hal::CameraFrame> grab(std::uint64_t now_us) override {
     if (frames_.empty()) {
@@ -106,7 +117,16 @@ class McapCamera final : public hal::Camera {
     if (std::int64_t(frames_.front().step_us) + *offset_us_ > std::int64_t(now_us)) return std::nullopt;
     const Logged logged = std::move(frames_.front());
     frames_.pop_front();
-    const std::string encoded = unbase64(logged.base64);
+    std::string message;
+    nlohmann::json image;
+    if (read_mcap_data(fd_, logged.image, message)) image = nlohmann::json::parse(message, nullptr, false);
+    if (!image.is_object() || !image.contains("data") || !image["data"].is_string()) {
+      fault_ = "camera mcap:" + path_ + ": the image logged at byte " +
+               std::to_string(logged.image.data_offset) +
+               " cannot be read (the file changed since it was opened?)";
+      return std::nullopt;
+    }
+    const std::string encoded = unbase64(image["data"].get<std::string>());
     const cv::Mat gray =
         cv::imdecode(cv::Mat(1, static_cast<int>(encoded.size()), CV_8U, const_cast<char*>(encoded.data())),
                      cv::IMREAD_GRAYSCALE);
@@ -122,7 +142,7 @@ class McapCamera final : public hal::Camera {
  private:
   struct Logged {
     std::uint64_t step_us, capture_us;
-    std::string base64;
+    McapMessage image;  // its place in the file
   };
   std::string path_;
   vision::CameraIntrinsics intrinsics_;
@@ -132,6 +152,7 @@ class McapCamera final : public hal::Camera {
   std::uint64_t sequence_ = 0;
   std::string fault_;
   std::string end_note_;  // why the recording ends before its session did, or empty
+  int fd_ = -1;           // the log, read an image at a time
 };
 
 }  // namespace

@@ -1,10 +1,14 @@
 // See mcap_reader.h. Record layout: opcode (1 byte), content length (uint64 LE), content.
 #include "app/log/mcap_reader.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <map>
 
+#include "app/cli/input_file.h"
 #include "app/log/mcap_writer.h"
 
 namespace aumer::app {
@@ -21,6 +25,8 @@ T get(const std::string& bytes, std::size_t at) {
 struct Scan {
   const std::vector<std::string>& topics;
   std::vector<McapMessage>& messages;
+  const std::vector<std::string>* keep_data = nullptr;  // null: keep every message's data
+  std::uint64_t base = 0;                               // the file offset of the buffer's first byte
   std::map<std::uint16_t, std::string> channels;
   std::string error;
   std::size_t cut_at = 0;  // where a record ran past the end, 0 when none did
@@ -43,9 +49,13 @@ struct Scan {
       } else if (opcode == 0x05 && length >= 22) {  // Message
         const auto it = channels.find(get<std::uint16_t>(bytes, body));
         if (it != channels.end() &&
-            (topics.empty() || std::find(topics.begin(), topics.end(), it->second) != topics.end()))
-          messages.push_back(
-              {it->second, get<std::uint64_t>(bytes, body + 6), bytes.substr(body + 22, length - 22)});
+            (topics.empty() || std::find(topics.begin(), topics.end(), it->second) != topics.end())) {
+          const bool keep =
+              !keep_data || std::find(keep_data->begin(), keep_data->end(), it->second) != keep_data->end();
+          messages.push_back({it->second, get<std::uint64_t>(bytes, body + 6),
+                              keep ? bytes.substr(body + 22, length - 22) : std::string(), base + body + 22,
+                              length - 22});
+        }
       } else if (opcode == 0x06) {  // Chunk: start, end, size, crc, compression, records
         if (length < 40) return fail("a chunk is malformed");
         const auto crc = get<std::uint32_t>(bytes, body + 24);
@@ -82,7 +92,7 @@ bool read_mcap_messages(const std::string& bytes, const std::string& name,
     error = name + ": not an MCAP file";
     return false;
   }
-  Scan scan{topics, messages, {}, {}};
+  Scan scan{topics, messages};
   if (!scan.records(bytes, 8, bytes.size())) {
     error = name + ": " + scan.error;
     return false;
@@ -94,6 +104,88 @@ bool read_mcap_messages(const std::string& bytes, const std::string& name,
       bytes.size() >= 16 && bytes.compare(bytes.size() - 8, 8, std::string("\x89MCAP0\r\n", 8)) == 0;
   if (!scan.ended && closed) {
     error = name + ": damaged: the record at byte " + std::to_string(scan.cut_at) +
+            " runs past the end of the file, which has its closing magic (not a file cut short)";
+    return false;
+  }
+  if (cut_short_at) *cut_short_at = scan.ended ? 0 : std::max<std::size_t>(scan.cut_at, 8);
+  return true;
+}
+
+namespace {
+
+bool read_at(int fd, std::uint64_t offset, std::size_t size, std::string& out) {
+  out.resize(size);
+  std::size_t used = 0;
+  while (used < size) {
+    const ssize_t n = ::pread(fd, out.data() + used, size - used, static_cast<off_t>(offset + used));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    used += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+}  // namespace
+
+bool read_mcap_data(int fd, const McapMessage& message, std::string& data) {
+  return read_at(fd, message.data_offset, static_cast<std::size_t>(message.data_size), data);
+}
+
+bool scan_mcap_file(const std::string& path, const std::vector<std::string>& topics,
+                    const std::vector<std::string>& keep_data, std::vector<McapMessage>& messages,
+                    std::string& error, std::size_t* cut_short_at) {
+  std::uint64_t size = 0;
+  const int fd = open_input_file(path, size, error);
+  if (fd < 0) return false;
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  std::string head;
+  if (size < 8 || !read_at(fd, 0, 8, head) || head != std::string("\x89MCAP0\r\n", 8)) {
+    error = path + ": not an MCAP file";
+    return false;
+  }
+  // A record at a time: the ones that matter (channels, messages, chunks) read whole and scanned as
+  // read_mcap_messages scans a file in memory; the others skipped.
+  constexpr std::uint64_t kMaxRecordBytes = 256ull << 20;
+  Scan scan{topics, messages, &keep_data};
+  std::uint64_t pos = 8;
+  std::string record;
+  while (pos + 9 <= size) {
+    if (!read_at(fd, pos, 9, record)) break;
+    const auto opcode = static_cast<unsigned char>(record[0]);
+    const auto length = get<std::uint64_t>(record, 1);
+    if (length > size - pos - 9) {
+      scan.cut_at = pos;
+      break;
+    }
+    if (opcode == 0x0F) {
+      scan.ended = true;
+      break;
+    }
+    if (opcode == 0x04 || opcode == 0x05 || opcode == 0x06) {
+      if (length > kMaxRecordBytes) {
+        error = path + ": the record at byte " + std::to_string(pos) + " is larger than 256 MiB";
+        return false;
+      }
+      if (!read_at(fd, pos, static_cast<std::size_t>(9 + length), record)) {
+        error = path + ": cannot read the record at byte " + std::to_string(pos);
+        return false;
+      }
+      scan.base = pos;
+      if (!scan.records(record, 0, record.size())) {
+        error = path + ": " + scan.error;
+        return false;
+      }
+    }
+    pos += 9 + length;
+  }
+  if (!scan.ended && !scan.cut_at && pos < size) scan.cut_at = pos;
+  std::string tail;
+  const bool closed = size >= 16 && read_at(fd, size - 8, 8, tail) && tail == std::string("\x89MCAP0\r\n", 8);
+  if (!scan.ended && closed) {
+    error = path + ": damaged: the record at byte " + std::to_string(scan.cut_at) +
             " runs past the end of the file, which has its closing magic (not a file cut short)";
     return false;
   }

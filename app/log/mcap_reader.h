@@ -12,7 +12,9 @@ namespace aumer::app {
 struct McapMessage {
   std::string topic;
   std::uint64_t log_time_ns = 0;
-  std::string data;
+  std::string data;               // empty when scan_mcap_file did not keep it
+  std::uint64_t data_offset = 0;  // where the data is in the file, and its size
+  std::uint64_t data_size = 0;
 };
 
 // The messages on `topics` (all when empty), in file order. False with `error` naming `name` when the bytes
@@ -22,5 +24,15 @@ struct McapMessage {
 bool read_mcap_messages(const std::string& bytes, const std::string& name,
                         const std::vector<std::string>& topics, std::vector<McapMessage>& messages,
                         std::string& error, std::size_t* cut_short_at = nullptr);
+
+// As read_mcap_messages, but read from the file `path` a record at a time (a log of any size: a chunk of
+// more than 256 MiB is refused), keeping the data of the messages on `keep_data` topics only; the others
+// have their data's place in the file (read_mcap_data). `error` names the path as read_input_file does.
+bool scan_mcap_file(const std::string& path, const std::vector<std::string>& topics,
+                    const std::vector<std::string>& keep_data, std::vector<McapMessage>& messages,
+                    std::string& error, std::size_t* cut_short_at = nullptr);
+
+// The data of `message` from the open file `fd`; false when it cannot be read whole.
+bool read_mcap_data(int fd, const McapMessage& message, std::string& data);
 
 }  // namespace aumer::app
