@@ -107,8 +107,8 @@ bool FoxgloveServer::start(int port, bool open, std::string& error) {
   }
   if (!ec) server.start_accept(ec);
   if (ec) {
-    error = "--foxglove " + std::to_string(port) + ": cannot listen on 127.0.0.1:" + std::to_string(port) +
-            " (" + ec.message() + ")";
+    error = "--foxglove " + std::to_string(port) + ": cannot listen on " + address + ":" +
+            std::to_string(port) + " (" + ec.message() + ")";
     return false;
   }
   impl_->running = true;
