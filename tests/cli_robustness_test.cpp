@@ -29,6 +29,7 @@
 
 #include "app/cli/cli.h"
 #include "core/sim/ceiling_renderer.h"
+#include "hal/motor_board.h"
 
 namespace {
 
@@ -523,6 +524,17 @@ TEST(CliRobustnessFirmware, SecondInstanceIsRefusedAndLinkSurvivesTheFirstsNeigh
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   ASSERT_TRUE(fs::is_symlink(link));
   const fs::path target = fs::read_symlink(link);
+  // Review: a chmod of the live pty, more than the stale rule's slack after the link was made, moves the
+  // pty's time past the link's; the instance's lock (LINK.lock) still marks the link as live, for a second
+  // instance and for the console.
+  std::this_thread::sleep_for(std::chrono::milliseconds(3200));
+  fs::permissions(target, fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_write,
+                  fs::perm_options::replace);
+  {
+    auto board = aumer::hal::make_serial_motor_board(link.string());
+    std::string error;
+    EXPECT_TRUE(board->open(error)) << "the console refused a live instance's link: " << error;
+  }
   // WHEN a second instance is started on the same LINK
   const Outcome second = run(AUMER_FIRMWARE_BINARY, "--pty " + link.string());
   // THEN it refuses in one line, and the link still points at the first one's pty

@@ -96,6 +96,18 @@ TEST(Mcap, WritesChunksAFooterAndStaysReadableWhenCutShort) {
       damaged.find('\x06', damaged.find("{\"i\": 9}"));  // the opcode after chunk 1
   ASSERT_NE(second_chunk, std::string::npos);
   damaged[second_chunk + 8] = '\x01';  // the length's top byte: far past the end
+  // Cut just after a whole record, as a killed writer leaves it (review: said byte 8): both readers name the
+  // byte where the records stop.
+  messages.clear();
+  ASSERT_TRUE(read_mcap_messages(data.substr(0, second_chunk), "aligned.mcap", {}, messages, error, &cut_at));
+  EXPECT_EQ(cut_at, second_chunk);
+  EXPECT_EQ(messages.size(), 10u);
+  const fs::path aligned = fs::path(testing::TempDir()) / "aligned.mcap";
+  std::ofstream(aligned, std::ios::binary) << data.substr(0, second_chunk);
+  messages.clear();
+  ASSERT_TRUE(scan_mcap_file(aligned.string(), {}, {}, messages, error, &cut_at)) << error;
+  EXPECT_EQ(cut_at, second_chunk);
+  EXPECT_EQ(messages.size(), 10u);
   messages.clear();
   EXPECT_FALSE(read_mcap_messages(damaged, "damaged.mcap", {}, messages, error, &cut_at));
   EXPECT_NE(error.find("damaged.mcap: damaged: the record at byte " + std::to_string(second_chunk)),

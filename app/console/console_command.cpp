@@ -188,6 +188,11 @@ int run_console(const ConsoleOptions& options) {
     std::fprintf(stderr, "aumer console: %s\n", fault.c_str());
   }
   const std::uint64_t opened_us = clock.now_us();
+  // The live view's port first: a start that fails on it must not leave a --log folder holding a log, which
+  // the retry would be refused (review).
+  FoxgloveServer live;
+  if (options.foxglove_port && !live.start(options.foxglove_port, config.live.open, error))
+    return start_failed(error);
   SessionLog log;
   // A --log that cannot be written is a usage error (exit 2), with the summary line as every failed start
   // (researcher tryout: stdout was empty).
@@ -201,11 +206,9 @@ int run_console(const ConsoleOptions& options) {
   }
   // The live view: the log's encoder on its own thread, dropping snapshots when more than 0.5 s behind (at
   // 100 Hz) rather than wait or let the view lag.
-  FoxgloveServer live;
   SessionLog live_log;
   std::unique_ptr<SessionLogThread> live_thread;
   if (options.foxglove_port) {
-    if (!live.start(options.foxglove_port, config.live.open, error)) return start_failed(error);
     live_log.open_stream(live, SessionLogSettings::from(config));
     live_thread = std::make_unique<SessionLogThread>(live_log, /*drop_when_behind=*/true, /*capacity=*/50);
     runner.add_observer([&](const EngineSnapshot& s) { live_thread->push(s, robot->true_pose()); });

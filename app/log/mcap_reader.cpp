@@ -29,16 +29,22 @@ struct Scan {
   std::uint64_t base = 0;                               // the file offset of the buffer's first byte
   std::map<std::uint16_t, std::string> channels;
   std::string error;
-  std::size_t cut_at = 0;  // where a record ran past the end, 0 when none did
+  std::size_t cut_at = 0;  // without a data end: the file offset where the records stopped
   bool ended = false;      // the data end record was read
 
+  // What a records() call reads: the file's records after its magic, one record the file reader read, or a
+  // chunk's records.
+  enum class Part { kFile, kRecord, kChunk };
+
   // The records in [pos, end); false on an error (a truncated tail just ends the scan).
-  bool records(const std::string& bytes, std::size_t pos, std::size_t end) {
+  bool records(const std::string& bytes, std::size_t pos, std::size_t end, Part part = Part::kFile) {
     while (pos + 9 <= end) {
       const auto opcode = static_cast<unsigned char>(bytes[pos]);
       const auto length = get<std::uint64_t>(bytes, pos + 1);
-      if (length > end - pos - 9) {  // cut short here
-        cut_at = pos;
+      if (length > end - pos - 9) {
+        // Inside a chunk it is damage, not a cut: the chunk is whole (review: its rest was dropped silently).
+        if (part == Part::kChunk) return fail("a record in a chunk runs past the chunk's end");
+        cut_at = base + pos;  // cut short here
         return true;
       }
       const std::size_t body = pos + 9;
@@ -67,14 +73,17 @@ struct Scan {
         if (records_length > length - 40) return fail("a chunk is malformed");
         if (crc && crc32(bytes.data() + at, records_length) != crc)
           return fail("a chunk's CRC does not match");
-        if (!records(bytes, at, at + records_length)) return false;
+        if (!records(bytes, at, at + records_length, Part::kChunk)) return false;
       } else if (opcode == 0x0F) {
         ended = true;
         return true;  // data end: the summary repeats what was read
       }
       pos = body + length;
     }
-    if (pos < end) cut_at = pos;  // a few bytes, less than a record's header
+    if (part == Part::kChunk && pos != end) return fail("a chunk's records do not fill it");
+    // The file's records ended without a data end: a file cut short, here (after a whole record, as a killed
+    // writer leaves it, or within a record's header). Review: a cut after a whole record said byte 8.
+    if (part == Part::kFile) cut_at = base + pos;
     return true;
   }
   bool fail(const std::string& why) {
@@ -107,7 +116,7 @@ bool read_mcap_messages(const std::string& bytes, const std::string& name,
             " runs past the end of the file, which has its closing magic (not a file cut short)";
     return false;
   }
-  if (cut_short_at) *cut_short_at = scan.ended ? 0 : std::max<std::size_t>(scan.cut_at, 8);
+  if (cut_short_at) *cut_short_at = scan.ended ? 0 : scan.cut_at;
   return true;
 }
 
@@ -174,14 +183,14 @@ bool scan_mcap_file(const std::string& path, const std::vector<std::string>& top
         return false;
       }
       scan.base = pos;
-      if (!scan.records(record, 0, record.size())) {
+      if (!scan.records(record, 0, record.size(), Scan::Part::kRecord)) {
         error = path + ": " + scan.error;
         return false;
       }
     }
     pos += 9 + length;
   }
-  if (!scan.ended && !scan.cut_at && pos < size) scan.cut_at = pos;
+  if (!scan.ended) scan.cut_at = pos;  // where the records stopped (review: after a whole record, byte 8)
   std::string tail;
   const bool closed = size >= 16 && read_at(fd, size - 8, 8, tail) && tail == std::string("\x89MCAP0\r\n", 8);
   if (!scan.ended && closed) {
@@ -189,7 +198,7 @@ bool scan_mcap_file(const std::string& path, const std::vector<std::string>& top
             " runs past the end of the file, which has its closing magic (not a file cut short)";
     return false;
   }
-  if (cut_short_at) *cut_short_at = scan.ended ? 0 : std::max<std::size_t>(scan.cut_at, 8);
+  if (cut_short_at) *cut_short_at = scan.ended ? 0 : scan.cut_at;
   return true;
 }
 

@@ -185,7 +185,13 @@ bool SessionLog::open(const std::string& dir, std::string& error, const SessionL
       "sigma_heading_deg,vision_ok,vision_lateral_m,vision_heading_deg,frames,link,reason\n",
       csv_);
   std::fflush(csv_);
-  if (!mcap_.open((std::filesystem::path(dir) / "session.mcap").string(), error)) return false;
+  if (!mcap_.open((std::filesystem::path(dir) / "session.mcap").string(), error)) {
+    // No log at all rather than a CSV header that a retry would take for a session's log (review).
+    std::fclose(csv_);
+    csv_ = nullptr;
+    std::filesystem::remove(csv_path, ec);
+    return false;
+  }
   add_channels();
   return true;
 }

@@ -65,6 +65,10 @@ void FusionScheme::reset(const Pose2& pose) {
   history_.clear();
 }
 
+namespace {
+constexpr std::uint64_t kKeptUs = 10000000;  // the odometry kept for captures: 10 s
+}  // namespace
+
 void FusionScheme::on_telemetry(std::int32_t left_counts, std::int32_t right_counts, double left_radps,
                                 double right_radps, double dt_s, std::uint64_t stamp_us) {
   if (from_encoders_)
@@ -73,7 +77,6 @@ void FusionScheme::on_telemetry(std::int32_t left_counts, std::int32_t right_cou
     velocity_.update(left_radps, right_radps, dt_s);
   if (when_ != VisionTime::kCapture) return;
   history_.push_back({stamp_us, pose()});
-  constexpr std::uint64_t kKeptUs = 10000000;
   while (history_.size() > 1 && history_.front().stamp_us + kKeptUs < stamp_us)
     history_.pop_front();
 }
@@ -113,6 +116,8 @@ void FusionScheme::on_vision(double heading_rad, double lateral_m, std::uint64_t
   // faster than the telemetry) interpolates from it, not from the uncorrected one before (review: the first
   // correction was counted again, x 0.2348 for 0.2000).
   history_.insert(after, {capture_us, corrected_then});
+  while (history_.size() > 1 && history_.front().stamp_us + kKeptUs < history_.back().stamp_us)
+    history_.pop_front();  // frames without telemetry add samples too (review)
 }
 
 const Pose2& FusionScheme::pose() const {

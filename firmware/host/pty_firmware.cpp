@@ -4,6 +4,7 @@
 #include "firmware/host/pty_link.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <termios.h>
 #include <unistd.h>
@@ -50,6 +51,7 @@ std::string link_target(const std::string& link) {
 PtyFirmware::~PtyFirmware() {
   // Only a link that still points at our own device: another instance may have taken the name since.
   if (!link_.empty() && link_target(link_) == device_) unlink(link_.c_str());
+  if (link_lock_ >= 0) ::close(link_lock_);  // the lock file stays: removing it would race the next one
   if (slave_ >= 0) ::close(slave_);
   if (master_ >= 0) ::close(master_);
 }
@@ -72,6 +74,23 @@ bool PtyFirmware::open(const std::string& link, std::string& error) {
   tcsetattr(slave_, TCSANOW, &tio);
   fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
   if (!link.empty()) {
+    // The link's lock first: held, the link is a live instance's, whatever its times say (review: after a
+    // chmod of a live instance's pty, a second instance took its link as stale). Retried for a moment, as a
+    // console may be testing it (link_held_by_firmware).
+    const std::string lock = link_lock_path(link);
+    link_lock_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (link_lock_ < 0) {
+      error = "cannot create " + lock + ": " + std::strerror(errno);
+      return false;
+    }
+    bool locked = false;
+    for (int attempt = 0; attempt < 10 && !(locked = flock(link_lock_, LOCK_EX | LOCK_NB) == 0); ++attempt)
+      usleep(20000);
+    if (!locked) {
+      error = link + " is in use by another aumer-firmware (it holds " + lock +
+              "); stop that one or choose another LINK";
+      return false;
+    }
     struct stat existing {};
     if (lstat(link.c_str(), &existing) == 0) {
       if (!S_ISLNK(existing.st_mode)) {
@@ -86,7 +105,7 @@ bool PtyFirmware::open(const std::string& link, std::string& error) {
       // terminal say (review: the console's advice, start aumer-firmware again on the link, was refused).
       struct stat target {};
       if (stat(link.c_str(), &target) == 0 && S_ISCHR(target.st_mode) && link_target(link) != device_ &&
-          stale_pty_link(link).empty()) {
+          stale_pty_link(link, /*check_lock=*/false).empty()) {
         error = link + " is in use: it points at the live device " + link_target(link) +
                 " (another aumer-firmware?); stop that one or choose another LINK";
         return false;

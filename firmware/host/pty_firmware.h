@@ -51,6 +51,7 @@ class PtyFirmware {
   std::atomic<bool> line_cut_{false};
   int master_ = -1, slave_ = -1;
   std::string device_, link_;
+  int link_lock_ = -1;  // LINK.lock, held while serving: a live instance's link is its own (pty_link.h)
 };
 
 std::uint64_t monotonic_us();

@@ -17,9 +17,17 @@ inline constexpr long kLinkSlackS = 2;
 // when that is a link too, …); empty when `path` is not a link.
 std::string last_link(const std::string& path);
 
-// Why the pty `path` reaches through its last link is not the link's, or empty when it may be: the pty is
-// newer than that link by more than kLinkSlackS.
-std::string stale_pty_link(const std::string& path);
+// Why the pty `path` reaches through its last link is not the link's, or empty when it may be: no live
+// aumer-firmware holds the link's lock, and the pty is newer than that link by more than kLinkSlackS.
+// `check_lock` false: for the instance that holds the lock itself.
+std::string stale_pty_link(const std::string& path, bool check_lock = true);
+
+// The lock file a serving aumer-firmware holds (flock) beside its link: LINK.lock. The kernel drops it when
+// the process dies, kill -KILL too.
+std::string link_lock_path(const std::string& link);
+
+// Whether a live aumer-firmware holds `link`'s lock (tested with a shared lock, let go at once).
+bool link_held_by_firmware(const std::string& link);
 
 // Whether `device` is a UNIX 98 pty slave (/dev/pts/N: majors 136–143).
 bool is_pty_slave(unsigned long long device);
