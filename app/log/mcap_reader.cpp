@@ -86,6 +86,19 @@ struct Scan {
     if (part == Part::kFile) cut_at = base + pos;
     return true;
   }
+  // After the scan of a file named `name` that ends (`closed`) with the magic or not. Without its data end, a
+  // file that still closes with the magic is damaged inside (a length that runs past the end: researcher
+  // tryout, a byte changed in a chunk's length replayed 284 of 906 frames as a whole session); one without
+  // it was cut short (its writer stopped), its complete part readable.
+  bool finish(const std::string& name, bool closed, std::string& out_error, std::size_t* cut_short_at) const {
+    if (!ended && closed) {
+      out_error = name + ": damaged: the record at byte " + std::to_string(cut_at) +
+                  " runs past the end of the file, which has its closing magic (not a file cut short)";
+      return false;
+    }
+    if (cut_short_at) *cut_short_at = ended ? 0 : cut_at;
+    return true;
+  }
   bool fail(const std::string& why) {
     error = why;
     return false;
@@ -106,18 +119,9 @@ bool read_mcap_messages(const std::string& bytes, const std::string& name,
     error = name + ": " + scan.error;
     return false;
   }
-  // Without its data end, a file that still closes with the magic is damaged inside (a length that runs
-  // past the end: researcher tryout, a byte changed in a chunk's length replayed 284 of 906 frames as a
-  // whole session); one without the magic was cut short (its writer stopped), its complete part readable.
   const bool closed =
       bytes.size() >= 16 && bytes.compare(bytes.size() - 8, 8, std::string("\x89MCAP0\r\n", 8)) == 0;
-  if (!scan.ended && closed) {
-    error = name + ": damaged: the record at byte " + std::to_string(scan.cut_at) +
-            " runs past the end of the file, which has its closing magic (not a file cut short)";
-    return false;
-  }
-  if (cut_short_at) *cut_short_at = scan.ended ? 0 : scan.cut_at;
-  return true;
+  return scan.finish(name, closed, error, cut_short_at);
 }
 
 namespace {
@@ -193,13 +197,7 @@ bool scan_mcap_file(const std::string& path, const std::vector<std::string>& top
   if (!scan.ended) scan.cut_at = pos;  // where the records stopped (review: after a whole record, byte 8)
   std::string tail;
   const bool closed = size >= 16 && read_at(fd, size - 8, 8, tail) && tail == std::string("\x89MCAP0\r\n", 8);
-  if (!scan.ended && closed) {
-    error = path + ": damaged: the record at byte " + std::to_string(scan.cut_at) +
-            " runs past the end of the file, which has its closing magic (not a file cut short)";
-    return false;
-  }
-  if (cut_short_at) *cut_short_at = scan.ended ? 0 : scan.cut_at;
-  return true;
+  return scan.finish(path, closed, error, cut_short_at);
 }
 
 }  // namespace aumer::app
