@@ -2,7 +2,6 @@
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
-#include <sys/sysmacros.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -32,8 +31,8 @@ struct PortIdentity {
 
 PortIdentity identify(const std::string& path) {
   PortIdentity id;
-  struct stat link {
-  }, device{};
+  struct stat link {};
+  struct stat device {};
   // The link that names the device (the last of a chain: a fixed ~/port to a /tmp link that the firmware
   // makes again at each start, review), not the first.
   const std::string named_by = firmware::last_link(path);
