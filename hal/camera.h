@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <opencv2/core.hpp>
@@ -81,6 +82,17 @@ class SimCamera final : public Camera {
   std::optional<CameraFrame> grab(std::uint64_t now_us) override;
   std::string describe() const override;
   std::string fault() const override { return unplugged_ ? "camera sim: unplugged (fault injection)" : ""; }
+
+  // Where the frames are drawn: by default in capture_until, on its caller's thread. A lockstep simulation
+  // may hand the drawing to a worker of its own (`launch` queues a job and returns its image to come), so
+  // that a frame is drawn while the world and the engine run on through its latency; call before open().
+  // The images are the same either way: pose, effects and seed are taken at the exposure on the caller's
+  // thread, and the one renderer draws the frames in order.
+  using RenderLauncher = std::function<std::shared_future<cv::Mat>(std::function<cv::Mat()>)>;
+  void render_with(RenderLauncher launch) { launch_ = std::move(launch); }
+  // Waits until every frame that has arrived by `now_us` is drawn (the plant's side, before the engine's
+  // step at `now_us`, so that grab does not wait inside the step). Nothing to wait for without a launcher.
+  void finish_arrived(std::uint64_t now_us);
   // Fault injection: an unplugged camera delivers nothing (frames in flight are lost) until plugged back.
   void set_unplugged(bool unplugged) { unplugged_ = unplugged; }
 
@@ -94,7 +106,13 @@ class SimCamera final : public Camera {
   std::atomic<bool> open_{false};
   std::uint64_t next_capture_us_ = 0, sequence_ = 0;
   double exposure_phase_ = 0.0;
-  std::deque<CameraFrame> in_flight_;
+  RenderLauncher launch_;
+  struct InFlight {
+    CameraFrame frame;
+    std::shared_future<cv::Mat> image;  // with a launcher: frame.gray once drawn
+  };
+  std::deque<InFlight> in_flight_;
+  std::uint64_t latency_us() const;
 };
 
 }  // namespace aumer::hal

@@ -41,24 +41,47 @@ void SimCamera::capture_until(std::uint64_t now_us) {
     const double t = next * 1e-6;
     effects.exposure *= 1.0 + settings_.exposure_drift * std::sin(0.9 * t + exposure_phase_);
     effects.seed = rng_();
-    CameraFrame frame;
-    frame.gray = renderer_.render(pose_at_(), effects);  // outside the lock: grab never waits for a render
-    frame.capture_us = next;
+    InFlight pending;
+    const sim::CameraPoseInWorld pose = pose_at_();
+    if (launch_)
+      pending.image = launch_([this, pose, effects] { return renderer_.render(pose, effects); });
+    else
+      pending.frame.gray =
+          renderer_.render(pose, effects);  // outside the lock: grab never waits for a render
+    pending.frame.capture_us = next;
     std::lock_guard<std::mutex> lock(mutex_);
-    frame.sequence = sequence_++;
-    in_flight_.push_back(std::move(frame));
+    pending.frame.sequence = sequence_++;
+    in_flight_.push_back(std::move(pending));
     next = next_capture_us_ += period_us;
+  }
+}
+
+std::uint64_t SimCamera::latency_us() const {
+  return static_cast<std::uint64_t>(std::llround(settings_.latency_s * 1e6));
+}
+
+void SimCamera::finish_arrived(std::uint64_t now_us) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const InFlight& pending : in_flight_) {
+    if (pending.frame.capture_us + latency_us() > now_us) break;
+    if (pending.image.valid())
+      pending.image.get();  // a drawing's exception comes out here, as without a launcher
   }
 }
 
 std::optional<CameraFrame> SimCamera::grab(std::uint64_t now_us) {
   if (!open_ || unplugged_) return std::nullopt;
-  const auto latency_us = static_cast<std::uint64_t>(std::llround(settings_.latency_s * 1e6));
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (in_flight_.empty() || in_flight_.front().capture_us + latency_us > now_us) return std::nullopt;
-  CameraFrame frame = std::move(in_flight_.front());
-  in_flight_.pop_front();
-  return frame;
+  InFlight pending;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (in_flight_.empty() || in_flight_.front().frame.capture_us + latency_us() > now_us)
+      return std::nullopt;
+    pending = std::move(in_flight_.front());
+    in_flight_.pop_front();
+  }
+  // Drawn already when the plant called finish_arrived; otherwise this waits for the worker.
+  if (pending.image.valid()) pending.frame.gray = pending.image.get();
+  return std::move(pending.frame);
 }
 
 std::string SimCamera::describe() const {

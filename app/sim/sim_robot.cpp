@@ -104,7 +104,9 @@ LockstepRobot::LockstepRobot(const AumerConfig& config, const SimSetup& setup)
     : board_(world_settings(config, setup), config.motor_board.baud),
       camera_(
           config.camera, setup.scene, seeded(setup.camera, setup.seed),
-          [this] { return board_.world().camera_pose(); }, setup.seed) {}
+          [this] { return board_.world().camera_pose(); }, setup.seed) {
+  camera_.render_with([this](std::function<cv::Mat()> job) { return render_thread_.run(std::move(job)); });
+}
 
 void LockstepRobot::advance_to(std::uint64_t now_us) {
   // Millisecond by millisecond, so each exposure sees the body where it is at that time.
@@ -114,6 +116,42 @@ void LockstepRobot::advance_to(std::uint64_t now_us) {
   }
   board_.advance_to(now_us);
   camera_.capture_until(now_us);
+  camera_.finish_arrived(now_us);  // the step at now_us grabs them: it does not wait for the drawing
+}
+
+RenderThread::RenderThread()
+    : thread_([this] {
+        for (;;) {
+          std::packaged_task<cv::Mat()> job;
+          {
+            std::unique_lock<std::mutex> lock(mutex_);
+            wake_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
+            if (stop_) return;  // the frames still queued are never grabbed: their camera goes next
+            job = std::move(jobs_.front());
+            jobs_.pop_front();
+          }
+          job();  // an exception reaches the grab, through the future
+        }
+      }) {}
+
+RenderThread::~RenderThread() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_one();
+  thread_.join();
+}
+
+std::shared_future<cv::Mat> RenderThread::run(std::function<cv::Mat()> job) {
+  std::packaged_task<cv::Mat()> task(std::move(job));
+  std::shared_future<cv::Mat> image = task.get_future().share();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    jobs_.push_back(std::move(task));
+  }
+  wake_.notify_one();
+  return image;
 }
 
 }  // namespace aumer::app

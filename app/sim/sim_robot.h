@@ -10,6 +10,9 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -74,8 +77,29 @@ class SimRobot {
   std::thread firmware_thread_, camera_thread_;
 };
 
+// The lockstep camera's drawing thread: jobs run one at a time in the order given, so the renderer is used by
+// this thread alone. Destroyed before the camera (declared after it), it finishes the job it is on.
+class RenderThread {
+ public:
+  RenderThread();
+  ~RenderThread();
+  RenderThread(const RenderThread&) = delete;
+  RenderThread& operator=(const RenderThread&) = delete;
+  std::shared_future<cv::Mat> run(std::function<cv::Mat()> job);
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::packaged_task<cv::Mat()>> jobs_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
 class LockstepRobot {
  public:
+  // The camera draws each frame on a thread of its own (RenderThread) while the world and the engine run on
+  // through the frame's latency: the same images and results as drawing it at the exposure, on two cores
+  // in about the time of the slower half.
   LockstepRobot(const AumerConfig& config, const SimSetup& setup);
   // Advances the board, the world and the camera to `now_us` (the SimulatedClock's advance).
   void advance_to(std::uint64_t now_us);
@@ -88,6 +112,7 @@ class LockstepRobot {
  private:
   hal::SimMotorBoard board_;
   hal::SimCamera camera_;
+  RenderThread render_thread_;
 };
 
 }  // namespace aumer::app
