@@ -264,6 +264,48 @@ TEST(SessionLog, AnImageIsStampedWithItsCaptureAndAnUnknownBatteryHasNoVoltage) 
   EXPECT_NE(csv.find(",nan,?,"), std::string::npos) << csv;
 }
 
+// GIVEN a session whose spline is followed and then gone (a Stop) WHEN its scenes are read THEN the first
+// draws the spline, the next deletes it by id (an entity stays in Foxglove until replaced or deleted: the
+// stale spline stayed on the map), and the one after deletes nothing more.
+TEST(SessionLog, ASplineNoLongerFollowedIsDeletedFromTheScene) {
+  const fs::path dir = fs::path(testing::TempDir()) / "session_log_spline";
+  fs::remove_all(dir);
+  SessionLog log;
+  std::string error;
+  ASSERT_TRUE(log.open(dir.string(), error)) << error;
+  EngineSnapshot s;
+  s.pose_known = true;
+  for (const auto& [now_us, following] :
+       {std::pair{1'000'000, true}, {1'200'000, false}, {1'400'000, false}}) {
+    s.now_us = now_us;
+    s.spline_valid = following;
+    log.write(s);
+  }
+  log.close();
+  std::vector<McapMessage> messages;
+  const fs::path mcap = dir / "session.mcap";
+  ASSERT_TRUE(read_mcap_messages(read_all(mcap), mcap.string(), {"/scene"}, messages, error)) << error;
+  ASSERT_EQ(messages.size(), 3u);
+  std::vector<std::string> drawn, deleted;
+  for (const McapMessage& m : messages) {
+    const auto j = nlohmann::json::parse(m.data);
+    std::string ids, deletions;
+    for (const auto& e : j["entities"])
+      ids += e["id"].get<std::string>() + " ";
+    for (const auto& d : j["deletions"]) {
+      EXPECT_EQ(d["type"], 0);  // MATCHING_ID
+      deletions += d["id"].get<std::string>() + " ";
+    }
+    drawn.push_back(ids);
+    deleted.push_back(deletions);
+  }
+  EXPECT_NE(drawn[0].find("spline"), std::string::npos) << drawn[0];
+  EXPECT_EQ(deleted[0], "");
+  EXPECT_EQ(drawn[1].find("spline"), std::string::npos) << drawn[1];
+  EXPECT_EQ(deleted[1], "spline ");
+  EXPECT_EQ(deleted[2], "");
+}
+
 // CLI review: on a full disk the console's log was 4 kB of a session and its summary said ok. A log that
 // could not be written in full says which file.
 TEST(SessionLog, AWriteThatFailsIsReportedNotSilent) {

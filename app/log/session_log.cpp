@@ -495,6 +495,12 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
   entities.push_back(line_entity("target", "world", log_ns,
                                  json::array({vec3(x_target, y0, 0.0), vec3(x_target, y0 + 20.0, 0.0)}),
                                  color(0.9, 0.8, 0.1), 0.02));
+  // An entity stays in a viewer until replaced or deleted: once there is no spline (a stop, a lost pose),
+  // the one shown last is deleted, not left on the map as if still followed.
+  json deletions = json::array();
+  if (!s.spline_valid && spline_shown_)
+    deletions.push_back(json{{"timestamp", stamp(log_ns)}, {"type", 0}, {"id", "spline"}});  // MATCHING_ID
+  spline_shown_ = s.spline_valid;
   if (s.spline_valid) {
     json curve = json::array();
     for (int i = 0; i <= 20; ++i) {
@@ -516,7 +522,7 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
       path.push_back(vec3(x, y, 0.0));
     entities.push_back(line_entity("trail", "world", log_ns, path, color(0.8, 0.3, 0.8), 0.015));
   }
-  out_->write(scene_channel_, log_ns, json_text(json{{"deletions", json::array()}, {"entities", entities}}));
+  out_->write(scene_channel_, log_ns, json_text(json{{"deletions", deletions}, {"entities", entities}}));
 }
 
 }  // namespace aumer::app

@@ -62,6 +62,7 @@ class SessionLog {
   std::uint64_t first_us_ = 0, last_flush_us_ = 0, last_frame_logged_ = ~0ull, frames_seen_ = 0;
   std::uint64_t last_trail_us_ = 0;
   std::uint64_t last_trail_sent_us_ = 0;         // the trail entity: once a second (it persists in a viewer)
+  bool spline_shown_ = false;                    // a spline entity was sent and not deleted since
   std::deque<std::pair<double, double>> trail_;  // the estimated path, x_m and y_m, a point each 0.1 s
   std::int64_t epoch_offset_ns_ = 0;
 };
