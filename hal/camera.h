@@ -84,14 +84,16 @@ class SimCamera final : public Camera {
   std::string fault() const override { return unplugged_ ? "camera sim: unplugged (fault injection)" : ""; }
 
   // Where the frames are drawn: by default in capture_until, on its caller's thread. A lockstep simulation
-  // may hand the drawing to a worker of its own (`launch` queues a job and returns its image to come), so
-  // that a frame is drawn while the world and the engine run on through its latency; call before open().
-  // The images are the same either way: pose, effects and seed are taken at the exposure on the caller's
-  // thread, and the one renderer draws the frames in order.
+  // may hand the drawing to a worker of its own (`launch` queues a job and returns its radiance to come),
+  // so that a frame is drawn while the engine estimates the frame before it (handed off only while an
+  // earlier frame is in flight); the sensor effects are then applied on this side when the frame is due
+  // (finish_arrived), which shares the work between the two threads. Call before open(); finish_arrived and
+  // grab on one thread. The images are the same either way: pose, effects and seed are taken at the
+  // exposure on the caller's thread, and the one renderer draws one frame at a time, in order.
   using RenderLauncher = std::function<std::shared_future<cv::Mat>(std::function<cv::Mat()>)>;
   void render_with(RenderLauncher launch) { launch_ = std::move(launch); }
-  // Waits until every frame that has arrived by `now_us` is drawn (the plant's side, before the engine's
-  // step at `now_us`, so that grab does not wait inside the step). Nothing to wait for without a launcher.
+  // Finishes every frame that has arrived by `now_us`, waiting for its drawing (the plant's side, before the
+  // engine's step at `now_us`, so that grab does not wait inside the step). Nothing to do without a launcher.
   void finish_arrived(std::uint64_t now_us);
   // Fault injection: an unplugged camera delivers nothing (frames in flight are lost) until plugged back.
   void set_unplugged(bool unplugged) { unplugged_ = unplugged; }
@@ -109,9 +111,12 @@ class SimCamera final : public Camera {
   RenderLauncher launch_;
   struct InFlight {
     CameraFrame frame;
-    std::shared_future<cv::Mat> image;  // with a launcher: frame.gray once drawn
+    std::shared_future<cv::Mat> radiance;  // with a launcher: being drawn; frame.gray once finished
+    sim::SensorEffects effects;            // the exposure's, for finishing
   };
   std::deque<InFlight> in_flight_;
+  std::shared_future<cv::Mat> last_launched_;
+  void finish(InFlight& pending);
   std::uint64_t latency_us() const;
 };
 

@@ -43,11 +43,30 @@ void SimCamera::capture_until(std::uint64_t now_us) {
     effects.seed = rng_();
     InFlight pending;
     const sim::CameraPoseInWorld pose = pose_at_();
-    if (launch_)
-      pending.image = launch_([this, pose, effects] { return renderer_.render(pose, effects); });
-    else
-      pending.frame.gray =
-          renderer_.render(pose, effects);  // outside the lock: grab never waits for a render
+    bool earlier_in_flight;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      earlier_in_flight = !in_flight_.empty();
+    }
+    // Handed to the launcher's thread only while an earlier frame is in flight: its estimate, when it is
+    // grabbed, then runs while this one is drawn. With none (a latency shorter than the engine takes to
+    // grab a frame), nothing would run meanwhile, and the hand-off alone cost 17 % (30 Hz at 20 ms: 61 →
+    // 51× real time): drawn here, as without a launcher.
+    if (launch_ && earlier_in_flight) {
+      // Drawn there, finished (the sensor effects) on this side when due.
+      pending.radiance = launch_([this, pose] {
+        cv::Mat radiance;
+        renderer_.draw(pose, radiance);
+        return radiance;
+      });
+      last_launched_ = pending.radiance;
+      pending.effects = effects;
+    } else {
+      // The renderer's buffers are this side's once the last frame handed off is drawn (one dropped by an
+      // unplug may still be).
+      if (last_launched_.valid()) last_launched_.wait();
+      pending.frame.gray = renderer_.render(pose, effects);  // outside the lock: grab never waits for it
+    }
     pending.frame.capture_us = next;
     std::lock_guard<std::mutex> lock(mutex_);
     pending.frame.sequence = sequence_++;
@@ -60,12 +79,18 @@ std::uint64_t SimCamera::latency_us() const {
   return static_cast<std::uint64_t>(std::llround(settings_.latency_s * 1e6));
 }
 
+void SimCamera::finish(InFlight& pending) {
+  if (!pending.radiance.valid()) return;
+  cv::Mat radiance = pending.radiance.get();  // waits for the drawing; its exception comes out here
+  pending.radiance = {};
+  pending.frame.gray = renderer_.finish(radiance, pending.effects);
+}
+
 void SimCamera::finish_arrived(std::uint64_t now_us) {
   std::lock_guard<std::mutex> lock(mutex_);
-  for (const InFlight& pending : in_flight_) {
+  for (InFlight& pending : in_flight_) {
     if (pending.frame.capture_us + latency_us() > now_us) break;
-    if (pending.image.valid())
-      pending.image.get();  // a drawing's exception comes out here, as without a launcher
+    finish(pending);
   }
 }
 
@@ -79,8 +104,7 @@ std::optional<CameraFrame> SimCamera::grab(std::uint64_t now_us) {
     pending = std::move(in_flight_.front());
     in_flight_.pop_front();
   }
-  // Drawn already when the plant called finish_arrived; otherwise this waits for the worker.
-  if (pending.image.valid()) pending.frame.gray = pending.image.get();
+  finish(pending);  // done already when the plant called finish_arrived
   return std::move(pending.frame);
 }
 

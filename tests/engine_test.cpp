@@ -29,43 +29,59 @@ double no_load_wheel_speed_radps() {
 }
 
 // GIVEN two simulated cameras on one moving pose, one drawing at the exposure and one handing its frames to
-// the lockstep robot's RenderThread WHEN both are captured millisecond by millisecond, the second told to
-// finish what has arrived THEN they deliver the same frames at the same times, pixel for pixel: the pose,
-// effects and seed are the exposure's, not the drawing's.
+// the lockstep robot's RenderThread, both unplugged for a while WHEN both are captured millisecond by
+// millisecond, the second told to finish what has arrived THEN they deliver the same frames at the same
+// times, pixel for pixel: the pose, effects and seed are the exposure's, not the drawing's. At 100 ms of
+// latency (three frames in flight) the frames after the first go to the thread; at 20 ms none does (no
+// earlier frame is in flight at an exposure).
 TEST(LockstepCamera, FramesDrawnOnTheRenderThreadAreTheFramesOfTheExposure) {
   const app::AumerConfig config;
-  const app::SimSetup setup = app::SimSetup::from(config);
-  std::uint64_t now_us = 0;
-  const auto pose_at = [&now_us] {
-    sim::CameraPoseInWorld pose;
-    pose.x_m = 0.05 * std::sin(now_us * 1e-6);
-    pose.y_m = 0.4 * now_us * 1e-6;  // 0.4 m/s along the corridor: each frame differs from the last
-    pose.yaw_rad = 0.02 * std::cos(now_us * 1e-6);
-    pose.elevation_rad = 0.01;
-    return pose;
-  };
-  hal::SimCamera at_exposure(config.camera, setup.scene, setup.camera, pose_at, 7);
-  hal::SimCamera on_thread(config.camera, setup.scene, setup.camera, pose_at, 7);
-  app::RenderThread render_thread;
-  on_thread.render_with([&](std::function<cv::Mat()> job) { return render_thread.run(std::move(job)); });
-  std::string error;
-  ASSERT_TRUE(at_exposure.open(error)) << error;
-  ASSERT_TRUE(on_thread.open(error)) << error;
-  int frames = 0;
-  for (now_us = 1000; now_us <= 1000000; now_us += 1000) {
-    at_exposure.capture_until(now_us);
-    on_thread.capture_until(now_us);
-    on_thread.finish_arrived(now_us);
-    std::optional<hal::CameraFrame> a = at_exposure.grab(now_us), b = on_thread.grab(now_us);
-    ASSERT_EQ(a.has_value(), b.has_value()) << "at " << now_us << " µs";
-    if (!a) continue;
-    ++frames;
-    EXPECT_EQ(a->capture_us, b->capture_us);
-    EXPECT_EQ(a->sequence, b->sequence);
-    ASSERT_EQ(a->gray.size(), b->gray.size());
-    EXPECT_EQ(cv::norm(a->gray, b->gray, cv::NORM_INF), 0.0) << "frame " << a->sequence;
+  for (const double latency_s : {0.1, 0.02}) {
+    app::SimSetup setup = app::SimSetup::from(config);
+    setup.camera.latency_s = latency_s;
+    std::uint64_t now_us = 0;
+    const auto pose_at = [&now_us] {
+      sim::CameraPoseInWorld pose;
+      pose.x_m = 0.05 * std::sin(now_us * 1e-6);
+      pose.y_m = 0.4 * now_us * 1e-6;  // 0.4 m/s along the corridor: each frame differs from the last
+      pose.yaw_rad = 0.02 * std::cos(now_us * 1e-6);
+      pose.elevation_rad = 0.01;
+      return pose;
+    };
+    hal::SimCamera at_exposure(config.camera, setup.scene, setup.camera, pose_at, 7);
+    hal::SimCamera on_thread(config.camera, setup.scene, setup.camera, pose_at, 7);
+    app::RenderThread render_thread;
+    int handed_off = 0;
+    on_thread.render_with([&](std::function<cv::Mat()> job) {
+      ++handed_off;
+      return render_thread.run(std::move(job));
+    });
+    std::string error;
+    ASSERT_TRUE(at_exposure.open(error)) << error;
+    ASSERT_TRUE(on_thread.open(error)) << error;
+    int frames = 0;
+    for (now_us = 1000; now_us <= 1000000; now_us += 1000) {
+      const bool unplugged = now_us >= 500'000 && now_us < 600'000;  // frames in flight are dropped
+      at_exposure.set_unplugged(unplugged);
+      on_thread.set_unplugged(unplugged);
+      at_exposure.capture_until(now_us);
+      on_thread.capture_until(now_us);
+      on_thread.finish_arrived(now_us);
+      std::optional<hal::CameraFrame> a = at_exposure.grab(now_us), b = on_thread.grab(now_us);
+      ASSERT_EQ(a.has_value(), b.has_value()) << "at " << now_us << " µs, latency " << latency_s << " s";
+      if (!a) continue;
+      ++frames;
+      EXPECT_EQ(a->capture_us, b->capture_us);
+      EXPECT_EQ(a->sequence, b->sequence);
+      ASSERT_EQ(a->gray.size(), b->gray.size());
+      EXPECT_EQ(cv::norm(a->gray, b->gray, cv::NORM_INF), 0.0) << "frame " << a->sequence;
+    }
+    EXPECT_GE(frames, 20) << "latency " << latency_s << " s";
+    if (latency_s > 0.05)
+      EXPECT_GE(handed_off, frames - 2);  // the first after a start (and after the unplug) is drawn here
+    else
+      EXPECT_EQ(handed_off, 0);
   }
-  EXPECT_EQ(frames, 29);  // exposed at 1 ms + k · 33.3 ms, arrived 33 ms later by 1 s: k = 0 … 28
 }
 
 // GIVEN a drive at 0.94 rad/s WHEN the world is handed a 1.2 s gap in one call THEN it integrates it in 1 ms

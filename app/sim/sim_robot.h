@@ -97,9 +97,9 @@ class RenderThread {
 
 class LockstepRobot {
  public:
-  // The camera draws each frame on a thread of its own (RenderThread) while the world and the engine run on
-  // through the frame's latency: the same images and results as drawing it at the exposure, on two cores
-  // in about the time of the slower half.
+  // The camera draws a frame on a thread of its own (RenderThread) while the engine estimates the one before
+  // it (SimCamera::render_with): the same images and results as drawing it at the exposure, in less time
+  // on two cores (30 Hz at 33 ms latency: 61 → 90–100× real time).
   LockstepRobot(const AumerConfig& config, const SimSetup& setup);
   // Advances the board, the world and the camera to `now_us` (the SimulatedClock's advance).
   void advance_to(std::uint64_t now_us);

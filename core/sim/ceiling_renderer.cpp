@@ -575,13 +575,22 @@ CeilingRenderer::CeilingRenderer(const vision::CameraIntrinsics& camera, const C
 }
 
 cv::Mat CeilingRenderer::render(const CameraPoseInWorld& pose, const SensorEffects& effects) {
+  draw(pose, radiance_);
+  return finish(radiance_, effects);
+}
+
+cv::Mat CeilingRenderer::finish(cv::Mat& radiance, const SensorEffects& effects) {
+  return apply_sensor_effects(radiance, camera_, effects, scratch_);
+}
+
+void CeilingRenderer::draw(const CameraPoseInWorld& pose, cv::Mat& radiance) {
   const int W = camera_.width, H = camera_.height;
   const Eigen::Matrix3f R = vision::camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad).cast<float>();
   const float h = float(scene_.ceiling_above_camera_m), half_corridor = float(0.5 * scene_.corridor_width_m);
   const float cam_x = float(pose.x_m), cam_y = float(pose.y_m);
   hit_x_.create(H, W + 2, CV_32F);  // a column of padding either side (pass 2)
   hit_y_.create(H, W + 2, CV_32F);
-  radiance_.create(H, W, CV_32F);
+  radiance.create(H, W, CV_32F);
   // Pass 1: where each pixel's ray meets the ceiling plane (NaN if it looks down or level). The ceiling is a
   // plane, so this is the homography pixel → ceiling, through the ray table (which holds the distortion).
   for (int v = 0; v < H; ++v) {
@@ -656,9 +665,8 @@ cv::Mat CeilingRenderer::render(const CameraPoseInWorld& pose, const SensorEffec
     wall_shades(spans.inner_hi, W, rx, ry, walls, row.wall);
     if (any_needs_wall(spans.inner_lo, spans.inner_hi, hx, row.fx, half_corridor))
       wall_shades(spans.inner_lo, spans.inner_hi, rx, ry, walls, row.wall);
-    compose(0, W, hx, row, half_corridor, radiance_.ptr<float>(v));
+    compose(0, W, hx, row, half_corridor, radiance.ptr<float>(v));
   }
-  return apply_sensor_effects(radiance_, camera_, effects, scratch_);
 }
 
 }  // namespace aumer::sim

@@ -112,13 +112,19 @@ struct EffectsScratch {
 // the compiler vectorises (AVX2 where the processor has it), painting every feature with a coverage that is
 // exactly zero where it does not reach a footprint; the image is the same, bit for bit, as shading pixel by
 // pixel with a branch per feature. Its sensor effects are the simulated camera's (EffectsScratch). Keeps
-// buffers: one instance per thread.
+// buffers: one instance per thread, or one thread for draw() and one for finish().
 class CeilingRenderer {
  public:
   CeilingRenderer(const vision::CameraIntrinsics& camera, const CeilingScene& scene);
   const vision::CameraIntrinsics& camera() const { return camera_; }
   const CeilingScene& scene() const { return scene_; }
+  // The image at `pose` with the sensor effects: finish(draw(pose), effects), into buffers kept.
   cv::Mat render(const CameraPoseInWorld& pose, const SensorEffects& effects);
+  // The two halves of render, for a camera that draws frames on one thread and finishes them on another:
+  // draw() the scene's radiance into `radiance` (CV_32F), then finish() it with the sensor effects (it may
+  // take the radiance's buffer). They share no buffer, so one frame may be drawn while another is finished.
+  void draw(const CameraPoseInWorld& pose, cv::Mat& radiance);
+  cv::Mat finish(cv::Mat& radiance, const SensorEffects& effects);
 
  private:
   vision::CameraIntrinsics camera_;
