@@ -87,9 +87,11 @@ class SimCamera final : public Camera {
   // may hand the drawing to a worker of its own (`launch` queues a job and returns its radiance to come),
   // so that a frame is drawn while the engine estimates the frame before it (handed off only while an
   // earlier frame is in flight); the sensor effects are then applied on this side when the frame is due
-  // (finish_arrived), which shares the work between the two threads. Call before open(); finish_arrived and
-  // grab on one thread. The images are the same either way: pose, effects and seed are taken at the
-  // exposure on the caller's thread, and the one renderer draws one frame at a time, in order.
+  // (finish_arrived), which shares the work between the two threads. Call before open(); with a launcher,
+  // capture_until, finish_arrived and grab must run on one thread (they share the effects' buffers, and
+  // finish_arrived waits for a drawing under the lock). The images are the same either way: pose, effects
+  // and seed are taken at the exposure on the caller's thread, and the one renderer draws one frame at a
+  // time, in order.
   using RenderLauncher = std::function<std::shared_future<cv::Mat>(std::function<cv::Mat()>)>;
   void render_with(RenderLauncher launch) { launch_ = std::move(launch); }
   // Finishes every frame that has arrived by `now_us`, waiting for its drawing (the plant's side, before the
@@ -100,7 +102,8 @@ class SimCamera final : public Camera {
 
  private:
   std::atomic<bool> unplugged_{false};
-  mutable std::mutex mutex_;  // capture_until and grab may run on different threads (the console)
+  mutable std::mutex
+      mutex_;  // without a launcher, capture_until and grab may run on two threads (the console)
   sim::CeilingRenderer renderer_;
   SimCameraSettings settings_;
   PoseSource pose_at_;
@@ -115,7 +118,7 @@ class SimCamera final : public Camera {
     sim::SensorEffects effects;            // the exposure's, for finishing
   };
   std::deque<InFlight> in_flight_;
-  std::shared_future<cv::Mat> last_launched_;
+  std::shared_future<cv::Mat> last_launched_;  // until drawn: the renderer's draw buffers are the worker's
   void finish(InFlight& pending);
   std::uint64_t latency_us() const;
 };

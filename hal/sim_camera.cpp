@@ -49,9 +49,10 @@ void SimCamera::capture_until(std::uint64_t now_us) {
       earlier_in_flight = !in_flight_.empty();
     }
     // Handed to the launcher's thread only while an earlier frame is in flight: its estimate, when it is
-    // grabbed, then runs while this one is drawn. With none (a latency shorter than the engine takes to
-    // grab a frame), nothing would run meanwhile, and the hand-off alone cost 17 % (30 Hz at 20 ms: 61 →
-    // 51× real time): drawn here, as without a launcher.
+    // grabbed, then runs while this one is drawn. With none (the frame before was grabbed before this
+    // exposure: latency plus up to one control period shorter than the frame period, such as 20 ms at
+    // 30 Hz), nothing would run meanwhile, and the hand-off alone cost 17 % (30 Hz at 20 ms: 61 → 51× real
+    // time): drawn here, as without a launcher.
     if (launch_ && earlier_in_flight) {
       // Drawn there, finished (the sensor effects) on this side when due.
       pending.radiance = launch_([this, pose] {
@@ -64,7 +65,10 @@ void SimCamera::capture_until(std::uint64_t now_us) {
     } else {
       // The renderer's buffers are this side's once the last frame handed off is drawn (one dropped by an
       // unplug may still be).
-      if (last_launched_.valid()) last_launched_.wait();
+      if (last_launched_.valid()) {
+        last_launched_.wait();
+        last_launched_ = {};  // nor keep its radiance alive
+      }
       pending.frame.gray = renderer_.render(pose, effects);  // outside the lock: grab never waits for it
     }
     pending.frame.capture_us = next;

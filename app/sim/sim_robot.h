@@ -12,6 +12,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <future>
 #include <memory>
 #include <mutex>
@@ -77,8 +78,9 @@ class SimRobot {
   std::thread firmware_thread_, camera_thread_;
 };
 
-// The lockstep camera's drawing thread: jobs run one at a time in the order given, so the renderer is used by
-// this thread alone. Destroyed before the camera (declared after it), it finishes the job it is on.
+// The lockstep camera's drawing thread: jobs run one at a time in the order given, so the renderer's draw
+// buffers serve one job at a time (the camera's own thread finishes the frames, with buffers of its own).
+// Destroyed before the camera (declared after it), it finishes the job it is on and drops the queued ones.
 class RenderThread {
  public:
   RenderThread();
@@ -99,7 +101,8 @@ class LockstepRobot {
  public:
   // The camera draws a frame on a thread of its own (RenderThread) while the engine estimates the one before
   // it (SimCamera::render_with): the same images and results as drawing it at the exposure, in less time
-  // on two cores (30 Hz at 33 ms latency: 61 → 90–100× real time).
+  // when the second core is free (30 Hz at 33 ms latency: 58–62 → 95–102× real time; on a busy host a few
+  // per cent slower).
   LockstepRobot(const AumerConfig& config, const SimSetup& setup);
   // Advances the board, the world and the camera to `now_us` (the SimulatedClock's advance).
   void advance_to(std::uint64_t now_us);

@@ -291,7 +291,7 @@ inline float grid_overlap(float c, float h, float w, float period) {
   return std::min(h > 0.5f * (period - w) ? with_both : nearest, 1.0f);
 }
 
-// The stages of CeilingRenderer::render's pass 2, each over one row's plain arrays. Each feature is painted
+// The stages of CeilingRenderer::draw's pass 2, each over one row's plain arrays. Each feature is painted
 // in the reference's order (strip, panels and vents, seams, tees, runners; see shade_ceiling) with a coverage
 // that is exactly zero where the feature does not reach the footprint, so a stage leaves the gray bit for bit
 // as it was where it does not apply, and the image equals that of the per-pixel shader with a branch per

@@ -118,7 +118,7 @@ class CeilingRenderer {
   CeilingRenderer(const vision::CameraIntrinsics& camera, const CeilingScene& scene);
   const vision::CameraIntrinsics& camera() const { return camera_; }
   const CeilingScene& scene() const { return scene_; }
-  // The image at `pose` with the sensor effects: finish(draw(pose), effects), into buffers kept.
+  // The image at `pose` with the sensor effects: draw() into a buffer kept, then finish() it.
   cv::Mat render(const CameraPoseInWorld& pose, const SensorEffects& effects);
   // The two halves of render, for a camera that draws frames on one thread and finishes them on another:
   // draw() the scene's radiance into `radiance` (CV_32F), then finish() it with the sensor effects (it may
