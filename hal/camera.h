@@ -102,8 +102,7 @@ class SimCamera final : public Camera {
 
  private:
   std::atomic<bool> unplugged_{false};
-  mutable std::mutex
-      mutex_;  // without a launcher, capture_until and grab may run on two threads (the console)
+  mutable std::mutex mutex_;  // capture_until and grab: two threads in the console (no launcher there)
   sim::CeilingRenderer renderer_;
   SimCameraSettings settings_;
   PoseSource pose_at_;

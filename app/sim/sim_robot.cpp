@@ -145,13 +145,13 @@ RenderThread::~RenderThread() {
 
 std::shared_future<cv::Mat> RenderThread::run(std::function<cv::Mat()> job) {
   std::packaged_task<cv::Mat()> task(std::move(job));
-  std::shared_future<cv::Mat> image = task.get_future().share();
+  std::shared_future<cv::Mat> result = task.get_future().share();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     jobs_.push_back(std::move(task));
   }
   wake_.notify_one();
-  return image;
+  return result;
 }
 
 }  // namespace aumer::app
