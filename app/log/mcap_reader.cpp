@@ -169,10 +169,7 @@ bool scan_mcap_file(const std::string& path, const std::vector<std::string>& top
     if (!read_at(fd, pos, 9, record)) break;
     const auto opcode = static_cast<unsigned char>(record[0]);
     const auto length = get<std::uint64_t>(record, 1);
-    if (length > size - pos - 9) {
-      scan.cut_at = pos;
-      break;
-    }
+    if (length > size - pos - 9) break;  // cut short at pos (below)
     if (opcode == 0x0F) {
       scan.ended = true;
       break;
