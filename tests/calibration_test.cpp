@@ -112,6 +112,39 @@ TEST(Calibration, RepeatedViewsCountOnce) {
   EXPECT_TRUE(result.ok) << result.error;
 }
 
+// A hand-held burst: one board pose, moved a few millimetres between shots. The corners differ by pixels,
+// so the views are not repeats, but they do not determine the focal length: the photographs' version gave
+// fx 613 for 536, "ok", at a better-looking RMS than proper views (integrator tryout).
+TEST(Calibration, ABurstOfOneBoardPoseIsRefusedNamingTheSpread) {
+  const vision::CameraIntrinsics truth = reference_like_camera();
+  const BoardSpec board;
+  std::vector<std::vector<cv::Point2f>> views;
+  for (int i = 0; i < 5; ++i) {
+    sim::CheckerboardView view;
+    view.board_to_camera = Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 0.5, 0).normalized()).toRotationMatrix();
+    view.board_origin_in_camera_m = Eigen::Vector3d(-0.1 + 0.004 * i, -0.06 + 0.003 * (i % 2), 0.4);
+    const cv::Mat image = sim::render_checkerboard(
+        truth, board.inner_corners.width, board.inner_corners.height, board.square_m, view, 0.7, 2.0, i);
+    if (auto corners = find_board_corners(image, board)) views.push_back(*corners);
+  }
+  ASSERT_EQ(views.size(), 5u);
+  for (CalibrationModel model :
+       {CalibrationModel::kTrial1, CalibrationModel::kTrial2, CalibrationModel::kFull}) {
+    const CalibrationResult result = calibrate_camera(views, {640, 480}, board, model);
+    EXPECT_FALSE(result.ok) << "fx " << result.camera.fx;
+    EXPECT_NE(result.error.find("the views do not determine the intrinsics"), std::string::npos)
+        << result.error;
+  }
+  // Proper views of the same camera pass, and carry their spread: fx's σ is fy's when the ratio is fixed.
+  const auto proper = synthetic_views(truth, board, 6);
+  const CalibrationResult result = calibrate_camera(proper, {640, 480}, board, CalibrationModel::kTrial1);
+  ASSERT_TRUE(result.ok) << result.error;
+  ASSERT_GE(result.parameter_sigma.size(), 4u);
+  EXPECT_GT(result.parameter_sigma[0], 0.0);
+  EXPECT_NEAR(result.parameter_sigma[0], result.parameter_sigma[1], 1e-9 * result.camera.fx);
+  EXPECT_LT(result.parameter_sigma[0], 0.02 * result.camera.fx);
+}
+
 TEST(Calibration, DistortionMapsVanishAtThePrincipalPointAndGrowOutwards) {
   const vision::CameraIntrinsics camera = reference_like_camera();
   const cv::Mat radial = radial_distortion_map_px(camera);

@@ -16,6 +16,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
 #include <sstream>
@@ -293,6 +294,10 @@ TEST_F(Cli, CalibrateWritesConfigCameraInfoPlotsAndSkipsBadImages) {
   EXPECT_EQ(j["width"], 320);
   // §7.2: halving the resolution halves the focal length; the centre moves by the pixel-centre rule.
   EXPECT_NEAR(j["fx"].get<double>(), 535.9 / 2, 0.01 * 535.9 / 2);
+  // Each estimate's σ, at the output's size (1.36 px at 640 × 480 for these views).
+  EXPECT_GT(j["sigma"]["fx"].get<double>(), 0.0);
+  EXPECT_LT(j["sigma"]["fx"].get<double>(), 0.01 * j["fx"].get<double>());
+  EXPECT_EQ(j["sigma"]["distortion"].size(), 5u);
   ASSERT_EQ(j["skipped"].size(), 1u);
   EXPECT_EQ(j["skipped"][0]["image"], blank);
   EXPECT_EQ(j["per_image"].size(), 13u);
@@ -398,6 +403,37 @@ TEST_F(Cli, OutputFilesThatCannotBeWrittenInFullFailTheRunWithExit1) {
   EXPECT_EQ(read_text(camera), "camera:\n  fx: 400\n") << "camera.yaml was replaced without its camera_info";
   EXPECT_EQ(read_text(info), "old\n");
   EXPECT_FALSE(fs::exists(camera + ".tmp"));
+}
+
+// Four shots of one board pose a few pixels apart gave fx 613 for 536, "ok", at 0.16 px RMS (integrator
+// tryout): refused now, and the camera file is left as it was.
+TEST_F(Cli, CalibrateRefusesViewsThatLeaveTheIntrinsicsUndetermined) {
+  const fs::path data = "/usr/share/doc/opencv-doc/examples/data";
+  if (!fs::exists(data / "left01.jpg")) GTEST_SKIP() << "opencv-doc is not installed";
+  const cv::Mat photo = cv::imread((data / "left01.jpg").string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(photo.empty());
+  std::string images;
+  const int shifts_px[][2] = {{0, 0}, {3, 0}, {0, 4}, {-5, -2}};
+  int shot = 0;
+  for (const auto& [du, dv] : shifts_px) {
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, du, 0, 1, dv);
+    cv::Mat shifted;
+    cv::warpAffine(photo, shifted, shift, photo.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+    const std::string name = (dir_ / ("burst_" + std::to_string(shot++) + ".png")).string();
+    ASSERT_TRUE(cv::imwrite(name, shifted));
+    images.append(" ").append(name);
+  }
+  const std::string camera = (dir_ / "cam.yaml").string();
+  std::ofstream(camera) << "camera:\n  fx: 400\n";
+  const CommandResult r = run("calibrate --board 9x6 --square 0.025 --out " + camera + images);
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  const auto lines = lines_of(r.out);
+  ASSERT_EQ(lines.size(), 1u) << r.out;
+  EXPECT_FALSE(lines[0]["ok"].get<bool>());
+  EXPECT_EQ(lines[0]["error"].get<std::string>().rfind("the views do not determine the intrinsics: fx ", 0),
+            0u)
+      << r.out;
+  EXPECT_EQ(read_text(camera), "camera:\n  fx: 400\n");
 }
 
 TEST_F(Cli, CalibrateRefusesBadUsageAndReportsTooFewBoards) {

@@ -263,6 +263,21 @@ int run_calibrate(const CalibrateOptions& options) {
   j["width"] = camera.width;
   j["height"] = camera.height;
   j["model"] = options.model;
+  // One standard deviation of each estimate (the thesis' Table 5.1 gives ±), at the output's size: a
+  // calibration's figures without their spread read as exact (integrator tryout).
+  {
+    const auto& s = result.parameter_sigma;
+    auto at = [&](size_t i) { return i < s.size() ? s[i] : 0.0; };
+    const double px = double(camera.width) / result.camera.width;
+    nlohmann::json sigma_distortion = nlohmann::json::array();
+    for (size_t i = 4; i < 9; ++i)
+      sigma_distortion.push_back(round_to(at(i), 7));
+    j["sigma"] = {{"fx", round_to(at(0) * px, 4)},
+                  {"fy", round_to(at(1) * px, 4)},
+                  {"cx", round_to(at(2) * px, 4)},
+                  {"cy", round_to(at(3) * px, 4)},
+                  {"distortion", sigma_distortion}};
+  }
   if (!scale_to.empty()) {
     j["calibrated_size"] = {result.camera.width, result.camera.height};
     j["calibrated_rms_px"] = round_to(result.rms_px, 4);

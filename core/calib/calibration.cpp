@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -84,7 +85,6 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
     result.error = "calibration did not converge";
     return result;
   }
-  result.ok = true;
   result.camera.width = image_size.width;
   result.camera.height = image_size.height;
   result.camera.fx = K.at<double>(0, 0);
@@ -97,6 +97,46 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
     result.per_view_rms_px.push_back(per_view.at<double>(i));
   for (int i = 0; i < std::min(9, std_intrinsics.rows); ++i)
     result.parameter_sigma.push_back(std_intrinsics.at<double>(i));
+  // With a fixed aspect ratio OpenCV estimates fy and derives fx from it, and reports fx's σ as 0.
+  if ((flags & cv::CALIB_FIX_ASPECT_RATIO) && result.parameter_sigma.size() >= 2)
+    result.parameter_sigma[0] = result.parameter_sigma[1] * result.camera.fx / result.camera.fy;
+  // Views that do not determine the intrinsics still give a small residual: four shots of one board pose a
+  // few pixels apart (a hand-held burst) gave fx 613 (the camera's 536) at 0.16 px RMS, a better-looking
+  // figure than the 13 proper views' 0.41 px, with σ(fx) 67 px. Those views give σ(fx) 1.4 px (0.25 %;
+  // the thesis' Table 5.1: 4.6 px on 800 at three σ). A σ over 2 % of the focal length, or of the image
+  // size for the principal point, is no calibration: refused, naming the spread.
+  // A degenerate set can also settle on a focal length no lens gives, with a small σ: the burst test's
+  // rendered views gave fx 7.8 px at 640 px (a 176° view) with the aspect ratio fixed. A pinhole with
+  // Brown's distortion does not describe a view over 160° wide; such a result is refused too.
+  const double widest_fov_rad = 2 * std::atan(0.5 * std::max(image_size.width, image_size.height) /
+                                              std::min(result.camera.fx, result.camera.fy));
+  if (!(widest_fov_rad < 160.0 * M_PI / 180.0)) {
+    char text[256];
+    std::snprintf(text, sizeof text,
+                  "the views do not determine the intrinsics: fx %.1f, fy %.1f px is a %.0f° view, which no "
+                  "lens this model describes gives; take views with the board tilted in different directions",
+                  result.camera.fx, result.camera.fy, widest_fov_rad * 180 / M_PI);
+    result.error = text;
+    return result;
+  }
+  constexpr double kMaxRelativeSigma = 0.02;
+  const std::pair<const char*, double> spreads[] = {{"fx", result.camera.fx},
+                                                    {"fy", result.camera.fy},
+                                                    {"cx", double(image_size.width)},
+                                                    {"cy", double(image_size.height)}};
+  const double values[] = {result.camera.fx, result.camera.fy, result.camera.cx, result.camera.cy};
+  for (int i = 0; i < 4 && i < int(result.parameter_sigma.size()); ++i) {
+    const double sigma = result.parameter_sigma[i];
+    if (std::isfinite(sigma) && sigma <= kMaxRelativeSigma * spreads[i].second) continue;
+    char text[256];
+    std::snprintf(text, sizeof text,
+                  "the views do not determine the intrinsics: %s %.1f ± %.1f px (σ over 2 %% of %s); take "
+                  "views with the board tilted in different directions and at different places in the image",
+                  spreads[i].first, values[i], sigma, i < 2 ? "the focal length" : "the image size");
+    result.error = text;
+    return result;
+  }
+  result.ok = true;
   return result;
 }
 

@@ -36,6 +36,9 @@ struct CalibrationResult {
   std::vector<double> parameter_sigma;  // standard deviations: fx fy cx cy k1 k2 p1 p2 k3 (cf. Table 5.1 ±)
 };
 
+// Zhang's method on the views' corners. Not ok, naming the problem, with fewer than three different views or
+// when the views leave the intrinsics undetermined (a σ of the focal length over 2 % of it, or of the
+// principal point over 2 % of the image size).
 CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size,
                                    const BoardSpec& board, CalibrationModel model);
 
