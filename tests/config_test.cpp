@@ -133,8 +133,23 @@ INSTANTIATE_TEST_SUITE_P(
                   "control.speed_mps 0.8 is above the drive train's top speed"},
         BadConfig{"control:\n  manual_speed_mps: 0.3\n", "control.manual_speed_mps"},
         BadConfig{"vehicle:\n  max_wheel_speed_radps: 2\n", "control.speed_mps 0.23 (its default) is above"},
-        BadConfig{"camera: [1, 2\n", "not valid YAML"}, BadConfig{"- just\n- a list\n", "mapping"}),
+        BadConfig{"camera: [1, 2\n", "not valid YAML"}, BadConfig{"- just\n- a list\n", "mapping"},
+        // A second document was ignored, typos and all (integrator tryout)
+        BadConfig{"camera:\n  fx: 400.35\n---\ncamera:\n  fx: abc\n",
+                  "holds 2 YAML documents (separated by ---; the second begins at line 4)"}),
     config_case_name);
+
+// Empty documents add nothing: `---` twice at the top had the whole file ignored; now its one document
+// counts.
+TEST(Config, EmptyDocumentsAddNothingAndTheOneDocumentIsRead) {
+  const ConfigResult marked = parse_config("---\n---\ncamera:\n  fx: abc\n", "m.yaml");
+  EXPECT_FALSE(marked.config);
+  EXPECT_NE(marked.error.find("camera.fx"), std::string::npos) << marked.error;
+  const ConfigResult trailing = parse_config("---\ncamera:\n  fx: 512\n---\n", "t.yaml");
+  ASSERT_TRUE(trailing.config) << trailing.error;
+  EXPECT_DOUBLE_EQ(trailing.config->camera.fx, 512);
+  EXPECT_TRUE(parse_config("# nothing but a comment\n", "c.yaml").config);
+}
 
 TEST(Config, MissingFileIsNamed) {
   const ConfigResult result = load_config("/nonexistent/aumer.yaml");

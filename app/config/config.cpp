@@ -416,7 +416,20 @@ vision::EstimatorSettings AumerConfig::estimator_settings() const {
 ConfigResult parse_config(const std::string& yaml_text, const std::string& origin) {
   ConfigResult result;
   try {
-    result.config = parse(YAML::Load(yaml_text));
+    // YAML::Load reads the first document only: a config concatenated with a file that starts with `---`
+    // lost the second part, typos and all, and `---` twice at the top lost everything (integrator tryout).
+    // Empty documents add nothing; more than one with content is refused.
+    std::vector<YAML::Node> documents;
+    for (const YAML::Node& document : YAML::LoadAll(yaml_text))
+      if (!document.IsNull()) documents.push_back(document);
+    if (documents.size() > 1) {
+      const int line = documents[1].Mark().line;
+      throw ConfigFailure{"holds " + std::to_string(documents.size()) +
+                          " YAML documents (separated by ---; the second begins at line " +
+                          (line >= 0 ? std::to_string(line + 1) : std::string("?")) +
+                          "): a configuration is one document"};
+    }
+    result.config = parse(documents.empty() ? YAML::Node() : documents[0]);
   } catch (const ConfigFailure& failure) {
     result.error = origin + ": " + failure.message;
   } catch (const YAML::Exception& e) {
