@@ -688,7 +688,8 @@ TEST_F(Cli, SimAndSweepTakeTheConfigsControlValuesUnlessNamed) {
   const CommandResult at_wall =
       run("sim --config " + wall.string() + " --distance 0.5 --out " + (dir_ / "w").string());
   EXPECT_EQ(at_wall.exit_code, 2);
-  EXPECT_NE(at_wall.err.find("control.lateral_target_m in " + wall.string()), std::string::npos)
+  EXPECT_NE(at_wall.err.find(wall.string() + ": control.lateral_target_m 0.9 puts the wheels at the wall"),
+            std::string::npos)
       << at_wall.err;
   // The sweep's jobs state the config's values for what is not swept
   const CommandResult jobs = run("sweep --config " + tuned.string() + " --out " + (dir_ / "s").string() +

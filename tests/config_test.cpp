@@ -134,6 +134,12 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"control:\n  manual_speed_mps: 0.3\n", "control.manual_speed_mps"},
         BadConfig{"vehicle:\n  max_wheel_speed_radps: 2\n", "control.speed_mps 0.23 (its default) is above"},
         BadConfig{"camera: [1, 2\n", "not valid YAML"}, BadConfig{"- just\n- a list\n", "mapping"},
+        // A target the wheels reach only through a wall (the console drove towards it; integrator tryout)
+        BadConfig{"control:\n  lateral_target_m: 1.0\n",
+                  "control.lateral_target_m 1 puts the wheels at the wall of the 2 m corridor "
+                  "(half-wheelbase 0.206 m): it must be within ±0.794 m"},
+        BadConfig{"vehicle:\n  half_wheelbase_m: 0.5\ncontrol:\n  lateral_target_m: -0.6\n",
+                  "control.lateral_target_m -0.6 puts the wheels"},
         // A second document was ignored, typos and all (integrator tryout)
         BadConfig{"camera:\n  fx: 400.35\n---\ncamera:\n  fx: abc\n",
                   "holds 2 YAML documents (separated by ---; the second begins at line 4)"}),

@@ -522,24 +522,25 @@ TEST_F(ConsoleStack, StartWithTheMotorsOffIsRefusedAndEnablingThemNeverDrives) {
 
 // The spinners' values (tryout: Kc 1000000 went to the board as 255, tension 0 as 0.1, without a word): out
 // of range is refused with a notice naming the range, and the engine keeps what it had.
-// Operator tryout: a config's lateral target of 0.9 m (its schema allows ±5) could not be stepped back: the
-// "−" from it, 0.89 m, is outside the live ±0.5 m and was refused. A step towards the range is taken; one
-// away from it, or past the range's other side, is not.
+// Operator tryout: a config's lateral target of 0.9 m (its schema allowed ±5 then; now the wheels must clear
+// the 2 m corridor's walls, ±0.794 m) could not be stepped back: the "−" from it, 0.89 m, is outside the live
+// ±0.5 m and was refused. A step towards the range is taken; one away from it, or past the range's other
+// side, is not.
 TEST_F(ConsoleStack, AConfigValueOutsideTheLiveRangeCanBeSteppedBackIntoIt) {
   ControlConfig control = config_.control;
-  control.lateral_target_m = 0.9;
+  control.lateral_target_m = 0.75;
   ConsoleController from_config(*runner_, control);
-  TrackerTuning tuning{0.9, control.lookahead_m, control.tension_m};
+  TrackerTuning tuning{0.75, control.lookahead_m, control.tension_m};
   auto lateral = [&](double m) {
     tuning.lateral_target_m = m;
     return from_config.set_tuning(tuning);
   };
-  EXPECT_TRUE(lateral(0.89)) << "a step back";
-  EXPECT_FALSE(lateral(-0.8)) << "less far out, but on the other side: a 1.7 m step";
-  EXPECT_FALSE(lateral(0.95)) << "further out than the value in force";
+  EXPECT_TRUE(lateral(0.74)) << "a step back";
+  EXPECT_FALSE(lateral(-0.7)) << "less far out, but on the other side: a 1.44 m step";
+  EXPECT_FALSE(lateral(0.76)) << "further out than the value in force";
   EXPECT_TRUE(lateral(0.6));
-  EXPECT_FALSE(lateral(0.7)) << "out again";
-  EXPECT_FALSE(lateral(-0.8)) << "as far out on the other side";
+  EXPECT_FALSE(lateral(0.65)) << "out again";
+  EXPECT_FALSE(lateral(-0.6)) << "as far out on the other side";
   EXPECT_TRUE(lateral(0.5));
   EXPECT_FALSE(lateral(0.55)) << "once inside, the live range holds";
 }

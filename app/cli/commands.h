@@ -75,9 +75,6 @@ SimOptions sim_options_for_preset(const std::string& preset);
 // Under --preset aumer, the options not named on the command line take the config's control values (speed,
 // tension, look-ahead, lateral target, controller, feedback); see sim_command.cpp.
 void apply_config_options(SimOptions& o, const AumerConfig& config);
-// Why a lateral position puts the simulated robot's wheels at a wall of its corridor (empty when it does
-// not), naming it as `name`.
-std::string lateral_at_the_wall(const AumerConfig& config, const std::string& name, double value_m);
 
 // `aumer sweep`: the grid of `aumer sim` parameters × seeds (empty lists: the sim's default), each job the
 // real `aumer sim`, up to `jobs` at once (0: one per core).

@@ -321,10 +321,29 @@ AumerConfig parse(const YAML::Node& root) {
                     speed.key, speed.value, speed.set ? "" : " (its default)", top_mps);
       throw ConfigFailure{text};
     }
+  // A lateral target the wheels cannot reach without touching a wall: `aumer sim` refused it, while the
+  // console drove towards it (integrator tryout: 3 m turned the robot until the ±20° view stop, 1 m put its
+  // centre on the wall line without a word).
+  if (const std::string wall =
+          lateral_at_the_wall(config, "control.lateral_target_m", config.control.lateral_target_m);
+      !wall.empty())
+    throw ConfigFailure{wall};
   return config;
 }
 
 }  // namespace
+
+std::string lateral_at_the_wall(const AumerConfig& config, const std::string& name, double value_m) {
+  const double half_wheelbase_m = config.vehicle.drive_train().half_wheelbase_m;
+  const double reach_m = kHalfCorridorM - half_wheelbase_m;
+  if (std::abs(value_m) < reach_m) return {};
+  char text[300];
+  std::snprintf(text, sizeof text,
+                "%s %g puts the wheels at the wall of the 2 m corridor (half-wheelbase %.3f m): it must be "
+                "within ±%.3f m",
+                name.c_str(), value_m, half_wheelbase_m, reach_m);
+  return text;
+}
 
 model::DriveTrainParams VehicleConfig::drive_train() const {
   model::DriveTrainParams drive;

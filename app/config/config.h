@@ -126,4 +126,10 @@ ConfigResult parse_config(const std::string& yaml_text, const std::string& origi
 // Reads and parses a file. An empty path gives the built-in defaults (the thesis rig).
 ConfigResult load_config(const std::string& path);
 
+// The corridor is the thesis rig's, 2 m wide (the simulated scene's walls at x = ±1 m).
+constexpr double kHalfCorridorM = 1.0;
+// Why a lateral position puts the robot's wheels at a wall of that corridor (empty when it does not), naming
+// the position as `name`. The config's control.lateral_target_m is held to it as it loads.
+std::string lateral_at_the_wall(const AumerConfig& config, const std::string& name, double value_m);
+
 }  // namespace aumer::app

@@ -28,7 +28,6 @@ namespace aumer::app {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
-constexpr double kHalfCorridorM = 1.0;  // sim::CeilingScene::corridor_width_m / 2: walls at x = ±1 m
 
 double round_to(double value, int decimals) {
   const double scale = std::pow(10.0, decimals);
@@ -84,18 +83,6 @@ void apply_config_options(SimOptions& o, const AumerConfig& config) {
 
 // The simulated corridor is 2 m wide: a start or a target where the wheels touch a wall is no experiment
 // (`--start-lateral 0.8` ended at t = 0, "the robot reached the wall"; CLI review).
-std::string lateral_at_the_wall(const AumerConfig& config, const std::string& name, double value_m) {
-  const double half_wheelbase_m = config.vehicle.drive_train().half_wheelbase_m;
-  const double reach_m = kHalfCorridorM - half_wheelbase_m;
-  if (std::abs(value_m) < reach_m) return {};
-  char text[300];
-  std::snprintf(text, sizeof text,
-                "%s %g puts the wheels at the wall of the 2 m corridor (half-wheelbase %.3f m): it must be "
-                "within ±%.3f m",
-                name.c_str(), value_m, half_wheelbase_m, reach_m);
-  return text;
-}
-
 SimOptions sim_options_for_preset(const std::string& preset) {
   SimOptions o;
   o.preset = preset;
@@ -145,14 +132,10 @@ int run_sim(const SimOptions& options) {
   config.camera_source.rate_hz = o.camera_rate_hz;
   config.camera_source.latency_s = o.latency_s;
 
-  // The target named as where it came from: the option, or the config's key (review: a config's 0.9 was
-  // refused as "--lateral-target 0.9", an option never given).
-  const bool target_given =
-      std::find(o.given.begin(), o.given.end(), "--lateral-target") != o.given.end() || o.preset != "aumer";
-  const std::string target_name =
-      target_given ? "--lateral-target" : "control.lateral_target_m in " + o.config_path + ":";
+  // A config's target was checked as it loaded (config.cpp, the same rule), so a target refused here is the
+  // option's.
   for (const auto& [option, value] : {std::pair<std::string, double>{"--start-lateral", o.start_lateral_m},
-                                      {target_name, o.lateral_target_m}}) {
+                                      {"--lateral-target", o.lateral_target_m}}) {
     if (const std::string wall = lateral_at_the_wall(config, option, value); !wall.empty()) {
       std::fprintf(stderr, "aumer sim: %s\n", wall.c_str());
       return 2;

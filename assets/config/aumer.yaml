@@ -57,7 +57,7 @@ control:                        # aumer sim and aumer sweep take these unless an
   speed_mps: 0.23               # autonomous cruise speed (§7.3)
   tension_m: 1.524              # Cardinal-spline tangent length (the thesis' 60 in)
   lookahead_m: 1.2              # look-ahead distance along the desired line (48 in)
-  lateral_target_m: 0.0         # desired lateral position, right of the centreline positive
+  lateral_target_m: 0.0         # desired lateral position, right of the centreline positive; within ±(1 m − half_wheelbase_m), the 2 m corridor
   rate_hz: 100                  # engine control steps per second
   manual_speed_mps: 0.2         # arrow-key driving speed
   manual_radius_m: 0.5          # arrow-key turning radius
