@@ -780,6 +780,28 @@ std::vector<std::map<std::string, std::string>> read_csv(const fs::path& path) {
   return rows;
 }
 
+// --auto in a session that never had a pose said nothing and ended "ok" (integrator tryout: a camera that saw
+// no runners, 61 frames, none answered). A camera turned 90° sees the runners across its view.
+TEST_F(Cli, HeadlessAutoThatNeverStartsSaysWhyAndIsNoSession) {
+  const fs::path config = dir_ / "sideways.yaml";
+  std::ofstream(config) << "mount:\n  pan_deg: 90\n";
+  const CommandResult r =
+      run("console --headless --clock sim --auto --duration 3 --config " + config.string());
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const std::string why = "--auto: autonomous driving never started: no pose: ";
+  EXPECT_NE(r.err.find("aumer console: " + why), std::string::npos) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(summary["ok"].get<bool>());
+  EXPECT_FALSE(summary["ran_auto"].get<bool>());
+  EXPECT_EQ(summary["error"].get<std::string>().rfind(why, 0), 0u) << summary["error"];
+  EXPECT_NE(summary["error"].get<std::string>().find("(the last: "), std::string::npos) << summary["error"];
+  // A session too short for a pose to have its chance says so, and is not failed for it
+  const CommandResult brief =
+      run("console --headless --clock sim --auto --duration 0.5 --config " + config.string());
+  EXPECT_EQ(brief.exit_code, 0) << brief.err;
+  EXPECT_NE(brief.err.find(why), std::string::npos) << brief.err;
+}
+
 TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   const fs::path script = dir_ / "drive.txt";
   std::ofstream(script) << "# hold Up for a second, then autonomous, then Stop\n"

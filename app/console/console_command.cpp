@@ -235,6 +235,7 @@ int run_console(const ConsoleOptions& options) {
   }
   int code = 0;
   std::uint64_t events_seen = 0;
+  bool auto_never_started = false;  // --auto asked for, and the session ended before it could start
   if (options.headless) {
     const std::uint64_t begin_us = clock.now_us();
     std::size_t next_step = 0;
@@ -277,6 +278,7 @@ int run_console(const ConsoleOptions& options) {
     // MCAP, though headless every event goes to stderr).
     for (const EngineEvent& event : runner.events_since(events_seen))
       std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
+    auto_never_started = auto_pending;
   } else {
     runner.start();
     ConsoleSession session{config, *robot, runner, controller, options, usb, usb_status};
@@ -330,6 +332,29 @@ int run_console(const ConsoleOptions& options) {
     // Beside a dead camera, not hidden by it (integrator tryout: the summary named only the camera).
     failure = failure.empty() ? never : failure + "; " + never;
     if (code == 0) code = 1;
+  }
+  // --auto that never started said nothing and ended "ok" (integrator tryout: 61 frames, none answered).
+  // Named with its cause; a failure once a pose had its chance (frames due, as above), as the session did not
+  // do what it was asked.
+  if (auto_never_started && !camera_dead) {
+    std::string why;
+    if (!s.pose_known) {
+      char counts[160];
+      std::snprintf(counts, sizeof counts, "no pose: %llu frames, %llu answered, %llu taken by the filter",
+                    static_cast<unsigned long long>(s.frames), static_cast<unsigned long long>(s.frames_ok),
+                    static_cast<unsigned long long>(s.frames_taken));
+      why = counts;
+      if (s.estimate && !s.estimate->ok && !s.estimate->error.empty())
+        why += " (the last: " + s.estimate->error + ")";
+    } else {
+      why = "the motor board's link was not up" + (s.link_fault.empty() ? "" : " (" + s.link_fault + ")");
+    }
+    const std::string never = "--auto: autonomous driving never started: " + why;
+    std::fprintf(stderr, "aumer console: %s\n", never.c_str());
+    if (session_s >= frames_due_s) {
+      failure = failure.empty() ? never : failure + "; " + never;
+      if (code == 0) code = 1;
+    }
   }
   nlohmann::ordered_json summary;
   summary["ok"] = code == 0;
