@@ -506,6 +506,9 @@ TEST_F(Cli, SimIsDeterministicForASeedAndWritesTheContractFiles) {
   for (const char* key :
        {"duration_s", "max_abs_heading_deg", "final_lateral_m", "vision_ok_fraction", "tracking_J_m2"})
     EXPECT_TRUE(summary.contains(key)) << key;
+  // 3 m leaves no metre after the first 3 m: no settled RMS (it was one over the last 1.6 mm; tryout)
+  EXPECT_TRUE(summary["heading_rms_after_3m_deg"].is_null()) << summary["heading_rms_after_3m_deg"];
+  EXPECT_TRUE(summary["lateral_rms_after_3m_m"].is_null()) << summary["lateral_rms_after_3m_m"];
   const std::string csv = read_text(dir_ / "a" / "trajectory.csv");
   const std::string header = csv.substr(0, csv.find('\n'));
   for (const char* column : {"t_s", "x_true_m", "y_true_m", "heading_true_deg", "x_enc_m", "heading_enc_deg",

@@ -76,17 +76,25 @@ void FusionRecorder::observe(const EngineSnapshot& s, const vision::VehiclePose&
   if (truth.y_m - start_y_m_ >= 3.0) {
     settled_heading_sq_ += truth.heading_rad * truth.heading_rad;
     settled_lateral_sq_ += (truth.x_m - lateral_target_m_) * (truth.x_m - lateral_target_m_);
-    ++settled_samples_;
+    if (!settled_samples_++) settled_from_y_m_ = truth.y_m;
+    settled_to_y_m_ = truth.y_m;
   }
 }
 
+// Over a metre at least: `--distance 3` gave a heading RMS over its last 1.6 mm (integrator tryout), a figure
+// with nothing behind it.
+bool FusionRecorder::settled_long_enough() const {
+  constexpr double kMinSettledM = 1.0;
+  return settled_samples_ && std::abs(settled_to_y_m_ - settled_from_y_m_) >= kMinSettledM;
+}
+
 std::optional<double> FusionRecorder::heading_rms_after_3m_rad() const {
-  if (!settled_samples_) return std::nullopt;
+  if (!settled_long_enough()) return std::nullopt;
   return std::sqrt(settled_heading_sq_ / settled_samples_);
 }
 
 std::optional<double> FusionRecorder::lateral_rms_after_3m_m() const {
-  if (!settled_samples_) return std::nullopt;
+  if (!settled_long_enough()) return std::nullopt;
   return std::sqrt(settled_lateral_sq_ / settled_samples_);
 }
 

@@ -39,11 +39,12 @@ class FusionRecorder {
   double tracking_J_m2() const { return tracking_J_m2_; }  // ∫|x_true − lateral target| dy
   double max_abs_heading_rad() const { return max_abs_heading_rad_; }
   // How well it settled: the true heading and lateral error (from the target) RMS after the first 3 m
-  // (issue 16's measure); nullopt when the run did not get that far.
+  // (issue 16's measure); nullopt when the run did not go on for at least a metre beyond them.
   std::optional<double> heading_rms_after_3m_rad() const;
   std::optional<double> lateral_rms_after_3m_m() const;
 
  private:
+  bool settled_long_enough() const;
   std::vector<odometry::FusionScheme> schemes_;
   std::vector<double> scheme_J_m2_;
   std::vector<odometry::FusionScheme> at_capture_;
@@ -59,6 +60,7 @@ class FusionRecorder {
   double start_y_m_;
   double settled_heading_sq_ = 0.0, settled_lateral_sq_ = 0.0;
   std::uint64_t settled_samples_ = 0;
+  double settled_from_y_m_ = 0.0, settled_to_y_m_ = 0.0;  // where those samples begin and end
   double lateral_target_m_;
   double previous_y_m_;
   std::uint64_t last_telemetry_stamp_us_ = 0, last_frame_sequence_ = ~0ull;
