@@ -405,6 +405,27 @@ TEST_F(Cli, OutputFilesThatCannotBeWrittenInFullFailTheRunWithExit1) {
   EXPECT_FALSE(fs::exists(camera + ".tmp"));
 }
 
+// A second render into a folder left the first one's extra images beside its truth.csv (researcher tryout):
+// a render's images are replaced, other files are left alone.
+TEST_F(Cli, RenderReplacesAnEarlierRendersImagesInItsFolder) {
+  const fs::path out = dir_ / "rr";
+  ASSERT_EQ(run("render --out " + out.string() + " --count 3 --seed 1").exit_code, 0);
+  const CommandResult lab = run("render --out " + out.string() + " --preset lab --count 1 --seed 1");
+  ASSERT_EQ(lab.exit_code, 0) << lab.err;
+  EXPECT_EQ(nlohmann::json::parse(lab.out)["earlier_images_removed"], 3);
+  std::ofstream(out / "notes.txt") << "mine\n";
+  const CommandResult second = run("render --out " + out.string() + " --count 2 --seed 2");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_EQ(nlohmann::json::parse(second.out)["earlier_images_removed"], 1);
+  std::set<std::string> files;
+  for (const auto& entry : fs::directory_iterator(out))
+    files.insert(entry.path().filename().string());
+  EXPECT_EQ(files, (std::set<std::string>{"config.yaml", "notes.txt", "realistic_0000.png",
+                                          "realistic_0001.png", "truth.csv"}));
+  const std::string truth = read_text(out / "truth.csv");
+  EXPECT_EQ(std::count(truth.begin(), truth.end(), '\n'), 3) << truth;
+}
+
 // Four shots of one board pose a few pixels apart gave fx 613 for 536, "ok", at 0.16 px RMS (integrator
 // tryout): refused now, and the camera file is left as it was.
 TEST_F(Cli, CalibrateRefusesViewsThatLeaveTheIntrinsicsUndetermined) {

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
+#include <regex>
 #include <sstream>
 
 #include "app/cli/input_file.h"
@@ -138,6 +139,28 @@ int run_render(const RenderOptions& options) {
     std::fprintf(stderr, "aumer render: cannot write to '%s': %s\n", options.out_dir.c_str(), why.c_str());
     return 2;
   }
+  // An earlier render's images in this folder would sit beside this one's truth.csv without a row there
+  // (researcher tryout: 6 images, then 2 into the same folder, left 4 that tools/eval-estimator could not
+  // score): the images a render writes, <preset>_NNNN.png of any preset, are removed first.
+  std::size_t replaced = 0;
+  {
+    static const std::regex kRenderImage("(clean|lab|realistic|hard|corridor|distorted)_[0-9]{4,}\\.png");
+    std::error_code ec;
+    std::vector<std::filesystem::path> earlier;
+    for (std::filesystem::directory_iterator entry(options.out_dir, ec), end; !ec && entry != end;
+         entry.increment(ec))
+      if (entry->is_regular_file(ec) && std::regex_match(entry->path().filename().string(), kRenderImage))
+        earlier.push_back(entry->path());
+    for (const auto& path : earlier) {
+      if (!std::filesystem::remove(path, ec) || ec) {
+        std::fprintf(stderr,
+                     "aumer render: cannot write to '%s': an earlier image, %s, cannot be removed (%s)\n",
+                     options.out_dir.c_str(), path.filename().c_str(), ec.message().c_str());
+        return 2;
+      }
+      ++replaced;
+    }
+  }
   // A file that cannot be written whole (a full disk) fails the run, on stderr and as an "ok": false line:
   // every file is written whole or not at all, truth.csv last, with a row for every image written.
   const std::filesystem::path out(options.out_dir);
@@ -223,6 +246,7 @@ int run_render(const RenderOptions& options) {
   summary["images"] = options.count;
   summary["seed"] = options.seed;
   summary["files"] = {"truth.csv", "config.yaml"};
+  summary["earlier_images_removed"] = replaced;
   std::cout << json_text(summary) << "\n";
   return 0;
 }
