@@ -9,6 +9,7 @@
 #include <fstream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <sstream>
 
@@ -89,6 +90,30 @@ TEST(Manhattan, TooFewSegmentsIsAnError) {
 
 // Cases checked by hand: fragments of one edge become one segment spanning them; a parallel edge 5 px away,
 // a piece 1° off, and one beyond a 30 px gap stay apart; the order of the endpoints does not matter.
+// RANSAC always has a best frame: one circle's LSD pieces gave three "directions" and a horizon 20° off
+// level, ok (researcher tryout). Curves are no Manhattan scene.
+TEST(Manhattan, CurvesAreNoManhattanScene) {
+  CameraIntrinsics camera;
+  camera.width = 640;
+  camera.height = 480;
+  camera.fx = camera.fy = 674.9;
+  camera.cx = 307.6;
+  camera.cy = 251.5;
+  cv::Mat one(480, 640, CV_8U, cv::Scalar(255)), three = one.clone();
+  cv::circle(one, {320, 240}, 200, cv::Scalar(0), 3, cv::LINE_AA);
+  for (int radius : {200, 140, 80})
+    cv::circle(three, {320, 240}, radius, cv::Scalar(0), 3, cv::LINE_AA);
+  cv::ellipse(three, {200, 200}, {150, 80}, 0, 0, 360, cv::Scalar(0), 3, cv::LINE_AA);
+  for (const cv::Mat& gray : {one, three}) {
+    const auto segments = detect_line_segments(gray, 0.025 * std::hypot(gray.cols, gray.rows));
+    ASSERT_GE(segments.size(), 6u) << "enough pieces for RANSAC to try";
+    const ManhattanFrame frame = estimate_manhattan_frame(segments, camera);
+    EXPECT_FALSE(frame.ok);
+    EXPECT_EQ(frame.error.rfind("no Manhattan structure: the best three directions explain ", 0), 0u)
+        << frame.error;
+  }
+}
+
 TEST(Manhattan, CollinearFragmentsOfOneEdgeAreJoinedAndOthersKept) {
   using S = LineSegment;
   // GIVEN an edge y = 100 from x = 0 to 300 broken into three pieces (a 10 px gap, an overlap, one reversed),

@@ -34,7 +34,7 @@ int run_vp(const VpOptions& options) {
     }
     if (gray.cols != camera.width || gray.rows != camera.height) {
       j["ok"] = false;
-      j["error"] = path + ": image is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
+      j["error"] = "image is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
                    " but the camera is configured for " + std::to_string(camera.width) + "x" +
                    std::to_string(camera.height);
       std::cout << json_text(j) << "\n";
@@ -52,6 +52,8 @@ int run_vp(const VpOptions& options) {
         vps.push_back({round4(d.x()), round4(d.y()), round4(d.z())});
       j["vps"] = vps;
       j["vertical"] = frame.vertical;
+      j["support"] = frame.support;  // segments each direction explains, in the order of vps
+      j["segments"] = segments.size();
       j["horizon"] = {std::round(frame.horizon.x() * 1e6) / 1e6, std::round(frame.horizon.y() * 1e6) / 1e6,
                       std::round(frame.horizon.z() * 1e3) / 1e3};
     } else {

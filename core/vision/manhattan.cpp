@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -238,6 +239,28 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     if (angle < 1e-7) break;
   }
   best_axes = nearest_rotation(axes);
+  // RANSAC always returns its best frame, so curves give one too: one circle's 54 LSD pieces gave three
+  // "directions" explaining 4, 2 and 4 of them, and a horizon 20° off level, ok (researcher tryout). A
+  // Manhattan scene's lines mostly point at its three vanishing points: on YUD-train the directions
+  // explain 55 % or more of the segments, and the second best supported one has 24 segments or more
+  // (circles and ellipses: 12–19 %, at most 8). Lines of random orientation would meet any three points
+  // within the inlier angle about 7 % of the time (3 × 2 × 2°/180°).
+  {
+    std::vector<int> by_support = support;
+    std::sort(by_support.begin(), by_support.end());
+    const int explained = by_support[0] + by_support[1] + by_support[2];
+    constexpr double kMinExplained = 0.3;
+    constexpr int kMinSecondSupport = 10;
+    if (explained < kMinExplained * circles.size() || by_support[1] < kMinSecondSupport) {
+      char text[200];
+      std::snprintf(
+          text, sizeof text,
+          "no Manhattan structure: the best three directions explain %d of %zu segments (%d, %d, %d)",
+          explained, circles.size(), support[0], support[1], support[2]);
+      frame.error = text;
+      return frame;
+    }
+  }
   frame.ok = true;
   for (int k = 0; k < 3; ++k) {
     frame.directions.push_back(best_axes.col(k));
