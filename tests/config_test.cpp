@@ -141,8 +141,12 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"vehicle:\n  half_wheelbase_m: 0.5\ncontrol:\n  lateral_target_m: -0.6\n",
                   "control.lateral_target_m -0.6 puts the wheels"},
         // A second document was ignored, typos and all (integrator tryout)
-        BadConfig{"camera:\n  fx: 400.35\n---\ncamera:\n  fx: abc\n",
-                  "holds 2 YAML documents (separated by ---; the second begins at line 4)"}),
+        BadConfig{
+            "camera:\n  fx: 400.35\n---\ncamera:\n  fx: abc\n",
+            "holds 2 YAML documents with content (separated by --- or ...; the second begins at line 3)"},
+        BadConfig{"camera:\n  fx: 400.35\n...\n# next\ncamera:\n  fx: 500\n", "the second begins at line 4"},
+        // A syntax error after a marker is named at its line in the file
+        BadConfig{"# a config\n---\ncamera: {fx: 500\n", "line 4"}),
     config_case_name);
 
 // Empty documents add nothing: `---` twice at the top had the whole file ignored; now its one document
@@ -155,6 +159,13 @@ TEST(Config, EmptyDocumentsAddNothingAndTheOneDocumentIsRead) {
   ASSERT_TRUE(trailing.config) << trailing.error;
   EXPECT_DOUBLE_EQ(trailing.config->camera.fx, 512);
   EXPECT_TRUE(parse_config("# nothing but a comment\n", "c.yaml").config);
+  const ConfigResult directive = parse_config("%YAML 1.2\n---\ncamera:\n  fx: 500\n...\n", "d.yaml");
+  ASSERT_TRUE(directive.config) << directive.error;
+  EXPECT_DOUBLE_EQ(directive.config->camera.fx, 500);
+  // yaml-cpp 0.7's LoadAll never returns on these (jbeder/yaml-cpp#1040; the config fuzzer found the second):
+  // they must come back, whatever they read as
+  for (const char* text : {",\n", "---\n,--\n", ",", "---\n---\n,\n"})
+    parse_config(text, "comma.yaml");
 }
 
 TEST(Config, MissingFileIsNamed) {

@@ -437,18 +437,59 @@ ConfigResult parse_config(const std::string& yaml_text, const std::string& origi
   try {
     // YAML::Load reads the first document only: a config concatenated with a file that starts with `---`
     // lost the second part, typos and all, and `---` twice at the top lost everything (integrator tryout).
-    // Empty documents add nothing; more than one with content is refused.
-    std::vector<YAML::Node> documents;
-    for (const YAML::Node& document : YAML::LoadAll(yaml_text))
-      if (!document.IsNull()) documents.push_back(document);
-    if (documents.size() > 1) {
-      const int line = documents[1].Mark().line;
-      throw ConfigFailure{"holds " + std::to_string(documents.size()) +
-                          " YAML documents (separated by ---; the second begins at line " +
-                          (line >= 0 ? std::to_string(line + 1) : std::string("?")) +
-                          "): a configuration is one document"};
+    // Empty documents add nothing; more than one with content is refused. Not with YAML::LoadAll: on
+    // yaml-cpp 0.7 it never returns on input such as "," (jbeder/yaml-cpp#1040), adding empty documents
+    // until memory runs out (review, and the config fuzzer in seconds). The text is split at its document
+    // markers instead, lines that begin with `---` or `...` followed by a space or the line's end (markers
+    // cannot occur inside a document's content at the start of a line), and each piece loaded on its own.
+    struct Piece {
+      std::string text;
+      int first_line;
+    };
+    std::vector<Piece> pieces{{"", 1}};
+    int line_number = 0;
+    for (std::size_t at = 0; at < yaml_text.size();) {
+      const std::size_t end = std::min(yaml_text.find('\n', at), yaml_text.size());
+      const std::string line = yaml_text.substr(at, end - at) + "\n";
+      at = end + 1;
+      ++line_number;
+      auto is_marker = [&](const char* marker) {
+        return line.compare(0, 3, marker) == 0 && std::strchr(" \t\r\n", line[3]) != nullptr;
+      };
+      if (is_marker("---")) pieces.push_back({"", line_number});
+      pieces.back().text += line;
+      if (is_marker("...")) pieces.push_back({"", line_number + 1});
     }
-    result.config = parse(documents.empty() ? YAML::Node() : documents[0]);
+    // Directives (%YAML) and comments belong to the document after them.
+    auto only_directives = [](const std::string& text) {
+      std::istringstream lines(text);
+      for (std::string line; std::getline(lines, line);) {
+        const std::size_t first = line.find_first_not_of(" \t\r");
+        if (first != std::string::npos && line[first] != '%' && line[first] != '#') return false;
+      }
+      return true;
+    };
+    std::vector<std::pair<YAML::Node, int>> documents;  // with the line each begins at
+    std::string carried;
+    for (const Piece& piece : pieces) {
+      if (only_directives(piece.text) && piece.text.find("---") == std::string::npos) {
+        carried += piece.text;
+        continue;
+      }
+      // Padded to the piece's place in the file, so that yaml-cpp's error marks name the file's lines.
+      const long carried_lines = std::count(carried.begin(), carried.end(), '\n');
+      const YAML::Node node = YAML::Load(
+          std::string(std::max(0L, piece.first_line - 1 - carried_lines), '\n') + carried + piece.text);
+      carried.clear();
+      if (!node.IsNull()) documents.emplace_back(node, piece.first_line);
+    }
+    if (documents.size() > 1) {
+      throw ConfigFailure{
+          "holds " + std::to_string(documents.size()) +
+          " YAML documents with content (separated by --- or ...; the second begins at line " +
+          std::to_string(documents[1].second) + "): a configuration is one document"};
+    }
+    result.config = parse(documents.empty() ? YAML::Node() : documents[0].first);
   } catch (const ConfigFailure& failure) {
     result.error = origin + ": " + failure.message;
   } catch (const YAML::Exception& e) {
