@@ -823,7 +823,35 @@ TEST_F(Cli, HeadlessAutoThatNeverStartsSaysWhyAndIsNoSession) {
   const CommandResult brief =
       run("console --headless --clock sim --auto --duration 0.5 --config " + config.string());
   EXPECT_EQ(brief.exit_code, 0) << brief.err;
-  EXPECT_NE(brief.err.find(why), std::string::npos) << brief.err;
+  EXPECT_NE(brief.err.find("--auto: autonomous driving had not started when the session ended after "),
+            std::string::npos)
+      << brief.err;
+  // A Start the engine refused is no start either, and says why (review: it ended "ok")
+  const fs::path motors_off = dir_ / "motors-off.txt";
+  std::ofstream(motors_off) << "0 motors off\n";
+  const CommandResult refused =
+      run("console --headless --clock sim --auto --duration 3 --script " + motors_off.string());
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_NE(refused.out.find("--auto: autonomous driving never started: Start was refused: the motors are "
+                             "disabled"),
+            std::string::npos)
+      << refused.out;
+  // A Stop before the pose came cancels --auto (review: it started anyway, once the pose arrived)
+  const fs::path stop = dir_ / "stop.txt";
+  std::ofstream(stop) << "0 stop\n";
+  const CommandResult stopped =
+      run("console --headless --clock sim --auto --duration 3 --script " + stop.string());
+  EXPECT_EQ(stopped.exit_code, 0) << stopped.err;
+  EXPECT_FALSE(nlohmann::json::parse(stopped.out)["ran_auto"].get<bool>()) << stopped.err;
+  EXPECT_EQ(stopped.err.find("autonomous: started"), std::string::npos) << stopped.err;
+  // A camera that sends nothing is named once, as that, not again as a pose that never came
+  const fs::path late = dir_ / "late.yaml";
+  std::ofstream(late) << "camera: {latency_s: 5}\n";
+  const CommandResult silent =
+      run("console --headless --clock sim --auto --duration 3 --config " + late.string());
+  EXPECT_EQ(silent.exit_code, 1);
+  EXPECT_NE(silent.err.find("no frame arrived in"), std::string::npos) << silent.err;
+  EXPECT_EQ(silent.err.find("--auto"), std::string::npos) << silent.err;
 }
 
 TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {

@@ -39,6 +39,7 @@ struct ScriptedInput {
     bool down = false;
     double v_mps = 0.0, omega_radps = 0.0;
   } pointer;
+  bool stopped = false;  // the script said stop: a pending --auto is cancelled, as Stop always wins
 };
 
 bool run_due_steps(const std::vector<ScriptStep>& steps, std::size_t& next, double elapsed_s,
@@ -63,6 +64,7 @@ bool run_due_steps(const std::vector<ScriptStep>& steps, std::size_t& next, doub
       controller.start();
     } else if (s.action == "stop") {
       controller.stop();
+      input.stopped = true;
     } else if (s.action == "gains") {
       controller.set_gains(std::stoi(s.args[0]), std::stoi(s.args[1]));
     } else if (s.action == "motors") {
@@ -235,7 +237,8 @@ int run_console(const ConsoleOptions& options) {
   }
   int code = 0;
   std::uint64_t events_seen = 0;
-  bool auto_never_started = false;  // --auto asked for, and the session ended before it could start
+  bool auto_posted = false;     // --auto's Start was given to the engine (which may have refused it)
+  bool auto_cancelled = false;  // a Stop came before it could be
   if (options.headless) {
     const std::uint64_t begin_us = clock.now_us();
     std::size_t next_step = 0;
@@ -252,6 +255,9 @@ int run_console(const ConsoleOptions& options) {
       controller.keys_held(input.held, now_us);
       controller.pointer(input.pointer.down, input.pointer.v_mps, input.pointer.omega_radps, now_us);
       const EngineSnapshot now_state = runner.snapshot();
+      // A Stop before --auto could start cancels it (review: autonomous driving started after a script's
+      // "0 stop", once the pose came).
+      if (input.stopped) auto_pending = false;
       if (auto_pending && now_state.pose_known && now_state.link == hal::LinkState::kUp) {
         auto_pending = false;
         controller.start();
@@ -278,7 +284,8 @@ int run_console(const ConsoleOptions& options) {
     // MCAP, though headless every event goes to stderr).
     for (const EngineEvent& event : runner.events_since(events_seen))
       std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
-    auto_never_started = auto_pending;
+    auto_posted = options.start_auto && !auto_pending && !input.stopped;
+    auto_cancelled = options.start_auto && input.stopped;
   } else {
     runner.start();
     ConsoleSession session{config, *robot, runner, controller, options, usb, usb_status};
@@ -334,11 +341,15 @@ int run_console(const ConsoleOptions& options) {
     if (code == 0) code = 1;
   }
   // --auto that never started said nothing and ended "ok" (integrator tryout: 61 frames, none answered).
-  // Named with its cause; a failure once a pose had its chance (frames due, as above), as the session did not
-  // do what it was asked.
-  if (auto_never_started && !camera_dead) {
+  // Named with its cause, and a failure once a pose had its chance (frames due, as above): the session did
+  // not do what it was asked. Not where the camera or the board has been named already, nor after a Stop.
+  const bool board_silent = !s.board_answered && s.link == hal::LinkState::kSilent;
+  if (options.headless && options.start_auto && !ran_auto.load() && !auto_cancelled && s.frames > 0 &&
+      !board_silent) {
     std::string why;
-    if (!s.pose_known) {
+    if (auto_posted) {
+      if (!s.reason.empty()) why = "Start was refused: " + s.reason;  // else it began as the session ended
+    } else if (!s.pose_known) {
       char counts[160];
       std::snprintf(counts, sizeof counts, "no pose: %llu frames, %llu answered, %llu taken by the filter",
                     static_cast<unsigned long long>(s.frames), static_cast<unsigned long long>(s.frames_ok),
@@ -347,13 +358,19 @@ int run_console(const ConsoleOptions& options) {
       if (s.estimate && !s.estimate->ok && !s.estimate->error.empty())
         why += " (the last: " + s.estimate->error + ")";
     } else {
-      why = "the motor board's link was not up" + (s.link_fault.empty() ? "" : " (" + s.link_fault + ")");
+      why = "the motor board's link was not up";
     }
-    const std::string never = "--auto: autonomous driving never started: " + why;
-    std::fprintf(stderr, "aumer console: %s\n", never.c_str());
-    if (session_s >= frames_due_s) {
-      failure = failure.empty() ? never : failure + "; " + never;
-      if (code == 0) code = 1;
+    if (!why.empty()) {
+      const bool had_its_chance = session_s >= frames_due_s;
+      char ended[96];
+      std::snprintf(ended, sizeof ended, "had not started when the session ended after %.2f s", session_s);
+      const std::string never = std::string("--auto: autonomous driving ") +
+                                (had_its_chance ? "never started" : ended) + ": " + why;
+      std::fprintf(stderr, "aumer console: %s\n", never.c_str());
+      if (had_its_chance) {
+        failure = failure.empty() ? never : failure + "; " + never;
+        if (code == 0) code = 1;
+      }
     }
   }
   nlohmann::ordered_json summary;
