@@ -530,6 +530,10 @@ TEST_F(Cli, SimIsDeterministicForASeedAndWritesTheContractFiles) {
   // 3 m leaves no metre after the first 3 m: no settled RMS (it was one over the last 1.6 mm; tryout)
   EXPECT_TRUE(summary["heading_rms_after_3m_deg"].is_null()) << summary["heading_rms_after_3m_deg"];
   EXPECT_TRUE(summary["lateral_rms_after_3m_m"].is_null()) << summary["lateral_rms_after_3m_m"];
+  // 4 m has its metre, counted from the 3 m mark (review: it was counted from the first sample past it)
+  ASSERT_EQ(run("sim --config " + config_ + " --distance 4 --out " + (dir_ / "four").string()).exit_code, 0);
+  const auto four = nlohmann::json::parse(read_text(dir_ / "four" / "summary.json"));
+  EXPECT_TRUE(four["heading_rms_after_3m_deg"].is_number()) << four["heading_rms_after_3m_deg"];
   const std::string csv = read_text(dir_ / "a" / "trajectory.csv");
   const std::string header = csv.substr(0, csv.find('\n'));
   for (const char* column : {"t_s", "x_true_m", "y_true_m", "heading_true_deg", "x_enc_m", "heading_enc_deg",

@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "app/config/config.h"
+#include "core/sim/ceiling_renderer.h"
 
 namespace aumer::app {
 namespace {
@@ -166,6 +167,14 @@ TEST(Config, EmptyDocumentsAddNothingAndTheOneDocumentIsRead) {
   // they must come back, whatever they read as
   for (const char* text : {",\n", "---\n,--\n", ",", "---\n---\n,\n"})
     parse_config(text, "comma.yaml");
+}
+
+// The config's corridor is the simulated scene's.
+TEST(Config, TheCorridorIsTheSimulatedScenes) {
+  EXPECT_EQ(2 * kHalfCorridorM, sim::CeilingScene{}.corridor_width_m);
+  const ConfigResult wide = parse_config("vehicle:\n  half_wheelbase_m: 1.5\n", "w.yaml");
+  EXPECT_FALSE(wide.config);
+  EXPECT_NE(wide.error.find("vehicle.half_wheelbase_m"), std::string::npos) << wide.error;
 }
 
 TEST(Config, MissingFileIsNamed) {

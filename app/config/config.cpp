@@ -268,7 +268,9 @@ AumerConfig parse(const YAML::Node& root) {
       root, "vehicle",
       {{"wheel_radius_m", [&](auto& n, auto& k) { vehicle.wheel_radius_m = read_number(n, k, 0.01, 1.0); }},
        {"half_wheelbase_m",
-        [&](auto& n, auto& k) { vehicle.half_wheelbase_m = read_number(n, k, 0.02, 2.0); }},
+        // Under half the 2 m corridor's width, which the wheels must fit (review: 1.5 m was refused as
+        // "control.lateral_target_m 0 … within ±-0.500 m", a key never set).
+        [&](auto& n, auto& k) { vehicle.half_wheelbase_m = read_number(n, k, 0.02, 0.9); }},
        {"max_wheel_speed_radps",
         [&](auto& n, auto& k) { vehicle.max_wheel_speed_radps = read_number(n, k, 0.1, 100.0); }}});
   auto& control = config.control;

@@ -81,8 +81,6 @@ void apply_config_options(SimOptions& o, const AumerConfig& config) {
   unless_given("--feedback", o.feedback, std::string(to_string(config.control.feedback)));
 }
 
-// The simulated corridor is 2 m wide: a start or a target where the wheels touch a wall is no experiment
-// (`--start-lateral 0.8` ended at t = 0, "the robot reached the wall"; CLI review).
 SimOptions sim_options_for_preset(const std::string& preset) {
   SimOptions o;
   o.preset = preset;
@@ -132,8 +130,9 @@ int run_sim(const SimOptions& options) {
   config.camera_source.rate_hz = o.camera_rate_hz;
   config.camera_source.latency_s = o.latency_s;
 
-  // A config's target was checked as it loaded (config.cpp, the same rule), so a target refused here is the
-  // option's.
+  // The simulated corridor is 2 m wide: a start or a target where the wheels touch a wall is no experiment
+  // (`--start-lateral 0.8` ended at t = 0, "the robot reached the wall"; CLI review). A config's target was
+  // checked as it loaded (config.cpp, the same rule), so a target refused here is the option's.
   for (const auto& [option, value] : {std::pair<std::string, double>{"--start-lateral", o.start_lateral_m},
                                       {"--lateral-target", o.lateral_target_m}}) {
     if (const std::string wall = lateral_at_the_wall(config, option, value); !wall.empty()) {

@@ -76,7 +76,7 @@ void FusionRecorder::observe(const EngineSnapshot& s, const vision::VehiclePose&
   if (truth.y_m - start_y_m_ >= 3.0) {
     settled_heading_sq_ += truth.heading_rad * truth.heading_rad;
     settled_lateral_sq_ += (truth.x_m - lateral_target_m_) * (truth.x_m - lateral_target_m_);
-    if (!settled_samples_++) settled_from_y_m_ = truth.y_m;
+    ++settled_samples_;
     settled_to_y_m_ = truth.y_m;
   }
 }
@@ -85,7 +85,9 @@ void FusionRecorder::observe(const EngineSnapshot& s, const vision::VehiclePose&
 // with nothing behind it.
 bool FusionRecorder::settled_long_enough() const {
   constexpr double kMinSettledM = 1.0;
-  return settled_samples_ && std::abs(settled_to_y_m_ - settled_from_y_m_) >= kMinSettledM;
+  // From the 3 m mark, not from the first sample past it (review: --distance 4 ended 1.0002 m past the
+  // mark and 0.9986 m past that sample, and got none).
+  return settled_samples_ && settled_to_y_m_ - (start_y_m_ + 3.0) >= kMinSettledM;
 }
 
 std::optional<double> FusionRecorder::heading_rms_after_3m_rad() const {

@@ -60,7 +60,7 @@ class FusionRecorder {
   double start_y_m_;
   double settled_heading_sq_ = 0.0, settled_lateral_sq_ = 0.0;
   std::uint64_t settled_samples_ = 0;
-  double settled_from_y_m_ = 0.0, settled_to_y_m_ = 0.0;  // where those samples begin and end
+  double settled_to_y_m_ = 0.0;  // where those samples end
   double lateral_target_m_;
   double previous_y_m_;
   std::uint64_t last_telemetry_stamp_us_ = 0, last_frame_sequence_ = ~0ull;
