@@ -132,8 +132,8 @@ TEST(Calibration, ABurstOfOneBoardPoseIsRefusedNamingTheSpread) {
        {CalibrationModel::kTrial1, CalibrationModel::kTrial2, CalibrationModel::kFull}) {
     const CalibrationResult result = calibrate_camera(views, {640, 480}, board, model);
     EXPECT_FALSE(result.ok) << "fx " << result.camera.fx;
-    EXPECT_NE(result.error.find("the views do not determine the intrinsics"), std::string::npos)
-        << result.error;
+    EXPECT_NE(result.error.find("the views leave the intrinsics "), std::string::npos) << result.error;
+    EXPECT_LT(result.normal_spread_deg, 3.0);
   }
   // Proper views of the same camera pass, and carry their spread: fx's σ is fy's when the ratio is fixed.
   const auto proper = synthetic_views(truth, board, 6);
@@ -182,6 +182,12 @@ TEST(Calibration, MatchesOpenCvReferenceOnItsSamplePhotographs) {
   EXPECT_NEAR(result.camera.cx, K.at<double>(0, 2), 3.0);
   EXPECT_NEAR(result.camera.cy, K.at<double>(1, 2), 3.0);
   EXPECT_LT(result.rms_px, 0.5);
+  // Three views are enough when they differ: left01, left02 and left13 (fx 534.5 ± 11.1, σ 2.1 %) were
+  // refused at a 2 % limit (review); every 3 of these 13 pass the 5 % one.
+  const std::vector<std::vector<cv::Point2f>> three = {views[0], views[1], views[11]};
+  const CalibrationResult few = calibrate_camera(three, {640, 480}, board, CalibrationModel::kFull);
+  EXPECT_TRUE(few.ok) << few.error;
+  EXPECT_GT(few.normal_spread_deg, 3.0);
 }
 
 TEST(Optics, ReproducesTheThesisLensNumbers) {

@@ -297,7 +297,8 @@ TEST_F(Cli, CalibrateWritesConfigCameraInfoPlotsAndSkipsBadImages) {
   // Each estimate's σ, at the output's size (1.36 px at 640 × 480 for these views).
   EXPECT_GT(j["sigma"]["fx"].get<double>(), 0.0);
   EXPECT_LT(j["sigma"]["fx"].get<double>(), 0.01 * j["fx"].get<double>());
-  EXPECT_EQ(j["sigma"]["distortion"].size(), 5u);
+  ASSERT_EQ(j["sigma"]["distortion"].size(), 5u);
+  EXPECT_TRUE(j["sigma"]["distortion"][4].is_number()) << "the full model fits k3";
   ASSERT_EQ(j["skipped"].size(), 1u);
   EXPECT_EQ(j["skipped"][0]["image"], blank);
   EXPECT_EQ(j["per_image"].size(), 13u);
@@ -451,7 +452,8 @@ TEST_F(Cli, CalibrateRefusesViewsThatLeaveTheIntrinsicsUndetermined) {
   const auto lines = lines_of(r.out);
   ASSERT_EQ(lines.size(), 1u) << r.out;
   EXPECT_FALSE(lines[0]["ok"].get<bool>());
-  EXPECT_EQ(lines[0]["error"].get<std::string>().rfind("the views do not determine the intrinsics: fx ", 0),
+  EXPECT_EQ(lines[0]["error"].get<std::string>().rfind(
+                "the views leave the intrinsics undetermined: the board's orientation differs by ", 0),
             0u)
       << r.out;
   EXPECT_EQ(read_text(camera), "camera:\n  fx: 400\n");

@@ -201,6 +201,7 @@ int run_calibrate(const CalibrateOptions& options) {
   if (!result.ok) {
     j["ok"] = false;
     j["error"] = result.error;
+    j["normal_spread_deg"] = result.normal_spread_deg;
     j["skipped"] = skipped;
     std::cout << json_text(j) << std::endl;
     return 1;
@@ -263,15 +264,21 @@ int run_calibrate(const CalibrateOptions& options) {
   j["width"] = camera.width;
   j["height"] = camera.height;
   j["model"] = options.model;
+  j["normal_spread_deg"] = result.normal_spread_deg;
   // One standard deviation of each estimate (the thesis' Table 5.1 gives ±), at the output's size: a
   // calibration's figures without their spread read as exact (integrator tryout).
   {
     const auto& s = result.parameter_sigma;
     auto at = [&](size_t i) { return i < s.size() ? s[i] : 0.0; };
     const double px = double(camera.width) / result.camera.width;
+    // What the model holds fixed has no spread: null, not 0 (review: 0 read as exact). Trial 1 fixes the
+    // distortion, trial 2 its k3.
     nlohmann::json sigma_distortion = nlohmann::json::array();
-    for (size_t i = 4; i < 9; ++i)
-      sigma_distortion.push_back(round_to(at(i), 7));
+    for (size_t i = 4; i < 9; ++i) {
+      const bool fixed = *model == calib::CalibrationModel::kTrial1 ||
+                         (*model == calib::CalibrationModel::kTrial2 && i == 8);
+      sigma_distortion.push_back(fixed ? nlohmann::json() : nlohmann::json(round_to(at(i), 7)));
+    }
     j["sigma"] = {{"fx", round_to(at(0) * px, 4)},
                   {"fy", round_to(at(1) * px, 4)},
                   {"cx", round_to(at(2) * px, 4)},

@@ -97,29 +97,59 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
     result.per_view_rms_px.push_back(per_view.at<double>(i));
   for (int i = 0; i < std::min(9, std_intrinsics.rows); ++i)
     result.parameter_sigma.push_back(std_intrinsics.at<double>(i));
+  // The widest angle between two views' board normals (Zhang's degenerate case: parallel boards).
+  for (std::size_t a = 0; a < rotations.size(); ++a)
+    for (std::size_t b = a + 1; b < rotations.size(); ++b) {
+      cv::Mat Ra, Rb;
+      cv::Rodrigues(rotations[a], Ra);
+      cv::Rodrigues(rotations[b], Rb);
+      const double c = Ra.col(2).dot(Rb.col(2));
+      result.normal_spread_deg =
+          std::max(result.normal_spread_deg, std::acos(std::clamp(c, -1.0, 1.0)) * 180 / M_PI);
+    }
   // With a fixed aspect ratio OpenCV estimates fy and derives fx from it, and reports fx's σ as 0.
   if ((flags & cv::CALIB_FIX_ASPECT_RATIO) && result.parameter_sigma.size() >= 2)
     result.parameter_sigma[0] = result.parameter_sigma[1] * result.camera.fx / result.camera.fy;
   // Views that do not determine the intrinsics still give a small residual: four shots of one board pose a
   // few pixels apart (a hand-held burst) gave fx 613 (the camera's 536) at 0.16 px RMS, a better-looking
-  // figure than the 13 proper views' 0.41 px, with σ(fx) 67 px. Those views give σ(fx) 1.4 px (0.25 %;
-  // the thesis' Table 5.1: 4.6 px on 800 at three σ). A σ over 2 % of the focal length, or of the image
-  // size for the principal point, is no calibration: refused, naming the spread.
+  // figure than the 13 proper views' 0.41 px, with σ(fx) 67 px, 11 %. Those 13 give σ(fx) 1.4 px (0.25 %;
+  // the thesis' Table 5.1: 4.6 px on 800 at three σ). A σ over 5 % of the focal length, or of the image size
+  // for the principal point, is refused, naming the spread. Not lower: every 3 of the 13 views passes with
+  // the full model (the worst σ 2.6 %, fx within 6 % of 536; at 2 %, 17 of 286 triples were refused, fx
+  // 534.5 ± 11.1 among them: review); with trial 1's model 33 of 286 triples are refused, and its σ says
+  // little of its error (accepted triples' fx 517–646), which lies in the model's missing distortion.
+  // Zhang's degenerate case first (Zhang 2000, §3.3): boards all parallel to one another add no constraint
+  // on the focal length beyond the first. A burst of one pose: its normals within 0.5–0.7° (the photographs)
+  // or 0° (rendered), and its σ can pass: rendered, trial 2 gave fx 662 for 536 at σ under 5 %. Every 3 of
+  // OpenCV's 13 views spread 7.2° or more.
+  constexpr double kMinNormalSpreadDeg = 3.0;
+  if (!(result.normal_spread_deg >= kMinNormalSpreadDeg)) {
+    char text[256];
+    std::snprintf(text, sizeof text,
+                  "the views leave the intrinsics undetermined: the board's orientation differs by %.1f° at "
+                  "most between them (parallel boards do not fix the focal length); tilt it by 10° or more "
+                  "between views",
+                  result.normal_spread_deg);
+    result.error = text;
+    return result;
+  }
   // A degenerate set can also settle on a focal length no lens gives, with a small σ: the burst test's
   // rendered views gave fx 7.8 px at 640 px (a 176° view) with the aspect ratio fixed. A pinhole with
   // Brown's distortion does not describe a view over 160° wide; such a result is refused too.
+  // (The checks run in this order: a degenerate fit's σ can be small.)
   const double widest_fov_rad = 2 * std::atan(0.5 * std::max(image_size.width, image_size.height) /
                                               std::min(result.camera.fx, result.camera.fy));
   if (!(widest_fov_rad < 160.0 * M_PI / 180.0)) {
     char text[256];
-    std::snprintf(text, sizeof text,
-                  "the views do not determine the intrinsics: fx %.1f, fy %.1f px is a %.0f° view, which no "
-                  "lens this model describes gives; take views with the board tilted in different directions",
-                  result.camera.fx, result.camera.fy, widest_fov_rad * 180 / M_PI);
+    std::snprintf(
+        text, sizeof text,
+        "the views leave the intrinsics undetermined: fx %.1f, fy %.1f px is a %.0f° view, which no "
+        "lens this model describes gives; take views with the board tilted in different directions",
+        result.camera.fx, result.camera.fy, widest_fov_rad * 180 / M_PI);
     result.error = text;
     return result;
   }
-  constexpr double kMaxRelativeSigma = 0.02;
+  constexpr double kMaxRelativeSigma = 0.05;
   const std::pair<const char*, double> spreads[] = {{"fx", result.camera.fx},
                                                     {"fy", result.camera.fy},
                                                     {"cx", double(image_size.width)},
@@ -130,8 +160,9 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
     if (std::isfinite(sigma) && sigma <= kMaxRelativeSigma * spreads[i].second) continue;
     char text[256];
     std::snprintf(text, sizeof text,
-                  "the views do not determine the intrinsics: %s %.1f ± %.1f px (σ over 2 %% of %s); take "
-                  "views with the board tilted in different directions and at different places in the image",
+                  "the views leave the intrinsics too uncertain: %s %.1f ± %.1f px (σ over 5 %% of %s); "
+                  "take views with the board tilted in different directions and at different places in the "
+                  "image",
                   spreads[i].first, values[i], sigma, i < 2 ? "the focal length" : "the image size");
     result.error = text;
     return result;

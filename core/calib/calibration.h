@@ -33,12 +33,14 @@ struct CalibrationResult {
   vision::CameraIntrinsics camera;
   double rms_px = 0;                    // over all corners of all views
   std::vector<double> per_view_rms_px;  // in the order of the views given
+  double normal_spread_deg = 0;         // the widest angle between two views' board normals
   std::vector<double> parameter_sigma;  // standard deviations: fx fy cx cy k1 k2 p1 p2 k3 (cf. Table 5.1 ±)
 };
 
 // Zhang's method on the views' corners. Not ok, naming the problem, with fewer than three different views or
-// when the views leave the intrinsics undetermined (a σ of the focal length over 2 % of it, or of the
-// principal point over 2 % of the image size).
+// when the views leave the intrinsics too uncertain (a σ of the focal length over 5 % of it, or of the
+// principal point over 5 % of the image size), show the board at one orientation (normals within 3°), or
+// give a view over 160° wide.
 CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size,
                                    const BoardSpec& board, CalibrationModel model);
 
