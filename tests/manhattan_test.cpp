@@ -23,14 +23,20 @@ double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * 180.0 / M_PI;
 }
 
-TEST(Manhattan, RecoversTheDirectionsOfSyntheticSegments) {
-  // GIVEN a 640 × 480 camera rotated by a known amount in a world of axis-aligned 3-D segments
+// A 640 × 480 camera like the York Urban Database's.
+CameraIntrinsics yud_like_camera() {
   CameraIntrinsics camera;
   camera.width = 640;
   camera.height = 480;
   camera.fx = camera.fy = 675.0;
   camera.cx = 307.5;
   camera.cy = 251.5;
+  return camera;
+}
+
+TEST(Manhattan, RecoversTheDirectionsOfSyntheticSegments) {
+  // GIVEN a 640 × 480 camera rotated by a known amount in a world of axis-aligned 3-D segments
+  const CameraIntrinsics camera = yud_like_camera();
   const Eigen::Matrix3d R =
       (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-0.12, Eigen::Vector3d::UnitX()) *
        Eigen::AngleAxisd(0.04, Eigen::Vector3d::UnitZ()))
@@ -88,17 +94,10 @@ TEST(Manhattan, TooFewSegmentsIsAnError) {
   EXPECT_FALSE(frame.error.empty());
 }
 
-// Cases checked by hand: fragments of one edge become one segment spanning them; a parallel edge 5 px away,
-// a piece 1° off, and one beyond a 30 px gap stay apart; the order of the endpoints does not matter.
 // RANSAC always has a best frame: one circle's LSD pieces gave three "directions" and a horizon 20° off
 // level, ok (researcher tryout). Curves are no Manhattan scene.
 TEST(Manhattan, CurvesAreNoManhattanScene) {
-  CameraIntrinsics camera;
-  camera.width = 640;
-  camera.height = 480;
-  camera.fx = camera.fy = 674.9;
-  camera.cx = 307.6;
-  camera.cy = 251.5;
+  const CameraIntrinsics camera = yud_like_camera();
   cv::Mat one(480, 640, CV_8U, cv::Scalar(255)), three = one.clone();
   cv::circle(one, {320, 240}, 200, cv::Scalar(0), 3, cv::LINE_AA);
   for (int radius : {200, 140, 80})
@@ -114,6 +113,8 @@ TEST(Manhattan, CurvesAreNoManhattanScene) {
   }
 }
 
+// Cases checked by hand: fragments of one edge become one segment spanning them; a parallel edge 5 px away,
+// a piece 1° off, and one beyond a 30 px gap stay apart; the order of the endpoints does not matter.
 TEST(Manhattan, CollinearFragmentsOfOneEdgeAreJoinedAndOthersKept) {
   using S = LineSegment;
   // GIVEN an edge y = 100 from x = 0 to 300 broken into three pieces (a 10 px gap, an overlap, one reversed),
