@@ -201,7 +201,8 @@ int run_calibrate(const CalibrateOptions& options) {
   if (!result.ok) {
     j["ok"] = false;
     j["error"] = result.error;
-    j["normal_spread_deg"] = result.normal_spread_deg;
+    if (result.error.rfind("the views leave the intrinsics", 0) == 0)
+      j["normal_spread_deg"] = result.normal_spread_deg;  // measured only once calibrated
     j["skipped"] = skipped;
     std::cout << json_text(j) << std::endl;
     return 1;

@@ -112,16 +112,11 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
     result.parameter_sigma[0] = result.parameter_sigma[1] * result.camera.fx / result.camera.fy;
   // Views that do not determine the intrinsics still give a small residual: four shots of one board pose a
   // few pixels apart (a hand-held burst) gave fx 613 (the camera's 536) at 0.16 px RMS, a better-looking
-  // figure than the 13 proper views' 0.41 px, with σ(fx) 67 px, 11 %. Those 13 give σ(fx) 1.4 px (0.25 %;
-  // the thesis' Table 5.1: 4.6 px on 800 at three σ). A σ over 5 % of the focal length, or of the image size
-  // for the principal point, is refused, naming the spread. Not lower: every 3 of the 13 views passes with
-  // the full model (the worst σ 2.6 %, fx within 6 % of 536; at 2 %, 17 of 286 triples were refused, fx
-  // 534.5 ± 11.1 among them: review); with trial 1's model 33 of 286 triples are refused, and its σ says
-  // little of its error (accepted triples' fx 517–646), which lies in the model's missing distortion.
-  // Zhang's degenerate case first (Zhang 2000, §3.3): boards all parallel to one another add no constraint
-  // on the focal length beyond the first. A burst of one pose: its normals within 0.5–0.7° (the photographs)
-  // or 0° (rendered), and its σ can pass: rendered, trial 2 gave fx 662 for 536 at σ under 5 %. Every 3 of
-  // OpenCV's 13 views spread 7.2° or more.
+  // figure than the 13 proper views' 0.41 px (integrator tryout). Three checks, in this order, as a
+  // degenerate fit's σ can be small. First Zhang's degenerate case (Zhang 2000, §3.3): boards all parallel
+  // to one another fix no focal length beyond one view's. The burst's normals lie within 0.5–0.7° (0° for
+  // rendered ones, whose σ passed: trial 2 gave fx 662 for 536 at σ under 5 %); every 3 of OpenCV's 13 views
+  // spread 7.2° or more.
   constexpr double kMinNormalSpreadDeg = 3.0;
   if (!(result.normal_spread_deg >= kMinNormalSpreadDeg)) {
     char text[256];
@@ -136,7 +131,6 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
   // A degenerate set can also settle on a focal length no lens gives, with a small σ: the burst test's
   // rendered views gave fx 7.8 px at 640 px (a 176° view) with the aspect ratio fixed. A pinhole with
   // Brown's distortion does not describe a view over 160° wide; such a result is refused too.
-  // (The checks run in this order: a degenerate fit's σ can be small.)
   const double widest_fov_rad = 2 * std::atan(0.5 * std::max(image_size.width, image_size.height) /
                                               std::min(result.camera.fx, result.camera.fy));
   if (!(widest_fov_rad < 160.0 * M_PI / 180.0)) {
@@ -149,6 +143,12 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
     result.error = text;
     return result;
   }
+  // Last the spread itself: a σ over 5 % of the focal length, or of the image size for the principal point,
+  // is refused, naming it. The photographed burst had σ(fx) 67 px, 11 %; the 13 views give 1.4 px (0.25 %;
+  // the thesis' Table 5.1: 4.6 px on 800 at three σ). Not lower: every 3 of the 13 views passes with the full
+  // model (the worst σ 2.6 %, fx within 6 % of 536; at 2 %, 17 of 286 triples were refused, fx 534.5 ± 11.1
+  // among them: review). With trial 1's model 33 of 286 triples are refused, and its σ says little of its
+  // error (accepted triples' fx up to 27 % from 536), which lies in the model's missing distortion.
   constexpr double kMaxRelativeSigma = 0.05;
   const std::pair<const char*, double> spreads[] = {{"fx", result.camera.fx},
                                                     {"fy", result.camera.fy},
