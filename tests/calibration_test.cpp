@@ -133,7 +133,8 @@ TEST(Calibration, ABurstOfOneBoardPoseIsRefusedNamingTheSpread) {
     const CalibrationResult result = calibrate_camera(views, {640, 480}, board, model);
     EXPECT_FALSE(result.ok) << "fx " << result.camera.fx;
     EXPECT_NE(result.error.find("the views leave the intrinsics "), std::string::npos) << result.error;
-    EXPECT_LT(result.normal_spread_deg, 3.0);
+    ASSERT_TRUE(result.normal_spread_deg);
+    EXPECT_LT(*result.normal_spread_deg, 3.0);
   }
   // Proper views of the same camera pass, and carry their spread: fx's σ is fy's when the ratio is fixed.
   const auto proper = synthetic_views(truth, board, 6);
@@ -187,7 +188,8 @@ TEST(Calibration, MatchesOpenCvReferenceOnItsSamplePhotographs) {
   const std::vector<std::vector<cv::Point2f>> three = {views[0], views[1], views[11]};
   const CalibrationResult few = calibrate_camera(three, {640, 480}, board, CalibrationModel::kFull);
   EXPECT_TRUE(few.ok) << few.error;
-  EXPECT_GT(few.normal_spread_deg, 3.0);
+  ASSERT_TRUE(few.normal_spread_deg);
+  EXPECT_GT(*few.normal_spread_deg, 3.0);
 }
 
 TEST(Optics, ReproducesTheThesisLensNumbers) {

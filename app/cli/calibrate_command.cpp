@@ -201,8 +201,7 @@ int run_calibrate(const CalibrateOptions& options) {
   if (!result.ok) {
     j["ok"] = false;
     j["error"] = result.error;
-    if (result.error.rfind("the views leave the intrinsics", 0) == 0)
-      j["normal_spread_deg"] = result.normal_spread_deg;  // measured only once calibrated
+    if (result.normal_spread_deg) j["normal_spread_deg"] = *result.normal_spread_deg;  // once fitted
     j["skipped"] = skipped;
     std::cout << json_text(j) << std::endl;
     return 1;
@@ -265,7 +264,7 @@ int run_calibrate(const CalibrateOptions& options) {
   j["width"] = camera.width;
   j["height"] = camera.height;
   j["model"] = options.model;
-  j["normal_spread_deg"] = result.normal_spread_deg;
+  j["normal_spread_deg"] = *result.normal_spread_deg;
   // One standard deviation of each estimate (the thesis' Table 5.1 gives ±), at the output's size: a
   // calibration's figures without their spread read as exact (integrator tryout).
   {

@@ -474,7 +474,7 @@ ConfigResult parse_config(const std::string& yaml_text, const std::string& origi
     std::vector<std::pair<YAML::Node, int>> documents;  // with the line each begins at
     std::string carried;
     for (const Piece& piece : pieces) {
-      if (only_directives(piece.text) && piece.text.find("---") == std::string::npos) {
+      if (only_directives(piece.text)) {  // (a piece after a marker begins with it, so is none)
         carried += piece.text;
         continue;
       }

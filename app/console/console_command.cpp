@@ -331,7 +331,8 @@ int run_console(const ConsoleOptions& options) {
   // A board that never answered is no session (tryout: a port that was not the motor board gave "ok").
   // Only once the port had its chance: a session shorter than the first telemetry (66 ms) is no dead board
   // (review), and the simulated boards never fall silent.
-  if (!s.board_answered && s.link == hal::LinkState::kSilent) {
+  const bool board_silent = !s.board_answered && s.link == hal::LinkState::kSilent;
+  if (board_silent) {
     const std::string never =
         "the motor board never answered" +
         (config.motor_board.port.is_sim() ? std::string() : key_hint("motor_board.port", options));
@@ -343,7 +344,6 @@ int run_console(const ConsoleOptions& options) {
   // --auto that never started said nothing and ended "ok" (integrator tryout: 61 frames, none answered).
   // Named with its cause, and a failure once a pose had its chance (frames due, as above): the session did
   // not do what it was asked. Not where the camera or the board has been named already, nor after a Stop.
-  const bool board_silent = !s.board_answered && s.link == hal::LinkState::kSilent;
   if (options.headless && options.start_auto && !ran_auto.load() && !auto_cancelled && s.frames > 0 &&
       !board_silent) {
     std::string why;

@@ -98,15 +98,16 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
   for (int i = 0; i < std::min(9, std_intrinsics.rows); ++i)
     result.parameter_sigma.push_back(std_intrinsics.at<double>(i));
   // The widest angle between two views' board normals (Zhang's degenerate case: parallel boards).
+  double normal_spread_deg = 0;
   for (std::size_t a = 0; a < rotations.size(); ++a)
     for (std::size_t b = a + 1; b < rotations.size(); ++b) {
       cv::Mat Ra, Rb;
       cv::Rodrigues(rotations[a], Ra);
       cv::Rodrigues(rotations[b], Rb);
       const double c = Ra.col(2).dot(Rb.col(2));
-      result.normal_spread_deg =
-          std::max(result.normal_spread_deg, std::acos(std::clamp(c, -1.0, 1.0)) * 180 / M_PI);
+      normal_spread_deg = std::max(normal_spread_deg, std::acos(std::clamp(c, -1.0, 1.0)) * 180 / M_PI);
     }
+  result.normal_spread_deg = normal_spread_deg;
   // With a fixed aspect ratio OpenCV estimates fy and derives fx from it, and reports fx's σ as 0.
   if ((flags & cv::CALIB_FIX_ASPECT_RATIO) && result.parameter_sigma.size() >= 2)
     result.parameter_sigma[0] = result.parameter_sigma[1] * result.camera.fx / result.camera.fy;
@@ -118,13 +119,13 @@ CalibrationResult calibrate_camera(const std::vector<std::vector<cv::Point2f>>& 
   // rendered ones, whose σ passed: trial 2 gave fx 662 for 536 at σ under 5 %); every 3 of OpenCV's 13 views
   // spread 7.2° or more.
   constexpr double kMinNormalSpreadDeg = 3.0;
-  if (!(result.normal_spread_deg >= kMinNormalSpreadDeg)) {
+  if (!(normal_spread_deg >= kMinNormalSpreadDeg)) {
     char text[256];
     std::snprintf(text, sizeof text,
                   "the views leave the intrinsics undetermined: the board's orientation differs by %.1f° at "
                   "most between them (parallel boards do not fix the focal length); tilt it by 10° or more "
                   "between views",
-                  result.normal_spread_deg);
+                  normal_spread_deg);
     result.error = text;
     return result;
   }

@@ -31,9 +31,9 @@ struct CalibrationResult {
   bool ok = false;
   std::string error;
   vision::CameraIntrinsics camera;
-  double rms_px = 0;                    // over all corners of all views
-  std::vector<double> per_view_rms_px;  // in the order of the views given
-  double normal_spread_deg = 0;         // the widest angle between two views' board normals
+  double rms_px = 0;                        // over all corners of all views
+  std::vector<double> per_view_rms_px;      // in the order of the views given
+  std::optional<double> normal_spread_deg;  // the widest angle between two views' board normals, once fitted
   std::vector<double> parameter_sigma;  // standard deviations: fx fy cx cy k1 k2 p1 p2 k3 (cf. Table 5.1 ±)
 };
 
