@@ -56,6 +56,39 @@ TEST(CameraModel, RotationPutsTheOpticalAxisAtItsElevationAndYaw) {
   EXPECT_LT(R.col(1).z(), 0.0);
 }
 
+TEST(CameraModel, RollTurnsTheCameraAboutItsOpticalAxis) {
+  // GIVEN a level camera looking along Y_w (yaw 0, elevation 0), rolled 90° on its mount
+  const Eigen::Matrix3d level = camera_rotation_in_world(0.0, 0.0);
+  const Eigen::Matrix3d rolled = camera_rotation_in_world(0.0, 0.0, M_PI / 2);
+  // THEN its optical axis is unchanged and its x axis (image right) points where y did: down (−Z_w)
+  EXPECT_NEAR((rolled.col(2) - level.col(2)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((rolled.col(0) - Eigen::Vector3d(0, 0, -1)).norm(), 0.0, 1e-12);
+  // AND a point ahead and above the axis, in the upper half of the level camera's image, is at its left:
+  // the scene turns counter-clockwise in the image
+  const Eigen::Vector3d point(0.0, 2.0, 1.0);
+  const Eigen::Vector3d in_level = level.transpose() * point, in_rolled = rolled.transpose() * point;
+  EXPECT_NEAR(in_level.x() / in_level.z(), 0.0, 1e-12);
+  EXPECT_NEAR(in_level.y() / in_level.z(), -0.5, 1e-12);
+  EXPECT_NEAR(in_rolled.x() / in_rolled.z(), -0.5, 1e-12);
+  EXPECT_NEAR(in_rolled.y() / in_rolled.z(), 0.0, 1e-12);
+  // AND the level view of the rolled camera puts the point back where the level camera sees it, through the
+  // lens and back
+  CameraIntrinsics lens;
+  lens.distortion = {-0.2, 0.05, 0.001, -0.002, 0.0};
+  const LevelCamera view(lens, M_PI / 2);
+  const Eigen::Vector2d pixel = lens.normalized_to_pixel(in_rolled.head<2>() / in_rolled.z());
+  const Eigen::Vector2d back = view.pixel_to_normalized(pixel);
+  EXPECT_NEAR(back.x(), 0.0, 1e-9);
+  EXPECT_NEAR(back.y(), -0.5, 1e-9);
+  EXPECT_NEAR((view.normalized_to_pixel(back) - pixel).norm(), 0.0, 1e-6);
+  // AND a line through the point keeps it in the level frame: the rolled camera's y = 0 through it is the
+  // level camera's vertical x = 0
+  const Eigen::Vector3d vertical_in_rolled(0.0, 1.0, 0.0);  // y = 0
+  const Eigen::Vector3d in_level_frame = view.level_line(vertical_in_rolled);
+  EXPECT_NEAR(std::abs(in_level_frame.x()), 1.0, 1e-12);
+  EXPECT_NEAR(in_level_frame.dot(Eigen::Vector3d(0.0, -0.5, 1.0)), 0.0, 1e-12);
+}
+
 TEST(CameraModel, DistortionRoundTrip) {
   CameraIntrinsics camera;
   camera.distortion = {-0.28, 0.09, 0.0008, -0.0005, 0.01};

@@ -18,7 +18,8 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-// Poses across the corridor, turned either way, along a stretch with panels, tees and door frames in view.
+// Poses across the corridor, turned either way, along a stretch with panels, tees and door frames in view;
+// a third of them with the camera rolled on its mount (±4°).
 std::vector<CameraPoseInWorld> poses() {
   std::vector<CameraPoseInWorld> out;
   for (int i = 0; i < 12; ++i) {
@@ -26,6 +27,7 @@ std::vector<CameraPoseInWorld> poses() {
     pose.x_m = -0.3 + 0.6 * (i % 4) / 3.0;
     pose.y_m = 0.37 * i;
     pose.yaw_rad = (-8.0 + 16.0 * ((i * 5) % 12) / 11.0) * kDeg;
+    pose.roll_rad = (i % 3 == 2 ? (i % 2 ? 4.0 : -4.0) : 0.0) * kDeg;
     out.push_back(pose);
   }
   return out;

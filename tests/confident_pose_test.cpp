@@ -21,7 +21,8 @@ constexpr double kDeg = M_PI / 180.0;
 // the camera, 1 cm steps up to 30 m), with a margin of `margin_px` from the border.
 int visible_runner_px(const CameraIntrinsics& camera, const CameraPoseInWorld& pose, double runner_x_m,
                       double ceiling_m, double margin_px = 4.0) {
-  const Eigen::Matrix3d camera_in_world = camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad);
+  const Eigen::Matrix3d camera_in_world =
+      camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad, pose.roll_rad);
   Eigen::Vector2d first{NAN, NAN}, last{NAN, NAN};
   for (double ahead_m = -3.0; ahead_m < 30.0; ahead_m += 0.01) {
     const Eigen::Vector3d p_world(runner_x_m - pose.x_m, ahead_m, ceiling_m);
@@ -92,8 +93,9 @@ PoseEstimate check_pose(CeilingEstimator& estimator, sim::CeilingRenderer& rende
 }
 
 void scan(const char* label, const sim::CeilingScene& scene, const sim::SensorEffects& effects_base,
-          Tally& tally) {
+          Tally& tally, double mount_roll_deg = 0.0) {
   EstimatorSettings settings;
+  settings.mount.roll_rad = mount_roll_deg * kDeg;
   CeilingEstimator estimator(settings);
   // The simulated camera's renderer (its agreement with the reference renderer is ceiling_renderer_test's).
   sim::CeilingRenderer renderer(settings.camera, scene);
@@ -121,6 +123,34 @@ TEST(ConfidentPose, CorridorWithWallsAndDoorsInView) {
   Tally realistic;
   scan("corridor, realistic camera", sim::CeilingScene::corridor(), sim::SensorEffects::realistic(),
        realistic);
+}
+
+// A camera rolled on its mount (mount.roll_deg): told the roll, the estimator takes it out, and the oracle
+// holds; not told, the same frames give wrong poses (so the first half is not passed by a renderer that
+// ignores the roll).
+TEST(ConfidentPose, AMountRollSetInTheConfigIsTakenOut) {
+  constexpr double kRollDeg = 3.0;
+  Tally tally;
+  scan("corridor, realistic camera, rolled 3°, told", sim::CeilingScene::corridor(),
+       sim::SensorEffects::realistic(), tally, kRollDeg);
+
+  EstimatorSettings told, not_told;
+  told.mount.roll_rad = kRollDeg * kDeg;
+  CeilingEstimator estimator(not_told);
+  sim::CeilingRenderer renderer(told.camera, sim::CeilingScene::corridor());
+  sim::SensorEffects effects = sim::SensorEffects::realistic();
+  int answered = 0, wrong = 0;
+  for (int k = 0; k < 20; ++k) {
+    effects.seed = 2000 + k;
+    const VehiclePose truth{-0.2 + 0.02 * k, 0.37 * k, (-6.0 + 0.6 * k) * kDeg};
+    const PoseEstimate e = estimator.estimate(renderer.render(camera_in_world(truth, told.mount), effects));
+    if (!e.ok) continue;
+    ++answered;
+    wrong +=
+        std::abs(e.heading_rad - truth.heading_rad) > 1.0 * kDeg || std::abs(e.lateral_m - truth.x_m) > 0.05;
+  }
+  std::printf("rolled 3°, not told: %d of 20 answered, %d of them wrong\n", answered, wrong);
+  EXPECT_GE(wrong, 10);
 }
 
 // A wider corridor, 2.78 m: each wall–ceiling edge lies one runner spacing (0.935 m) beyond a runner, so a

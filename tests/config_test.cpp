@@ -33,6 +33,7 @@ TEST(Config, ShippedFileDocumentsTheDefaults) {
   EXPECT_DOUBLE_EQ(shipped.config->camera.fy, defaults.camera.fy);
   EXPECT_DOUBLE_EQ(shipped.config->camera.cy, defaults.camera.cy);
   EXPECT_NEAR(shipped.config->mount.elevation_rad, defaults.mount.elevation_rad, 1e-4);
+  EXPECT_DOUBLE_EQ(shipped.config->mount.roll_rad, defaults.mount.roll_rad);
   EXPECT_DOUBLE_EQ(shipped.config->mount.position_m.z(), defaults.mount.position_m.z());
   EXPECT_DOUBLE_EQ(shipped.config->scene.ceiling_tolerance, defaults.scene.ceiling_tolerance);
   EXPECT_DOUBLE_EQ(shipped.config->scene.cross_tee_spacing_m, defaults.scene.cross_tee_spacing_m);
@@ -51,6 +52,13 @@ TEST(Config, ShippedFileDocumentsTheDefaults) {
   EXPECT_EQ(shipped.config->camera_source.log_every, defaults.camera_source.log_every);
   EXPECT_EQ(shipped.config->camera_source.log_png, defaults.camera_source.log_png);
   EXPECT_EQ(shipped.config->live.open, defaults.live.open);
+}
+
+TEST(Config, TheMountsRollIsReadInDegrees) {
+  const ConfigResult ok = parse_config("mount: {roll_deg: -2.5}\n", "r.yaml");
+  ASSERT_TRUE(ok.config) << ok.error;
+  EXPECT_NEAR(ok.config->mount.roll_rad, -2.5 * M_PI / 180, 1e-12);
+  EXPECT_NEAR(ok.config->mount.elevation_rad, 27.9 * M_PI / 180, 1e-12);  // the rest stays the thesis'
 }
 
 TEST(Config, SessionLogReplayAndLiveViewKeys) {
@@ -123,6 +131,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"mount:\n  position_m: [0, '1', 0]\n", "mount.position_m[1]"},  // quoted: text
         BadConfig{"mount:\n  position_m: [0, 1]\n", "mount.position_m"},
         BadConfig{"mount:\n  elevation_deg: 95\n", "mount.elevation_deg"},
+        BadConfig{"mount:\n  roll_deg: -25\n", "mount.roll_deg"},
         BadConfig{"scene:\n  runner_spacing_m: [1]\n", "scene.runner_spacing_m"},
         BadConfig{"estimator:\n  method: magic\n", "estimator.method"},
         BadConfig{"estimator:\n  min_confidence: 1.5\n", "estimator.min_confidence"},

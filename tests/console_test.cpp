@@ -45,10 +45,10 @@ TEST(Overlay, WritesDegreeAndPlusMinusSignsTheHersheyFontCannotDraw) {
   spelled_out.error = "elevation of 17.8 deg, spacing 0.91 m +/- 15 %";
   as_before.error = "elevation of 17.8??, spacing 0.91 m ?? 15 %";
   // WHEN the overlay draws each
-  const cv::Mat drawn = draw_estimate_overlay(gray, camera, with_signs);
+  const cv::Mat drawn = draw_estimate_overlay(gray, {camera, 0.0}, with_signs);
   // THEN the signs are spelled out, not question marks
-  EXPECT_EQ(cv::norm(drawn, draw_estimate_overlay(gray, camera, spelled_out), cv::NORM_INF), 0.0);
-  EXPECT_GT(cv::norm(drawn, draw_estimate_overlay(gray, camera, as_before), cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(drawn, draw_estimate_overlay(gray, {camera, 0.0}, spelled_out), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(drawn, draw_estimate_overlay(gray, {camera, 0.0}, as_before), cv::NORM_INF), 0.0);
 }
 
 // An operator tryout found the hypothetical points' arrows (above the frame at the rig's elevation) under the
@@ -65,7 +65,7 @@ TEST(Overlay, StatusTextLeavesTheOffImageArrowsAtTheTopEdgeInView) {
   estimate.hypothetical_right_px = {0.7 * camera.width, -80};
   estimate.vp_px = {camera.cx, 3.0 * camera.height};
   // WHEN the overlay draws it
-  const cv::Mat drawn = draw_estimate_overlay(gray, camera, estimate, true);
+  const cv::Mat drawn = draw_estimate_overlay(gray, {camera, 0.0}, estimate, true);
   // THEN the arrows' orange (BGR 0,140,255) and the text's green (0,255,0) share no row
   int arrow_rows = 0, text_rows = 0, shared_rows = 0;
   for (int y = 0; y < drawn.rows; ++y) {
@@ -114,8 +114,8 @@ TEST(Overlay, WritesALongReasonOnTwoLinesAtTheBottomRatherThanShrinkingIt) {
       "15 % (confidence 0.00)";
   short_reason.error = "no camera frame";
   // WHEN the overlay draws them
-  const auto long_bands = red_text_bands(draw_estimate_overlay(gray, camera, long_reason));
-  const auto short_bands = red_text_bands(draw_estimate_overlay(gray, camera, short_reason));
+  const auto long_bands = red_text_bands(draw_estimate_overlay(gray, {camera, 0.0}, long_reason));
+  const auto short_bands = red_text_bands(draw_estimate_overlay(gray, {camera, 0.0}, short_reason));
   // THEN the short one is one line, the long one two lines of the same height, both in the bottom fifth
   ASSERT_EQ(short_bands.size(), 1u);
   ASSERT_EQ(long_bands.size(), 2u);

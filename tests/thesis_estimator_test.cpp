@@ -157,9 +157,11 @@ struct ListingTally {
 
 // The listing on clean renders of `scene` at the render presets' poses: heading ±12°, lateral ±0.25 m, the
 // mount's elevation ±1.5°, anywhere along 10 m of corridor.
-ListingTally run_listing_on(const sim::CeilingScene& scene, int frames, bool runner_pair_check = true) {
+ListingTally run_listing_on(const sim::CeilingScene& scene, int frames, bool runner_pair_check = true,
+                            double mount_roll_deg = 0.0) {
   EstimatorSettings settings;
   settings.thesis_runner_pair_check = runner_pair_check;
+  settings.mount.roll_rad = mount_roll_deg * kDeg;
   sim::CeilingRenderer renderer(settings.camera, scene);
   std::mt19937 rng(11);
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
@@ -206,6 +208,19 @@ TEST(ThesisListing, AnswersMostFramesOfTheThesisLabWithinTwoDegrees) {
   const ListingTally grey_doors = run_listing_on(sim::CeilingScene{}, 60);
   std::printf("listing with mid-grey doors: %d of %d answered\n", grey_doors.answered, grey_doors.frames);
   EXPECT_LT(grey_doors.answered, lab.answered);
+}
+
+TEST(ThesisListing, AMountRollSetInTheConfigIsTakenOutAfterTheHoughStep) {
+  // GIVEN the thesis' lab seen by a camera rolled 3° on its mount, and the roll configured
+  const ListingTally lab = run_listing_on(sim::CeilingScene::thesis_lab(), 60, true, 3.0);
+  std::printf(
+      "listing on the thesis lab, camera rolled 3°: %d of %d answered, heading RMS %.3f°, %d off by > 1° "
+      "or 50 mm\n",
+      lab.answered, lab.frames, lab.heading_rms_deg(), lab.wrong);
+  // THEN it is answered as the level camera's frames are (above: most, within half a degree, none wrong)
+  EXPECT_GT(lab.answered, lab.frames / 2);
+  EXPECT_LT(lab.heading_rms_deg(), 0.5);
+  EXPECT_EQ(lab.wrong, 0);
 }
 
 TEST(ThesisController, KappaZeroWithTheListingsRadiusClampAndNoLoopGuard) {

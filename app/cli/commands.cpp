@@ -188,6 +188,7 @@ int run_render(const RenderOptions& options) {
          << "]\nmount:\n  position_m: [" << p.x() << ", " << p.y() << ", " << p.z()
          << "]\n  pan_deg: " << config->mount.pan_rad * kRadToDeg
          << "\n  elevation_deg: " << config->mount.elevation_rad * kRadToDeg
+         << "\n  roll_deg: " << config->mount.roll_rad * kRadToDeg
          << "\nscene:\n  runner_spacing_m: " << config->scene.runner_spacing_m
          << "\n  ceiling_above_camera_m: " << config->scene.ceiling_above_camera_m << "\n";
     if (!write_text_file((out / "config.yaml").string(), yaml.str(), write_error))
@@ -298,7 +299,8 @@ int run_demo(const std::string& out_dir) {
     bool written = false;
     std::string write_error;
     try {
-      written = write_image_file(overlay_path.string(), draw_estimate_overlay(gray, config->camera, e),
+      written = write_image_file(overlay_path.string(),
+                                 draw_estimate_overlay(gray, {config->camera, config->mount.roll_rad}, e),
                                  write_error);
     } catch (const cv::Exception& exception) {
       std::string what = exception.what();

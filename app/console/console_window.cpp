@@ -303,8 +303,8 @@ void upload_video(ConsoleUi& ui, const EngineSnapshot& s, const AumerConfig& con
   ui.shown_frame = s.frame_sequence;
   vision::PoseEstimate none;
   none.error = "no estimate yet";
-  cv::Mat bgr =
-      draw_estimate_overlay(s.frame, config.camera, s.estimate ? *s.estimate : none, s.estimate_accepted);
+  cv::Mat bgr = draw_estimate_overlay(s.frame, {config.camera, config.mount.roll_rad},
+                                      s.estimate ? *s.estimate : none, s.estimate_accepted);
   if (!s.camera_fault.empty()) bgr *= 0.4;  // the last frame of a camera that is down: stale, dimmed
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);

@@ -35,8 +35,9 @@ std::string ascii_for_hershey(const std::string& text) {
 
 }  // namespace
 
-cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsics& camera,
+cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::LevelCamera& level_camera,
                               const vision::PoseEstimate& estimate, bool accepted) {
+  const vision::CameraIntrinsics& camera = level_camera.lens();
   cv::Mat canvas;
   cv::cvtColor(gray, canvas, cv::COLOR_GRAY2BGR);
   const double scale = std::max(1.0, camera.width / 320.0);
@@ -49,7 +50,7 @@ cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::CameraIntrinsic
       const Eigen::Vector2d origin = -l.z() * l.head<2>();
       std::vector<cv::Point> points;
       for (double s = -1.5; s <= 1.5; s += 0.02) {
-        const Eigen::Vector2d p = camera.normalized_to_pixel(origin + s * direction);
+        const Eigen::Vector2d p = level_camera.normalized_to_pixel(origin + s * direction);
         if (p.x() < -camera.width || p.x() > 2 * camera.width || p.y() < -camera.height ||
             p.y() > 2 * camera.height)
           continue;

@@ -56,19 +56,12 @@ Eigen::Quaterniond heading_rotation(double heading_rad) {
 json pose_json(double x_m, double y_m, double heading_rad) {
   return {{"position", vec3(x_m, y_m, 0.0)}, {"orientation", quat(heading_rotation(heading_rad))}};
 }
-// The camera frame (OpenCV: x right, y down, z along the optical axis) in F_r: the optical axis is the
-// forward axis raised by the elevation and turned by the pan (CONVENTIONS.md, camera mount); x is the image's
-// right, y = z × x.
+// The camera frame (OpenCV: x right, y down, z along the optical axis) in F_r. F_r is F_w turned by the
+// heading, so this is the camera's rotation in the world at heading 0 (camera yaw = pan): the elevation, the
+// pan and the mount's roll as the estimator and the renderer take them.
 Eigen::Quaterniond camera_rotation(const vision::CameraMount& mount) {
-  const Eigen::Matrix3d pan = Eigen::AngleAxisd(mount.pan_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  const Eigen::Vector3d z =
-      pan * Eigen::Vector3d(0.0, std::cos(mount.elevation_rad), std::sin(mount.elevation_rad));
-  const Eigen::Vector3d x = pan * Eigen::Vector3d::UnitX();
-  Eigen::Matrix3d r;
-  r.col(0) = x;
-  r.col(1) = z.cross(x);
-  r.col(2) = z;
-  return Eigen::Quaterniond(r);
+  return Eigen::Quaterniond(
+      vision::camera_rotation_in_world(mount.pan_rad, mount.elevation_rad, mount.roll_rad));
 }
 std::string base64(const std::vector<unsigned char>& bytes) {
   static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

@@ -147,7 +147,8 @@ SensorEffects SensorEffects::realistic() {
 cv::Mat render_ceiling(const vision::CameraIntrinsics& camera, const CameraPoseInWorld& pose,
                        const CeilingScene& scene, const SensorEffects& effects) {
   const int n = std::max(1, effects.supersampling);
-  const Eigen::Matrix3d rotation = vision::camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad);
+  const Eigen::Matrix3d rotation =
+      vision::camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad, pose.roll_rad);
   cv::Mat radiance(camera.height, camera.width, CV_32F);
   const bool distorted = camera.has_distortion();
   for (int v = 0; v < camera.height; ++v) {
@@ -585,7 +586,8 @@ cv::Mat CeilingRenderer::finish(cv::Mat& radiance, const SensorEffects& effects)
 
 void CeilingRenderer::draw(const CameraPoseInWorld& pose, cv::Mat& radiance) {
   const int W = camera_.width, H = camera_.height;
-  const Eigen::Matrix3f R = vision::camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad).cast<float>();
+  const Eigen::Matrix3f R =
+      vision::camera_rotation_in_world(pose.yaw_rad, pose.elevation_rad, pose.roll_rad).cast<float>();
   const float h = float(scene_.ceiling_above_camera_m), half_corridor = float(0.5 * scene_.corridor_width_m);
   const float cam_x = float(pose.x_m), cam_y = float(pose.y_m);
   hit_x_.create(H, W + 2, CV_32F);  // a column of padding either side (pass 2)

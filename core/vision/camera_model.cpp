@@ -39,7 +39,7 @@ CameraIntrinsics CameraIntrinsics::scaled(double scale) const {
   return out;
 }
 
-Eigen::Matrix3d camera_rotation_in_world(double camera_yaw_rad, double elevation_rad) {
+Eigen::Matrix3d camera_rotation_in_world(double camera_yaw_rad, double elevation_rad, double roll_rad) {
   // Level camera looking along Y_w: x_c = X_w, y_c = −Z_w, z_c = Y_w. Then tilt up about x (elevation) and
   // turn about Z_w (yaw), the fixed-axes composition of eq. 6.7.
   Eigen::Matrix3d level_forward;
@@ -48,7 +48,9 @@ Eigen::Matrix3d camera_rotation_in_world(double camera_yaw_rad, double elevation
       0, -1, 0;
   const Eigen::Matrix3d tilt = Eigen::AngleAxisd(elevation_rad, Eigen::Vector3d::UnitX()).toRotationMatrix();
   const Eigen::Matrix3d turn = Eigen::AngleAxisd(camera_yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return turn * tilt * level_forward;
+  // Roll last, about the camera's own optical axis: x_c turns towards y_c.
+  const Eigen::Matrix3d roll = Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return turn * tilt * level_forward * roll;
 }
 
 Eigen::Vector2d runner_vanishing_point(double camera_yaw_rad, double elevation_rad) {
@@ -77,6 +79,7 @@ CameraPoseInWorld camera_in_world(const VehiclePose& vehicle, const CameraMount&
   pose.y_m = vehicle.y_m + s * p.x() + c * p.y();
   pose.yaw_rad = std::remainder(vehicle.heading_rad + mount.pan_rad, 2 * M_PI);
   pose.elevation_rad = mount.elevation_rad;
+  pose.roll_rad = mount.roll_rad;
   return pose;
 }
 

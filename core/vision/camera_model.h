@@ -57,17 +57,24 @@ struct CameraMount {
   Eigen::Vector3d position_m{0.0, 0.0, 0.36};    // in the vehicle frame: x right, y forward, z up
   double pan_rad = 0.0;                          // counter-clockwise about z_r
   double elevation_rad = 27.9 * (M_PI / 180.0);  // optical axis above the horizontal (§7.4)
+  // About the optical axis, positive turning the image's x axis (right) towards its y axis (down): the camera
+  // turns clockwise seen from behind it, and the scene turns counter-clockwise in the image. The thesis'
+  // roll φ of eq. 6.7 is taken as zero (§6.4.2); a real bracket is seldom level to better than a degree or
+  // two, and each degree unaccounted for costs about half a degree of heading and 30 mm of lateral position.
+  double roll_rad = 0.0;
 };
 
 using model::VehiclePose;
 
 // Where the camera is in the world: position of its centre on the floor plane, azimuth (yaw, CCW from Y_w)
-// and elevation of the optical axis, zero roll. Height does not matter: the ceiling is given relative to it.
+// and elevation of the optical axis, and its roll about that axis (CameraMount::roll_rad). Height does not
+// matter: the ceiling is given relative to it.
 struct CameraPoseInWorld {
   double x_m = 0.0;
   double y_m = 0.0;
   double yaw_rad = 0.0;
   double elevation_rad = 27.9 * (M_PI / 180.0);
+  double roll_rad = 0.0;
 };
 
 // The one vehicle ↔ camera transform (eqs. 6.51–6.54): t_c = t_r + R_z(θ)·t_c^r, yaw_c = θ + pan.
@@ -81,10 +88,48 @@ struct VehicleLateral {
 VehicleLateral vehicle_from_camera(double camera_yaw_rad, double camera_x_m, const CameraMount& mount);
 
 // Rotation whose columns are the OpenCV camera axes (x right, y down, z optical) in the world frame, for a
-// camera with zero roll whose optical axis has azimuth `camera_yaw_rad` (CCW from Y_w) and elevation
-// `elevation_rad`. This is the thesis' R_c^w of eq. 6.7 with φ = 0, ψ = 90° − elevation, θ = yaw, converted
-// from its camera frame (K' of eq. 6.14) to OpenCV's.
-Eigen::Matrix3d camera_rotation_in_world(double camera_yaw_rad, double elevation_rad);
+// camera whose optical axis has azimuth `camera_yaw_rad` (CCW from Y_w) and elevation `elevation_rad`, turned
+// by `roll_rad` about that axis (CameraMount::roll_rad). This is the thesis' R_c^w of eq. 6.7 with
+// ψ = 90° − elevation, θ = yaw, converted from its camera frame (K' of eq. 6.14) to OpenCV's.
+Eigen::Matrix3d camera_rotation_in_world(double camera_yaw_rad, double elevation_rad, double roll_rad = 0.0);
+
+// The camera as a level one sees it: pixels ↔ normalised undistorted coordinates of the camera turned back
+// about its optical axis by the mount's roll. The estimator's geometry (eqs. 6.20–6.25, §6.5.3) is that of a
+// camera with zero roll; it works in this frame, and with zero roll the two are the same. A rotation about
+// the optical axis keeps z, so it is a plane rotation of the normalised coordinates.
+class LevelCamera {
+ public:
+  LevelCamera(const CameraIntrinsics& lens, double roll_rad)
+      : lens_(lens), roll_rad_(roll_rad), cos_(std::cos(roll_rad)), sin_(std::sin(roll_rad)) {}
+  const CameraIntrinsics& lens() const { return lens_; }
+  double roll_rad() const { return roll_rad_; }
+
+  Eigen::Vector2d pixel_to_normalized(const Eigen::Vector2d& pixel) const {
+    return level(lens_.pixel_to_normalized(pixel));
+  }
+  Eigen::Vector2d normalized_to_pixel(const Eigen::Vector2d& normalized) const {
+    return lens_.normalized_to_pixel(camera(normalized));
+  }
+  Eigen::Vector2d normalized_to_ideal_pixel(const Eigen::Vector2d& normalized) const {
+    return lens_.normalized_to_ideal_pixel(camera(normalized));
+  }
+  // The camera's normalised coordinates → the level camera's (p_level = R_z(roll)·p_camera), and back.
+  Eigen::Vector2d level(const Eigen::Vector2d& p) const {
+    return {cos_ * p.x() - sin_ * p.y(), sin_ * p.x() + cos_ * p.y()};
+  }
+  Eigen::Vector2d camera(const Eigen::Vector2d& p) const {
+    return {cos_ * p.x() + sin_ * p.y(), -sin_ * p.x() + cos_ * p.y()};
+  }
+  // A line l·(x, y, 1) = 0 in the camera's normalised coordinates → the same line in the level camera's.
+  Eigen::Vector3d level_line(const Eigen::Vector3d& l) const {
+    const Eigen::Vector2d ab = level(l.head<2>());
+    return {ab.x(), ab.y(), l.z()};
+  }
+
+ private:
+  CameraIntrinsics lens_;
+  double roll_rad_, cos_, sin_;
+};
 
 // Direction of the world Y axis (the runners) in normalised image coordinates, i.e. the dominant vanishing
 // point: x = tan(yaw)/cos(elevation), y = tan(elevation) (eqs. 6.20–6.21 in OpenCV's frame).

@@ -4,9 +4,9 @@
 //  - No binarisation: edges come from the image gradient with a threshold set by the image's own noise
 //    level, so exposure, gradients and shadows move nothing.
 //  - Lines through the vanishing point are a one-parameter family (the §8.3.2 "ridge" in Hough space). With
-//    zero camera roll that parameter is the ceiling X/h where a line's plane meets the ceiling, so one 1-D
-//    histogram of edge pixels replaces the 2-D Hough search, and opposite-polarity edge pairs mark dark
-//    runners.
+//    the mount's roll taken out (LevelCamera), that parameter is the ceiling X/h where a line's plane meets
+//    the ceiling, so one 1-D histogram of edge pixels replaces the 2-D Hough search, and opposite-polarity
+//    edge pairs mark dark runners.
 //  - Lines are refined to sub-pixel accuracy from intensity profiles across them (the darkness centroid of
 //    each row is unbiased for area-sampled images), not read off a 1° × 1 px grid.
 //  - The vanishing point is the exact intersection of the two refined runner lines, or a least-squares point
@@ -205,7 +205,8 @@ PoseEstimate pose_from_runner_lines(const EstimatorSettings& settings, const Run
   Eigen::Vector3d d = vp_direction;
   if (d.z() < 0) d = -d;
   pose.vp_normalized = d.head<2>() / d.z();
-  pose.vp_px = settings.camera.normalized_to_ideal_pixel(pose.vp_normalized);
+  const LevelCamera camera(settings.camera, settings.mount.roll_rad);
+  pose.vp_px = camera.normalized_to_ideal_pixel(pose.vp_normalized);
   pose.left = left;
   pose.right = right;
   pose.lines = 2;
@@ -213,20 +214,21 @@ PoseEstimate pose_from_runner_lines(const EstimatorSettings& settings, const Run
   auto project = [&](double runner_x_m) {
     const Eigen::Vector3d world(runner_x_m - camera_x_m, settings.lookahead_m, ceiling_m);
     const Eigen::Vector3d c = camera_in_world.transpose() * world;
-    return settings.camera.normalized_to_pixel(c.head<2>() / c.z());
+    return camera.normalized_to_pixel(c.head<2>() / c.z());
   };
   pose.hypothetical_left_px = project(-0.5 * spacing);
   pose.hypothetical_right_px = project(0.5 * spacing);
   return pose;
 }
 
-CeilingEstimator::CeilingEstimator(const EstimatorSettings& settings) : settings_(settings) {
-  const CameraIntrinsics& camera = settings_.camera;
-  normalized_.resize(static_cast<size_t>(camera.width) * camera.height);
-  for (int v = 0; v < camera.height; ++v)
-    for (int u = 0; u < camera.width; ++u) {
+CeilingEstimator::CeilingEstimator(const EstimatorSettings& settings)
+    : settings_(settings), camera_(settings.camera, settings.mount.roll_rad) {
+  const LevelCamera& camera = camera_;
+  normalized_.resize(static_cast<size_t>(camera.lens().width) * camera.lens().height);
+  for (int v = 0; v < camera.lens().height; ++v)
+    for (int u = 0; u < camera.lens().width; ++u) {
       const Eigen::Vector2d q = camera.pixel_to_normalized({double(u), double(v)});
-      normalized_[size_t(v) * camera.width + u] = cv::Vec2f(float(q.x()), float(q.y()));
+      normalized_[size_t(v) * camera.lens().width + u] = cv::Vec2f(float(q.x()), float(q.y()));
     }
   edges_.reserve(kReservedEdges);
 }
@@ -493,13 +495,14 @@ std::vector<CeilingEstimator::Candidate> CeilingEstimator::runner_candidates(
 
 std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, const Eigen::Matrix3d& R,
                                                           double r, int search_px) const {
-  const CameraIntrinsics& camera = settings_.camera;
+  const LevelCamera& camera = camera_;
   const Eigen::Vector3d line = line_for_ceiling_x(R, r);
   // Walk the line in normalised coordinates, one pixel at a time, between the image borders.
   const Eigen::Vector2d direction(-line.y(), line.x());
   const Eigen::Vector2d origin = -line.z() * line.head<2>();  // closest point to the optical axis
-  const double step = 1.0 / std::max(camera.fx, camera.fy);
-  const double reach = 1.5 * std::hypot(camera.width / camera.fx, camera.height / camera.fy);
+  const double step = 1.0 / std::max(camera.lens().fx, camera.lens().fy);
+  const double reach =
+      1.5 * std::hypot(camera.lens().width / camera.lens().fx, camera.lens().height / camera.lens().fy);
   const double h = settings_.ceiling.ceiling_above_camera_m;
   std::vector<Eigen::Vector2d> points;
   std::vector<double> weights;
@@ -513,7 +516,7 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
   int first = limit + 1, last = -limit - 1;
   for (int s = -limit; s <= limit; s += 8) {
     const Eigen::Vector2d p = camera.normalized_to_pixel(origin + (s * step) * direction);
-    if (p.x() >= -8 && p.x() < camera.width + 8 && p.y() >= -8 && p.y() < camera.height + 8) {
+    if (p.x() >= -8 && p.x() < camera.lens().width + 8 && p.y() >= -8 && p.y() < camera.lens().height + 8) {
       first = std::min(first, s - 8);
       last = std::max(last, s + 8);
     }
@@ -528,19 +531,19 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     const double scan_index = along_rows ? pixel.y() : pixel.x();
     const int index = static_cast<int>(round_to_nearest(scan_index));
     if (index == last_index) continue;
-    const int extent = along_rows ? camera.height : camera.width;
+    const int extent = along_rows ? camera.lens().height : camera.lens().width;
     if (index < 0 || index >= extent) continue;
     last_index = index;
     // Where the line crosses this row (column).
     const double slope = along_rows ? tangent.x() / tangent.y() : tangent.y() / tangent.x();
     const double across = (along_rows ? pixel.x() : pixel.y()) + (index - scan_index) * slope;
-    const int across_extent = along_rows ? camera.width : camera.height;
+    const int across_extent = along_rows ? camera.lens().width : camera.lens().height;
     // Expected width: runner width over the pixel footprint at this depth, widened by the slant of the scan.
     const Eigen::Vector3d w = R * Eigen::Vector3d(q.x(), q.y(), 1.0);
     if (w.z() <= 1e-6) continue;
     const double depth = h / w.z();  // along the ray, in units where the ray has z_c = 1
     const double width_px =
-        settings_.ceiling.max_runner_width_m / depth * camera.fx * std::sqrt(1 + slope * slope);
+        settings_.ceiling.max_runner_width_m / depth * camera.lens().fx * std::sqrt(1 + slope * slope);
     const int half = std::clamp(static_cast<int>(std::ceil(0.5 * width_px + 3.0)), 3, 14);
     {
       const int c = static_cast<int>(round_to_nearest(across));
@@ -608,16 +611,16 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
     points.push_back(camera.pixel_to_normalized(found_px));
     weights.push_back(std::sqrt(mass));
   }
-  const int min_samples = std::max(12, camera.height / 12);
+  const int min_samples = std::max(12, camera.lens().height / 12);
   if (static_cast<int>(points.size()) < min_samples) return std::nullopt;
-  const auto fit = fit_line_robust(points, weights, 0.25 / camera.fx);
+  const auto fit = fit_line_robust(points, weights, 0.25 / camera.lens().fx);
   if (!fit || fit->inliers < min_samples) return std::nullopt;
   RunnerLine runner;
   runner.line = normalized_line(fit->line);
   // The refined line must stay the one searched for (within 3°), not jump to a neighbour.
   if (std::abs(runner.line.head<2>().dot(line.head<2>())) < std::cos(3.0 * M_PI / 180.0)) return std::nullopt;
   runner.samples = fit->inliers;
-  runner.rms_px = fit->rms * camera.fx;
+  runner.rms_px = fit->rms * camera.lens().fx;
   runner.coverage = std::min(1.0, double(fit->inliers) / std::max(1, in_view));
   runner.darkness = darkness_sum / double(points.size());
   return runner;
@@ -772,7 +775,7 @@ std::optional<double> CeilingEstimator::tee_ceiling_distance(const Eigen::Matrix
                                                              double right_r) const {
   const double period_m = settings_.ceiling.cross_tee_spacing_m;
   if (period_m <= 0 || right_r <= left_r) return std::nullopt;
-  const CameraIntrinsics& camera = settings_.camera;
+  const LevelCamera& camera = camera_;
   const double nominal = settings_.ceiling.ceiling_above_camera_m;
   // Profiles along the runners (ceiling Y/h = t), just inside each runner: tiles and tees there, clear of
   // the light panels that sit between the runners.
@@ -798,7 +801,8 @@ std::optional<double> CeilingEstimator::tee_ceiling_distance(const Eigen::Matrix
         if (!std::isnan(previous.x()) && (px - previous).norm() < 0.12) far = true;  // under ~9 px a period
         previous = px;
       }
-      if (px.x() < 0 || px.y() < 0 || px.x() > camera.width - 2 || px.y() > camera.height - 2) continue;
+      if (px.x() < 0 || px.y() < 0 || px.x() > camera.lens().width - 2 || px.y() > camera.lens().height - 2)
+        continue;
       const int u = int(px.x()), v = int(px.y());
       const float fu = float(px.x() - u), fv = float(px.y() - v);
       const uchar* row0 = image.ptr<uchar>(v);
@@ -855,14 +859,14 @@ std::optional<double> CeilingEstimator::tee_ceiling_distance(const Eigen::Matrix
 PoseEstimate CeilingEstimator::track(const cv::Mat& gray, const TrackingPrior& prior) {
   PoseEstimate failure;
   failure.error = "tracking lost";
-  const CameraIntrinsics& camera = settings_.camera;
+  const LevelCamera& camera = camera_;
   if (!tracking_ready_) return failure;  // the noise level comes from a full search first
   // No edge image and no vote: the runners are followed directly from where the prior puts them, then,
   // unless the prediction was close, once more from where they were found.
   cv::GaussianBlur(gray, blurred_, cv::Size(3, 3), 0.8);
   Eigen::Matrix3d R = camera_rotation_in_world(prior.camera_yaw_rad, prior.elevation_rad);
   double left_r = prior.left_ceiling_x_over_h, right_r = prior.right_ceiling_x_over_h;
-  const int search_px = std::max(6, camera.width / 24);
+  const int search_px = std::max(6, camera.lens().width / 24);
   PoseEstimate pose;
   for (int pass = 0; pass < 2; ++pass) {
     const auto left = refine_runner(gray, R, left_r, pass == 0 ? search_px : 0);
@@ -901,15 +905,15 @@ PoseEstimate CeilingEstimator::track(const cv::Mat& gray, const TrackingPrior& p
 
 PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior* prior) {
   PoseEstimate failure;
-  const CameraIntrinsics& camera = settings_.camera;
+  const LevelCamera& camera = camera_;
   if (gray.empty() || gray.type() != CV_8UC1) {
     failure.error = "image is not 8-bit gray";
     return failure;
   }
-  if (gray.cols != camera.width || gray.rows != camera.height) {
+  if (gray.cols != camera.lens().width || gray.rows != camera.lens().height) {
     failure.error = "image is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
-                    " but the camera is configured for " + std::to_string(camera.width) + "x" +
-                    std::to_string(camera.height);
+                    " but the camera is configured for " + std::to_string(camera.lens().width) + "x" +
+                    std::to_string(camera.lens().height);
     return failure;
   }
   if (prior) {

@@ -160,7 +160,8 @@ class CeilingEstimator {
                       std::vector<RunnerLine>* strongest = nullptr);
 
   EstimatorSettings settings_;
-  std::vector<cv::Vec2f> normalized_;  // per pixel: undistorted normalised coordinates
+  LevelCamera camera_;                 // the configured camera, turned back by the mount's roll
+  std::vector<cv::Vec2f> normalized_;  // per pixel: undistorted normalised coordinates of the level camera
   cv::Mat blurred_, gradient_x_, gradient_y_;
   std::vector<Edge> edges_;
   double contrast_floor_ = 10.0;  // minimum runner darkness, from the image's noise level

@@ -202,12 +202,16 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   const Eigen::Vector2d vp_px = vp->px;
   // Eqs. 6.24–6.25 with zero skew: ψ = atan(α_v / (v_v − v_0)), θ = atan((u_v − u_0)·sin ψ / α_u).
   // In OpenCV's frame the vanishing direction is K⁻¹·(u_v, v_v, 1).
-  const Eigen::Vector3d vp_direction((vp_px.x() - camera.cx) / camera.fx, (vp_px.y() - camera.cy) / camera.fy,
-                                     1.0);
+  // The listing assumes zero roll; aumer turns its lines and vanishing point back by the mount's roll
+  // (CameraMount::roll_rad) after the Hough step, which is the listing's own (0 by default: no change).
+  const LevelCamera level(camera, settings.mount.roll_rad);
+  const Eigen::Vector2d vp_level =
+      level.level({(vp_px.x() - camera.cx) / camera.fx, (vp_px.y() - camera.cy) / camera.fy});
+  const Eigen::Vector3d vp_direction(vp_level.x(), vp_level.y(), 1.0);
   // Pixel lines to normalised lines: l_n = Kᵀ·l_px.
   auto to_normalized = [&](const Eigen::Vector3d& l) {
-    const Eigen::Vector3d n(l.x() * camera.fx, l.y() * camera.fy,
-                            l.x() * camera.cx + l.y() * camera.cy + l.z());
+    const Eigen::Vector3d n = level.level_line(
+        Eigen::Vector3d(l.x() * camera.fx, l.y() * camera.fy, l.x() * camera.cx + l.y() * camera.cy + l.z()));
     return Eigen::Vector3d(n / n.head<2>().norm());
   };
   const CameraAngles angles = camera_angles_from_vanishing_direction(vp_direction);
@@ -301,7 +305,9 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
       const double expected_offset_m = offset_m + (left_runner ? d_p : -d_p);
       // The plane through the camera and the ceiling line X − X_c = expected, Z = h along Y_w: its world
       // normal is (−h, 0, expected); in the camera l_n = Rᵀ·n, and in pixels l_px = K⁻ᵀ·l_n.
-      const Eigen::Vector3d l_n = R.transpose() * Eigen::Vector3d(-h_m, 0.0, expected_offset_m);
+      const Eigen::Vector3d l_level = R.transpose() * Eigen::Vector3d(-h_m, 0.0, expected_offset_m);
+      const Eigen::Vector2d ab = level.camera(l_level.head<2>());  // back to the camera's own frame
+      const Eigen::Vector3d l_n(ab.x(), ab.y(), l_level.z());
       const Eigen::Vector3d l_px(l_n.x() / camera.fx, l_n.y() / camera.fy,
                                  l_n.z() - l_n.x() * camera.cx / camera.fx - l_n.y() * camera.cy / camera.fy);
       if (std::abs(l_px.x()) > 1e-12 * l_px.head<2>().norm()) {  // steep: θ well inside (−90°, 90°)
@@ -357,7 +363,7 @@ PoseEstimate estimate_thesis(const EstimatorSettings& settings, const cv::Mat& g
   auto project = [&](double runner_x_m) {
     const Eigen::Vector3d c =
         R.transpose() * Eigen::Vector3d(runner_x_m - camera_x_m, settings.lookahead_m, h_m);
-    return camera.normalized_to_pixel(c.head<2>() / c.z());
+    return level.normalized_to_pixel(c.head<2>() / c.z());
   };
   pose.hypothetical_left_px = project(-0.5 * d_p);
   pose.hypothetical_right_px = project(0.5 * d_p);
