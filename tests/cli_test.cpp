@@ -126,6 +126,37 @@ TEST_F(Cli, EstimateAnswersEveryImageInOrderAndNeverInventsAPose) {
   EXPECT_NE(lines[1]["error"].get<std::string>().find("no such file"), std::string::npos);
 }
 
+TEST_F(Cli, EstimateMeasuresTheRollOnlyWhenAskedAndRefusesWhatItShows) {
+  // GIVEN a realistic frame from a camera rolled 3° on its mount, and a config that says 0°
+  aumer::sim::CameraPoseInWorld pose;
+  pose.x_m = 0.1;
+  pose.roll_rad = 3.0 * M_PI / 180;
+  const std::string path = (dir_ / "rolled.png").string();
+  cv::imwrite(path, aumer::sim::render_ceiling({}, pose, aumer::sim::CeilingScene::corridor(),
+                                               aumer::sim::SensorEffects::realistic()));
+  // WHEN it is estimated as usual: a confident wrong pose (the roll's cost, README), no roll given
+  const CommandResult plain = run("estimate --config " + config_ + " " + path);
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  const auto plain_lines = lines_of(plain.out);
+  ASSERT_EQ(plain_lines.size(), 1u);
+  EXPECT_TRUE(plain_lines[0]["ok"]);
+  EXPECT_GT(std::abs(plain_lines[0]["lateral_m"].get<double>() - 0.1), 0.05);
+  EXPECT_FALSE(plain_lines[0].contains("roll_offset_deg"));
+  // WHEN with --measure-roll: no pose, the roll measured and the key to set named
+  const CommandResult measured = run("estimate --measure-roll --config " + config_ + " " + path);
+  ASSERT_EQ(measured.exit_code, 0) << measured.err;
+  const auto lines = lines_of(measured.out);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_FALSE(lines[0]["ok"]);
+  EXPECT_NEAR(lines[0]["roll_offset_deg"].get<double>(), 3.0, 0.6);
+  EXPECT_NE(lines[0]["error"].get<std::string>().find("mount.roll_deg"), std::string::npos) << lines[0];
+  // AND the thesis method, which has no tees, refuses the option
+  const CommandResult thesis =
+      run("estimate --measure-roll --method thesis --config " + config_ + " " + path);
+  EXPECT_EQ(thesis.exit_code, 2);
+  EXPECT_NE(thesis.err.find("--measure-roll"), std::string::npos) << thesis.err;
+}
+
 // CLI review: libjpeg decodes a truncated JPEG as far as it goes and greys out the rest, and `vp` answered
 // such a file with confident vanishing points. A JPEG whose image data ends before its end-of-image marker is
 // refused; one with bytes after the marker (a phone's trailer) and a progressive one are read.

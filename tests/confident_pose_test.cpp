@@ -153,6 +153,44 @@ TEST(ConfidentPose, AMountRollSetInTheConfigIsTakenOut) {
   EXPECT_GE(wrong, 10);
 }
 
+// Measured from the cross tees (EstimatorSettings::measure_roll): a roll the config does not know is found
+// and the frame refused, and a level camera's frames are all answered, the roll measured near zero.
+TEST(ConfidentPose, TheCrossTeesMeasureARollTheConfigDoesNotKnow) {
+  sim::SensorEffects effects = sim::SensorEffects::realistic();
+  for (const double roll_deg : {0.0, 3.0, -2.0}) {
+    EstimatorSettings truth, settings;
+    truth.mount.roll_rad = roll_deg * kDeg;
+    settings.measure_roll = true;
+    CeilingEstimator estimator(settings);
+    sim::CeilingRenderer renderer(truth.camera, sim::CeilingScene::corridor());
+    int measured = 0, answered = 0, wrong = 0;
+    double worst_deg = 0;
+    for (int k = 0; k < 20; ++k) {
+      effects.seed = 3000 + k;
+      const VehiclePose pose{-0.2 + 0.02 * k, 0.37 * k, (-6.0 + 0.6 * k) * kDeg};
+      const PoseEstimate e = estimator.estimate(renderer.render(camera_in_world(pose, truth.mount), effects));
+      if (std::isfinite(e.roll_offset_rad)) {
+        ++measured;
+        worst_deg = std::max(worst_deg, std::abs(e.roll_offset_rad / kDeg - roll_deg));
+      }
+      if (!e.ok) {
+        EXPECT_NE(roll_deg, 0.0) << "a level camera's frame refused: " << e.error;
+        EXPECT_NE(e.error.find("mount.roll_deg"), std::string::npos) << e.error;
+        continue;
+      }
+      ++answered;
+      wrong +=
+          std::abs(e.heading_rad - pose.heading_rad) > 1.0 * kDeg || std::abs(e.lateral_m - pose.x_m) > 0.05;
+    }
+    std::printf("rolled %+.0f°, measured: %d of 20 measured, worst %.2f° off; %d answered, %d wrong\n",
+                roll_deg, measured, worst_deg, answered, wrong);
+    EXPECT_GE(measured, 18);
+    EXPECT_LT(worst_deg, 0.6);  // measured: 0.37° at 0°, 0.51° at 3°, 0.32° at −2°
+    EXPECT_EQ(answered, roll_deg == 0.0 ? 20 : 0);
+    EXPECT_EQ(wrong, 0);
+  }
+}
+
 // A wider corridor, 2.78 m: each wall–ceiling edge lies one runner spacing (0.935 m) beyond a runner, so a
 // runner and the edge's shaded strip pair at the right spacing. Before the ridge test (tile on both sides of
 // a runner, not a wall) this scene gave 56 wrong poses of 135 answers.

@@ -99,6 +99,10 @@ Subcommands build(CLI::App& app, CommandLine& line) {
                          "default | thesis (the ten steps of §6.5.1 as the thesis ran them: listing C.3, "
                          "Homography.m) | thesis-chapter (§6.5.1's text: 15 % threshold and thinning)");
   s.estimate->add_flag("--track", estimate.track, "Treat the images as consecutive video frames and track");
+  s.estimate->add_flag(
+      "--measure-roll", estimate.measure_roll,
+      "Measure the camera's roll beyond mount.roll_deg from the cross tees (roll_offset_deg; "
+      "an image showing more than 1° is refused): to set mount.roll_deg");
   s.estimate->add_option("images", estimate.images, "Images of the ceiling")->required();
 
   VpOptions& vp = line.vp;

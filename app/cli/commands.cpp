@@ -74,6 +74,7 @@ nlohmann::ordered_json estimate_json(const std::string& image, const vision::Pos
   } else {
     j["error"] = e.error;
   }
+  if (std::isfinite(e.roll_offset_rad)) j["roll_offset_deg"] = rounded(e.roll_offset_rad * kRadToDeg, 3);
   j["ms"] = rounded(ms, 3);
   return j;
 }
@@ -90,7 +91,13 @@ int run_estimate(const EstimateOptions& options) {
                  options.method.c_str());
     return 2;
   }
-  const vision::EstimatorSettings settings = config->estimator_settings();
+  if (options.measure_roll && vision::is_thesis(*method)) {
+    std::fprintf(stderr,
+                 "aumer estimate: --measure-roll needs the default method (the thesis' has no tees)\n");
+    return 2;
+  }
+  vision::EstimatorSettings settings = config->estimator_settings();
+  settings.measure_roll = options.measure_roll;
   vision::CeilingEstimator estimator(settings);
   std::optional<vision::PoseEstimate> previous;
   for (const std::string& path : options.images) {

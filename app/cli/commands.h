@@ -12,7 +12,8 @@ struct EstimateOptions {
   std::string config_path;
   std::string method;  // empty: the config's estimator.method
   std::vector<std::string> images;
-  bool track = false;  // treat the images as a video: each frame tracks from the previous estimate
+  bool track = false;         // treat the images as a video: each frame tracks from the previous estimate
+  bool measure_roll = false;  // EstimatorSettings::measure_roll
 };
 int run_estimate(const EstimateOptions& options);
 

@@ -743,6 +743,26 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     best.confidence *= std::max(0.0, 1.0 - q * q);
     break;
   }
+  // A roll the config does not know (mount.roll_deg) is a confident wrong pose: 0.47° of heading and 32 mm
+  // per degree, every check above passed. The cross tees show it, where they are seen.
+  if (settings_.measure_roll && !prior) {
+    const CameraAngles angles{best.pose.camera_yaw_rad, best.pose.elevation_rad};
+    const auto tees = tee_pattern(camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad),
+                                  best.pose.left.ceiling_x_over_h, best.pose.right.ceiling_x_over_h, &angles);
+    if (tees && std::isfinite(tees->roll_offset_rad)) {
+      best.pose.roll_offset_rad = failure.roll_offset_rad = tees->roll_offset_rad;
+      if (std::abs(tees->roll_offset_rad) > settings_.max_roll_offset_rad) {
+        constexpr double kDeg = 180.0 / M_PI;
+        char why[240];
+        std::snprintf(why, sizeof why,
+                      "the cross tees show the camera rolled %+.1f° beyond mount.roll_deg (%.1f°): set "
+                      "mount.roll_deg to about %.1f",
+                      tees->roll_offset_rad * kDeg, settings_.mount.roll_rad * kDeg,
+                      (settings_.mount.roll_rad + tees->roll_offset_rad) * kDeg);
+        return fail(why);
+      }
+    }
+  }
   best.pose.confidence = best.confidence;
   if (best.confidence < settings_.min_confidence) {
     char why[200];
@@ -773,23 +793,35 @@ double CeilingEstimator::ceiling_support(PoseEstimate& pose,
 
 std::optional<double> CeilingEstimator::tee_ceiling_distance(const Eigen::Matrix3d& R, double left_r,
                                                              double right_r) const {
+  const std::optional<TeePattern> tees = tee_pattern(R, left_r, right_r, nullptr);
+  if (!tees) return std::nullopt;
+  return tees->ceiling_m;
+}
+
+std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const Eigen::Matrix3d& R,
+                                                                          double left_r, double right_r,
+                                                                          const CameraAngles* roll_at) const {
+  const bool lean = roll_at != nullptr;
   const double period_m = settings_.ceiling.cross_tee_spacing_m;
   if (period_m <= 0 || right_r <= left_r) return std::nullopt;
   const LevelCamera& camera = camera_;
   const double nominal = settings_.ceiling.ceiling_above_camera_m;
   // Profiles along the runners (ceiling Y/h = t), just inside each runner: tiles and tees there, clear of
-  // the light panels that sit between the runners.
+  // the light panels that sit between the runners. The first three are the left runner's, the last three the
+  // right one's: a tee crosses both at the same t, unless the pose's rotation is wrong (the lean below).
   constexpr double kStep = 0.004;
   constexpr int kSteps = 2000;  // t from 0.2 to 8.2
   constexpr std::array<double, 6> kAcross{0.06, 0.1, 0.14, 0.86, 0.9, 0.94};
-  std::vector<float> profile;
+  std::vector<float> profile, left_profile, right_profile;
   profile.reserve(kSteps);
-  std::vector<float> best_run;
+  if (lean) left_profile.reserve(kSteps), right_profile.reserve(kSteps);
+  int run_start = 0, best_start = 0, best_length = 0;  // runs of `profile` indices
+  int run_first_step = 0, best_first_step = 0;         // the step k of a run's first sample
   Eigen::Vector2d previous(NAN, NAN);
   const cv::Mat& image = blurred_;
   for (int k = 0; k < kSteps; ++k) {
     const double t = 0.2 + k * kStep;
-    float sum = 0;
+    float sum = 0, left_sum = 0;
     int n = 0;
     bool far = false;
     for (size_t a = 0; a < kAcross.size(); ++a) {
@@ -807,43 +839,57 @@ std::optional<double> CeilingEstimator::tee_ceiling_distance(const Eigen::Matrix
       const float fu = float(px.x() - u), fv = float(px.y() - v);
       const uchar* row0 = image.ptr<uchar>(v);
       const uchar* row1 = image.ptr<uchar>(v + 1);
-      sum +=
+      const float value =
           (1 - fv) * ((1 - fu) * row0[u] + fu * row0[u + 1]) + fv * ((1 - fu) * row1[u] + fu * row1[u + 1]);
+      sum += value;
+      if (a < 3) left_sum += value;
       ++n;
     }
     if (n == int(kAcross.size()) && !far) {
+      if (int(profile.size()) == run_start) run_first_step = k;
       profile.push_back(sum / n);
+      if (lean) left_profile.push_back(left_sum / 3), right_profile.push_back((sum - left_sum) / 3);
     } else {
-      if (profile.size() > best_run.size()) best_run = profile;
-      profile.clear();
+      if (int(profile.size()) - run_start > best_length)
+        best_start = run_start, best_length = int(profile.size()) - run_start,
+        best_first_step = run_first_step;
+      run_start = int(profile.size());
       if (far) break;
     }
   }
-  if (profile.size() > best_run.size()) best_run = profile;
+  if (int(profile.size()) - run_start > best_length)
+    best_start = run_start, best_length = int(profile.size()) - run_start, best_first_step = run_first_step;
   // Periods of ceiling distances 0.7–1.35 × nominal.
   const int min_lag = int(std::floor(period_m / (1.35 * nominal) / kStep));
   const int max_lag = int(std::ceil(period_m / (0.7 * nominal) / kStep));
-  const int n = int(best_run.size());
+  const int n = best_length;
   if (min_lag < 2 || n < 3 * max_lag) return std::nullopt;
   // High-pass: less a moving average half the shortest period wide (shading, vignetting, the lights' glow);
   // a tee is a few steps wide.
-  std::vector<double> cumulative(n + 1, 0.0), x(n);
-  for (int i = 0; i < n; ++i)
-    cumulative[i + 1] = cumulative[i] + best_run[i];
-  for (int i = 0; i < n; ++i) {
-    const int lo = std::max(0, i - min_lag / 4), hi = std::min(n, i + min_lag / 4 + 1);
-    x[i] = best_run[i] - (cumulative[hi] - cumulative[lo]) / (hi - lo);
-  }
-  std::vector<double> rho(max_lag + 2, 0.0);
-  for (int lag = min_lag / 2; lag <= max_lag + 1; ++lag) {
-    double xy = 0, xx = 0, yy = 0;
-    for (int i = 0; i + lag < n; ++i) {
-      xy += x[i] * x[i + lag];
-      xx += x[i] * x[i];
-      yy += x[i + lag] * x[i + lag];
+  auto high_pass = [&](const std::vector<float>& in) {
+    std::vector<double> cumulative(n + 1, 0.0), out(n);
+    for (int i = 0; i < n; ++i)
+      cumulative[i + 1] = cumulative[i] + in[best_start + i];
+    for (int i = 0; i < n; ++i) {
+      const int lo = std::max(0, i - min_lag / 4), hi = std::min(n, i + min_lag / 4 + 1);
+      out[i] = in[best_start + i] - (cumulative[hi] - cumulative[lo]) / (hi - lo);
     }
-    rho[lag] = xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
-  }
+    return out;
+  };
+  // Normalised correlation of a[i] with b[i + lag].
+  auto correlation = [n](const std::vector<double>& a, const std::vector<double>& b, int lag) {
+    double xy = 0, xx = 0, yy = 0;
+    for (int i = std::max(0, -lag); i + std::max(0, lag) < n; ++i) {
+      xy += a[i] * b[i + lag];
+      xx += a[i] * a[i];
+      yy += b[i + lag] * b[i + lag];
+    }
+    return xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
+  };
+  const std::vector<double> x = high_pass(profile);
+  std::vector<double> rho(max_lag + 2, 0.0);
+  for (int lag = min_lag / 2; lag <= max_lag + 1; ++lag)
+    rho[lag] = correlation(x, x, lag);
   int best = min_lag;
   for (int lag = min_lag; lag <= max_lag; ++lag)
     if (rho[lag] > rho[best]) best = lag;
@@ -853,7 +899,73 @@ std::optional<double> CeilingEstimator::tee_ceiling_distance(const Eigen::Matrix
   if (contrast < 0.25 || best == min_lag || best == max_lag) return std::nullopt;  // no clear period
   const double curvature = rho[best - 1] - 2 * rho[best] + rho[best + 1];
   const double shift = curvature < 0 ? 0.5 * (rho[best - 1] - rho[best + 1]) / curvature : 0.0;
-  return period_m / ((best + std::clamp(shift, -0.5, 0.5)) * kStep);
+  TeePattern tees;
+  tees.ceiling_m = period_m / ((best + std::clamp(shift, -0.5, 0.5)) * kStep);
+  if (lean) {
+    // A roll the pose does not know shears its ceiling frame: a tee at ceiling Y/h = t on the left profiles
+    // is at t·(1 + s) on the right ones, s = −cos(elevation)/cos(yaw)·Δr·roll to first order, Δr the
+    // profiles' distance in X/h (derived from eq. 6.7 with a small φ; 0.881 per radian and unit Δr at the
+    // rig's 27.9°, against 0.884 for cos e). Each tee's centre on either side, and the slope of their
+    // differences over t through the origin, measure s and so the roll.
+    const std::vector<double> left = high_pass(left_profile), right = high_pass(right_profile);
+    // The tees: the summed profile's extremes of the strongest one's sign, at least a quarter of its depth
+    // (the nearest tee is the largest), one a period at most.
+    int strongest = 0;
+    for (int i = 1; i < n; ++i)
+      if (std::abs(x[i]) > std::abs(x[strongest])) strongest = i;
+    const double polarity = x[strongest] < 0 ? -1.0 : 1.0, depth = std::abs(x[strongest]);
+    std::vector<int> tee_at;
+    for (int i = 1; i + 1 < n; ++i) {
+      const double v = polarity * x[i];
+      if (v < 0.25 * depth || v < polarity * x[i - 1] || v < polarity * x[i + 1]) continue;
+      if (!tee_at.empty() && i - tee_at.back() < best / 2) {
+        if (v > polarity * x[tee_at.back()]) tee_at.back() = i;
+        continue;
+      }
+      tee_at.push_back(i);
+    }
+    const int reach = best / 4;
+    // A side's tee centre: the centroid of its pulse, in a window moved onto it (twice), since the summed
+    // profile's extreme lies between the two sides' pulses.
+    auto centre = [&](const std::vector<double>& profile_x, int at) {
+      double c = at;
+      for (int pass = 0; pass < 3; ++pass) {
+        const int middle = int(std::lround(c));
+        double sum = 0, moment = 0;
+        for (int k = std::max(0, middle - reach); k <= std::min(n - 1, middle + reach); ++k) {
+          const double w = std::max(0.0, polarity * profile_x[k]);
+          sum += w;
+          moment += w * k;
+        }
+        if (!(sum > 0)) return double(NAN);
+        c = moment / sum;
+      }
+      return c;
+    };
+    double st = 0, tt = 0;
+    std::vector<std::pair<double, double>> shifts;  // (t, Δt)
+    for (int at : tee_at) {
+      const double cl = centre(left, at), cr = centre(right, at);
+      if (!std::isfinite(cl) || !std::isfinite(cr)) continue;
+      const double t = 0.2 + (best_first_step + 0.5 * (cl + cr)) * kStep, shift = (cr - cl) * kStep;
+      shifts.push_back({t, shift});
+      st += shift * t;
+      tt += t * t;
+    }
+    if (shifts.size() >= 3 && tt > 0) {
+      const double scale = st / tt;
+      double residual = 0;
+      for (const auto& [t, shift] : shifts)
+        residual += (shift - scale * t) * (shift - scale * t);
+      // The tees agree with one shear to a tenth of a period: a shear, not a jumble of features.
+      if (std::sqrt(residual / double(shifts.size())) < 0.1 * best * kStep) {
+        const double across = (kAcross[4] - kAcross[1]) * (right_r - left_r);
+        tees.roll_offset_rad =
+            -scale * std::cos(roll_at->yaw_rad) / (std::cos(roll_at->elevation_rad) * across);
+      }
+    }
+  }
+  return tees;
 }
 
 PoseEstimate CeilingEstimator::track(const cv::Mat& gray, const TrackingPrior& prior) {

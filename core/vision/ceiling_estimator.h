@@ -46,6 +46,12 @@ struct EstimatorSettings {
   bool thesis_runner_pair_check = true;
   // Answers below this confidence are refused (PoseEstimate::confidence): the pose is not supported.
   double min_confidence = 0.5;
+  // With `measure_roll`, a full search measures the camera's roll beyond the mount's from the cross tees
+  // (PoseEstimate::roll_offset_rad) and refuses the frame when it exceeds `max_roll_offset_rad`: at 1° the
+  // pose is 0.47° and 32 mm off, at 1.5° 50 mm. Off by default: it costs about 0.17 of the benchmark's
+  // Canny + HoughLines a frame, over half the full estimate's budget (`aumer estimate --measure-roll`).
+  bool measure_roll = false;
+  double max_roll_offset_rad = 1.0 * M_PI / 180.0;
 };
 
 // "thesis" follows the code that ran (Appendix C, listing C.3); "thesis-chapter" binarises as the chapter
@@ -96,6 +102,10 @@ struct PoseEstimate {
   double confidence = 0.0;
   // The ceiling distance measured from the cross tees' period between the runners; 0 when not visible.
   double tee_ceiling_m = 0.0;
+  // The camera's roll about its optical axis beyond CameraMount::roll_rad, measured from the cross tees by a
+  // full search with EstimatorSettings::measure_roll (also on a frame refused for it); NaN where not
+  // measured.
+  double roll_offset_rad = NAN;
   Eigen::Vector2d vp_normalized{0, 0};
   Eigen::Vector2d vp_px{0, 0};  // ideal pinhole projection of the vanishing direction
   RunnerLine left, right;
@@ -149,6 +159,14 @@ class CeilingEstimator {
   // each), or nullopt when no clear period is seen.
   std::optional<double> tee_ceiling_distance(const Eigen::Matrix3d& camera_in_world, double left_x_over_h,
                                              double right_x_over_h) const;
+  // The same, and with `roll_at` (the pose's camera angles) the camera's roll about its optical axis beyond
+  // the mount's, from the tees on the two sides of the pair; NaN when the two sides do not match clearly.
+  struct TeePattern {
+    double ceiling_m = 0.0;
+    double roll_offset_rad = NAN;
+  };
+  std::optional<TeePattern> tee_pattern(const Eigen::Matrix3d& camera_in_world, double left_x_over_h,
+                                        double right_x_over_h, const CameraAngles* roll_at) const;
   // Follows the runner line at ceiling X/h along the image (profiles across it). `search_px` > 0 first looks
   // for the darkest pixel within that distance of the line in each row (tracking from a prediction).
   std::optional<RunnerLine> refine_runner(const cv::Mat& gray, const Eigen::Matrix3d& camera_in_world,

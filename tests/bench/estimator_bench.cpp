@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <opencv2/core.hpp>
@@ -56,6 +57,20 @@ void BM_Estimate(benchmark::State& state) {
   for (auto _ : state) {
     auto pose = estimator.estimate(gray);
     if (!pose.ok) state.SkipWithError(pose.error.c_str());
+    benchmark::DoNotOptimize(pose);
+  }
+}
+
+// `aumer estimate --measure-roll`: the full estimate and the roll from the cross tees (no target: the engine
+// does not measure it; the ratio is reported for the README's figure).
+void BM_EstimateMeasuringRoll(benchmark::State& state) {
+  const cv::Mat& gray = frame(int(state.range(0)));
+  EstimatorSettings settings = settings_for(int(state.range(0)));
+  settings.measure_roll = true;
+  CeilingEstimator estimator(settings);
+  for (auto _ : state) {
+    auto pose = estimator.estimate(gray);
+    if (!pose.ok || !std::isfinite(pose.roll_offset_rad)) state.SkipWithError("no pose or no roll");
     benchmark::DoNotOptimize(pose);
   }
 }
@@ -131,6 +146,7 @@ BENCHMARK(BM_RenderClean)->Arg(320)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CannyHoughLines)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Estimate)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_EstimateTracked)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_EstimateMeasuringRoll)->Arg(320)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Thesis)->Arg(320)->Arg(640)->Unit(benchmark::kMicrosecond);
 
 // Console output plus the ratios the targets are stated in.
@@ -151,7 +167,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
     for (const char* size : {"320", "640"}) {
       const auto baseline = seconds_.find(std::string("BM_CannyHoughLines/") + size);
       if (baseline == seconds_.end()) continue;
-      for (const char* name : {"BM_Estimate/", "BM_EstimateTracked/", "BM_Thesis/"}) {
+      for (const char* name :
+           {"BM_Estimate/", "BM_EstimateTracked/", "BM_EstimateMeasuringRoll/", "BM_Thesis/"}) {
         const auto it = seconds_.find(std::string(name) + size);
         if (it == seconds_.end()) continue;
         const double ratio = it->second / baseline->second;
