@@ -1,5 +1,5 @@
-#aumer configuration : the thesis rig(CONVENTIONS.md).Every key may be omitted; omitted keys take these
-#built - in defaults.Unknown keys, wrong types and out - of - range values are errors naming the key and file.
+# aumer configuration: the thesis rig (CONVENTIONS.md). Every key may be omitted; omitted keys take these
+# built-in defaults. Unknown keys, wrong types and out-of-range values are errors naming the key and file.
 
 camera:
   width: 320            # pixels (§7.2: 320 × 240, 8-bit gray)
@@ -10,13 +10,13 @@ camera:
   cy: 119.05
   distortion: [0, 0, 0, 0, 0]   # OpenCV order k1 k2 p1 p2 k3 (4 or 5 numbers)
   source: sim           # sim (rendered ceiling; sim:clean even light, sim:lab the thesis' lab) | v4l2:0
-#| v4l2 : / dev / video0 | file : recording.avi | file : folder /
-#| mcap : run / session.mcap(replay a session log's images on the simulated robot);
-#a relative path is relative to this file's folder
+                        # | v4l2:/dev/video0 | file:recording.avi | file:folder/
+                        # | mcap:run/session.mcap (replay a session log's images on the simulated robot);
+                        # a relative path is relative to this file's folder
   rate_hz: 30           # the console's simulated camera and file playback frame rate; requested from a
-#V4L2 camera(aumer sim has its own : --camera - rate, the thesis' 2 Hz)
+                        # V4L2 camera (aumer sim has its own: --camera-rate, the thesis' 2 Hz)
   latency_s: 0.033      # sim: capture to delivery (aumer sim: --latency, 0.5 s); v4l2: transfer time
-#assumed for the capture stamp
+                        # assumed for the capture stamp
   exposure: -1          # v4l2 exposure in driver units; -1 keeps the driver's automatic exposure
   gain: -1              # v4l2 gain in driver units; -1 leaves it alone
   log_every: 1          # the session log keeps every Nth frame (/camera/image); 1: at the camera rate
@@ -27,8 +27,8 @@ mount:
   pan_deg: 0.0                  # counter-clockwise about z_r
   elevation_deg: 27.9           # optical axis above the horizontal, nominal; the estimator measures it
   roll_deg: 0.0                 # about the optical axis, positive clockwise seen from behind the camera (the
-#scene turns counter - clockwise in the image); the estimator cannot measure
-#it : each degree not set here costs ~0.5° of heading and ~30 mm(README)
+                                # scene turns counter-clockwise in the image); each degree wrong costs ~0.5°
+                                # of heading and 32 mm: aumer estimate --measure-roll measures it (README)
 
 scene:
   runner_spacing_m: 0.91        # distance between the two main ceiling runners
