@@ -157,6 +157,32 @@ TEST_F(Cli, EstimateMeasuresTheRollOnlyWhenAskedAndRefusesWhatItShows) {
   EXPECT_NE(thesis.err.find("--measure-roll"), std::string::npos) << thesis.err;
 }
 
+// The engine checks the mount's roll on its full searches until its first pose: the simulated camera rolled
+// 3° beyond what the config says never gives one, and the run says why; told the roll, the robot drives.
+TEST_F(Cli, SimWithARollTheConfigDoesNotKnowHasNoPoseAndSaysWhy) {
+  const CommandResult r = run("sim --config " + config_ + " --out " + (dir_ / "unknown").string() +
+                              " --distance 2 --mount-roll-error 3");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "unknown" / "summary.json"));
+  const std::string failure = summary["failure"];
+  EXPECT_EQ(
+      failure.rfind("no pose: no camera frame gave an estimate (the last: the cross tees show the camera "
+                    "rolled +",
+                    0),
+      0u)
+      << failure;
+  EXPECT_NE(failure.find("set mount.roll_deg to about"), std::string::npos) << failure;
+  const fs::path told = dir_ / "told.yaml";
+  std::ofstream(told) << "mount: {roll_deg: 3}\n";
+  const CommandResult ok =
+      run("sim --config " + told.string() + " --out " + (dir_ / "told").string() + " --distance 2");
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  const auto driven = nlohmann::json::parse(read_text(dir_ / "told" / "summary.json"));
+  EXPECT_GT(driven["distance_m"].get<double>(), 1.99);
+  EXPECT_EQ(driven["vision_ok_fraction"].get<double>(), 1.0);
+  EXPECT_LT(std::abs(driven["final_lateral_m"].get<double>()), 0.02);
+}
+
 // CLI review: libjpeg decodes a truncated JPEG as far as it goes and greys out the rest, and `vp` answered
 // such a file with confident vanishing points. A JPEG whose image data ends before its end-of-image marker is
 // refused; one with bytes after the marker (a phone's trailer) and a progressive one are read.
@@ -680,7 +706,11 @@ TEST_F(Cli, SimThesisPresetRunsTheCodeThatRanAndNamesIt) {
                 .exit_code,
             1);
   const auto blind = nlohmann::json::parse(read_text(dir_ / "blind" / "summary.json"));
-  EXPECT_EQ(blind["failure"], "no pose: no camera frame gave an estimate");
+  // with the last frame's reason (the listing's plausibility step refused it)
+  EXPECT_EQ(
+      blind["failure"].get<std::string>().rfind("no pose: no camera frame gave an estimate (the last: ", 0),
+      0u)
+      << blind["failure"];
   EXPECT_TRUE(blind["capture_to_command_latency_s"]["mean"].is_null());
   EXPECT_TRUE(blind["capture_to_command_latency_s"]["max"].is_null());
   EXPECT_EQ(run("sim --config " + config_ + " --preset fast --out " + (dir_ / "x").string()).exit_code, 2);

@@ -153,14 +153,13 @@ TEST(ConfidentPose, AMountRollSetInTheConfigIsTakenOut) {
   EXPECT_GE(wrong, 10);
 }
 
-// Measured from the cross tees (EstimatorSettings::measure_roll): a roll the config does not know is found
-// and the frame refused, and a level camera's frames are all answered, the roll measured near zero.
+// Measured from the cross tees (CeilingEstimator::estimate's measure_roll): a roll the config does not know
+// is found and the frame refused, and a level camera's frames are all answered, the roll measured near zero.
 TEST(ConfidentPose, TheCrossTeesMeasureARollTheConfigDoesNotKnow) {
   sim::SensorEffects effects = sim::SensorEffects::realistic();
   for (const double roll_deg : {0.0, 3.0, -2.0}) {
     EstimatorSettings truth, settings;
     truth.mount.roll_rad = roll_deg * kDeg;
-    settings.measure_roll = true;
     CeilingEstimator estimator(settings);
     sim::CeilingRenderer renderer(truth.camera, sim::CeilingScene::corridor());
     int measured = 0, answered = 0, wrong = 0;
@@ -168,7 +167,8 @@ TEST(ConfidentPose, TheCrossTeesMeasureARollTheConfigDoesNotKnow) {
     for (int k = 0; k < 20; ++k) {
       effects.seed = 3000 + k;
       const VehiclePose pose{-0.2 + 0.02 * k, 0.37 * k, (-6.0 + 0.6 * k) * kDeg};
-      const PoseEstimate e = estimator.estimate(renderer.render(camera_in_world(pose, truth.mount), effects));
+      const PoseEstimate e =
+          estimator.estimate(renderer.render(camera_in_world(pose, truth.mount), effects), nullptr, true);
       if (std::isfinite(e.roll_offset_rad)) {
         ++measured;
         worst_deg = std::max(worst_deg, std::abs(e.roll_offset_rad / kDeg - roll_deg));

@@ -338,24 +338,29 @@ TEST(SessionLog, AWriteThatFailsIsReportedNotSilent) {
   EXPECT_EQ(log.write_error(), "");
 }
 
+// 20 frames of the corridor at 30 Hz, MJPEG. Each test writes its own: ctest runs them in parallel processes,
+// so one test reading another's file raced it (the truncated-video test found no file, or one half written).
+bool write_ceiling_video(const fs::path& video, const vision::CameraIntrinsics& camera) {
+  sim::CeilingRenderer renderer(camera, sim::CeilingScene::corridor());
+  cv::VideoWriter writer(video.string(), cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                         30, cv::Size(camera.width, camera.height), true);
+  if (!writer.isOpened()) return false;
+  for (int i = 0; i < 20; ++i) {
+    sim::CameraPoseInWorld pose;
+    pose.x_m = 0.05 * std::sin(i * 0.3);
+    pose.y_m = 0.02 * i;
+    pose.yaw_rad = 0.03 * std::cos(i * 0.3);
+    cv::Mat bgr;
+    cv::cvtColor(renderer.render(pose, sim::SensorEffects::realistic()), bgr, cv::COLOR_GRAY2BGR);
+    writer.write(bgr);
+  }
+  return true;
+}
+
 TEST(FileCamera, ReplaysARecordedVideoIntoTheEstimator) {
   const fs::path video = fs::path(testing::TempDir()) / "ceiling.avi";
   const vision::CameraIntrinsics camera;
-  sim::CeilingRenderer renderer(camera, sim::CeilingScene::corridor());
-  {
-    cv::VideoWriter writer(video.string(), cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
-                           30, cv::Size(camera.width, camera.height), true);
-    ASSERT_TRUE(writer.isOpened());
-    for (int i = 0; i < 20; ++i) {
-      sim::CameraPoseInWorld pose;
-      pose.x_m = 0.05 * std::sin(i * 0.3);
-      pose.y_m = 0.02 * i;
-      pose.yaw_rad = 0.03 * std::cos(i * 0.3);
-      cv::Mat bgr;
-      cv::cvtColor(renderer.render(pose, sim::SensorEffects::realistic()), bgr, cv::COLOR_GRAY2BGR);
-      writer.write(bgr);
-    }
-  }
+  ASSERT_TRUE(write_ceiling_video(video, camera));
   hal::CaptureSettings settings;
   settings.rate_hz = 30;
   auto source = hal::make_file_camera(video.string(), camera, settings);
@@ -377,12 +382,12 @@ TEST(FileCamera, ReplaysARecordedVideoIntoTheEstimator) {
 }
 
 TEST(FileCamera, TruncatedVideoEndsWithAReasonNotACrash) {
-  const fs::path video = fs::path(testing::TempDir()) / "ceiling.avi";
-  ASSERT_TRUE(fs::exists(video)) << "written by ReplaysARecordedVideoIntoTheEstimator";
+  const fs::path video = fs::path(testing::TempDir()) / "whole.avi";
+  const vision::CameraIntrinsics camera;
+  ASSERT_TRUE(write_ceiling_video(video, camera));
   const std::string bytes = read_all(video);
   const fs::path cut = fs::path(testing::TempDir()) / "cut.avi";
   std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 3);
-  const vision::CameraIntrinsics camera;
   auto source = hal::make_file_camera(cut.string(), camera, {});
   std::string error;
   if (!source->open(error)) {

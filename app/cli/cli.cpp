@@ -179,6 +179,9 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   number(s.sim, "--slip", simo.slip, "Wheel slip, standard deviation of the fraction lost (0.003)", {0, 0.5});
   number(s.sim, "--encoder-noise", simo.encoder_noise_counts, "Encoder read jitter, counts (1)",
          {0, 1000, false, "counts"});
+  number(s.sim, "--mount-roll-error", simo.mount_roll_error_deg,
+         "The simulated camera's roll beyond mount.roll_deg, degrees (0): a bracket the config does not know",
+         {-20, 20, false, "degrees"});
   s.sim->add_option(
       "--controller", simo.controller,
       "spline (guarded Cardinal spline, §6.6) | pure-pursuit | thesis-spline (listing C.3); default: "

@@ -97,7 +97,6 @@ int run_estimate(const EstimateOptions& options) {
     return 2;
   }
   vision::EstimatorSettings settings = config->estimator_settings();
-  settings.measure_roll = options.measure_roll;
   vision::CeilingEstimator estimator(settings);
   std::optional<vision::PoseEstimate> previous;
   for (const std::string& path : options.images) {
@@ -118,7 +117,7 @@ int run_estimate(const EstimateOptions& options) {
       const vision::TrackingPrior prior = previous->predict(0.0, 0.0, settings.ceiling);
       estimate = estimator.estimate(gray, &prior);
     } else {
-      estimate = estimator.estimate(gray);
+      estimate = estimator.estimate(gray, nullptr, options.measure_roll);
     }
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

@@ -13,7 +13,7 @@ struct EstimateOptions {
   std::string method;  // empty: the config's estimator.method
   std::vector<std::string> images;
   bool track = false;         // treat the images as a video: each frame tracks from the previous estimate
-  bool measure_roll = false;  // EstimatorSettings::measure_roll
+  bool measure_roll = false;  // CeilingEstimator::estimate's measure_roll
 };
 int run_estimate(const EstimateOptions& options);
 
@@ -59,6 +59,7 @@ struct SimOptions {
   unsigned seed = 1;
   // Odometry error model (§2.2.1, §7.3.1): right/left wheel radius difference, wheelbase error, slip.
   double radius_error = 0.002, wheelbase_error = 0.005, slip = 0.003, encoder_noise_counts = 1.0;
+  double mount_roll_error_deg = 0.0;  // SimSetup::mount_roll_error_rad
   std::string controller = "spline";  // spline (§6.6) | pure-pursuit | thesis-spline (listing C.3)
   std::string feedback = "ekf";  // ekf (the team's filter) | vision (the last frame's pose, as the thesis)
   // realistic (webcam effects, lit corridor) | clean (even light) | lab (even light, the thesis' lab); when

@@ -617,7 +617,9 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
                                     odo.x_m - dead_reckoned_at_frame_.x_m, config_.scene);
     estimate = estimator_.estimate(frame.gray, &prior);
   } else {
-    estimate = estimator_.estimate(frame.gray);
+    // Until the first pose, the full search also checks the mount's roll against the cross tees: a roll the
+    // config does not know gives confident wrong poses (README), and it does not change on the way.
+    estimate = estimator_.estimate(frame.gray, nullptr, !snapshot_.pose_known);
   }
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();

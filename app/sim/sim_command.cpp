@@ -166,6 +166,7 @@ int run_sim(const SimOptions& options) {
   setup.errors.wheelbase_scale = 1.0 + o.wheelbase_error;
   setup.errors.slip_fraction_stddev = o.slip;
   setup.errors.encoder_noise_counts = o.encoder_noise_counts;
+  setup.mount_roll_error_rad = o.mount_roll_error_deg / kRadToDeg;
   setup.seed = o.seed;
   setup.start = {o.start_lateral_m, 0.0, o.start_heading_deg / kRadToDeg};
   setup.set_look(o.camera, config);
@@ -274,6 +275,8 @@ int run_sim(const SimOptions& options) {
     } else if (!start_posted && t_s > std::min(start_deadline_s, limit_s)) {
       failed = true;
       failure = s.frames_ok ? "no link to the motor board" : "no pose: no camera frame gave an estimate";
+      if (!s.frames_ok && s.estimate && !s.estimate->error.empty())
+        failure += " (the last: " + s.estimate->error + ")";
     }
     if (s.mode == control::Mode::kAuto) started = true;
     if (started && s.mode == control::Mode::kManual) {

@@ -44,6 +44,7 @@ sim::WorldSettings world_settings(const AumerConfig& config, const SimSetup& set
   world.errors.seed = setup.seed;
   world.start = setup.start;
   world.mount = config.mount;
+  world.mount.roll_rad += setup.mount_roll_error_rad;
   return world;
 }
 

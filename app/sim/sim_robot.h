@@ -34,6 +34,8 @@ struct SimSetup {
   hal::SimCameraSettings camera;
   sim::CeilingScene scene = sim::CeilingScene::corridor();
   std::uint64_t seed = 1;
+  // The simulated camera's true roll beyond the config's mount.roll_deg: a bracket the config does not know.
+  double mount_roll_error_rad = 0.0;
 
   // The odometry error model of `aumer sim`'s defaults (0.2 % radius mismatch, 0.5 % wheelbase, 0.3 % slip,
   // 1 count of encoder read jitter).

@@ -627,7 +627,8 @@ std::optional<RunnerLine> CeilingEstimator::refine_runner(const cv::Mat& gray, c
 }
 
 PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d& vp,
-                                      const TrackingPrior* prior, std::vector<RunnerLine>* strongest) {
+                                      const TrackingPrior* prior, std::vector<RunnerLine>* strongest,
+                                      bool measure_roll) {
   PoseEstimate failure;
   const std::vector<Candidate> candidates = runner_candidates(vp, prior);
   const CameraAngles angles = camera_angles_from_vanishing_direction(Eigen::Vector3d(vp.x(), vp.y(), 1.0));
@@ -745,10 +746,10 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
   }
   // A roll the config does not know (mount.roll_deg) is a confident wrong pose: 0.47° of heading and 32 mm
   // per degree, every check above passed. The cross tees show it, where they are seen.
-  if (settings_.measure_roll && !prior) {
-    const CameraAngles angles{best.pose.camera_yaw_rad, best.pose.elevation_rad};
-    const auto tees = tee_pattern(camera_rotation_in_world(angles.yaw_rad, angles.elevation_rad),
-                                  best.pose.left.ceiling_x_over_h, best.pose.right.ceiling_x_over_h, &angles);
+  if (measure_roll && !prior) {
+    const RollAt at{best.pose.camera_yaw_rad, best.pose.elevation_rad, best.pose.ceiling_above_camera_m};
+    const auto tees = tee_pattern(camera_rotation_in_world(at.yaw_rad, at.elevation_rad),
+                                  best.pose.left.ceiling_x_over_h, best.pose.right.ceiling_x_over_h, &at);
     if (tees && std::isfinite(tees->roll_offset_rad)) {
       best.pose.roll_offset_rad = failure.roll_offset_rad = tees->roll_offset_rad;
       if (std::abs(tees->roll_offset_rad) > settings_.max_roll_offset_rad) {
@@ -800,7 +801,7 @@ std::optional<double> CeilingEstimator::tee_ceiling_distance(const Eigen::Matrix
 
 std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const Eigen::Matrix3d& R,
                                                                           double left_r, double right_r,
-                                                                          const CameraAngles* roll_at) const {
+                                                                          const RollAt* roll_at) const {
   const bool lean = roll_at != nullptr;
   const double period_m = settings_.ceiling.cross_tee_spacing_m;
   if (period_m <= 0 || right_r <= left_r) return std::nullopt;
@@ -819,6 +820,8 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
   int run_first_step = 0, best_first_step = 0;         // the step k of a run's first sample
   Eigen::Vector2d previous(NAN, NAN);
   const cv::Mat& image = blurred_;
+  const CameraIntrinsics& lens = camera.lens();
+  const bool distorted = lens.has_distortion();
   for (int k = 0; k < kSteps; ++k) {
     const double t = 0.2 + k * kStep;
     float sum = 0, left_sum = 0;
@@ -827,14 +830,14 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
     for (size_t a = 0; a < kAcross.size(); ++a) {
       const double r = left_r + kAcross[a] * (right_r - left_r);
       const Eigen::Vector3d c = R.transpose() * Eigen::Vector3d(r, t, 1.0);
-      if (c.z() <= 1e-6) continue;
-      const Eigen::Vector2d px = camera.normalized_to_pixel(c.head<2>() / c.z());
+      if (c.z() <= 1e-6) break;  // a step is kept only with all six samples: the rest need not be read
+      const Eigen::Vector2d q = camera.camera(c.head<2>() / c.z());
+      const Eigen::Vector2d px = distorted ? lens.normalized_to_pixel(q) : lens.normalized_to_ideal_pixel(q);
       if (a == 0) {
         if (!std::isnan(previous.x()) && (px - previous).norm() < 0.12) far = true;  // under ~9 px a period
         previous = px;
       }
-      if (px.x() < 0 || px.y() < 0 || px.x() > camera.lens().width - 2 || px.y() > camera.lens().height - 2)
-        continue;
+      if (px.x() < 0 || px.y() < 0 || px.x() > lens.width - 2 || px.y() > lens.height - 2) break;
       const int u = int(px.x()), v = int(px.y());
       const float fu = float(px.x() - u), fv = float(px.y() - v);
       const uchar* row0 = image.ptr<uchar>(v);
@@ -887,16 +890,24 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
     return xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
   };
   const std::vector<double> x = high_pass(profile);
+  // The period searched: the whole range, or for the roll (a pose at hand) within 10 % of its ceiling's.
+  int search_lo = min_lag, search_hi = max_lag;
+  if (lean && roll_at->ceiling_m > 0) {
+    search_lo = std::max(min_lag, int(std::floor(period_m / (1.1 * roll_at->ceiling_m) / kStep)));
+    search_hi = std::min(max_lag, int(std::ceil(period_m / (0.9 * roll_at->ceiling_m) / kStep)));
+    if (search_hi - search_lo < 2) return std::nullopt;
+  }
   std::vector<double> rho(max_lag + 2, 0.0);
-  for (int lag = min_lag / 2; lag <= max_lag + 1; ++lag)
+  for (int lag = std::max(min_lag / 2, search_lo - 1); lag <= search_hi + 1; ++lag)
     rho[lag] = correlation(x, x, lag);
-  int best = min_lag;
-  for (int lag = min_lag; lag <= max_lag; ++lag)
+  int best = search_lo;
+  for (int lag = search_lo; lag <= search_hi; ++lag)
     if (rho[lag] > rho[best]) best = lag;
+  if (search_lo != min_lag) rho[best / 2] = correlation(x, x, best / 2);
   // A pulse train correlates with itself one period on and anti-correlates half a period on; noise and
   // lone features do neither.
   const double contrast = rho[best] - rho[best / 2];
-  if (contrast < 0.25 || best == min_lag || best == max_lag) return std::nullopt;  // no clear period
+  if (contrast < 0.25 || best == search_lo || best == search_hi) return std::nullopt;  // no clear period
   const double curvature = rho[best - 1] - 2 * rho[best] + rho[best + 1];
   const double shift = curvature < 0 ? 0.5 * (rho[best - 1] - rho[best + 1]) / curvature : 0.0;
   TeePattern tees;
@@ -947,16 +958,16 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
     for (int at : tee_at) {
       const double cl = centre(left, at), cr = centre(right, at);
       if (!std::isfinite(cl) || !std::isfinite(cr)) continue;
-      const double t = 0.2 + (best_first_step + 0.5 * (cl + cr)) * kStep, shift = (cr - cl) * kStep;
-      shifts.push_back({t, shift});
-      st += shift * t;
+      const double t = 0.2 + (best_first_step + 0.5 * (cl + cr)) * kStep, tee_shift = (cr - cl) * kStep;
+      shifts.push_back({t, tee_shift});
+      st += tee_shift * t;
       tt += t * t;
     }
     if (shifts.size() >= 3 && tt > 0) {
       const double scale = st / tt;
       double residual = 0;
-      for (const auto& [t, shift] : shifts)
-        residual += (shift - scale * t) * (shift - scale * t);
+      for (const auto& [t, tee_shift] : shifts)
+        residual += (tee_shift - scale * t) * (tee_shift - scale * t);
       // The tees agree with one shear to a tenth of a period: a shear, not a jumble of features.
       if (std::sqrt(residual / double(shifts.size())) < 0.1 * best * kStep) {
         const double across = (kAcross[4] - kAcross[1]) * (right_r - left_r);
@@ -1015,7 +1026,7 @@ PoseEstimate CeilingEstimator::track(const cv::Mat& gray, const TrackingPrior& p
   return pose;
 }
 
-PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior* prior) {
+PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior* prior, bool measure_roll) {
   PoseEstimate failure;
   const LevelCamera& camera = camera_;
   if (gray.empty() || gray.type() != CV_8UC1) {
@@ -1047,7 +1058,8 @@ PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior
     return failure;
   }
   std::vector<RunnerLine> strongest;
-  PoseEstimate pose = search(gray, refine_vanishing_point(*voted, 2.0 * M_PI / 180.0), nullptr, &strongest);
+  PoseEstimate pose =
+      search(gray, refine_vanishing_point(*voted, 2.0 * M_PI / 180.0), nullptr, &strongest, measure_roll);
   // Second chance: when the lines that carry the vote all lie on one side (a wall, its edge and a door
   // lintel beside one runner) the point slides along them and the far runner is missed. A refined runner is
   // accurate and the vanishing point lies on it: restart from its crossing with the nominal elevation's row
@@ -1057,7 +1069,8 @@ PoseEstimate CeilingEstimator::estimate(const cv::Mat& gray, const TrackingPrior
     if (pose.ok) break;
     const Eigen::Vector3d& l = line.line;
     if (std::abs(l.x()) < 1e-9) continue;
-    PoseEstimate retry = search(gray, Eigen::Vector2d(-(l.y() * row + l.z()) / l.x(), row), nullptr);
+    PoseEstimate retry =
+        search(gray, Eigen::Vector2d(-(l.y() * row + l.z()) / l.x(), row), nullptr, nullptr, measure_roll);
     if (retry.ok) pose = retry;
   }
   return pose;

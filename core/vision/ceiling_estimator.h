@@ -46,11 +46,9 @@ struct EstimatorSettings {
   bool thesis_runner_pair_check = true;
   // Answers below this confidence are refused (PoseEstimate::confidence): the pose is not supported.
   double min_confidence = 0.5;
-  // With `measure_roll`, a full search measures the camera's roll beyond the mount's from the cross tees
-  // (PoseEstimate::roll_offset_rad) and refuses the frame when it exceeds `max_roll_offset_rad`: at 1° the
-  // pose is 0.47° and 32 mm off, at 1.5° 50 mm. Off by default: it costs about 0.17 of the benchmark's
-  // Canny + HoughLines a frame, over half the full estimate's budget (`aumer estimate --measure-roll`).
-  bool measure_roll = false;
+  // A full search asked to measure the roll (CeilingEstimator::estimate) refuses a frame whose cross tees
+  // show the camera rolled further than this beyond the mount's: at 1° the pose is 0.47° and 32 mm off, at
+  // 1.5° 50 mm.
   double max_roll_offset_rad = 1.0 * M_PI / 180.0;
 };
 
@@ -103,8 +101,7 @@ struct PoseEstimate {
   // The ceiling distance measured from the cross tees' period between the runners; 0 when not visible.
   double tee_ceiling_m = 0.0;
   // The camera's roll about its optical axis beyond CameraMount::roll_rad, measured from the cross tees by a
-  // full search with EstimatorSettings::measure_roll (also on a frame refused for it); NaN where not
-  // measured.
+  // full search asked to measure it (also on a frame refused for it); NaN where not measured.
   double roll_offset_rad = NAN;
   Eigen::Vector2d vp_normalized{0, 0};
   Eigen::Vector2d vp_px{0, 0};  // ideal pinhole projection of the vanishing direction
@@ -133,8 +130,12 @@ class CeilingEstimator {
   const EstimatorSettings& settings() const { return settings_; }
 
   // `gray` is 8-bit single channel with the configured size. With a prior the search is confined to where
-  // the runners are expected; if that fails, a full search runs.
-  PoseEstimate estimate(const cv::Mat& gray, const TrackingPrior* prior = nullptr);
+  // the runners are expected; if that fails, a full search runs. With `measure_roll` a full search also
+  // measures the camera's roll beyond the mount's from the cross tees (PoseEstimate::roll_offset_rad) and
+  // refuses the frame beyond EstimatorSettings::max_roll_offset_rad: it costs about half as much again as
+  // the full search (aumer_bench), so the engine asks for it until its first pose (a mount's roll does not
+  // change on the way), `aumer estimate` with --measure-roll.
+  PoseEstimate estimate(const cv::Mat& gray, const TrackingPrior* prior = nullptr, bool measure_roll = false);
 
  private:
   struct Edge {
@@ -159,14 +160,18 @@ class CeilingEstimator {
   // each), or nullopt when no clear period is seen.
   std::optional<double> tee_ceiling_distance(const Eigen::Matrix3d& camera_in_world, double left_x_over_h,
                                              double right_x_over_h) const;
-  // The same, and with `roll_at` (the pose's camera angles) the camera's roll about its optical axis beyond
-  // the mount's, from the tees on the two sides of the pair; NaN when the two sides do not match clearly.
+  // The same, and with `roll_at` (the pose's camera angles and ceiling distance, near which the period is
+  // sought) the camera's roll about its optical axis beyond the mount's, from the tees on the two sides of
+  // the pair; NaN when the two sides do not match clearly.
   struct TeePattern {
     double ceiling_m = 0.0;
     double roll_offset_rad = NAN;
   };
+  struct RollAt {
+    double yaw_rad, elevation_rad, ceiling_m;
+  };
   std::optional<TeePattern> tee_pattern(const Eigen::Matrix3d& camera_in_world, double left_x_over_h,
-                                        double right_x_over_h, const CameraAngles* roll_at) const;
+                                        double right_x_over_h, const RollAt* roll_at) const;
   // Follows the runner line at ceiling X/h along the image (profiles across it). `search_px` > 0 first looks
   // for the darkest pixel within that distance of the line in each row (tracking from a prediction).
   std::optional<RunnerLine> refine_runner(const cv::Mat& gray, const Eigen::Matrix3d& camera_in_world,
@@ -175,7 +180,7 @@ class CeilingEstimator {
   PoseEstimate track(const cv::Mat& gray, const TrackingPrior& prior);
   // On failure `strongest` receives the refined lines of the best-supported candidates (up to three).
   PoseEstimate search(const cv::Mat& gray, const Eigen::Vector2d& vp, const TrackingPrior* prior,
-                      std::vector<RunnerLine>* strongest = nullptr);
+                      std::vector<RunnerLine>* strongest = nullptr, bool measure_roll = false);
 
   EstimatorSettings settings_;
   LevelCamera camera_;                 // the configured camera, turned back by the mount's roll

@@ -61,15 +61,14 @@ void BM_Estimate(benchmark::State& state) {
   }
 }
 
-// `aumer estimate --measure-roll`: the full estimate and the roll from the cross tees (no target: the engine
-// does not measure it; the ratio is reported for the README's figure).
+// The full estimate that also measures the roll from the cross tees: the engine's until its first pose, and
+// `aumer estimate --measure-roll` (no target: the full estimate's is met by the search the engine repeats
+// after a loss; the ratio is reported for the README's figure).
 void BM_EstimateMeasuringRoll(benchmark::State& state) {
   const cv::Mat& gray = frame(int(state.range(0)));
-  EstimatorSettings settings = settings_for(int(state.range(0)));
-  settings.measure_roll = true;
-  CeilingEstimator estimator(settings);
+  CeilingEstimator estimator(settings_for(int(state.range(0))));
   for (auto _ : state) {
-    auto pose = estimator.estimate(gray);
+    auto pose = estimator.estimate(gray, nullptr, true);
     if (!pose.ok || !std::isfinite(pose.roll_offset_rad)) state.SkipWithError("no pose or no roll");
     benchmark::DoNotOptimize(pose);
   }
