@@ -185,10 +185,57 @@ TEST(ConfidentPose, TheCrossTeesMeasureARollTheConfigDoesNotKnow) {
     std::printf("rolled %+.0f°, measured: %d of 20 measured, worst %.2f° off; %d answered, %d wrong\n",
                 roll_deg, measured, worst_deg, answered, wrong);
     EXPECT_GE(measured, 18);
-    EXPECT_LT(worst_deg, 0.6);  // measured: 0.37° at 0°, 0.51° at 3°, 0.32° at −2°
+    EXPECT_LT(worst_deg, 0.6);  // measured: 0.40° at 0°, 0.22° at 3°, 0.32° at −2°
     EXPECT_EQ(answered, roll_deg == 0.0 ? 20 : 0);
     EXPECT_EQ(wrong, 0);
   }
+  // A ceiling without cross tees: the roll cannot be checked, and a frame asked to check it is no answer
+  // unless the config says there are none (then it is answered unchecked)
+  sim::CeilingScene no_tees = sim::CeilingScene::corridor();
+  no_tees.cross_tee_spacing_m = 0.0;
+  sim::CeilingRenderer renderer(EstimatorSettings{}.camera, no_tees);
+  const cv::Mat image =
+      renderer.render(camera_in_world({0.05, 1.0, 2.0 * kDeg}, EstimatorSettings{}.mount), effects);
+  CeilingEstimator expects_tees{EstimatorSettings{}};
+  const PoseEstimate unchecked = expects_tees.estimate(image, nullptr, true);
+  EXPECT_FALSE(unchecked.ok);
+  EXPECT_EQ(
+      unchecked.error.rfind("the mount's roll could not be checked: no clear cross tees 0.61 m apart", 0), 0u)
+      << unchecked.error;
+  EXPECT_TRUE(expects_tees.estimate(image).ok) << "without the check the frame is answered";
+  EstimatorSettings none_configured;
+  none_configured.ceiling.cross_tee_spacing_m = 0.0;
+  CeilingEstimator told_none(none_configured);
+  const PoseEstimate answered = told_none.estimate(image, nullptr, true);
+  EXPECT_TRUE(answered.ok) << answered.error;
+  EXPECT_TRUE(std::isnan(answered.roll_offset_rad));
+}
+
+// Runners under a ceiling higher than configured: no pair at the nominal spacing, and the refusal says what
+// the two continuous lines imply (it said "one main runner in view", both in view).
+TEST(ConfidentPose, RunnersUnderAnotherCeilingAreNamedSo) {
+  sim::CeilingScene higher = sim::CeilingScene::corridor();
+  higher.ceiling_above_camera_m = 2.4;
+  EstimatorSettings settings;
+  CeilingEstimator estimator(settings);
+  sim::CeilingRenderer renderer(settings.camera, higher);
+  sim::SensorEffects effects = sim::SensorEffects::realistic();
+  int named = 0;
+  for (int k = 0; k < 10; ++k) {
+    effects.seed = 4000 + k;
+    const PoseEstimate e = estimator.estimate(renderer.render(
+        camera_in_world({-0.1 + 0.02 * k, 0.37 * k, (-4.0 + 0.8 * k) * kDeg}, settings.mount), effects));
+    EXPECT_FALSE(e.ok) << "a pose under a ceiling 20 % higher than configured";
+    if (e.error.rfind(
+            "no runner pair at the configured spacing: the nearest pair of continuous lines implies a "
+            "ceiling about 2.",
+            0) == 0)
+      ++named;
+    else
+      std::printf("  %s\n", e.error.c_str());
+  }
+  std::printf("ceiling 2.4 m against 2.006 m: %d of 10 refusals name the ceiling the runners imply\n", named);
+  EXPECT_GE(named, 7);
 }
 
 // A wider corridor, 2.78 m: each wall–ceiling edge lies one runner spacing (0.935 m) beyond a runner, so a

@@ -417,10 +417,13 @@ void SessionLog::write_foxglove(const EngineSnapshot& s, const std::optional<vis
     json points = json::array(), circles = json::array(), texts = json::array();
     if (s.estimate && s.estimate->ok) {
       const vision::PoseEstimate& e = *s.estimate;
-      // A runner line a·x + b·y + c = 0 in normalised coordinates, drawn between the image's top and bottom
-      // rows through the ideal pinhole (x = (u − cx)/fx): the lens' distortion is not drawn.
+      // A runner line a·x + b·y + c = 0 in the level camera's normalised coordinates, turned back into the
+      // camera's by the mount's roll, drawn between the image's top and bottom rows through the ideal pinhole
+      // (x = (u − cx)/fx): the lens' distortion is not drawn.
+      const vision::LevelCamera level(cam, settings_.mount.roll_rad);
       for (const vision::RunnerLine* runner : {&e.left, &e.right}) {
-        const Eigen::Vector3d& l = runner->line;
+        const Eigen::Vector2d ab = level.camera(runner->line.head<2>());
+        const Eigen::Vector3d l(ab.x(), ab.y(), runner->line.z());
         if (std::abs(l.x()) < 1e-9) continue;
         json ends = json::array();
         for (const double v : {0.0, cam.height - 1.0}) {

@@ -61,7 +61,7 @@ SimRobot::SimRobot(const AumerConfig& config, const SimSetup& setup)
           config.camera, setup.scene, seeded(setup.camera, setup.seed),
           [this] { return vision::camera_in_world(pose(), mount_); }, setup.seed),
       pose_(setup.start),
-      mount_(config.mount) {}
+      mount_(world_settings(config, setup).mount) {}
 
 SimRobot::~SimRobot() {
   stop();

@@ -646,6 +646,36 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     return failure;
   };
   if (candidates.size() < 2) return fail("fewer than two runner lines found");
+  // With no pair at the runner spacing, two continuous lines (the strongest candidates, refined) whose
+  // spacing implies another ceiling are most likely the runners under a ceiling the config has wrong: say so,
+  // rather than "one main runner in view" with both in view.
+  constexpr double kMinCoverage = 0.5;
+  auto other_ceiling = [&]() -> std::optional<std::string> {
+    std::vector<double> continuous;  // the candidates' ceiling X/h
+    for (size_t i = 0; i < std::min<size_t>(candidates.size(), 6); ++i)
+      if (const auto& line = refined_line(i); line && line->coverage >= kMinCoverage)
+        continuous.push_back(candidates[i].ceiling_x_over_h);
+    const double nominal = settings_.ceiling.ceiling_above_camera_m;
+    double best_ceiling_m = 0;
+    for (size_t i = 0; i < continuous.size(); ++i)
+      for (size_t j = 0; j < continuous.size(); ++j) {
+        const double separation = continuous[j] - continuous[i];
+        if (separation <= 0) continue;
+        const double ceiling_m = settings_.ceiling.runner_spacing_m / separation;
+        if (best_ceiling_m == 0 ||
+            std::abs(std::log(ceiling_m / nominal)) < std::abs(std::log(best_ceiling_m / nominal)))
+          best_ceiling_m = ceiling_m;
+      }
+    // Far from the nominal, the pair is more likely a runner and a wall edge than the runners.
+    if (best_ceiling_m == 0 || std::abs(std::log(best_ceiling_m / nominal)) > std::log(1.6))
+      return std::nullopt;
+    char why[240];
+    std::snprintf(why, sizeof why,
+                  "no runner pair at the configured spacing: the nearest pair of continuous lines implies a "
+                  "ceiling about %.2f m above the camera, nominal %.2f m (scene.runner_spacing_m %.2f m)",
+                  best_ceiling_m, nominal, settings_.ceiling.runner_spacing_m);
+    return std::string(why);
+  };
   // Pairs whose spacing gives a plausible ceiling distance, best supported first.
   struct Pair {
     size_t left, right;
@@ -664,7 +694,9 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
       pairs.push_back({i, j, std::min(candidates[i].score, candidates[j].score) * closeness});
     }
   if (pairs.empty())
-    return fail("no pair of lines matches the runner spacing at the nominal ceiling distance");
+    return fail(
+        other_ceiling().value_or("no pair of lines matches the runner spacing at the nominal ceiling "
+                                 "distance"));
   std::sort(pairs.begin(), pairs.end(), [](auto& a, auto& b) { return a.score > b.score; });
   failure.error = "runner lines could not be followed along the image";
   // Refine the leading pairs and keep the best supported pose: support (samples over residual), continuity,
@@ -678,30 +710,39 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     size_t left, right;  // candidate indices
   };
   std::vector<Scored> scored;
-  constexpr double kMinCoverage = 0.5;
   static const std::string kBrokenPair =
       "a line of the best pair is broken (a door lintel or a panel edge, not a runner)";
   bool continuous_line = false;                      // some refined line is continuous enough to be a runner
   std::optional<std::optional<double>> tee_ceiling;  // measured once per search, when needed
+  // Why no pair gave a pose: the best-ranked pair's reason among those of two continuous lines (runners, as
+  // far as the image shows), else the broken pair's. (The last pair's reason had overwritten the rest: under
+  // a ceiling 0.4 m higher than configured, 20 of 30 frames said "one main runner in view", both runners in
+  // view, where the runner pair had been refused for the ceiling it implies.)
+  enum class Reason { kNone, kBroken, kContinuous } reason = Reason::kNone;
+  auto refuse = [&](Reason rank, const std::string& why) {
+    if (rank <= reason) return;
+    reason = rank;
+    failure.error = why;
+  };
   for (size_t p = 0; p < std::min<size_t>(pairs.size(), 6); ++p) {
     const auto& left = refined_line(pairs[p].left);
     const auto& right = refined_line(pairs[p].right);
     continuous_line |= (left && left->coverage >= kMinCoverage) || (right && right->coverage >= kMinCoverage);
     if (!left || !right) continue;
     if (std::min(left->coverage, right->coverage) < kMinCoverage) {
-      failure.error = kBrokenPair;
+      refuse(Reason::kBroken, kBrokenPair);
       continue;
     }
     const Eigen::Vector3d vp_direction = left->line.cross(right->line);
     if (vp_direction.norm() < 1e-12) continue;
     PoseEstimate pose = pose_from_runner_lines(settings_, *left, *right, vp_direction);
     if (!pose.ok) {
-      failure.error = pose.error;
+      refuse(Reason::kContinuous, pose.error);
       continue;
     }
     if (std::abs(pose.elevation_rad - settings_.mount.elevation_rad) > settings_.elevation_search_rad ||
         std::abs(pose.camera_yaw_rad) > settings_.max_camera_yaw_rad) {
-      failure.error = "runner lines meet outside the expected vanishing-point region";
+      refuse(Reason::kContinuous, "runner lines meet outside the expected vanishing-point region");
       continue;
     }
     const double ceiling_confidence = ceiling_support(pose, tee_ceiling);
@@ -715,7 +756,7 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
   }
   if (scored.empty()) {
     if (continuous_line && failure.error == kBrokenPair)
-      failure.error = "one main runner in view: no lateral position";
+      failure.error = other_ceiling().value_or("one main runner in view: no lateral position");
     return fail(failure.error);
   }
   std::sort(scored.begin(), scored.end(), [](auto& a, auto& b) { return a.score > b.score; });
@@ -744,26 +785,6 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
     best.confidence *= std::max(0.0, 1.0 - q * q);
     break;
   }
-  // A roll the config does not know (mount.roll_deg) is a confident wrong pose: 0.47° of heading and 32 mm
-  // per degree, every check above passed. The cross tees show it, where they are seen.
-  if (measure_roll && !prior) {
-    const RollAt at{best.pose.camera_yaw_rad, best.pose.elevation_rad, best.pose.ceiling_above_camera_m};
-    const auto tees = tee_pattern(camera_rotation_in_world(at.yaw_rad, at.elevation_rad),
-                                  best.pose.left.ceiling_x_over_h, best.pose.right.ceiling_x_over_h, &at);
-    if (tees && std::isfinite(tees->roll_offset_rad)) {
-      best.pose.roll_offset_rad = failure.roll_offset_rad = tees->roll_offset_rad;
-      if (std::abs(tees->roll_offset_rad) > settings_.max_roll_offset_rad) {
-        constexpr double kDeg = 180.0 / M_PI;
-        char why[240];
-        std::snprintf(why, sizeof why,
-                      "the cross tees show the camera rolled %+.1f° beyond mount.roll_deg (%.1f°): set "
-                      "mount.roll_deg to about %.1f",
-                      tees->roll_offset_rad * kDeg, settings_.mount.roll_rad * kDeg,
-                      (settings_.mount.roll_rad + tees->roll_offset_rad) * kDeg);
-        return fail(why);
-      }
-    }
-  }
   best.pose.confidence = best.confidence;
   if (best.confidence < settings_.min_confidence) {
     char why[200];
@@ -774,6 +795,38 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
                   best.pose.tee_ceiling_m > 0 ? "from the cross tees" : "nominal",
                   100 * std::min(best.pose.left.coverage, best.pose.right.coverage));
     return fail(why);
+  }
+  // A roll the config does not know (mount.roll_deg) is a confident wrong pose: 0.47° of heading and 32 mm
+  // per degree, every check above passed. The cross tees show it, where they are seen. A refusal for it
+  // leaves `strongest` empty: the other vanishing points would find the same pair and the same tees.
+  if (measure_roll && !prior) {
+    constexpr double kDeg = 180.0 / M_PI;
+    const RollAt at{best.pose.camera_yaw_rad, best.pose.elevation_rad, best.pose.ceiling_above_camera_m};
+    const auto tees = tee_pattern(camera_rotation_in_world(at.yaw_rad, at.elevation_rad),
+                                  best.pose.left.ceiling_x_over_h, best.pose.right.ceiling_x_over_h, &at);
+    char why[320];
+    if (tees && std::isfinite(tees->roll_offset_rad)) {
+      best.pose.roll_offset_rad = failure.roll_offset_rad = tees->roll_offset_rad;
+      if (std::abs(tees->roll_offset_rad) > settings_.max_roll_offset_rad) {
+        std::snprintf(why, sizeof why,
+                      "the cross tees show the camera rolled %+.2f° beyond mount.roll_deg (%.2f°), more than "
+                      "%.2f°: set mount.roll_deg to about %.1f",
+                      tees->roll_offset_rad * kDeg, settings_.mount.roll_rad * kDeg,
+                      settings_.max_roll_offset_rad * kDeg,
+                      (settings_.mount.roll_rad + tees->roll_offset_rad) * kDeg);
+        failure.error = why;
+        return failure;
+      }
+    } else if (settings_.ceiling.cross_tee_spacing_m > 0) {
+      // Not measured is not checked: a frame that hides its tees must not pass where a clear one is refused.
+      std::snprintf(
+          why, sizeof why,
+          "the mount's roll could not be checked: no clear cross tees %.2f m apart between the runners "
+          "(scene.cross_tee_spacing_m; 0 for a ceiling without them leaves mount.roll_deg unchecked)",
+          settings_.ceiling.cross_tee_spacing_m);
+      failure.error = why;
+      return failure;
+    }
   }
   return best.pose;
 }
@@ -898,12 +951,12 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
     if (search_hi - search_lo < 2) return std::nullopt;
   }
   std::vector<double> rho(max_lag + 2, 0.0);
-  for (int lag = std::max(min_lag / 2, search_lo - 1); lag <= search_hi + 1; ++lag)
+  for (int lag = search_lo - 1; lag <= search_hi + 1; ++lag)
     rho[lag] = correlation(x, x, lag);
   int best = search_lo;
   for (int lag = search_lo; lag <= search_hi; ++lag)
     if (rho[lag] > rho[best]) best = lag;
-  if (search_lo != min_lag) rho[best / 2] = correlation(x, x, best / 2);
+  rho[best / 2] = correlation(x, x, best / 2);  // for the contrast below (best/2 < min_lag − 1)
   // A pulse train correlates with itself one period on and anti-correlates half a period on; noise and
   // lone features do neither.
   const double contrast = rho[best] - rho[best / 2];
@@ -956,6 +1009,7 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
     double st = 0, tt = 0;
     std::vector<std::pair<double, double>> shifts;  // (t, Δt)
     for (int at : tee_at) {
+      if (at < reach || at > n - 1 - reach) continue;  // a window cut by the run's end pulls the centres in
       const double cl = centre(left, at), cr = centre(right, at);
       if (!std::isfinite(cl) || !std::isfinite(cr)) continue;
       const double t = 0.2 + (best_first_step + 0.5 * (cl + cr)) * kStep, tee_shift = (cr - cl) * kStep;
