@@ -102,7 +102,7 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.estimate->add_flag(
       "--measure-roll", estimate.measure_roll,
       "Measure the camera's roll beyond mount.roll_deg from the cross tees (roll_offset_deg; "
-      "an image showing more than 1° is refused): to set mount.roll_deg");
+      "an image showing more than 1°, or no clear tees, is refused): to set mount.roll_deg");
   s.estimate->add_option("images", estimate.images, "Images of the ceiling")->required();
 
   VpOptions& vp = line.vp;
