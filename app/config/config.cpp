@@ -194,8 +194,8 @@ AumerConfig parse(const YAML::Node& root) {
        {"pan_deg", [&](auto& n, auto& k) { mount.pan_rad = read_number(n, k, -180, 180) * kDegToRad; }},
        {"elevation_deg",
         [&](auto& n, auto& k) { mount.elevation_rad = read_number(n, k, 1.0, 89.0) * kDegToRad; }},
-       // A bracket that far off level is mounted wrong, not measured: the runners would cross the image
-       // diagonally, and the search for them assumes they enter at its edge near the bottom.
+       // ±20°: a bracket further off level is mounted wrong (the estimator's tests roll the camera by up to
+       // 3°).
        {"roll_deg", [&](auto& n, auto& k) { mount.roll_rad = read_number(n, k, -20, 20) * kDegToRad; }}});
   auto& scene = config.scene;
   read_section(

@@ -17,8 +17,8 @@ inline double readout(double value, int decimals) {
 }
 
 // `accepted`: whether the pose filter took the estimate; one it gated out is drawn amber as REJECTED, never
-// green (the console must not show a lateral offset the map does not believe). `camera` is the one the
-// estimate was made with, the mount's roll included: the estimate's lines are the level camera's.
+// green (the console must not show a lateral offset the map does not believe). `level_camera` is the camera
+// the estimate was made with, the mount's roll included: the estimate's lines are the level camera's.
 cv::Mat draw_estimate_overlay(const cv::Mat& gray, const vision::LevelCamera& level_camera,
                               const vision::PoseEstimate& estimate, bool accepted = true);
 

@@ -58,9 +58,9 @@ struct CameraMount {
   double pan_rad = 0.0;                          // counter-clockwise about z_r
   double elevation_rad = 27.9 * (M_PI / 180.0);  // optical axis above the horizontal (§7.4)
   // About the optical axis, positive turning the image's x axis (right) towards its y axis (down): the camera
-  // turns clockwise seen from behind it, and the scene turns counter-clockwise in the image. The thesis'
-  // roll φ of eq. 6.7 is taken as zero (§6.4.2); a real bracket is seldom level to better than a degree or
-  // two, and each degree unaccounted for costs about half a degree of heading and 30 mm of lateral position.
+  // turns clockwise seen from behind it, and the scene turns counter-clockwise in the image. The thesis takes
+  // the roll φ of eq. 6.7 as zero (§6.4.2); each degree unaccounted for costs the default estimator 0.47° of
+  // heading and 32 mm of lateral position (README, "Camera roll").
   double roll_rad = 0.0;
 };
 

@@ -648,7 +648,8 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
   if (candidates.size() < 2) return fail("fewer than two runner lines found");
   // With no pair at the runner spacing, two continuous lines (the strongest candidates, refined) whose
   // spacing implies another ceiling are most likely the runners under a ceiling the config has wrong: say so,
-  // rather than "one main runner in view" with both in view.
+  // rather than "one main runner in view" with both in view (30 realistic renders under 2.4 m against the
+  // configured 2.006 m: 20 said so before; 25 now name 2.40–2.50 m, the other 5 "could not be followed").
   constexpr double kMinCoverage = 0.5;
   auto other_ceiling = [&]() -> std::optional<std::string> {
     std::vector<double> continuous;  // the candidates' ceiling X/h
@@ -715,9 +716,8 @@ PoseEstimate CeilingEstimator::search(const cv::Mat& gray, const Eigen::Vector2d
   bool continuous_line = false;                      // some refined line is continuous enough to be a runner
   std::optional<std::optional<double>> tee_ceiling;  // measured once per search, when needed
   // Why no pair gave a pose: the best-ranked pair's reason among those of two continuous lines (runners, as
-  // far as the image shows), else the broken pair's. (The last pair's reason had overwritten the rest: under
-  // a ceiling 0.4 m higher than configured, 20 of 30 frames said "one main runner in view", both runners in
-  // view, where the runner pair had been refused for the ceiling it implies.)
+  // far as the image shows), else the broken pair's. (The last pair's reason had overwritten the rest, so a
+  // broken pair tried last hid why a continuous one was refused.)
   enum class Reason { kNone, kBroken, kContinuous } reason = Reason::kNone;
   auto refuse = [&](Reason rank, const std::string& why) {
     if (rank <= reason) return;
