@@ -183,6 +183,42 @@ TEST_F(Cli, SimWithARollTheConfigDoesNotKnowHasNoPoseAndSaysWhy) {
   EXPECT_LT(std::abs(driven["final_lateral_m"].get<double>()), 0.02);
 }
 
+// A PNG or JPEG whose header gives 20 000 × 20 000 pixels is refused before it is decoded (researcher tryout:
+// a 431 KB PNG took 2 s and 471 MB). Small images whose header is rewritten stand in for such files.
+TEST_F(Cli, AnImageTooLargeByItsHeaderIsRefusedUndecoded) {
+  const cv::Mat small(240, 320, CV_8U, cv::Scalar(128));
+  auto put16 = [](std::vector<uchar>& b, size_t at, unsigned v) {
+    b[at] = uchar(v >> 8);
+    b[at + 1] = uchar(v);
+  };
+  std::vector<uchar> png, jpeg;
+  cv::imencode(".png", small, png);
+  put16(png, 16, 0), put16(png, 18, 20000), put16(png, 20, 0), put16(png, 22, 20000);  // IHDR width, height
+  cv::imencode(".jpg", small, jpeg);
+  size_t sof = 2;
+  while (sof + 9 < jpeg.size() && !(jpeg[sof] == 0xFF && jpeg[sof + 1] == 0xC0))
+    sof += 2 + ((size_t(jpeg[sof + 2]) << 8) | jpeg[sof + 3]);
+  ASSERT_LT(sof + 9, jpeg.size()) << "no SOF0 in OpenCV's JPEG";
+  put16(jpeg, sof + 5, 20000), put16(jpeg, sof + 7, 20000);  // height, width
+  const std::string png_path = (dir_ / "huge.png").string(), jpeg_path = (dir_ / "huge.jpg").string();
+  std::ofstream(png_path, std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());
+  std::ofstream(jpeg_path, std::ios::binary).write(reinterpret_cast<const char*>(jpeg.data()), jpeg.size());
+  for (const char* command : {"estimate --config ", "vp --config "}) {
+    const CommandResult r = run(command + config_ + " " + png_path + " " + jpeg_path);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const auto lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 2u) << r.out;
+    for (const auto& line : lines) {
+      EXPECT_FALSE(line["ok"]) << line;
+      EXPECT_NE(
+          line["error"].get<std::string>().find(": the image is 20000 x 20000 pixels, more than the 100 "
+                                                "million read"),
+          std::string::npos)
+          << line;
+    }
+  }
+}
+
 // CLI review: libjpeg decodes a truncated JPEG as far as it goes and greys out the rest, and `vp` answered
 // such a file with confident vanishing points. A JPEG whose image data ends before its end-of-image marker is
 // refused; one with bytes after the marker (a phone's trailer) and a progressive one are read.

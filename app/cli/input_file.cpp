@@ -6,10 +6,13 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
+#include <utility>
 #include <vector>
 
 namespace aumer::app {
@@ -158,9 +161,47 @@ bool read_input_file(const std::string& path, std::size_t max_bytes, std::string
   return ok;
 }
 
+namespace {
+
+// Width and height from a PNG's IHDR or a JPEG's start-of-frame header, without decoding; nullopt for other
+// formats or a header that does not say.
+std::optional<std::pair<std::uint64_t, std::uint64_t>> header_size(const std::string& bytes) {
+  const auto byte = [&](std::size_t i) { return std::uint64_t(static_cast<unsigned char>(bytes[i])); };
+  const auto be16 = [&](std::size_t i) { return (byte(i) << 8) | byte(i + 1); };
+  const auto be32 = [&](std::size_t i) { return (be16(i) << 16) | be16(i + 2); };
+  if (bytes.size() >= 24 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0 &&
+      bytes.compare(12, 4, "IHDR") == 0)
+    return std::pair{be32(16), be32(20)};
+  if (bytes.size() < 4 || byte(0) != 0xFF || byte(1) != 0xD8) return std::nullopt;
+  std::size_t i = 2;  // the markers before the first scan, each with its length
+  while (i + 3 < bytes.size() && byte(i) == 0xFF) {
+    const std::uint64_t marker = byte(i + 1);
+    if (marker == 0xFF) {
+      ++i;  // fill
+      continue;
+    }
+    if (marker == 0xDA || marker == 0xD9) break;  // a scan, or the end, before any frame header
+    const bool start_of_frame = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
+                                marker != 0xCC;  // SOF0–SOF15, not DHT, JPG, DAC
+    if (start_of_frame && i + 8 < bytes.size()) return std::pair{be16(i + 7), be16(i + 5)};  // width, height
+    i += 2 + be16(i + 2);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 cv::Mat read_gray_image(const std::string& path, std::string& error) {
   std::string bytes;
   if (!read_input_file(path, kMaxDataFileBytes, bytes, error)) return {};
+  if (const auto size = header_size(bytes); size && size->first * size->second > kMaxImagePixels) {
+    char text[160];
+    std::snprintf(text, sizeof text, ": the image is %llu x %llu pixels, more than the %llu million read",
+                  static_cast<unsigned long long>(size->first), static_cast<unsigned long long>(size->second),
+                  static_cast<unsigned long long>(kMaxImagePixels / 1'000'000));
+    error = path + text;
+    return {};
+  }
   cv::Mat image;
   if (!bytes.empty()) {
     const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8U, bytes.data());

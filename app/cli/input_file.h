@@ -15,6 +15,9 @@ namespace aumer::app {
 // Limits on what is read as a whole file.
 inline constexpr std::size_t kMaxTextFileBytes = 4u << 20;    // configuration, script: 4 MiB
 inline constexpr std::size_t kMaxDataFileBytes = 256u << 20;  // an image or a sim run's CSV: 256 MiB
+// An image's pixels: 100 million, twice a 48-megapixel phone photograph's. A PNG or JPEG whose header says
+// more is refused before it is decoded (a 431 KB PNG of 20 000 × 20 000 took 2 s and 471 MB to decode).
+inline constexpr std::uint64_t kMaxImagePixels = 100'000'000;
 
 // Opens `path` for reading as read_input_file checks it (a regular file, nothing that blocks), for a file
 // read in parts: the descriptor and the size, or −1 with `error` = "PATH: problem".
@@ -25,7 +28,8 @@ int open_input_file(const std::string& path, std::uint64_t& size, std::string& e
 bool read_input_file(const std::string& path, std::size_t max_bytes, std::string& bytes, std::string& error);
 
 // An image file as 8-bit gray (colour converted). Empty with `error` = "PATH: problem" when it cannot be
-// read (read_input_file) or decoded. The decoders' own warnings (libpng, libjpeg) do not reach stderr.
+// read (read_input_file) or decoded, or its header gives more than kMaxImagePixels. The decoders' own
+// warnings (libpng, libjpeg) do not reach stderr.
 cv::Mat read_gray_image(const std::string& path, std::string& error);
 
 // Makes `dir` (and its parents) a folder to write into: empty when it is one, else why not ("exists and is
