@@ -11,6 +11,7 @@
 
 #include "core/sim/ceiling_renderer.h"
 #include "core/vision/ceiling_estimator.h"
+#include "core/vision/roll_check.h"
 
 namespace aumer::vision {
 namespace {
@@ -294,6 +295,33 @@ TEST(ConfidentPose, ConfusingParallelLines) {
   scene.rects.push_back({-0.12, 0.12, -5, 60, 35.0});  // a dark cable tray between the runners
   Tally tally;
   scan("seams and a cable tray", scene, sim::SensorEffects::realistic(), tally);
+}
+
+// The engine judges the mount's roll by the median of the last readings (vision::RollCheck), by hand.
+TEST(RollCheck, TheMedianOfTheLastFiveReadingsIsJudgedFromThreeOn) {
+  RollCheck check;
+  const double deg = M_PI / 180.0;
+  check.add(2.0 * deg);
+  check.add(NAN);  // not measured: ignored
+  check.add(2.0 * deg);
+  EXPECT_EQ(check.readings(), 2u);
+  EXPECT_FALSE(check.median_rad()) << "two readings give no median";
+  EXPECT_FALSE(check.exceeds(1.0 * deg));
+  check.add(0.1 * deg);
+  EXPECT_NEAR(*check.median_rad(), 2.0 * deg, 1e-12);  // {0.1, 2, 2}
+  EXPECT_TRUE(check.exceeds(1.0 * deg));
+  check.add(-0.2 * deg);
+  EXPECT_NEAR(*check.median_rad(), 0.5 * (0.1 + 2.0) * deg, 1e-12);  // {-0.2, 0.1, 2, 2}: the middle two
+  check.add(0.3 * deg);
+  EXPECT_NEAR(*check.median_rad(), 0.3 * deg, 1e-12);  // {-0.2, 0.1, 0.3, 2, 2}
+  EXPECT_FALSE(check.exceeds(1.0 * deg));
+  check.add(-3.0 * deg);  // the first 2° leaves: {-3, -0.2, 0.1, 0.3, 2}
+  EXPECT_EQ(check.readings(), 5u);
+  EXPECT_NEAR(*check.median_rad(), 0.1 * deg, 1e-12);
+  check.add(-3.0 * deg);  // the second 2° leaves: {-3, -3, -0.2, 0.1, 0.3}
+  check.add(-3.0 * deg);  // the 0.1° leaves: {-3, -3, -3, -0.2, 0.3}
+  EXPECT_NEAR(*check.median_rad(), -3.0 * deg, 1e-12);
+  EXPECT_TRUE(check.exceeds(1.0 * deg));
 }
 
 }  // namespace

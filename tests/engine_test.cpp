@@ -654,5 +654,58 @@ TEST(OneEngine, AumerSimAndTheHeadlessConsoleCommandTheSameWheels) {
   EXPECT_GT(moving, 120) << "autonomous driving at cruise speed";
 }
 
+// GIVEN autonomous driving with the mount as configured WHEN the camera's bracket is knocked 3° about its
+// optical axis THEN the engine's once-a-second roll check sees it within a few frames, takes no pose from
+// then on (a 3° roll the pose does not know is about 1.4° of heading and 100 mm of lateral position off),
+// says why, and the navigator stops for want of a pose, then gives up.
+TEST(RollCheck, ABracketKnockedOnTheWayStopsThePosesSayingWhy) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  std::string reason;
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  for (int i = 0; i < 400; ++i)  // 4 s of driving, the roll checked all along
+    rig.step_to(t += 10000);
+  ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
+  const std::uint32_t taken_before = rig.engine.snapshot().frames_taken;
+  const std::uint64_t knocked_us = t;
+  vision::CameraMount knocked = rig.robot.world().settings().mount;
+  knocked.roll_rad += 3.0 * M_PI / 180.0;
+  rig.robot.world().set_mount(knocked);
+  std::string said;
+  std::uint64_t said_us = 0, last_taken_us = 0;
+  double worst_lateral_m = 0;
+  for (int i = 0; i < 1000; ++i) {  // 10 s more
+    rig.step_to(t += 10000);
+    for (const auto& e : rig.engine.snapshot().events)
+      if (said.empty() && e.text.rfind("vision: no pose taken: the cross tees", 0) == 0) {
+        said = e.text;
+        said_us = e.t_us;
+      }
+    rig.engine.clear_events();
+    last_taken_us = std::max(last_taken_us, rig.engine.snapshot().last_taken_capture_us);
+    worst_lateral_m = std::max(worst_lateral_m, std::abs(rig.pose().x_m));
+  }
+  const auto& s = rig.engine.snapshot();
+  ASSERT_FALSE(said.empty()) << "no event named the roll";
+  EXPECT_NE(said.find("median +"), std::string::npos) << said;
+  EXPECT_NE(said.find("set mount.roll_deg to about"), std::string::npos) << said;
+  // Checked once a second and then on every frame until three readings of five are in: at most about 1.1 s
+  // from the knock (the realistic camera's 30 Hz).
+  EXPECT_LT(said_us - knocked_us, 1300000u) << said;
+  EXPECT_LT(last_taken_us, said_us) << "a pose was taken after the roll was named";
+  EXPECT_GT(s.frames_taken, taken_before);
+  ASSERT_TRUE(s.estimate);
+  EXPECT_FALSE(s.estimate->ok);
+  EXPECT_NE(s.estimate->error.find("cross tees"), std::string::npos) << s.estimate->error;
+  // Stopped for want of a pose, then (5 s on) autonomous driving ended.
+  EXPECT_EQ(s.mode, control::Mode::kManual) << s.reason;
+  EXPECT_NE(s.reason.find("ceiling features lost: stopped"), std::string::npos) << s.reason;
+  EXPECT_LT(worst_lateral_m, 0.06) << "steered by poses from the knocked camera";
+  std::printf("named %.2f s after the knock; last pose taken %.2f s after; worst lateral %.3f m\n",
+              (said_us - knocked_us) * 1e-6, (double(last_taken_us) - double(knocked_us)) * 1e-6,
+              worst_lateral_m);
+}
+
 }  // namespace
 }  // namespace aumer

@@ -611,15 +611,49 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
   if (vision::is_thesis(config_.estimator_method)) {
     estimate = vision::estimate_thesis(config_.estimator_settings(), frame.gray,
                                        vision::thesis_variant(config_.estimator_method));  // C.3, no tracking
-  } else if (snapshot_.estimate && snapshot_.estimate->ok) {
-    const vision::TrackingPrior prior =
-        snapshot_.estimate->predict(odo.heading_rad - dead_reckoned_at_frame_.heading_rad,
-                                    odo.x_m - dead_reckoned_at_frame_.x_m, config_.scene);
-    estimate = estimator_.estimate(frame.gray, &prior);
   } else {
-    // Until the first pose, the full search also checks the mount's roll against the cross tees: a roll the
-    // config does not know gives confident wrong poses (README), and it does not change on the way.
-    estimate = estimator_.estimate(frame.gray, nullptr, !snapshot_.pose_known);
+    // The mount's roll is checked against the cross tees until the first pose, then once a second (a bracket
+    // knocked on the way), and on every frame after a reading beyond the limit until the last readings'
+    // median is within it again: a roll the config does not know gives confident wrong poses (README). One
+    // frame's reading depends on its pose (±0.4°), so the readings of frames taken along the way are judged
+    // together (vision::RollCheck). A checking frame runs the full search, about five times a tracked one.
+    const bool check_roll = !snapshot_.pose_known || roll_refused_ || last_roll_beyond_ ||
+                            frame.capture_us >= last_roll_check_us_ + kRollCheckPeriodUs;
+    if (check_roll) last_roll_check_us_ = frame.capture_us;
+    if (!check_roll && snapshot_.estimate && snapshot_.estimate->ok) {
+      const vision::TrackingPrior prior =
+          snapshot_.estimate->predict(odo.heading_rad - dead_reckoned_at_frame_.heading_rad,
+                                      odo.x_m - dead_reckoned_at_frame_.x_m, config_.scene);
+      estimate = estimator_.estimate(frame.gray, &prior);
+    } else {
+      estimate = estimator_.estimate(frame.gray, nullptr, check_roll);
+    }
+    roll_check_.add(estimate.roll_offset_rad);
+    const vision::EstimatorSettings& settings = estimator_.settings();
+    last_roll_beyond_ = std::isfinite(estimate.roll_offset_rad) &&
+                        std::abs(estimate.roll_offset_rad) > settings.max_roll_offset_rad;
+    const bool was_refused = roll_refused_;
+    roll_refused_ = roll_check_.exceeds(settings.max_roll_offset_rad);
+    constexpr double kDeg = 180.0 / M_PI;
+    char why[320];
+    if (roll_refused_) {
+      const double median_rad = *roll_check_.median_rad();
+      std::snprintf(
+          why, sizeof why,
+          "the cross tees of the last %zu checked frames show the camera rolled a median %+.2f° beyond "
+          "mount.roll_deg (%.2f°), more than %.2f°: set mount.roll_deg to about %.1f",
+          roll_check_.readings(), median_rad * kDeg, settings.mount.roll_rad * kDeg,
+          settings.max_roll_offset_rad * kDeg, (settings.mount.roll_rad + median_rad) * kDeg);
+      if (!was_refused) note(std::string("vision: no pose taken: ") + why);
+      if (estimate.ok) {
+        estimate.ok = false;
+        estimate.error = why;
+      }
+    } else if (was_refused) {
+      std::snprintf(why, sizeof why, "vision: the cross tees' median roll is back within %.2f° (%+.2f°)",
+                    settings.max_roll_offset_rad * kDeg, *roll_check_.median_rad() * kDeg);
+      note(why);
+    }
   }
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();

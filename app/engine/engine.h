@@ -19,6 +19,7 @@
 #include "core/model/kinematics.h"
 #include "core/odometry/odometry.h"
 #include "core/vision/ceiling_estimator.h"
+#include "core/vision/roll_check.h"
 #include "hal/camera.h"
 #include "hal/motor_board.h"
 #include "hal/power_monitor.h"
@@ -171,6 +172,13 @@ class Engine {
   odometry::FusionScheme dead_reckoning_;  // encoder odometry alone: the tracking prior between frames
   odometry::Pose2 dead_reckoned_at_frame_;
   std::uint64_t previous_frame_capture_us_ = 0;
+  // The mount's roll against the cross tees (on_frame): the readings judged, when the last checked frame was
+  // captured, whether its reading was beyond the limit, and whether the readings' median is (then every
+  // frame is checked and none is taken).
+  static constexpr std::uint64_t kRollCheckPeriodUs = 1000000;
+  vision::RollCheck roll_check_;
+  std::uint64_t last_roll_check_us_ = 0;
+  bool last_roll_beyond_ = false, roll_refused_ = false;
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
   bool link_lost_ = false;       // said "lost" (or "no answer"): its return is an event and a reconfigure

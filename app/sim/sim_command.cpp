@@ -288,6 +288,8 @@ int run_sim(const SimOptions& options) {
       if (t_s - stopped_since_s > 5.0) {
         failed = true;
         failure = s.reason;
+        if (s.estimate && !s.estimate->ok && !s.estimate->error.empty())
+          failure += " (the last: " + s.estimate->error + ")";
       }
     } else {
       stopped_since_s = -1;

@@ -52,6 +52,8 @@ class World {
     return vision::camera_in_world(true_pose(), settings_.mount);
   }
   void set_pose(const vision::VehiclePose& pose) { body_.set_pose(pose.x_m, pose.y_m, pose.heading_rad); }
+  // The camera's bracket knocked on the way (tests): the camera sees the world through this mount from now.
+  void set_mount(const vision::CameraMount& mount) { settings_.mount = mount; }
 
   double simulated_s() const { return simulated_s_; }
   // A driver that steps the world in pieces (the pty firmware interleaves the board's service) reports the

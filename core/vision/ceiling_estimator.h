@@ -133,8 +133,8 @@ class CeilingEstimator {
   // the runners are expected; if that fails, a full search runs. With `measure_roll` a full search also
   // measures the camera's roll beyond the mount's from the cross tees (PoseEstimate::roll_offset_rad) and
   // refuses the frame beyond EstimatorSettings::max_roll_offset_rad: it costs about half as much again as
-  // the full search (aumer_bench), so the engine asks for it until its first pose (a mount's roll does not
-  // change on the way), `aumer estimate` with --measure-roll.
+  // the full search (aumer_bench), so the engine asks for it until its first pose and once a second after
+  // (judging the readings together: RollCheck), `aumer estimate` with --measure-roll.
   PoseEstimate estimate(const cv::Mat& gray, const TrackingPrior* prior = nullptr, bool measure_roll = false);
 
  private:
