@@ -325,7 +325,14 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // without the two Manhattan points): 85.1–93.84, the best changing 12 images, 6 better and 6 worse
   // (bootstrap gain −0.20…+0.48). Those extra points lie a median 3–4° off the true horizon (this free
   // vertical's 0.45°): mostly tails of the Manhattan groups and sloped structure, not other building
-  // directions.
+  // directions. Stop 35 (a scratch harness on this file's segments, reproducing 94.13): the worst images'
+  // errors are the ground truth's, not a choice between our evidences. In P1030004 and P1080018 (0.072 and
+  // 0.051) the horizon from this free vertical and the line through the two free horizontal points agree
+  // (+33.3 and +33.9 px, +24.1 and +24.1 px below the truth), while one of the truth's horizontal points is a
+  // median 3.4–3.9° off the long segments (> 60 px) we give it (ours 0.4–0.55°). An orthogonal refit with the
+  // vertical group's weight λ times the others' rises monotonically to this horizon (λ = 1, 3, 10, 30, 1000:
+  // 92.0, 92.8, 93.5, 94.0, 94.2); a focal length per image scored by the frame's support (600–750 px) shows
+  // no sequence's own (P1080: 650–750), so no camera explains the tilt-dependent offset either.
   std::array<Eigen::Vector3d, 3> free_axes;
   for (int k = 0; k < 3; ++k) {
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
