@@ -355,6 +355,11 @@ const std::vector<Case> kSilentCases = {
     {"MissingValue", "sim_speed_without_value", "sim --config {config} --out {dir}/s --speed", 2, "--speed"},
     {"UnknownOption", "sweep_option_mistyped", "sweep --config {config} --out {dir}/s --tensoin 2", 2,
      "aumer sweep: unknown option '--tensoin'"},
+    // Named before the missing --config (it said "--config is required": researcher tryout).
+    {"UnknownOption", "estimate_unknown_before_missing_config", "estimate --bogus {good}", 2,
+     "aumer estimate: unknown option '--bogus'"},
+    {"UnknownOption", "vp_unknown_with_a_value", "vp --config {config} --bogus=3 {good}", 2,
+     "aumer vp: unknown option '--bogus'"},
     {"MissingValue", "firmware_pty_without_value", "--pty", 2, "--pty needs a value", "", false,
      AUMER_FIRMWARE_BINARY},
     {"MissingValue", "firmware_baud_without_value", "--pty {dir}/link --baud", 2, "--baud needs a value", "",

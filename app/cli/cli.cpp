@@ -315,6 +315,27 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
       }
     }
   }
+  // An option the subcommand does not have is named before anything it lacks: `estimate --bogus x.png`
+  // said "--config is required", which sends the user to the wrong argument (CLI11 checks the requirements
+  // before the extras). The arguments after "--" are the positionals'.
+  if (argc > 1) {
+    const CLI::App* sub = nullptr;
+    for (const CLI::App* candidate : app.get_subcommands({}))
+      if (candidate->get_name() == argv[1]) sub = candidate;
+    for (int i = 2; sub && i < argc; ++i) {
+      const std::string arg = argv[i];
+      if (arg == "--") break;
+      if (arg.rfind("--", 0) != 0) continue;
+      const std::string name = arg.substr(0, arg.find('='));
+      if (sub->get_option_no_throw(name) == nullptr && app.get_option_no_throw(name) == nullptr) {
+        line.error = "aumer " + sub->get_name() + ": unknown option '" + name + "' (see --help)";
+        for (char& c : line.error)
+          if (c == '\n' || c == '\r') c = ' ';
+        line.exit_code = 2;
+        return line;
+      }
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
