@@ -219,6 +219,33 @@ TEST_F(Cli, AnImageTooLargeByItsHeaderIsRefusedUndecoded) {
   }
 }
 
+// A machine-vision camera's 12 bits in a 16-bit PNG were cut to their high byte (0–15 of 255) and refused
+// ("runner lines could not be followed"; researcher tryout). The bits the image uses are scaled to 8: the
+// same pose as the 8-bit file, and a full-range 16-bit file reads as before.
+TEST_F(Cli, SixteenBitImagesAreReadAtTheBitsTheyUse) {
+  aumer::sim::CameraPoseInWorld pose;
+  pose.x_m = 0.1;
+  const cv::Mat good = aumer::sim::render_ceiling({}, pose, aumer::sim::CeilingScene::corridor(),
+                                                  aumer::sim::SensorEffects::realistic());
+  cv::Mat twelve_bits, full_range;
+  good.convertTo(twelve_bits, CV_16U, 16.0);
+  good.convertTo(full_range, CV_16U, 257.0);
+  const std::string eight = (dir_ / "eight.png").string(), twelve = (dir_ / "twelve.png").string(),
+                    sixteen = (dir_ / "sixteen.png").string();
+  ASSERT_TRUE(cv::imwrite(eight, good) && cv::imwrite(twelve, twelve_bits) &&
+              cv::imwrite(sixteen, full_range));
+  const CommandResult r = run("estimate --config " + config_ + " " + eight + " " + twelve + " " + sixteen);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const auto lines = lines_of(r.out);
+  ASSERT_EQ(lines.size(), 3u) << r.out;
+  for (const auto& line : lines)
+    ASSERT_TRUE(line["ok"]) << line;
+  for (const char* key : {"heading_deg", "lateral_m"}) {
+    EXPECT_NEAR(lines[1][key].get<double>(), lines[0][key].get<double>(), 1e-3) << key;
+    EXPECT_EQ(lines[2][key].get<double>(), lines[0][key].get<double>()) << key;
+  }
+}
+
 // CLI review: libjpeg decodes a truncated JPEG as far as it goes and greys out the rest, and `vp` answered
 // such a file with confident vanishing points. A JPEG whose image data ends before its end-of-image marker is
 // refused; one with bytes after the marker (a phone's trailer) and a progressive one are read.
