@@ -702,9 +702,9 @@ TEST(RollCheck, ABracketKnockedOnTheWayStopsThePosesSayingWhy) {
   EXPECT_EQ(s.mode, control::Mode::kManual) << s.reason;
   EXPECT_NE(s.reason.find("ceiling features lost: stopped"), std::string::npos) << s.reason;
   EXPECT_LT(worst_lateral_m, 0.06) << "steered by poses from the knocked camera";
-  std::printf("named %.2f s after the knock; last pose taken %.2f s after; worst lateral %.3f m\n",
-              (said_us - knocked_us) * 1e-6, (double(last_taken_us) - double(knocked_us)) * 1e-6,
-              worst_lateral_m);
+  std::printf("%s\nnamed %.2f s after the knock; last pose taken %.2f s after; worst lateral %.3f m\n",
+              said.c_str(), (said_us - knocked_us) * 1e-6,
+              (double(last_taken_us) - double(knocked_us)) * 1e-6, worst_lateral_m);
 }
 
 }  // namespace
