@@ -332,7 +332,13 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // median 3.4–3.9° off the long segments (> 60 px) we give it (ours 0.4–0.55°). An orthogonal refit with the
   // vertical group's weight λ times the others' rises monotonically to this horizon (λ = 1, 3, 10, 30, 1000:
   // 92.0, 92.8, 93.5, 94.0, 94.2); a focal length per image scored by the frame's support (600–750 px) shows
-  // no sequence's own (P1080: 650–750), so no camera explains the tilt-dependent offset either.
+  // no sequence's own (P1080: 650–750), so no camera explains the tilt-dependent offset either. And the
+  // segments agree with the dataset's camera: the orthocentre of the three free points (the principal point,
+  // for square pixels) has a median of (308, 248) px and the focal length 679 px over the 39 images with
+  // three finite points (given: (307.6, 251.5), 674.9), P1080018 alone (316, 252), 672. In these images the
+  // truth is an orthogonal frame pitched about 2° from the segments' (P1080018: vertical point at v = −4448
+  // against −3511, both horizontal points 24 px higher), which no fit to these segments, with this camera,
+  // reaches.
   std::array<Eigen::Vector3d, 3> free_axes;
   for (int k = 0; k < 3; ++k) {
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
