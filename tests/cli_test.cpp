@@ -383,6 +383,10 @@ TEST_F(Cli, VpReportsUnitDirectionsAndANormalisedHorizon) {
   EXPECT_NEAR(std::hypot(h[0].get<double>(), h[1].get<double>()), 1.0, 1e-5);
   EXPECT_GE(lines[0]["vertical"].get<int>(), 0);
   EXPECT_FALSE(lines[1]["ok"]);
+  // Every line has "ms", as estimate's do (a missing file: no search, 0).
+  for (const auto& line : lines)
+    ASSERT_TRUE(line.contains("ms")) << line;
+  EXPECT_EQ(lines[1]["ms"].get<double>(), 0.0);
 }
 
 }  // namespace

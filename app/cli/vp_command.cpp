@@ -26,9 +26,12 @@ int run_vp(const VpOptions& options) {
     j["image"] = path;
     std::string error;
     const cv::Mat gray = read_gray_image(path, error);
+    // Every line has the same keys as `estimate`'s (a script's median of "ms" reads them all): a file that
+    // is not read, or is refused before the search, took no search time.
     if (gray.empty()) {
       j["ok"] = false;
       j["error"] = error;
+      j["ms"] = 0.0;
       std::cout << json_text(j) << "\n";
       continue;
     }
@@ -37,6 +40,7 @@ int run_vp(const VpOptions& options) {
       j["error"] = "image is " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
                    " but the camera is configured for " + std::to_string(camera.width) + "x" +
                    std::to_string(camera.height);
+      j["ms"] = 0.0;
       std::cout << json_text(j) << "\n";
       continue;
     }
