@@ -297,31 +297,74 @@ TEST(ConfidentPose, ConfusingParallelLines) {
   scan("seams and a cable tray", scene, sim::SensorEffects::realistic(), tally);
 }
 
-// The engine judges the mount's roll by the median of the last readings (vision::RollCheck), by hand.
-TEST(RollCheck, TheMedianOfTheLastFiveReadingsIsJudgedFromThreeOn) {
+// The engine judges the mount's roll by medians of the cross tees' readings (vision::RollCheck), by hand: of
+// the last five places (10 cm apart here), a place's reading the median of its last five frames, and of the
+// frames where the camera stands; refusing beyond 1° and until back within 0.8°.
+TEST(RollCheck, TheMedianOfTheLastFivePlacesIsJudgedFromThreeOn) {
   RollCheck check;
   const double deg = M_PI / 180.0;
-  check.add(2.0 * deg);
-  check.add(NAN);  // not measured: ignored
-  check.add(2.0 * deg);
-  EXPECT_EQ(check.readings(), 2u);
-  EXPECT_FALSE(check.median_rad()) << "two readings give no median";
-  EXPECT_FALSE(check.exceeds(1.0 * deg));
-  check.add(0.1 * deg);
+  double y_m = 0;
+  const auto at_next_place = [&](double reading_deg) { check.add(reading_deg * deg, 0.0, y_m += 0.1); };
+  at_next_place(2.0);
+  check.add(NAN, 0.0, y_m += 0.1);  // not measured: ignored
+  at_next_place(2.0);
+  EXPECT_EQ(check.places(), 2u);
+  EXPECT_FALSE(check.median_rad()) << "two places give no median";
+  EXPECT_FALSE(check.here_median_rad()) << "one frame here gives none";
+  EXPECT_FALSE(check.refuses(1.0 * deg));
+  at_next_place(0.1);
   EXPECT_NEAR(*check.median_rad(), 2.0 * deg, 1e-12);  // {0.1, 2, 2}
-  EXPECT_TRUE(check.exceeds(1.0 * deg));
-  check.add(-0.2 * deg);
+  EXPECT_TRUE(check.refuses(1.0 * deg));
+  EXPECT_TRUE(check.judged_by_places());
+  EXPECT_NEAR(check.judged_rad(), 2.0 * deg, 1e-12);
+  at_next_place(-0.2);
   EXPECT_NEAR(*check.median_rad(), 0.5 * (0.1 + 2.0) * deg, 1e-12);  // {-0.2, 0.1, 2, 2}: the middle two
-  check.add(0.3 * deg);
+  EXPECT_TRUE(check.refuses(1.0 * deg)) << "1.05° is not back within 0.8°";
+  at_next_place(0.3);
   EXPECT_NEAR(*check.median_rad(), 0.3 * deg, 1e-12);  // {-0.2, 0.1, 0.3, 2, 2}
-  EXPECT_FALSE(check.exceeds(1.0 * deg));
-  check.add(-3.0 * deg);  // the first 2° leaves: {-3, -0.2, 0.1, 0.3, 2}
-  EXPECT_EQ(check.readings(), 5u);
+  EXPECT_FALSE(check.refuses(1.0 * deg));
+  at_next_place(-3.0);  // the first 2° leaves: {-3, -0.2, 0.1, 0.3, 2}
+  EXPECT_EQ(check.places(), 5u);
   EXPECT_NEAR(*check.median_rad(), 0.1 * deg, 1e-12);
-  check.add(-3.0 * deg);  // the second 2° leaves: {-3, -3, -0.2, 0.1, 0.3}
-  check.add(-3.0 * deg);  // the 0.1° leaves: {-3, -3, -3, -0.2, 0.3}
+  at_next_place(-3.0);  // the second 2° leaves: {-3, -3, -0.2, 0.1, 0.3}
+  at_next_place(-3.0);  // the 0.1° leaves: {-3, -3, -3, -0.2, 0.3}
   EXPECT_NEAR(*check.median_rad(), -3.0 * deg, 1e-12);
-  EXPECT_TRUE(check.exceeds(1.0 * deg));
+  EXPECT_TRUE(check.refuses(1.0 * deg));
+  // Standing still, the frames are one place's: its reading is their median, however many there are.
+  y_m += 0.1;
+  for (int i = 0; i < 20; ++i)
+    check.add(0.0, 0.0, y_m + 0.001 * i);
+  EXPECT_EQ(check.places(), 5u);
+  EXPECT_NEAR(*check.median_rad(), -3.0 * deg, 1e-12) << "{0.3, -3, -3, -3, 0}: one place, counted once";
+  EXPECT_TRUE(check.refuses(1.0 * deg));
+  at_next_place(0.0);
+  at_next_place(0.0);  // {-3, -3, 0, 0, 0}
+  EXPECT_NEAR(*check.median_rad(), 0.0, 1e-12);
+  EXPECT_FALSE(check.refuses(1.0 * deg));
+  check.clear();
+  EXPECT_EQ(check.places(), 0u);
+}
+
+// A robot standing at its start has one place: the median of its frames there is judged, so a frame that
+// reads under the limit by its noise alone does not pass a camera whose others read over it.
+TEST(RollCheck, WhereTheCameraStandsTheMedianOfItsFramesIsJudged) {
+  RollCheck check;
+  const double deg = M_PI / 180.0;
+  check.add(1.09 * deg, 0, 0);
+  check.add(1.03 * deg, 0, 0.001);
+  EXPECT_FALSE(check.refuses(1.0 * deg)) << "two frames give no median";
+  check.add(0.97 * deg, 0, 0.002);
+  EXPECT_EQ(check.places(), 1u);
+  EXPECT_NEAR(*check.here_median_rad(), 1.03 * deg, 1e-12);
+  EXPECT_TRUE(check.refuses(1.0 * deg));
+  EXPECT_FALSE(check.judged_by_places());
+  EXPECT_NEAR(check.judged_rad(), 1.03 * deg, 1e-12);
+  check.add(0.5 * deg, 0, 0.003);
+  check.add(0.5 * deg, 0, 0.004);  // {1.09, 1.03, 0.97, 0.5, 0.5}
+  EXPECT_TRUE(check.refuses(1.0 * deg)) << "0.97° is not back within 0.8°";
+  for (int i = 0; i < 3; ++i)
+    check.add(0.5 * deg, 0, 0.005);  // the last five frames: all 0.5°
+  EXPECT_FALSE(check.refuses(1.0 * deg));
 }
 
 }  // namespace

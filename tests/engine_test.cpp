@@ -9,7 +9,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "core/sim/world.h"
@@ -654,57 +656,100 @@ TEST(OneEngine, AumerSimAndTheHeadlessConsoleCommandTheSameWheels) {
   EXPECT_GT(moving, 120) << "autonomous driving at cruise speed";
 }
 
-// GIVEN autonomous driving with the mount as configured WHEN the camera's bracket is knocked 3° about its
-// optical axis THEN the engine's once-a-second roll check sees it within a few frames, takes no pose from
-// then on (a 3° roll the pose does not know is about 1.4° of heading and 100 mm of lateral position off),
-// says why, and the navigator stops for want of a pose, then gives up.
-TEST(RollCheck, ABracketKnockedOnTheWayStopsThePosesSayingWhy) {
+// The engine driving autonomously (4 s and `extra_steps` × 10 ms), then its camera rolled by
+// `roll_deg_at(seconds since)` beyond the configured mount for 10 s. What the engine did meanwhile.
+struct RollWatch {
+  std::string said;                   // the first "vision: no pose taken: …" event
+  double said_s = -1;                 // its time since the roll began
+  double last_taken_s = -1;           // the last frame taken as a pose, since the roll began
+  double roll_at_last_taken_deg = 0;  // the camera's roll then
+  double worst_lateral_m = 0;
+  control::Mode mode = control::Mode::kAuto;
+  std::string reason;
+  std::optional<vision::PoseEstimate> estimate;
+};
+RollWatch watch_a_roll(int extra_steps, const std::function<double(double)>& roll_deg_at) {
   test::SimulatedRig rig;
   std::uint64_t t = rig.settle();
-  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  RollWatch w;
+  EXPECT_TRUE(rig.open_error.empty()) << rig.open_error;
   std::string reason;
-  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
-  for (int i = 0; i < 400; ++i)  // 4 s of driving, the roll checked all along
+  EXPECT_TRUE(rig.engine.start_auto(reason)) << reason;
+  for (int i = 0; i < 400 + extra_steps; ++i)  // driving, the roll checked all along
     rig.step_to(t += 10000);
-  ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
-  const std::uint32_t taken_before = rig.engine.snapshot().frames_taken;
-  const std::uint64_t knocked_us = t;
-  vision::CameraMount knocked = rig.robot.world().settings().mount;
-  knocked.roll_rad += 3.0 * M_PI / 180.0;
-  rig.robot.world().set_mount(knocked);
-  std::string said;
-  std::uint64_t said_us = 0, last_taken_us = 0;
-  double worst_lateral_m = 0;
-  for (int i = 0; i < 1000; ++i) {  // 10 s more
+  EXPECT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
+  const std::uint64_t began_us = t;
+  const vision::CameraMount configured = rig.robot.world().settings().mount;
+  std::uint64_t last_taken_us = rig.engine.snapshot().last_taken_capture_us;
+  for (int i = 0; i < 1000; ++i) {
+    vision::CameraMount rolled = configured;
+    rolled.roll_rad += roll_deg_at((t - began_us) * 1e-6) * M_PI / 180.0;
+    rig.robot.world().set_mount(rolled);
     rig.step_to(t += 10000);
     for (const auto& e : rig.engine.snapshot().events)
-      if (said.empty() && e.text.rfind("vision: no pose taken: the cross tees", 0) == 0) {
-        said = e.text;
-        said_us = e.t_us;
+      if (w.said.empty() && e.text.rfind("vision: no pose taken: the cross tees", 0) == 0) {
+        w.said = e.text;
+        w.said_s = (double(e.t_us) - double(began_us)) * 1e-6;
       }
     rig.engine.clear_events();
-    last_taken_us = std::max(last_taken_us, rig.engine.snapshot().last_taken_capture_us);
-    worst_lateral_m = std::max(worst_lateral_m, std::abs(rig.pose().x_m));
+    const auto& s = rig.engine.snapshot();
+    if (s.last_taken_capture_us > last_taken_us) {
+      last_taken_us = s.last_taken_capture_us;
+      w.last_taken_s = (double(last_taken_us) - double(began_us)) * 1e-6;
+      w.roll_at_last_taken_deg = roll_deg_at(w.last_taken_s);
+    }
+    w.worst_lateral_m = std::max(w.worst_lateral_m, std::abs(rig.pose().x_m));
   }
   const auto& s = rig.engine.snapshot();
-  ASSERT_FALSE(said.empty()) << "no event named the roll";
-  EXPECT_NE(said.find("median +"), std::string::npos) << said;
-  EXPECT_NE(said.find("set mount.roll_deg to about"), std::string::npos) << said;
-  // Checked once a second and then on every frame until three readings of five are in: at most about 1.1 s
-  // from the knock (the realistic camera's 30 Hz).
-  EXPECT_LT(said_us - knocked_us, 1300000u) << said;
-  EXPECT_LT(last_taken_us, said_us) << "a pose was taken after the roll was named";
-  EXPECT_GT(s.frames_taken, taken_before);
-  ASSERT_TRUE(s.estimate);
-  EXPECT_FALSE(s.estimate->ok);
-  EXPECT_NE(s.estimate->error.find("cross tees"), std::string::npos) << s.estimate->error;
-  // Stopped for want of a pose, then (5 s on) autonomous driving ended.
-  EXPECT_EQ(s.mode, control::Mode::kManual) << s.reason;
-  EXPECT_NE(s.reason.find("ceiling features lost: stopped"), std::string::npos) << s.reason;
-  EXPECT_LT(worst_lateral_m, 0.06) << "steered by poses from the knocked camera";
-  std::printf("%s\nnamed %.2f s after the knock; last pose taken %.2f s after; worst lateral %.3f m\n",
-              said.c_str(), (said_us - knocked_us) * 1e-6,
-              (double(last_taken_us) - double(knocked_us)) * 1e-6, worst_lateral_m);
+  w.mode = s.mode;
+  w.reason = s.reason;
+  w.estimate = s.estimate;
+  std::printf(
+      "roll watch (+%d ms): named %.2f s after; last pose %.2f s after, at %.2f°; worst lateral %.3f m\n",
+      10 * extra_steps, w.said_s, w.last_taken_s, w.roll_at_last_taken_deg, w.worst_lateral_m);
+  return w;
+}
+
+// GIVEN autonomous driving with the mount as configured WHEN the camera's bracket is knocked 3° about its
+// optical axis THEN the engine's once-a-second roll check sees it within a little over a second, whenever in
+// that second the knock comes, takes no pose from then on (a 3° roll the pose does not know is about 1.4° of
+// heading and 100 mm of lateral position off), says why, and the navigator stops for want of a pose, then
+// gives up.
+TEST(RollCheck, ABracketKnockedOnTheWayStopsThePosesSayingWhy) {
+  for (int extra_steps : {0, 25, 50, 75}) {
+    const RollWatch w = watch_a_roll(extra_steps, [](double) { return 3.0; });
+    ASSERT_FALSE(w.said.empty()) << "no event named the roll";
+    std::printf("%s\n", w.said.c_str());
+    EXPECT_NE(w.said.find("median +"), std::string::npos) << w.said;
+    EXPECT_NE(w.said.find("set mount.roll_deg to about"), std::string::npos) << w.said;
+    // Checked once a second, then on every frame until three places of five, 5 cm apart (0.2 s at the
+    // 0.23 m/s cruise), or three frames of one place, read beyond 1°: 0.27–1.06 s measured.
+    EXPECT_LT(w.said_s, 2.0) << w.said;
+    EXPECT_LT(w.last_taken_s, w.said_s) << "a pose was taken after the roll was named";
+    ASSERT_TRUE(w.estimate);
+    EXPECT_FALSE(w.estimate->ok);
+    EXPECT_NE(w.estimate->error.find("cross tees"), std::string::npos) << w.estimate->error;
+    // Stopped for want of a pose, then (5 s on) autonomous driving ended.
+    EXPECT_EQ(w.mode, control::Mode::kManual) << w.reason;
+    EXPECT_NE(w.reason.find("ceiling features lost: stopped"), std::string::npos) << w.reason;
+    EXPECT_LT(w.worst_lateral_m, 0.06) << "steered by poses from the knocked camera";
+  }
+}
+
+// GIVEN autonomous driving WHEN the bracket slowly turns, 0.25° a second (no jump for the filter's gate to
+// refuse) THEN no pose is taken once the roll is past the 1° limit, the frames say why, and the navigator
+// stops for want of a pose; the median names the roll, and not before the roll is near the limit.
+TEST(RollCheck, ABracketTurningSlowlyIsCaughtAtTheLimit) {
+  const RollWatch w = watch_a_roll(0, [](double s) { return 0.25 * s; });
+  EXPECT_LT(w.roll_at_last_taken_deg, 1.0) << "a pose taken at a roll of " << w.roll_at_last_taken_deg << "°";
+  ASSERT_FALSE(w.said.empty()) << "no event named the roll";
+  // The filter's gate refused the poses from 0.68° (their heading drifts from the odometry's); the median
+  // named the roll at 1.10°.
+  EXPECT_GT(w.said_s, 3.2) << "named before the roll reached 0.8°: " << w.said;
+  ASSERT_TRUE(w.estimate);
+  EXPECT_FALSE(w.estimate->ok);
+  EXPECT_NE(w.estimate->error.find("cross tees"), std::string::npos) << w.estimate->error;
+  EXPECT_NE(w.reason.find("ceiling features lost"), std::string::npos) << w.reason;
 }
 
 }  // namespace

@@ -422,6 +422,12 @@ void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
   // whenever it was one: the log says when vision went blind, and when it came back (review).
   if (fault.empty()) {
     if (camera_fault_noted_) note("camera back: frames arriving");
+    if (!snapshot_.camera_fault.empty()) {
+      // Another camera, or the same one set back on its bracket: its roll is checked afresh.
+      roll_check_.clear();
+      roll_check_every_frame_ = true;
+      last_roll_beyond_ = roll_refused_ = false;
+    }
     camera_fault_noted_ = false;
   } else {
     if (snapshot_.camera_fault.empty()) camera_fault_since_us_ = now_us;
@@ -612,13 +618,21 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     estimate = vision::estimate_thesis(config_.estimator_settings(), frame.gray,
                                        vision::thesis_variant(config_.estimator_method));  // C.3, no tracking
   } else {
-    // The mount's roll is checked against the cross tees until the first pose, then once a second (a bracket
-    // knocked on the way), and on every frame after a reading beyond the limit until the last readings'
-    // median is within it again: a roll the config does not know gives confident wrong poses (README). One
-    // frame's reading depends on its pose (±0.4°), so the readings of frames taken along the way are judged
-    // together (vision::RollCheck). A checking frame runs the full search, about five times a tracked one.
-    const bool check_roll = !snapshot_.pose_known || roll_refused_ || last_roll_beyond_ ||
-                            frame.capture_us >= last_roll_check_us_ + kRollCheckPeriodUs;
+    // The mount's roll is checked against the cross tees on every frame until a pose is taken (at the start,
+    // after 5 s without one, and after the camera comes back), then once a second (a bracket knocked on the
+    // way), and on every frame after a reading near the limit (beyond RollCheck::kClearFraction of it) or
+    // while the readings refuse poses: a roll
+    // the config does not know gives confident wrong poses (README). One frame's reading depends on where it
+    // is taken (±0.4°), so the readings of several places are judged together (vision::RollCheck). A checking
+    // frame runs the full search, about five times a tracked one; a ceiling without tees
+    // (scene.cross_tee_spacing_m 0) has nothing to check.
+    const vision::EstimatorSettings& settings = estimator_.settings();
+    constexpr std::uint64_t kPoseLongLostUs = 5000000;
+    if (snapshot_.pose_known && frame.capture_us > last_vision_capture_us_ + kPoseLongLostUs)
+      roll_check_every_frame_ = true;
+    const bool check_roll = settings.ceiling.cross_tee_spacing_m > 0 &&
+                            (roll_check_every_frame_ || roll_refused_ || last_roll_beyond_ ||
+                             frame.capture_us >= last_roll_check_us_ + kRollCheckPeriodUs);
     if (check_roll) last_roll_check_us_ = frame.capture_us;
     if (!check_roll && snapshot_.estimate && snapshot_.estimate->ok) {
       const vision::TrackingPrior prior =
@@ -628,22 +642,29 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     } else {
       estimate = estimator_.estimate(frame.gray, nullptr, check_roll);
     }
-    roll_check_.add(estimate.roll_offset_rad);
-    const vision::EstimatorSettings& settings = estimator_.settings();
-    last_roll_beyond_ = std::isfinite(estimate.roll_offset_rad) &&
-                        std::abs(estimate.roll_offset_rad) > settings.max_roll_offset_rad;
+    if (std::isfinite(estimate.roll_offset_rad)) {
+      // A frame whose tees are not seen changes nothing: it must not end the every-frame checking a reading
+      // beyond the limit began (review).
+      roll_check_.add(estimate.roll_offset_rad, odo.x_m, odo.y_m);
+      last_roll_beyond_ = std::abs(estimate.roll_offset_rad) >
+                          vision::RollCheck::kClearFraction * settings.max_roll_offset_rad;
+    }
     const bool was_refused = roll_refused_;
-    roll_refused_ = roll_check_.exceeds(settings.max_roll_offset_rad);
+    roll_refused_ = roll_check_.refuses(settings.max_roll_offset_rad);
     constexpr double kDeg = 180.0 / M_PI;
     char why[320];
     if (roll_refused_) {
-      const double median_rad = *roll_check_.median_rad();
-      std::snprintf(
-          why, sizeof why,
-          "the cross tees of the last %zu checked frames show the camera rolled a median %+.2f° beyond "
-          "mount.roll_deg (%.2f°), more than %.2f°: set mount.roll_deg to about %.1f",
-          roll_check_.readings(), median_rad * kDeg, settings.mount.roll_rad * kDeg,
-          settings.max_roll_offset_rad * kDeg, (settings.mount.roll_rad + median_rad) * kDeg);
+      const double median_rad = roll_check_.judged_rad();
+      char where[80];
+      if (roll_check_.judged_by_places())
+        std::snprintf(where, sizeof where, "of the last %zu places checked", roll_check_.places());
+      else
+        std::snprintf(where, sizeof where, "here (%zu frames)", roll_check_.frames_here());
+      std::snprintf(why, sizeof why,
+                    "the cross tees %s show the camera rolled a median %+.2f° beyond mount.roll_deg (%.2f°), "
+                    "more than %.2f°: set mount.roll_deg to about %.1f",
+                    where, median_rad * kDeg, settings.mount.roll_rad * kDeg,
+                    settings.max_roll_offset_rad * kDeg, (settings.mount.roll_rad + median_rad) * kDeg);
       if (!was_refused) note(std::string("vision: no pose taken: ") + why);
       if (estimate.ok) {
         estimate.ok = false;
@@ -651,9 +672,11 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
       }
     } else if (was_refused) {
       std::snprintf(why, sizeof why, "vision: the cross tees' median roll is back within %.2f° (%+.2f°)",
-                    settings.max_roll_offset_rad * kDeg, *roll_check_.median_rad() * kDeg);
+                    vision::RollCheck::kClearFraction * settings.max_roll_offset_rad * kDeg,
+                    roll_check_.judged_rad() * kDeg);
       note(why);
     }
+    if (estimate.ok && check_roll) roll_check_every_frame_ = false;  // a checked frame gave the pose
   }
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();

@@ -173,12 +173,13 @@ class Engine {
   odometry::Pose2 dead_reckoned_at_frame_;
   std::uint64_t previous_frame_capture_us_ = 0;
   // The mount's roll against the cross tees (on_frame): the readings judged, when the last checked frame was
-  // captured, whether its reading was beyond the limit, and whether the readings' median is (then every
-  // frame is checked and none is taken).
+  // captured, whether every frame is checked until a pose (the start, a long loss, the camera back), whether
+  // the last reading was near the limit, and whether the readings refuse poses (then every frame is checked
+  // and none is taken).
   static constexpr std::uint64_t kRollCheckPeriodUs = 1000000;
   vision::RollCheck roll_check_;
   std::uint64_t last_roll_check_us_ = 0;
-  bool last_roll_beyond_ = false, roll_refused_ = false;
+  bool roll_check_every_frame_ = true, last_roll_beyond_ = false, roll_refused_ = false;
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
   bool link_lost_ = false;       // said "lost" (or "no answer"): its return is an event and a reconfigure
