@@ -2,6 +2,7 @@
 #include "app/cli/cli.h"
 
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -317,7 +318,9 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
   }
   // An option the subcommand does not have is named before anything it lacks: `estimate --bogus x.png`
   // said "--config is required", which sends the user to the wrong argument (CLI11 checks the requirements
-  // before the extras). The arguments after "--" are the positionals'.
+  // before the extras). Long and short options are looked up in the subcommand (the top level's are not
+  // taken after it, but for help); an option's value is skipped (`--start-lateral -0.3`), and the arguments
+  // after "--" are the positionals'.
   if (argc > 1) {
     const CLI::App* sub = nullptr;
     for (const CLI::App* candidate : app.get_subcommands({}))
@@ -325,15 +328,22 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
     for (int i = 2; sub && i < argc; ++i) {
       const std::string arg = argv[i];
       if (arg == "--") break;
-      if (arg.rfind("--", 0) != 0) continue;
-      const std::string name = arg.substr(0, arg.find('='));
-      if (sub->get_option_no_throw(name) == nullptr && app.get_option_no_throw(name) == nullptr) {
+      const bool long_option = arg.rfind("--", 0) == 0;
+      const bool short_option = !long_option && arg.size() >= 2 && arg[0] == '-' &&
+                                std::isalpha(static_cast<unsigned char>(arg[1]));
+      if (!long_option && !short_option) continue;
+      const std::string name = long_option ? arg.substr(0, arg.find('=')) : arg.substr(0, 2);
+      if (name == "--help" || name == "-h" || name == "--help-all") continue;
+      const CLI::Option* option = sub->get_option_no_throw(name);
+      if (option == nullptr) {
         line.error = "aumer " + sub->get_name() + ": unknown option '" + name + "' (see --help)";
         for (char& c : line.error)
           if (c == '\n' || c == '\r') c = ' ';
         line.exit_code = 2;
         return line;
       }
+      const bool value_attached = long_option ? arg.find('=') != std::string::npos : arg.size() > 2;
+      if (option->get_expected_min() > 0 && !value_attached) ++i;  // its value, whatever it looks like
     }
   }
   try {
