@@ -12,7 +12,7 @@ target_link_libraries(aumer_camera PUBLIC Eigen3::Eigen)
 add_library(aumer_world STATIC sim/world.cpp)
 target_link_libraries(aumer_world PUBLIC aumer_model aumer_camera)
 
-add_library(aumer_vision STATIC vision/ceiling_estimator.cpp vision/thesis_estimator.cpp vision/manhattan.cpp
+add_library(aumer_vision STATIC vision/ceiling_estimator.cpp vision/thesis_estimator.cpp vision/manhattan.cpp vision/gray8.cpp
                                 calib/calibration.cpp calib/optics.cpp)
 target_link_libraries(aumer_vision PUBLIC aumer_camera opencv_core opencv_imgproc opencv_ximgproc opencv_calib3d)
 

@@ -15,6 +15,7 @@
 #include <opencv2/videoio.hpp>
 #include <vector>
 
+#include "core/vision/gray8.h"
 #include "hal/camera.h"
 
 namespace aumer::hal {
@@ -26,14 +27,7 @@ cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics&
     error = "empty frame";
     return {};
   }
-  cv::Mat gray;
-  if (frame.channels() == 3)
-    cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
-  else if (frame.channels() == 4)
-    cv::cvtColor(frame, gray, cv::COLOR_BGRA2GRAY);
-  else
-    gray = frame;
-  if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U, gray.depth() == CV_16U ? 1.0 / 256 : 1.0);
+  const cv::Mat gray = vision::to_gray8(frame);  // colour, 16 bits or float to 8-bit gray
   if (gray.cols == camera.width && gray.rows == camera.height) return gray;
   // Same aspect ratio: the intrinsics scale with the image, so resizing keeps them valid.
   if (std::abs(double(gray.cols) * camera.height - double(gray.rows) * camera.width) > gray.rows) {

@@ -4,8 +4,10 @@
 #include <Eigen/Dense>
 
 #include <cmath>
+#include <cstdint>
 
 #include "core/vision/camera_model.h"
+#include "core/vision/gray8.h"
 
 namespace aumer::vision {
 namespace {
@@ -118,6 +120,44 @@ TEST(CameraModel, HalvingTheResolutionUsesThePixelCentreConvention) {
   EXPECT_DOUBLE_EQ(half.fx, 400.35);
   EXPECT_DOUBLE_EQ(half.cx, 181.35);
   EXPECT_DOUBLE_EQ(half.cy, 119.05);
+}
+
+// What the estimators read from any decoded image (vision::to_gray8), by hand.
+TEST(Gray8, SixteenBitsAreReadAtTheBitsTheirPercentileUses) {
+  // 12 bits: 0, 16, 32, … 4080 along a row, one hot pixel at 65535 (fewer than one in a thousand).
+  cv::Mat twelve(40, 256, CV_16U);
+  for (int r = 0; r < twelve.rows; ++r)
+    for (int c = 0; c < twelve.cols; ++c)
+      twelve.at<std::uint16_t>(r, c) = static_cast<std::uint16_t>(16 * c);
+  twelve.at<std::uint16_t>(7, 9) = 65535;
+  const cv::Mat from_twelve = to_gray8(twelve);
+  ASSERT_EQ(from_twelve.type(), CV_8U);
+  EXPECT_EQ(from_twelve.at<std::uint8_t>(0, 100), 100);  // 1600 >> 4
+  EXPECT_EQ(from_twelve.at<std::uint8_t>(0, 255), 255);
+  EXPECT_EQ(from_twelve.at<std::uint8_t>(7, 9), 255) << "the hot pixel saturates";
+  // Full range: the high byte, as OpenCV's 8-bit read gives (v · 257 >> 8 = v).
+  cv::Mat full(40, 256, CV_16U);
+  for (int r = 0; r < full.rows; ++r)
+    for (int c = 0; c < full.cols; ++c)
+      full.at<std::uint16_t>(r, c) = static_cast<std::uint16_t>(257 * c);
+  const cv::Mat from_full = to_gray8(full);
+  for (int c : {0, 1, 127, 128, 200, 255})
+    EXPECT_EQ(from_full.at<std::uint8_t>(3, c), c);
+  // 8-bit values in a 16-bit file: as they are. All zero: all zero.
+  EXPECT_EQ(to_gray8(cv::Mat(4, 4, CV_16U, cv::Scalar(200))).at<std::uint8_t>(2, 2), 200);
+  EXPECT_EQ(cv::countNonZero(to_gray8(cv::Mat(4, 4, CV_16U, cv::Scalar(0)))), 0);
+}
+
+TEST(Gray8, ColourAndFloatAreGray) {
+  EXPECT_TRUE(to_gray8(cv::Mat()).empty());
+  const cv::Mat bgr(2, 2, CV_8UC3, cv::Scalar(255, 255, 255));
+  EXPECT_EQ(to_gray8(bgr).type(), CV_8U);
+  EXPECT_EQ(to_gray8(bgr).at<std::uint8_t>(1, 1), 255);
+  const cv::Mat bgr16(2, 2, CV_16UC3, cv::Scalar(0, 4095, 0));  // 12-bit green: 0.587 · 4095 ≈ 2404
+  EXPECT_EQ(to_gray8(bgr16).at<std::uint8_t>(0, 0), 2404 >> 4);
+  const cv::Mat hdr(2, 2, CV_32FC3, cv::Scalar(0.5, 0.5, 0.5));  // 0–1 to 0–255
+  EXPECT_EQ(to_gray8(hdr).at<std::uint8_t>(0, 1), 128);
+  EXPECT_EQ(to_gray8(cv::Mat(2, 2, CV_32F, cv::Scalar(3.0))).at<std::uint8_t>(0, 0), 255) << "saturated";
 }
 
 }  // namespace

@@ -227,23 +227,31 @@ TEST_F(Cli, SixteenBitImagesAreReadAtTheBitsTheyUse) {
   pose.x_m = 0.1;
   const cv::Mat good = aumer::sim::render_ceiling({}, pose, aumer::sim::CeilingScene::corridor(),
                                                   aumer::sim::SensorEffects::realistic());
-  cv::Mat twelve_bits, full_range;
+  cv::Mat twelve_bits, full_range, colour;
   good.convertTo(twelve_bits, CV_16U, 16.0);
   good.convertTo(full_range, CV_16U, 257.0);
+  cv::Mat hot_pixel = twelve_bits.clone();
+  hot_pixel.at<std::uint16_t>(3, 5) = 65535;  // one pixel must not make it a 16-bit image (review)
+  cv::cvtColor(twelve_bits, colour, cv::COLOR_GRAY2BGR);
   const std::string eight = (dir_ / "eight.png").string(), twelve = (dir_ / "twelve.png").string(),
-                    sixteen = (dir_ / "sixteen.png").string();
+                    sixteen = (dir_ / "sixteen.png").string(), hot = (dir_ / "hot.png").string(),
+                    rgb = (dir_ / "rgb16.png").string(), tiff = (dir_ / "twelve.tiff").string();
   ASSERT_TRUE(cv::imwrite(eight, good) && cv::imwrite(twelve, twelve_bits) &&
-              cv::imwrite(sixteen, full_range));
-  const CommandResult r = run("estimate --config " + config_ + " " + eight + " " + twelve + " " + sixteen);
+              cv::imwrite(sixteen, full_range) && cv::imwrite(hot, hot_pixel) && cv::imwrite(rgb, colour) &&
+              cv::imwrite(tiff, twelve_bits));
+  const CommandResult r = run("estimate --config " + config_ + " " + eight + " " + twelve + " " + sixteen +
+                              " " + hot + " " + rgb + " " + tiff);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   const auto lines = lines_of(r.out);
-  ASSERT_EQ(lines.size(), 3u) << r.out;
+  ASSERT_EQ(lines.size(), 6u) << r.out;
   for (const auto& line : lines)
     ASSERT_TRUE(line["ok"]) << line;
-  for (const char* key : {"heading_deg", "lateral_m"}) {
-    EXPECT_NEAR(lines[1][key].get<double>(), lines[0][key].get<double>(), 1e-3) << key;
-    EXPECT_EQ(lines[2][key].get<double>(), lines[0][key].get<double>()) << key;
-  }
+  // The 12-bit, full-range and TIFF files give the 8-bit file's pixels exactly; the hot pixel and the colour
+  // conversion move it by a hair.
+  for (const char* key : {"heading_deg", "lateral_m"})
+    for (size_t i = 1; i < lines.size(); ++i)
+      EXPECT_NEAR(lines[i][key].get<double>(), lines[0][key].get<double>(), i == 3 || i == 4 ? 1e-3 : 0.0)
+          << key << " " << lines[i]["image"];
 }
 
 // CLI review: libjpeg decodes a truncated JPEG as far as it goes and greys out the rest, and `vp` answered

@@ -18,6 +18,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
 #include <sstream>
 
 #include "app/log/mcap_camera.h"
@@ -555,6 +556,31 @@ TEST(FileCamera, TruncatedImagesAreNamedAndSkippedWithoutTheDecodersNoise) {
   EXPECT_NE(faults[1].find("c.jpg: the JPEG is truncated"), std::string::npos) << faults[1];
   ASSERT_GE(faults.size(), 3u);
   EXPECT_NE(faults[2].find("h.jpg: the JPEG is truncated"), std::string::npos) << faults[2];
+}
+
+// A folder of a 12-bit camera's frames in 16-bit PNGs plays as the 8-bit frames would (they were cut to their
+// high byte, 0–15 of 255, and refused: review).
+TEST(FileCamera, TwelveBitFramesInSixteenBitFilesPlayAtTheirBits) {
+  const vision::CameraIntrinsics camera;  // 320 x 240
+  const fs::path folder = fs::path(testing::TempDir()) / "frames_twelve_bits";
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  sim::CameraPoseInWorld pose;
+  pose.x_m = 0.1;
+  const cv::Mat gray =
+      sim::render_ceiling(camera, pose, sim::CeilingScene::corridor(), sim::SensorEffects::realistic());
+  cv::Mat twelve_bits;
+  gray.convertTo(twelve_bits, CV_16U, 16.0);
+  ASSERT_TRUE(cv::imwrite((folder / "a.png").string(), twelve_bits));
+  auto source = hal::make_file_camera(folder.string(), camera, {});
+  std::string error;
+  ASSERT_TRUE(source->open(error)) << error;
+  std::optional<hal::CameraFrame> frame;
+  for (std::uint64_t t = 1'000'000; t < 1'400'000 && !frame; t += 10'000)
+    frame = source->grab(t);
+  ASSERT_TRUE(frame) << source->fault();
+  ASSERT_EQ(frame->gray.type(), CV_8U);
+  EXPECT_EQ(cv::norm(frame->gray, gray, cv::NORM_INF), 0.0) << "the 8-bit frame, exactly";
 }
 
 // The reference reader: tests/node/mcap_check.js runs @mcap/core (installed by tools/install-deps into the

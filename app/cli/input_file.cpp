@@ -15,6 +15,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/vision/gray8.h"
+
 namespace aumer::app {
 namespace {
 
@@ -207,29 +209,8 @@ cv::Mat read_gray_image(const std::string& path, std::string& error) {
     const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8U, bytes.data());
     SilencedStderr quiet;
     try {
-      image = cv::imdecode(buffer, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
-      if (!image.empty() && image.depth() == CV_16U) {
-        // A machine-vision camera's 10- or 12-bit pixels come in 16-bit files: cutting them to their high
-        // byte, as OpenCV's 8-bit read does, left a 12-bit frame at 0–15 of 255 ("runner lines could not be
-        // followed"). The bits the image uses (its maximum's) are scaled to 8.
-        double max_value = 0;
-        cv::minMaxLoc(image, nullptr, &max_value);
-        int bits = 8;
-        while (bits < 16 && max_value >= double(1 << bits))
-          ++bits;
-        // A shift, as OpenCV's own 8-bit read is (a rounded scale would lift a full-range file's upper half
-        // by one level).
-        cv::Mat eight_bits(image.size(), CV_8U);
-        for (int row = 0; row < image.rows; ++row) {
-          const std::uint16_t* in = image.ptr<std::uint16_t>(row);
-          std::uint8_t* out = eight_bits.ptr<std::uint8_t>(row);
-          for (int column = 0; column < image.cols; ++column)
-            out[column] = static_cast<std::uint8_t>(in[column] >> (bits - 8));
-        }
-        image = eight_bits;
-      } else if (!image.empty() && image.depth() != CV_8U) {
-        image.convertTo(image, CV_8U);  // a float image (TIFF, EXR): saturated to 0–255
-      }
+      // Any depth, so that a 16-bit file keeps its low bits for to_gray8 (which says why).
+      image = vision::to_gray8(cv::imdecode(buffer, cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH));
     } catch (const cv::Exception&) {
       image.release();
     }
