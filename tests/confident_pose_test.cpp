@@ -367,5 +367,28 @@ TEST(RollCheck, WhereTheCameraStandsTheMedianOfItsFramesIsJudged) {
   EXPECT_FALSE(check.refuses(1.0 * deg));
 }
 
+// A refusal is not cleared by a lack of evidence (review: a refused camera moved to a new place had neither
+// median, and the refusal lapsed with "back within 0.80° (+0.00°)"); after a long loss the older places are
+// forgotten, so a camera set straight on a standing robot is judged by its frames there.
+TEST(RollCheck, ARefusalLastsUntilAMedianClearsIt) {
+  RollCheck check;
+  const double deg = M_PI / 180.0;
+  for (int i = 0; i < 3; ++i)
+    check.add(3.0 * deg, 0, 0);
+  ASSERT_TRUE(check.refuses(1.0 * deg));  // here: {3, 3, 3}
+  check.add(0.2 * deg, 0, 0.1);           // a new place, one frame: no median of places or frames here
+  EXPECT_TRUE(check.refuses(1.0 * deg));
+  for (int i = 0; i < 4; ++i)
+    check.add(3.0 * deg, 0, 0.2 + 0.1 * i);  // five places: {3, 0.2, 3, 3, 3, …}
+  for (int i = 0; i < 20; ++i)
+    check.add(0.0, 0, 0.6);  // set straight, standing: the places' median stays 3°
+  EXPECT_TRUE(check.refuses(1.0 * deg));
+  EXPECT_TRUE(check.judged_by_places());
+  check.forget_other_places();  // the engine, after 5 s without a pose
+  EXPECT_EQ(check.places(), 1u);
+  EXPECT_FALSE(check.refuses(1.0 * deg)) << "judged by the frames here: 0°";
+  EXPECT_NEAR(check.judged_rad(), 0.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace aumer::vision

@@ -336,7 +336,8 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
       if (name == "--help" || name == "-h" || name == "--help-all") continue;
       const CLI::Option* option = sub->get_option_no_throw(name);
       if (option == nullptr) {
-        line.error = "aumer " + sub->get_name() + ": unknown option '" + name + "' (see --help)";
+        line.error = "aumer " + sub->get_name() + ": unknown option '" + arg.substr(0, arg.find('=')) +
+                     "' (see --help)";
         for (char& c : line.error)
           if (c == '\n' || c == '\r') c = ' ';
         line.exit_code = 2;

@@ -392,6 +392,13 @@ void Engine::step(std::uint64_t now_us) {
   bool commanded = false;
   if (auto frame = camera_.grab(now_us)) {
     const std::uint64_t capture_us = frame->capture_us;
+    if (!snapshot_.camera_fault.empty()) {
+      // A frame after a fault: another camera, or the same one set back on its bracket. Its roll is checked
+      // afresh, from this frame on (review: reset after it, the first frame was tracked unchecked).
+      roll_check_.clear();
+      roll_check_every_frame_ = true;
+      last_roll_beyond_ = roll_refused_ = false;
+    }
     on_frame(std::move(*frame));
     if (snapshot_.estimate && snapshot_.estimate->ok) {
       command(now_us, capture_us);  // a new pose acts at once
@@ -422,12 +429,6 @@ void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
   // whenever it was one: the log says when vision went blind, and when it came back (review).
   if (fault.empty()) {
     if (camera_fault_noted_) note("camera back: frames arriving");
-    if (!snapshot_.camera_fault.empty()) {
-      // Another camera, or the same one set back on its bracket: its roll is checked afresh.
-      roll_check_.clear();
-      roll_check_every_frame_ = true;
-      last_roll_beyond_ = roll_refused_ = false;
-    }
     camera_fault_noted_ = false;
   } else {
     if (snapshot_.camera_fault.empty()) camera_fault_since_us_ = now_us;
@@ -628,8 +629,12 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     // (scene.cross_tee_spacing_m 0) has nothing to check.
     const vision::EstimatorSettings& settings = estimator_.settings();
     constexpr std::uint64_t kPoseLongLostUs = 5000000;
-    if (snapshot_.pose_known && frame.capture_us > last_vision_capture_us_ + kPoseLongLostUs)
-      roll_check_every_frame_ = true;
+    if (snapshot_.pose_known && !pose_long_lost_ &&
+        frame.capture_us > last_vision_capture_us_ + kPoseLongLostUs) {
+      // Once a loss: a robot standing still must be able to clear a camera set straight again.
+      pose_long_lost_ = roll_check_every_frame_ = true;
+      roll_check_.forget_other_places();
+    }
     const bool check_roll = settings.ceiling.cross_tee_spacing_m > 0 &&
                             (roll_check_every_frame_ || roll_refused_ || last_roll_beyond_ ||
                              frame.capture_us >= last_roll_check_us_ + kRollCheckPeriodUs);
@@ -677,6 +682,7 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
       note(why);
     }
     if (estimate.ok && check_roll) roll_check_every_frame_ = false;  // a checked frame gave the pose
+    if (estimate.ok) pose_long_lost_ = false;
   }
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();

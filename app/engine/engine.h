@@ -180,6 +180,7 @@ class Engine {
   vision::RollCheck roll_check_;
   std::uint64_t last_roll_check_us_ = 0;
   bool roll_check_every_frame_ = true, last_roll_beyond_ = false, roll_refused_ = false;
+  bool pose_long_lost_ = false;  // no pose for 5 s: the roll check has forgotten its older places once
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
   bool link_lost_ = false;       // said "lost" (or "no answer"): its return is an event and a reconfigure

@@ -27,10 +27,11 @@ cv::Mat to_gray8(const cv::Mat& image) {
       for (int column = 0; column < gray.cols; ++column)
         ++histogram[in[column]];
     }
-    const double wanted = 0.999 * double(gray.total());
+    // Saturated pixels (65535) say nothing of the bits in use: a lamp a 16-bit sensor clips.
+    const double wanted = 0.999 * double(gray.total() - histogram[65535]);
     double cumulative = 0;
     int percentile = 0;
-    while (percentile < 65535 && (cumulative += histogram[percentile]) < wanted)
+    while (percentile < 65534 && (cumulative += histogram[percentile]) < wanted)
       ++percentile;
     int bits = 8;
     while (bits < 16 && percentile >= (1 << bits))

@@ -59,12 +59,23 @@ class RollCheck {
   bool refuses(double limit_rad) {
     const double threshold = refusing_ ? kClearFraction * limit_rad : limit_rad;
     const auto places = median_rad(), here = here_median_rad();
+    if (!places && !here)
+      return refusing_;  // no median to judge by: a refusal is not cleared by a lack of evidence
     const bool by_places = places && std::abs(*places) > threshold;
     const bool by_here = here && std::abs(*here) > threshold;
     refusing_ = by_places || by_here;
     judged_by_places_ = by_places || (!by_here && places);
     judged_rad_ = judged_by_places_ && places ? *places : here ? *here : 0.0;
     return refusing_;
+  }
+  // Keeps only the place the camera is at (its frames, and a refusal in force): for a pose long lost, whose
+  // older places may describe another camera (straightened on its bracket) that a standing robot could
+  // never outvote.
+  void forget_other_places() {
+    if (places_ == 0) return;
+    places_readings_[0] = places_readings_[latest_];
+    latest_ = 0;
+    places_ = 1;
   }
   double judged_rad() const { return judged_rad_; }
   bool judged_by_places() const { return judged_by_places_; }
