@@ -622,11 +622,11 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     // The mount's roll is checked against the cross tees on every frame until a pose is taken (at the start,
     // after 5 s without one, and after the camera comes back), then once a second (a bracket knocked on the
     // way), and on every frame after a reading near the limit (beyond RollCheck::kClearFraction of it) or
-    // while the readings refuse poses: a roll
-    // the config does not know gives confident wrong poses (README). One frame's reading depends on where it
-    // is taken (±0.4°), so the readings of several places are judged together (vision::RollCheck). A checking
-    // frame runs the full search, about five times a tracked one; a ceiling without tees
-    // (scene.cross_tee_spacing_m 0) has nothing to check.
+    // while the readings refuse poses: a roll the config does not know gives confident wrong poses (README).
+    // One frame's reading depends on where it is taken (±0.4°), so the readings of several places, and of
+    // several frames at one, are judged together (vision::RollCheck). A checking frame runs the full search,
+    // about five times a tracked one; a ceiling without tees (scene.cross_tee_spacing_m 0) has nothing to
+    // check.
     const vision::EstimatorSettings& settings = estimator_.settings();
     constexpr std::uint64_t kPoseLongLostUs = 5000000;
     if (snapshot_.pose_known && !pose_long_lost_ &&
