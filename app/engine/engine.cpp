@@ -665,11 +665,20 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
         std::snprintf(where, sizeof where, "of the last %zu places checked", roll_check_.places());
       else
         std::snprintf(where, sizeof where, "here (%zu frames)", roll_check_.frames_here());
-      std::snprintf(why, sizeof why,
-                    "the cross tees %s show the camera rolled a median %+.2f° beyond mount.roll_deg (%.2f°), "
-                    "more than %.2f°: set mount.roll_deg to about %.1f",
-                    where, median_rad * kDeg, settings.mount.roll_rad * kDeg,
-                    settings.max_roll_offset_rad * kDeg, (settings.mount.roll_rad + median_rad) * kDeg);
+      // Within the limit, the refusal is the hysteresis's: said so, not "more than" the limit.
+      char than[80];
+      if (std::abs(median_rad) > settings.max_roll_offset_rad)
+        std::snprintf(than, sizeof than, "more than %.2f°", settings.max_roll_offset_rad * kDeg);
+      else
+        std::snprintf(than, sizeof than, "not yet back within %.2f° after more than %.2f°",
+                      vision::RollCheck::kClearFraction * settings.max_roll_offset_rad * kDeg,
+                      settings.max_roll_offset_rad * kDeg);
+      std::snprintf(
+          why, sizeof why,
+          "the cross tees %s show the camera rolled a median %+.2f° beyond mount.roll_deg (%.2f°), %s: "
+          "set mount.roll_deg to about %.1f",
+          where, median_rad * kDeg, settings.mount.roll_rad * kDeg, than,
+          (settings.mount.roll_rad + median_rad) * kDeg);
       if (!was_refused) note(std::string("vision: no pose taken: ") + why);
       if (estimate.ok) {
         estimate.ok = false;
