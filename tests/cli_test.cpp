@@ -179,7 +179,8 @@ TEST_F(Cli, SimWithARollTheConfigDoesNotKnowHasNoPoseAndSaysWhy) {
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
   const auto driven = nlohmann::json::parse(read_text(dir_ / "told" / "summary.json"));
   EXPECT_GT(driven["distance_m"].get<double>(), 1.99);
-  EXPECT_EQ(driven["vision_ok_fraction"].get<double>(), 1.0);
+  // All but the first two frames: until its first pose the engine waits for a median of three readings.
+  EXPECT_GE(driven["vision_ok_fraction"].get<double>(), 0.9);
   EXPECT_LT(std::abs(driven["final_lateral_m"].get<double>()), 0.02);
 }
 

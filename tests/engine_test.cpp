@@ -723,7 +723,7 @@ TEST(RollCheck, ABracketKnockedOnTheWayStopsThePosesSayingWhy) {
     EXPECT_NE(w.said.find("median +"), std::string::npos) << w.said;
     EXPECT_NE(w.said.find("set mount.roll_deg to about"), std::string::npos) << w.said;
     // Checked once a second, then on every frame until three places of five, 5 cm apart (0.2 s at the
-    // 0.23 m/s cruise), or three frames of one place, read beyond 1°: 0.27–1.06 s measured.
+    // 0.23 m/s cruise), or three frames of one place, read beyond 1°: 0.34–1.12 s measured.
     EXPECT_LT(w.said_s, 2.0) << w.said;
     EXPECT_LT(w.last_taken_s, w.said_s) << "a pose was taken after the roll was named";
     ASSERT_TRUE(w.estimate);
@@ -743,8 +743,8 @@ TEST(RollCheck, ABracketTurningSlowlyIsCaughtAtTheLimit) {
   const RollWatch w = watch_a_roll(0, [](double s) { return 0.25 * s; });
   EXPECT_LT(w.roll_at_last_taken_deg, 1.0) << "a pose taken at a roll of " << w.roll_at_last_taken_deg << "°";
   ASSERT_FALSE(w.said.empty()) << "no event named the roll";
-  // The filter's gate refused the poses from 0.68° (their heading drifts from the odometry's); the median
-  // named the roll at 1.10°.
+  // The filter's gate refused the poses after 0.68° (their heading drifts from the odometry's); the median
+  // named the roll at 1.12°.
   EXPECT_GT(w.said_s, 3.2) << "named before the roll reached 0.8°: " << w.said;
   ASSERT_TRUE(w.estimate);
   EXPECT_FALSE(w.estimate->ok);

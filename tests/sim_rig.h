@@ -16,12 +16,13 @@ struct SimulatedRig {
       : robot(config, setup), engine(config, robot.board(), robot.camera()) {}
   SimulatedRig(const app::AumerConfig& c, const app::SimSetup& setup)
       : config(c), robot(config, setup), engine(config, robot.board(), robot.camera()) {}
-  // Opens the devices and runs one simulated second (link up, pose known); returns the time reached.
+  // Opens the devices and runs one simulated second, and on until the pose is known (at most 3 s: the first
+  // pose waits for three roll readings, 1 s at the thesis' 2 Hz camera); returns the time reached.
   // `open_error` says why when the engine could not open.
   std::uint64_t settle() {
     std::uint64_t t = 1000;
     if (!engine.open(t, open_error)) return t;
-    for (t += 10000; t < 1000000; t += 10000)
+    for (t += 10000; t < 1000000 || (!engine.snapshot().pose_known && t < 3000000); t += 10000)
       step_to(t);
     return t;
   }

@@ -684,7 +684,19 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
         estimate.ok = false;
         estimate.error = why;
       }
-    } else if (was_refused) {
+    } else if (estimate.ok && !snapshot_.pose_known && check_roll && !roll_check_.here_median_rad() &&
+               !roll_check_.median_rad()) {
+      // The first pose is taken only once a median can judge the roll (three frames where the camera stands,
+      // or three places), not from the first frame that reads under the limit. (After a loss or a camera's
+      // return, the check runs on every frame again, but a pose is not held back: the navigator would call
+      // the wait "ceiling features lost".)
+      std::snprintf(
+          why, sizeof why, "checking the mount's roll: %zu of %zu readings here so far (this frame %+.2f°)",
+          roll_check_.frames_here(), vision::RollCheck::kMinReadings, estimate.roll_offset_rad * kDeg);
+      estimate.ok = false;
+      estimate.error = why;
+    }
+    if (!roll_refused_ && was_refused) {
       std::snprintf(why, sizeof why, "vision: the cross tees' median roll is back within %.2f° (%+.2f°)",
                     vision::RollCheck::kClearFraction * settings.max_roll_offset_rad * kDeg,
                     roll_check_.judged_rad() * kDeg);
