@@ -989,8 +989,9 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
       tee_at.push_back(i);
     }
     const int reach = best / 4;
-    // A side's tee centre: the centroid of its pulse, in a window moved onto it (twice), since the summed
-    // profile's extreme lies between the two sides' pulses.
+    // A side's tee centre: the centroid of its pulse, in a window started at the summed profile's extreme and
+    // moved onto the centroid twice more (three passes), since that extreme lies between the two sides'
+    // pulses.
     auto centre = [&](const std::vector<double>& profile_x, int at) {
       double c = at;
       for (int pass = 0; pass < 3; ++pass) {
@@ -1006,14 +1007,15 @@ std::optional<CeilingEstimator::TeePattern> CeilingEstimator::tee_pattern(const 
       }
       return c;
     };
-    double st = 0, tt = 0;
     std::vector<std::pair<double, double>> shifts;  // (t, Δt)
     for (int at : tee_at) {
       if (at < reach || at > n - 1 - reach) continue;  // a window cut by the run's end pulls the centres in
       const double cl = centre(left, at), cr = centre(right, at);
       if (!std::isfinite(cl) || !std::isfinite(cr)) continue;
-      const double t = 0.2 + (best_first_step + 0.5 * (cl + cr)) * kStep, tee_shift = (cr - cl) * kStep;
-      shifts.push_back({t, tee_shift});
+      shifts.push_back({0.2 + (best_first_step + 0.5 * (cl + cr)) * kStep, (cr - cl) * kStep});
+    }
+    double st = 0, tt = 0;  // the least-squares shear through the origin: Δt = scale · t
+    for (const auto& [t, tee_shift] : shifts) {
       st += tee_shift * t;
       tt += t * t;
     }
