@@ -287,6 +287,30 @@ TEST(Navigator, ALossWhileTheCameraIsDownIsNamedAsTheCamera) {
   EXPECT_EQ(nav.step(in).reason, "ceiling features lost: stopped until they return (5 s at most)");
   in.last_vision_us = in.now_us;
   EXPECT_EQ(nav.step(in).resumed, "ceiling features back: tracking");
+  // Down again; back with frames held until the engine has judged its roll: still the camera's wait, and
+  // its return.
+  in.camera_down = true;
+  in.now_us += 3'000'000;
+  nav.step(in);
+  in.camera_down = false;
+  in.camera_checking = true;
+  in.now_us += 100'000;
+  in.last_frame_us = in.now_us;
+  EXPECT_EQ(nav.step(in).reason, "camera back, checking its roll: stopped (5 s at most)");
+  EXPECT_EQ(nav.state(), control::AutoState::kStopped);
+  in.camera_checking = false;
+  in.now_us += 100'000;
+  in.last_vision_us = in.last_frame_us = in.now_us;
+  EXPECT_EQ(nav.step(in).resumed, "camera back: tracking");
+  // Held within the grace after a short fault: slowing, named as the camera's.
+  in.camera_down = true;
+  in.now_us += 700'000;
+  EXPECT_EQ(nav.step(in).reason, "camera down: slowing");
+  in.camera_down = false;
+  in.camera_checking = true;
+  in.now_us += 100'000;
+  in.last_frame_us = in.now_us;
+  EXPECT_EQ(nav.step(in).reason, "camera back, checking its roll: slowing");
 }
 
 TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {

@@ -752,5 +752,73 @@ TEST(RollCheck, ABracketTurningSlowlyIsCaughtAtTheLimit) {
   EXPECT_NE(w.reason.find("ceiling features lost"), std::string::npos) << w.reason;
 }
 
+// GIVEN autonomous driving WHEN the camera is unplugged for a second and comes back knocked 3° on its bracket
+// or as it was THEN no pose is taken from its first frame alone: the returned camera's roll is judged on a
+// median, as at the start (one frame's reading may pass a roll a little over the limit, and the filter's gate
+// is wide after a second of odometry alone); the knocked one is named and never steers, and the one as it was
+// resumes tracking, the navigator naming the wait as the camera's. (The camera reports no fault from the step
+// it is back, a latency before its first frame: the check was not reset at all before.)
+TEST(RollCheck, ACameraPluggedBackIsJudgedOnAMedianBeforeItsPoses) {
+  for (const double rolled_deg : {3.0, 0.0}) {
+    test::SimulatedRig rig;
+    std::uint64_t t = rig.settle();
+    ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+    std::string reason;
+    ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+    for (int i = 0; i < 400; ++i)
+      rig.step_to(t += 10000);
+    ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
+    rig.robot.camera().set_unplugged(true);
+    for (int i = 0; i < 100; ++i)
+      rig.step_to(t += 10000);
+    vision::CameraMount mount = rig.robot.world().settings().mount;
+    mount.roll_rad += rolled_deg * M_PI / 180.0;
+    rig.robot.world().set_mount(mount);
+    rig.robot.camera().set_unplugged(false);
+    const std::uint64_t plugged_us = t;
+    rig.engine.clear_events();
+    std::string said_roll;
+    std::vector<std::string> reasons_until_pose{rig.engine.snapshot().reason};
+    bool said_back = false;
+    std::uint64_t first_frame_us = 0, first_taken_us = 0;
+    double worst_lateral_m = 0;
+    for (int i = 0; i < 300; ++i) {
+      rig.step_to(t += 10000);
+      const auto& s = rig.engine.snapshot();
+      if (!first_frame_us && s.frame_capture_us > plugged_us) first_frame_us = s.frame_capture_us;
+      if (first_frame_us && !first_taken_us && s.reason != reasons_until_pose.back())
+        reasons_until_pose.push_back(s.reason);
+      if (!first_taken_us && s.last_taken_capture_us > plugged_us) first_taken_us = s.last_taken_capture_us;
+      for (const auto& e : s.events) {
+        if (said_roll.empty() && e.text.rfind("vision: no pose taken: the cross tees", 0) == 0)
+          said_roll = e.text;
+        said_back |= e.text == "autonomous: camera back: tracking";
+      }
+      rig.engine.clear_events();
+      if (first_frame_us) worst_lateral_m = std::max(worst_lateral_m, std::abs(rig.pose().x_m));
+    }
+    ASSERT_NE(first_frame_us, 0u) << "no frame after the camera came back";
+    std::printf("camera back rolled %+.1f°: first frame %.3f s after, first pose %.3f s after; %s\n",
+                rolled_deg, (first_frame_us - plugged_us) * 1e-6,
+                first_taken_us ? (first_taken_us - plugged_us) * 1e-6 : -1.0,
+                said_roll.empty() ? "(no roll named)" : said_roll.c_str());
+    EXPECT_NE(first_taken_us, first_frame_us) << "the first frame back was taken alone";
+    if (rolled_deg != 0.0) {
+      EXPECT_EQ(first_taken_us, 0u) << "a pose was taken from the knocked camera";
+      EXPECT_NE(said_roll.find("here (3 frames)"), std::string::npos) << said_roll;
+      EXPECT_LT(worst_lateral_m, 0.06) << "steered by poses from the knocked camera";
+    } else {
+      EXPECT_NE(first_taken_us, 0u) << "the camera as it was gave no pose";
+      EXPECT_TRUE(said_roll.empty()) << said_roll;
+      EXPECT_EQ(reasons_until_pose,
+                (std::vector<std::string>{"camera down: slowing", "camera back, checking its roll: slowing",
+                                          ""}))  // then tracking
+          << "the wait for a median is the camera's, not 'ceiling features lost'";
+      EXPECT_TRUE(said_back) << "the wait is the camera's, and so is the return";
+      EXPECT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace aumer

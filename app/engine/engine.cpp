@@ -71,6 +71,7 @@ bool Engine::open(std::uint64_t now_us, std::string& error, bool board_may_come_
   std::string camera_error;
   if (!camera_.open(camera_error)) {
     snapshot_.camera_fault = camera_error;
+    camera_faulted_since_frame_ = true;
     camera_fault_since_us_ = now_us;
   }
   board_.poll(now_us);
@@ -261,6 +262,7 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
   in.battery_empty = battery_empty();
   in.link_up = board_.link_state(now_us) == hal::LinkState::kUp;
   in.camera_down = !snapshot_.camera_fault.empty();
+  in.camera_checking = camera_back_held_;
   in.last_frame_us = snapshot_.frame_capture_us;
   return in;
 }
@@ -392,11 +394,14 @@ void Engine::step(std::uint64_t now_us) {
   bool commanded = false;
   if (auto frame = camera_.grab(now_us)) {
     const std::uint64_t capture_us = frame->capture_us;
-    if (!snapshot_.camera_fault.empty()) {
+    if (camera_faulted_since_frame_) {
       // A frame after a fault: another camera, or the same one set back on its bracket. Its roll is checked
-      // afresh, from this frame on (review: reset after it, the first frame was tracked unchecked).
+      // afresh, from this frame on (review: reset after it, the first frame was tracked unchecked). The
+      // fault may have cleared steps before this frame arrives (a camera plugged back reports no fault from
+      // the moment it opens; its first frame comes a latency later), so it is remembered until a frame.
+      camera_faulted_since_frame_ = false;
       roll_check_.clear();
-      roll_check_every_frame_ = true;
+      roll_check_every_frame_ = camera_back_ = true;
       last_roll_beyond_ = roll_refused_ = false;
     }
     on_frame(std::move(*frame));
@@ -431,6 +436,7 @@ void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
     if (camera_fault_noted_) note("camera back: frames arriving");
     camera_fault_noted_ = false;
   } else {
+    camera_faulted_since_frame_ = true;
     if (snapshot_.camera_fault.empty()) camera_fault_since_us_ = now_us;
     const bool due = camera_fault_noted_
                          ? fault != noted_camera_fault_ && now_us >= camera_fault_noted_us_ + 10000000
@@ -656,6 +662,7 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     }
     const bool was_refused = roll_refused_;
     roll_refused_ = roll_check_.refuses(settings.max_roll_offset_rad);
+    bool held = false;  // a pose held back for a median of the roll
     constexpr double kDeg = 180.0 / M_PI;
     char why[320];
     if (roll_refused_) {
@@ -684,12 +691,13 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
         estimate.ok = false;
         estimate.error = why;
       }
-    } else if (estimate.ok && !snapshot_.pose_known && check_roll && !roll_check_.here_median_rad() &&
+    } else if (estimate.ok && roll_check_every_frame_ && check_roll && !roll_check_.here_median_rad() &&
                !roll_check_.median_rad()) {
-      // The first pose is taken only once a median can judge the roll (three frames where the camera stands,
-      // or three places), not from the first frame that reads under the limit. (After a loss or a camera's
-      // return, the check runs on every frame again, but a pose is not held back: the navigator would call
-      // the wait "ceiling features lost".)
+      // A pose is taken only once a median can judge the roll (three frames where the camera stands, or three
+      // places), not from the first frame that reads under the limit: at the start, after 5 s without a pose,
+      // and when the camera comes back from a fault (perhaps knocked on its bracket, and the filter's gate is
+      // wide after odometry alone). Three frames: 0.1 s at 30 Hz, 1 s at the thesis' 2 Hz.
+      held = true;
       std::snprintf(
           why, sizeof why, "checking the mount's roll: %zu of %zu readings here so far (this frame %+.2f°)",
           roll_check_.frames_here(), vision::RollCheck::kMinReadings, estimate.roll_offset_rad * kDeg);
@@ -703,7 +711,8 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
       note(why);
     }
     if (estimate.ok && check_roll) roll_check_every_frame_ = false;  // a checked frame gave the pose
-    if (estimate.ok) pose_long_lost_ = false;
+    if (estimate.ok) pose_long_lost_ = camera_back_ = false;
+    camera_back_held_ = camera_back_ && held;
   }
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();

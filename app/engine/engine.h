@@ -181,6 +181,10 @@ class Engine {
   std::uint64_t last_roll_check_us_ = 0;
   bool roll_check_every_frame_ = true, last_roll_beyond_ = false, roll_refused_ = false;
   bool pose_long_lost_ = false;  // no pose for 5 s: the roll check has forgotten its older places once
+  // The camera is back after a fault and has given no pose yet (camera_back_), and its last frame was held
+  // for want of a median of the roll (camera_back_held_: the navigator names the wait as the camera's).
+  bool camera_back_ = false, camera_back_held_ = false;
+  bool camera_faulted_since_frame_ = false;  // a fault reported since the last frame arrived
   void configure_board();  // check mode, watchdog, gains, enable: at open and whenever the link comes back
   hal::LinkState previous_link_ = hal::LinkState::kClosed;
   bool link_lost_ = false;       // said "lost" (or "no answer"): its return is an event and a reconfigure

@@ -128,14 +128,17 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
   }
   // The camera's loss lasts until a frame from it arrives again, not only while it reports a fault: a camera
   // plugged back has no frame yet. Its first frame ends it; if that gives no pose, the features are lost.
-  const bool camera =
-      in.camera_down || (interruption_ == Interruption::kCamera && in.last_frame_us <= camera_lost_frame_us_);
+  const bool camera = in.camera_down || in.camera_checking ||
+                      (interruption_ == Interruption::kCamera && in.last_frame_us <= camera_lost_frame_us_);
+  const bool checking = camera && !in.camera_down && in.camera_checking;
   if (camera && interruption_ != Interruption::kCamera) camera_lost_frame_us_ = in.last_frame_us;
   if (since_vision_s < settings_.features_stop_s && !heading_out) {
     state_ = AutoState::kSlowing;
     out.drive = true;
     out.speed_mps = settings_.slow_factor * settings_.cruise_speed_mps;
-    out.reason = camera ? "camera down: slowing" : "ceiling features lost: slowing";
+    out.reason = checking ? "camera back, checking its roll: slowing"
+                 : camera ? "camera down: slowing"
+                          : "ceiling features lost: slowing";
     interruption_ = camera ? Interruption::kCamera : Interruption::kFeatures;
     return out;
   }
@@ -144,6 +147,9 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
   if (heading_out) {
     out.reason = "heading beyond " + heading_limit_text_ + ": the runners are out of view; stopped";
     interruption_ = Interruption::kHeading;
+  } else if (checking) {
+    out.reason = "camera back, checking its roll: stopped" + at_most_text_;
+    interruption_ = Interruption::kCamera;
   } else if (camera) {
     out.reason = "camera down: stopped until its frames return" + at_most_text_;
     interruption_ = Interruption::kCamera;

@@ -38,6 +38,9 @@ struct NavigatorInputs {
   // (tryout: a recording that ended read "ceiling features lost").
   bool camera_down = false;
   std::uint64_t last_frame_us = 0;  // capture time of the last frame, whatever the estimator made of it
+  // The camera is back from a fault, and its frames are held until its roll is judged (a median of three
+  // readings): still the camera's interruption, not the features'.
+  bool camera_checking = false;
   // What the estimator said of the last frame when it gave no pose (empty otherwise): a Start refused for
   // want of a pose quotes it, since the runners may be in plain view and refused.
   std::string last_frame_error;
