@@ -172,6 +172,13 @@ TEST_F(Cli, SimWithARollTheConfigDoesNotKnowHasNoPoseAndSaysWhy) {
       0u)
       << failure;
   EXPECT_NE(failure.find("set mount.roll_deg to about"), std::string::npos) << failure;
+  // No J without data behind it: the robot never moved, and no frame gave a pose (a CLI audit: 0.0 for
+  // every scheme).
+  EXPECT_EQ(summary["distance_m"].get<double>(), 0.0);
+  for (const char* table : {"J_m2", "J_at_capture_m2", "thesis_J_m2"})
+    for (const auto& [scheme, j] : summary[table].items())
+      EXPECT_TRUE(j.is_null()) << table << "." << scheme << " = " << j;
+  EXPECT_TRUE(summary["tracking_J_m2"].is_null()) << summary["tracking_J_m2"];
   const fs::path told = dir_ / "told.yaml";
   std::ofstream(told) << "mount: {roll_deg: 3}\n";
   const CommandResult ok =

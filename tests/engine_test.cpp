@@ -14,6 +14,7 @@
 #include <optional>
 #include <sstream>
 
+#include "app/sim/sim_experiment.h"
 #include "core/sim/world.h"
 #include "firmware/host/pty_firmware.h"
 #include "tests/sim_rig.h"
@@ -818,6 +819,45 @@ TEST(RollCheck, ACameraPluggedBackIsJudgedOnAMedianBeforeItsPoses) {
       EXPECT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
     }
   }
+}
+
+// GIVEN a robot driving 1 m on its encoders while every frame is refused WHEN the chapter-7 J are asked THEN
+// the odometry-only schemes have one (by hand: 0.1 m off the whole metre, 0.1 m²) and the schemes that use
+// vision and the filter have none, not 0; and over no distance nothing has one (a CLI audit: J 0.0 for all
+// six schemes of a run that never moved).
+TEST(FusionRecorder, AJIsOnlyOverDataItHad) {
+  const odometry::OdometryGeometry geometry;
+  app::FusionRecorder recorder(geometry, vision::VehiclePose{0.0, 0.0, 0.0}, 0.0);
+  app::FusionRecorder still(geometry, vision::VehiclePose{0.0, 0.0, 0.0}, 0.0);
+  app::EngineSnapshot s;
+  s.telemetry = hal::MotorTelemetry{};
+  vision::PoseEstimate refused;
+  refused.error = "refused";
+  s.estimate = refused;
+  for (int k = 0; k <= 100; ++k) {
+    s.telemetry->stamp_us = 1000 + 10000 * std::uint64_t(k);
+    s.frame_sequence = std::uint64_t(k);
+    recorder.observe(s, vision::VehiclePose{0.1, 0.01 * k, 0.0});  // the true pose drifts 0.1 m off
+    still.observe(s, vision::VehiclePose{0.1, 0.0, 0.0});
+  }
+  ASSERT_EQ(recorder.vision_poses(), 0u);
+  for (std::size_t i = 0; i < recorder.schemes().size(); ++i) {
+    const auto& scheme = recorder.schemes()[i];
+    if (scheme.vision_use() == odometry::VisionUse::kNone) {
+      ASSERT_TRUE(recorder.scheme_J_m2(i)) << scheme.name();
+      EXPECT_NEAR(*recorder.scheme_J_m2(i), 0.1, 1e-9) << scheme.name();
+      EXPECT_TRUE(recorder.at_capture_J_m2(i)) << scheme.name();
+    } else {
+      EXPECT_FALSE(recorder.scheme_J_m2(i)) << scheme.name();
+      EXPECT_FALSE(recorder.at_capture_J_m2(i)) << scheme.name();
+      EXPECT_FALSE(recorder.thesis_scheme_J_m2(i)) << scheme.name();
+    }
+    EXPECT_FALSE(still.scheme_J_m2(i)) << scheme.name() << " over no distance";
+  }
+  EXPECT_FALSE(recorder.filter_J_m2());
+  ASSERT_TRUE(recorder.tracking_J_m2());
+  EXPECT_NEAR(*recorder.tracking_J_m2(), 0.1, 1e-9);
+  EXPECT_FALSE(still.tracking_J_m2());
 }
 
 }  // namespace

@@ -336,32 +336,32 @@ int run_sim(const SimOptions& options) {
   summary["max_abs_heading_deg"] = round_to(recorder.max_abs_heading_rad() * kRadToDeg, 4);
   summary["final_lateral_m"] = round_to(truth.x_m, 5);
   summary["vision_ok_fraction"] = s.frames ? round_to(double(s.frames_ok) / s.frames, 4) : 0.0;
-  nlohmann::ordered_json j_m2;
-  for (std::size_t i = 0; i < recorder.schemes().size(); ++i)
-    j_m2[recorder.schemes()[i].name()] = round_to(recorder.scheme_J_m2()[i], 5);
-  // The filter's J only over data it had: null when no frame ever gave it a pose.
-  j_m2["ekf"] = recorder.filter_J_m2() ? nlohmann::ordered_json(round_to(*recorder.filter_J_m2(), 5))
-                                       : nlohmann::ordered_json(nullptr);
-  summary["J_m2"] = j_m2;
-  summary["tracking_J_m2"] = round_to(recorder.tracking_J_m2(), 5);
   const auto optional_number = [](std::optional<double> value, double scale, int decimals) {
     return value ? nlohmann::ordered_json(round_to(*value * scale, decimals))
                  : nlohmann::ordered_json(nullptr);
   };
+  // Every J only over data it had (FusionRecorder): null over no distance, and for a scheme using vision
+  // (or the filter) when no frame gave a pose.
+  nlohmann::ordered_json j_m2;
+  for (std::size_t i = 0; i < recorder.schemes().size(); ++i)
+    j_m2[recorder.schemes()[i].name()] = optional_number(recorder.scheme_J_m2(i), 1.0, 5);
+  j_m2["ekf"] = optional_number(recorder.filter_J_m2(), 1.0, 5);
+  summary["J_m2"] = j_m2;
+  summary["tracking_J_m2"] = optional_number(recorder.tracking_J_m2(), 1.0, 5);
   summary["heading_rms_after_3m_deg"] = optional_number(recorder.heading_rms_after_3m_rad(), kRadToDeg, 4);
   summary["lateral_rms_after_3m_m"] = optional_number(recorder.lateral_rms_after_3m_m(), 1.0, 5);
   // J as the thesis computed it (§7.3): on the estimated Δy, from data low-pass filtered; beside the J above,
   // which integrates over the true Δy.
   nlohmann::ordered_json thesis_j;
   for (std::size_t i = 0; i < recorder.schemes().size(); ++i)
-    thesis_j[recorder.schemes()[i].name()] = round_to(recorder.thesis_scheme_J_m2()[i], 5);
+    thesis_j[recorder.schemes()[i].name()] = optional_number(recorder.thesis_scheme_J_m2(i), 1.0, 5);
   summary["thesis_J_m2"] = thesis_j;
   summary["thesis_J_filter_alpha"] = FusionRecorder::kThesisFilterAlpha;
   // The six schemes with each vision pose at its capture time (J_m2's take effect when they arrive, as the
   // thesis' log stamped them): the latency's part of J_m2, and a like-for-like comparison with the EKF.
   nlohmann::ordered_json at_capture_j;
   for (std::size_t i = 0; i < recorder.schemes().size(); ++i)
-    at_capture_j[recorder.schemes()[i].name()] = round_to(recorder.at_capture_J_m2()[i], 5);
+    at_capture_j[recorder.schemes()[i].name()] = optional_number(recorder.at_capture_J_m2(i), 1.0, 5);
   summary["J_at_capture_m2"] = at_capture_j;
   summary["gains"] = {{"kc", s.kc}, {"ki", s.ki}};
   summary["frames"] = s.frames;

@@ -55,6 +55,7 @@ void FusionRecorder::observe(const EngineSnapshot& s, const vision::VehiclePose&
   }
   if (s.estimate && s.frame_sequence != last_frame_sequence_) {
     last_frame_sequence_ = s.frame_sequence;
+    if (s.estimate->ok) ++vision_poses_;
     if (s.estimate->ok)
       for (auto* set : {&schemes_, &at_capture_})
         for (auto& scheme : *set)
@@ -63,6 +64,7 @@ void FusionRecorder::observe(const EngineSnapshot& s, const vision::VehiclePose&
   // eq. 7.1: ∫|x_est − x_true| dy.
   const double dy = std::abs(truth.y_m - previous_y_m_);
   previous_y_m_ = truth.y_m;
+  distance_m_ += dy;
   for (std::size_t i = 0; i < schemes_.size(); ++i) {
     scheme_J_m2_[i] += std::abs(schemes_[i].pose().x_m - truth.x_m) * dy;
     at_capture_J_m2_[i] += std::abs(at_capture_[i].pose().x_m - truth.x_m) * dy;
@@ -101,8 +103,14 @@ std::optional<double> FusionRecorder::lateral_rms_after_3m_m() const {
 }
 
 std::optional<double> FusionRecorder::filter_J_m2() const {
-  if (!filter_seen_) return std::nullopt;
+  if (!filter_seen_ || distance_m_ <= 0) return std::nullopt;
   return filter_J_m2_;
+}
+
+std::optional<double> FusionRecorder::with_data(std::size_t i, double j_m2) const {
+  if (distance_m_ <= 0) return std::nullopt;
+  if (schemes_[i].vision_use() != odometry::VisionUse::kNone && vision_poses_ == 0) return std::nullopt;
+  return j_m2;
 }
 
 }  // namespace aumer::app

@@ -21,13 +21,16 @@ class FusionRecorder {
   void observe(const EngineSnapshot& s, const vision::VehiclePose& truth);
 
   const std::vector<odometry::FusionScheme>& schemes() const { return schemes_; }
-  // J (eq. 7.1, ∫|x_est − x_true| dy, m²) per scheme, in schemes() order.
-  const std::vector<double>& scheme_J_m2() const { return scheme_J_m2_; }
+  // Every J below is over data it had: none when the robot did not move (an integral over no distance is 0,
+  // not a score), and none for a scheme that uses vision when no frame gave a pose (integrator tryout: a run
+  // refused every frame and printed J 0.0 for all six schemes).
+  // J (eq. 7.1, ∫|x_est − x_true| dy, m²) of schemes()[i].
+  std::optional<double> scheme_J_m2(std::size_t i) const { return with_data(i, scheme_J_m2_[i]); }
   // J of the same schemes with each vision pose put at its frame's capture time and the odometry since
   // carried onto it (odometry::VisionTime::kCapture), as the engine's filter takes frames: scheme_J_m2() is
   // the thesis' (each pose taking effect when computed, as its log stamped it), so the filter's lead over it
-  // is partly the camera's latency. In schemes() order.
-  const std::vector<double>& at_capture_J_m2() const { return at_capture_J_m2_; }
+  // is partly the camera's latency.
+  std::optional<double> at_capture_J_m2(std::size_t i) const { return with_data(i, at_capture_J_m2_[i]); }
   // The engine's filter: J over the part of the run where it had a pose (none without a single frame).
   std::optional<double> filter_J_m2() const;
   // J as the thesis computed it (§7.2.3, §7.3.1): each scheme's pose low-pass filtered at every odometry
@@ -35,8 +38,14 @@ class FusionRecorder {
   // integrated over the scheme's own estimated Δy ("dy the estimated longitudinal displacement"), not the
   // true one. In schemes() order.
   static constexpr double kThesisFilterAlpha = 0.65;
-  const std::vector<double>& thesis_scheme_J_m2() const { return thesis_scheme_J_m2_; }
-  double tracking_J_m2() const { return tracking_J_m2_; }  // ∫|x_true − lateral target| dy
+  std::optional<double> thesis_scheme_J_m2(std::size_t i) const {
+    return with_data(i, thesis_scheme_J_m2_[i]);
+  }
+  // ∫|x_true − lateral target| dy; none over no distance.
+  std::optional<double> tracking_J_m2() const {
+    return distance_m_ > 0 ? std::optional<double>(tracking_J_m2_) : std::nullopt;
+  }
+  std::size_t vision_poses() const { return vision_poses_; }  // frames that gave the schemes a pose
   double max_abs_heading_rad() const { return max_abs_heading_rad_; }
   // How well it settled: the true heading and lateral error (from the target) RMS after the first 3 m
   // (issue 16's measure); nullopt when the run did not go on for at least a metre beyond them.
@@ -45,6 +54,9 @@ class FusionRecorder {
 
  private:
   bool settled_long_enough() const;
+  std::optional<double> with_data(std::size_t i, double j_m2) const;
+  double distance_m_ = 0.0;  // ∫|dy| of the true pose
+  std::size_t vision_poses_ = 0;
   std::vector<odometry::FusionScheme> schemes_;
   std::vector<double> scheme_J_m2_;
   std::vector<odometry::FusionScheme> at_capture_;

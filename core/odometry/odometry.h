@@ -73,6 +73,7 @@ class FusionScheme {
   FusionScheme(std::string name, bool from_encoders, VisionUse use, const OdometryGeometry& g = {},
                VisionTime when = VisionTime::kArrival);
   const std::string& name() const { return name_; }
+  VisionUse vision_use() const { return use_; }
   void reset(const Pose2& pose);
   // `stamp_us` orders the samples for kCapture (the telemetry's own stamp).
   void on_telemetry(std::int32_t left_counts, std::int32_t right_counts, double left_radps,
