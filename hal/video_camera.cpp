@@ -94,6 +94,7 @@ const char* truncated_jpeg(const std::vector<unsigned char>& bytes) {
 }
 
 const char* truncated_image(const std::vector<unsigned char>& bytes) {
+  if (bytes.empty()) return "an empty file";  // OpenCV's decoder asserts on no bytes (it aborted the console)
   static const unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   if (bytes.size() >= 8 && std::equal(kPngSignature, kPngSignature + 8, bytes.begin()))
     return truncated_png(bytes);
@@ -290,7 +291,12 @@ class FileCamera final : public Camera {
       std::vector<unsigned char> bytes;
       if (!read_file(source, bytes)) return skip(source + ": unreadable image (skipped)");
       if (const char* why = truncated_image(bytes)) return skip(source + ": " + why + " (skipped)");
-      frame = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+      try {
+        frame = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+      } catch (
+          const cv::Exception&) {  // a decoder's assertion is a frame it cannot read, not the console's end
+        frame.release();
+      }
       if (frame.empty()) return skip(source + ": unreadable image (skipped)");
     } else {
       source = path_ + " frame " + std::to_string(next_);

@@ -536,6 +536,9 @@ TEST(FileCamera, TruncatedImagesAreNamedAndSkippedWithoutTheDecodersNoise) {
   with_exif.insert(with_exif.end(), thumbnail.begin(), thumbnail.end());
   with_exif.insert(with_exif.end(), jpeg.begin() + 2, jpeg.end());
   write("h.jpg", with_exif, with_exif.size() - jpeg.size() / 2);
+  // An empty file: a frame just created, before its writer's first byte (a CLI audit: the decoder's
+  // assertion aborted the console).
+  write("i.png", png, 0);
   auto source = hal::make_file_camera(folder.string(), camera, {});
   std::string error;
   ASSERT_TRUE(source->open(error)) << error;
@@ -556,6 +559,8 @@ TEST(FileCamera, TruncatedImagesAreNamedAndSkippedWithoutTheDecodersNoise) {
   EXPECT_NE(faults[1].find("c.jpg: the JPEG is truncated"), std::string::npos) << faults[1];
   ASSERT_GE(faults.size(), 3u);
   EXPECT_NE(faults[2].find("h.jpg: the JPEG is truncated"), std::string::npos) << faults[2];
+  ASSERT_GE(faults.size(), 4u);
+  EXPECT_NE(faults[3].find("i.png: an empty file (skipped)"), std::string::npos) << faults[3];
 }
 
 // A folder of a 12-bit camera's frames in 16-bit PNGs plays as the 8-bit frames would (they were cut to their

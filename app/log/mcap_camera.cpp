@@ -127,9 +127,15 @@ class McapCamera final : public hal::Camera {
       return std::nullopt;
     }
     const std::string encoded = unbase64(image["data"].get<std::string>());
-    const cv::Mat gray =
-        cv::imdecode(cv::Mat(1, static_cast<int>(encoded.size()), CV_8U, const_cast<char*>(encoded.data())),
-                     cv::IMREAD_GRAYSCALE);
+    cv::Mat gray;
+    try {  // no bytes, or bytes the decoder asserts on: an image that does not decode, not the console's end
+      if (!encoded.empty())
+        gray = cv::imdecode(
+            cv::Mat(1, static_cast<int>(encoded.size()), CV_8U, const_cast<char*>(encoded.data())),
+            cv::IMREAD_GRAYSCALE);
+    } catch (const cv::Exception&) {
+      gray.release();
+    }
     if (gray.empty() || gray.cols != intrinsics_.width || gray.rows != intrinsics_.height) {
       fault_ = "camera mcap:" + path_ + ": a logged image does not decode at the configured size";
       return std::nullopt;
