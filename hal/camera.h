@@ -99,6 +99,11 @@ class SimCamera final : public Camera {
   void finish_arrived(std::uint64_t now_us);
   // Fault injection: an unplugged camera delivers nothing (frames in flight are lost) until plugged back.
   void set_unplugged(bool unplugged) { unplugged_ = unplugged; }
+  // Frames that arrived while a newer one did too, before a grab: dropped (grab delivers the newest).
+  std::uint64_t dropped_frames() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return dropped_;
+  }
 
  private:
   std::atomic<bool> unplugged_{false};
@@ -108,7 +113,7 @@ class SimCamera final : public Camera {
   PoseSource pose_at_;
   std::mt19937_64 rng_;
   std::atomic<bool> open_{false};
-  std::uint64_t next_capture_us_ = 0, sequence_ = 0;
+  std::uint64_t next_capture_us_ = 0, sequence_ = 0, dropped_ = 0;
   double exposure_phase_ = 0.0;
   RenderLauncher launch_;
   struct InFlight {

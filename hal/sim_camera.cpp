@@ -100,13 +100,20 @@ void SimCamera::finish_arrived(std::uint64_t now_us) {
 
 std::optional<CameraFrame> SimCamera::grab(std::uint64_t now_us) {
   if (!open_ || unplugged_) return std::nullopt;
+  // The newest frame that has arrived; older ones are dropped, as a camera's driver overwrites a buffer the
+  // reader has not taken (a CLI audit: a camera faster than the control loop queued one frame a step, and at
+  // 240 Hz against 100 Hz steps the poses were 2.8 s old and the run lost its features).
   InFlight pending;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (in_flight_.empty() || in_flight_.front().frame.capture_us + latency_us() > now_us)
-      return std::nullopt;
-    pending = std::move(in_flight_.front());
-    in_flight_.pop_front();
+    bool arrived = false;
+    while (!in_flight_.empty() && in_flight_.front().frame.capture_us + latency_us() <= now_us) {
+      if (arrived) ++dropped_;
+      pending = std::move(in_flight_.front());
+      in_flight_.pop_front();
+      arrived = true;
+    }
+    if (!arrived) return std::nullopt;
   }
   finish(pending);  // done already when the plant called finish_arrived
   return std::move(pending.frame);

@@ -87,6 +87,44 @@ TEST(LockstepCamera, FramesDrawnOnTheRenderThreadAreTheFramesOfTheExposure) {
   }
 }
 
+// GIVEN a simulated camera at 240 Hz read every 10 ms (a control loop slower than the camera) WHEN frames
+// are grabbed THEN each grab gives the newest frame that has arrived, the older ones counted as dropped, and
+// no backlog builds (a CLI audit: one frame a step, the poses 2.8 s old after a 2 m run, and the run lost its
+// features).
+TEST(LockstepCamera, AReaderSlowerThanTheCameraGetsTheNewestFrame) {
+  const app::AumerConfig config;
+  app::SimSetup setup = app::SimSetup::from(config);
+  setup.camera.rate_hz = 240;
+  setup.camera.latency_s = 0.02;
+  std::uint64_t now_us = 0;
+  hal::SimCamera camera(config.camera, setup.scene, setup.camera, [&now_us] {
+    sim::CameraPoseInWorld pose;
+    pose.y_m = 0.2 * now_us * 1e-6;
+    return pose;
+  });
+  std::string error;
+  ASSERT_TRUE(camera.open(error)) << error;
+  int frames = 0;
+  std::uint64_t last_sequence = 0, oldest_age_us = 0;
+  for (now_us = 1000; now_us <= 1'001'000; now_us += 10'000) {
+    camera.capture_until(now_us);
+    const auto frame = camera.grab(now_us);
+    if (!frame) continue;
+    if (frames++) {
+      EXPECT_GT(frame->sequence, last_sequence);
+    }
+    last_sequence = frame->sequence;
+    oldest_age_us = std::max(oldest_age_us, now_us - frame->capture_us);
+  }
+  EXPECT_GE(frames, 95) << "one frame a grab once the first has arrived";
+  // The latency and at most one camera period (4.2 ms) more.
+  EXPECT_LE(oldest_age_us, 20'000u + 4'200u);
+  // 240 frames a second captured, 100 taken.
+  EXPECT_GT(camera.dropped_frames(), 120u);
+  EXPECT_EQ(camera.dropped_frames() + std::uint64_t(frames), last_sequence + 1)
+      << "every frame up to the last taken is either taken or counted as dropped";
+}
+
 // GIVEN a drive at 0.94 rad/s WHEN the world is handed a 1.2 s gap in one call THEN it integrates it in 1 ms
 // steps: the wheels stay below the motor's top speed, and the stall is counted.
 TEST(World, AGapIsIntegratedInBoundedSubsteps) {

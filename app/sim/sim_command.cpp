@@ -365,6 +365,9 @@ int run_sim(const SimOptions& options) {
   summary["J_at_capture_m2"] = at_capture_j;
   summary["gains"] = {{"kc", s.kc}, {"ki", s.ki}};
   summary["frames"] = s.frames;
+  // Frames the camera captured while the engine was still to take the one before (a camera faster than the
+  // control loop): dropped, the engine given the newest.
+  summary["frames_dropped"] = robot.camera().dropped_frames();
   summary["camera_rate_hz"] = o.camera_rate_hz;
   summary["latency_s"] = o.latency_s;
   summary["seed"] = o.seed;
