@@ -530,20 +530,34 @@ TEST_F(Cli, OutputFilesThatCannotBeWrittenInFullFailTheRunWithExit1) {
             "cannot write " + (dir_ / "plots" / "radial.png").string() + ": file too large");
   EXPECT_EQ(calibrate.err.find("libpng"), std::string::npos) << calibrate.err;
   EXPECT_EQ(read_text(camera), "camera:\n  fx: 400\n") << "a failed run replaced the camera file";
-  // AND when camera.yaml can be written but camera_info cannot (its temporary file's name is taken by a
-  // directory), neither is replaced: the two are written whole before either is renamed
+  // AND --out and --camera-info naming one file are refused before the work (a CLI audit: the camera_info
+  // replaced camera.yaml, and the run blamed a missing file), also when spelled differently
   const std::string info = (dir_ / "info.yaml").string();
   std::ofstream(info) << "old\n";
-  fs::create_directory(info + ".tmp");
-  const CommandResult both =
-      run("calibrate --board 9x6 --square 0.025 --out " + camera + " --camera-info " + info + images);
-  EXPECT_EQ(both.exit_code, 1) << both.err;
-  lines = lines_of(both.out);
-  ASSERT_EQ(lines.size(), 1u) << both.out;
-  EXPECT_EQ(lines[0]["error"].get<std::string>().rfind("cannot write " + info + ": ", 0), 0u) << both.out;
-  EXPECT_EQ(read_text(camera), "camera:\n  fx: 400\n") << "camera.yaml was replaced without its camera_info";
+  const CommandResult same = run("calibrate --board 9x6 --square 0.025 --out " + info + " --camera-info " +
+                                 (dir_ / "." / "info.yaml").string() + images);
+  EXPECT_EQ(same.exit_code, 2) << same.err;
+  EXPECT_NE(same.err.find("name the same file"), std::string::npos) << same.err;
   EXPECT_EQ(read_text(info), "old\n");
-  EXPECT_FALSE(fs::exists(camera + ".tmp"));
+  // AND when camera.yaml can be written but camera_info cannot, neither is replaced: the two are written
+  // whole before either is renamed, to temporary files of their own (a user's info.yaml.tmp is left alone)
+  std::ofstream(info + ".tmp") << "mine\n";
+  std::string error;
+  EXPECT_FALSE(aumer::app::write_text_files(
+      {{camera, "camera:\n  fx: 500\n"}, {(dir_ / "gone" / "info.yaml").string(), "new\n"}}, error));
+  EXPECT_NE(error.find("info.yaml: no such file or directory"), std::string::npos) << error;
+  EXPECT_EQ(read_text(camera), "camera:\n  fx: 400\n") << "camera.yaml was replaced without its camera_info";
+  EXPECT_FALSE(
+      aumer::app::write_text_files({{info, "a\n"}, {(dir_ / "." / "info.yaml").string(), "b\n"}}, error));
+  EXPECT_NE(error.find("the same file as"), std::string::npos) << error;
+  EXPECT_EQ(read_text(info), "old\n");
+  ASSERT_TRUE(aumer::app::write_text_files({{camera, "camera:\n  fx: 500\n"}, {info, "new\n"}}, error))
+      << error;
+  EXPECT_EQ(read_text(info), "new\n");
+  EXPECT_EQ(read_text(info + ".tmp"), "mine\n");
+  for (const auto& entry : fs::directory_iterator(dir_))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp."), std::string::npos)
+        << entry.path() << " left behind";
 }
 
 // A second render into a folder left the first one's extra images beside its truth.csv (researcher tryout):
@@ -632,7 +646,10 @@ TEST_F(Cli, TextFilesAreWrittenWholeOrNotAtAll) {
   const std::string path = (dir_ / "camera.yaml").string();
   ASSERT_TRUE(aumer::app::write_text_file(path, "camera:\n  fx: 400\n", error)) << error;
   EXPECT_EQ(read_text(path), "camera:\n  fx: 400\n");
-  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  // A new file's mode is the umask's, as a plain open would make it (the temporary file's is 0600)
+  const mode_t mask = umask(0);
+  umask(mask);
+  EXPECT_EQ(fs::status(path).permissions(), fs::perms(0666 & ~mask));
   EXPECT_FALSE(aumer::app::write_text_file((dir_ / "missing" / "camera.yaml").string(), "x", error));
   EXPECT_NE(error.find("no such file or directory"), std::string::npos) << error;
   EXPECT_FALSE(aumer::app::write_text_file("/dev/full", "x", error));

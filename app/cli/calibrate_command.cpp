@@ -167,6 +167,17 @@ int run_calibrate(const CalibrateOptions& options) {
       return 2;
     }
   }
+  if (!options.out.empty() && !options.camera_info.empty()) {
+    // One file for both would be written twice, the camera: section lost (a CLI audit).
+    std::error_code ec_out, ec_info;
+    const fs::path out = fs::weakly_canonical(options.out, ec_out),
+                   info = fs::weakly_canonical(options.camera_info, ec_info);
+    if (!ec_out && !ec_info && out == info) {
+      std::fprintf(stderr, "aumer calibrate: --out %s and --camera-info %s name the same file\n",
+                   options.out.c_str(), options.camera_info.c_str());
+      return 2;
+    }
+  }
   if (std::error_code ec; !options.plots_dir.empty() && fs::exists(options.plots_dir, ec) &&
                           !fs::is_directory(options.plots_dir, ec)) {
     std::fprintf(stderr, "aumer calibrate: --plots %s: is not a directory\n", options.plots_dir.c_str());

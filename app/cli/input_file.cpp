@@ -227,19 +227,42 @@ cv::Mat read_gray_image(const std::string& path, std::string& error) {
 
 namespace {
 
-// PATH.tmp written, flushed, synced and closed, ready to be renamed over PATH (a regular file or nothing).
-bool write_temporary(const std::string& path, const std::string& text, std::string& error) {
+// A temporary file beside PATH (PATH.tmp.XXXXXX, a name no one else's: a fixed PATH.tmp replaced a user's
+// file of that name, and two outputs given the same path shared one), written, flushed, synced and closed,
+// ready to be renamed over PATH (a regular file or nothing). Its mode is PATH's, or the umask's for a new
+// file, as a plain open would have made it. `temporary` is its name.
+bool write_temporary(const std::string& path, const std::string& text, std::string& temporary,
+                     std::string& error) {
   // Only a regular file (or nothing yet) is replaced: renaming over /dev/full or a FIFO would swap a device
   // node for a file.
   struct stat info {};
-  if (lstat(path.c_str(), &info) == 0 && !S_ISREG(info.st_mode)) {
+  const bool exists = lstat(path.c_str(), &info) == 0;
+  if (exists && !S_ISREG(info.st_mode)) {
     error = path + ": is not a regular file";
     return false;
   }
-  const std::string temporary = path + ".tmp";
-  FILE* file = std::fopen(temporary.c_str(), "wb");
-  if (!file) {
+  std::string name = path + ".tmp.XXXXXX";
+  const int fd = mkstemp(name.data());
+  if (fd < 0) {
     error = path + ": " + problem(errno);
+    return false;
+  }
+  temporary = name;
+  mode_t mode = info.st_mode & 07777;
+  if (!exists) {
+    const mode_t mask = umask(0);
+    umask(mask);
+    mode = 0666 & ~mask;
+  }
+  FILE* file = fdopen(fd, "wb");
+  if (!file || fchmod(fd, mode) != 0) {
+    const int saved = errno;
+    if (file)
+      std::fclose(file);
+    else
+      close(fd);
+    std::remove(temporary.c_str());
+    error = path + ": " + problem(saved);
     return false;
   }
   const bool written = std::fwrite(text.data(), 1, text.size(), file) == text.size();
@@ -256,20 +279,38 @@ bool write_temporary(const std::string& path, const std::string& text, std::stri
   return true;
 }
 
+// The file a path names, whether or not it exists yet: two outputs naming one file (`x.yaml`, `./x.yaml`, a
+// link to it) would write one over the other.
+std::filesystem::path same_file_key(const std::string& path) {
+  std::error_code ec;
+  const std::filesystem::path key = std::filesystem::weakly_canonical(path, ec);
+  return ec ? std::filesystem::absolute(path, ec) : key;
+}
+
 }  // namespace
 
 bool write_text_files(const std::vector<FileToWrite>& files, std::string& error) {
   for (std::size_t i = 0; i < files.size(); ++i)
-    if (!write_temporary(files[i].path, files[i].text, error)) {
-      for (std::size_t k = 0; k < i; ++k)
-        std::remove((files[k].path + ".tmp").c_str());
+    for (std::size_t k = 0; k < i; ++k)
+      if (same_file_key(files[i].path) == same_file_key(files[k].path)) {
+        error = files[i].path + ": the same file as " + files[k].path + " (each output needs its own)";
+        return false;
+      }
+  std::vector<std::string> temporaries;
+  for (const FileToWrite& file : files) {
+    std::string temporary;
+    if (!write_temporary(file.path, file.text, temporary, error)) {
+      for (const std::string& written : temporaries)
+        std::remove(written.c_str());
       return false;
     }
+    temporaries.push_back(temporary);
+  }
   for (std::size_t i = 0; i < files.size(); ++i)
-    if (std::rename((files[i].path + ".tmp").c_str(), files[i].path.c_str()) != 0) {
+    if (std::rename(temporaries[i].c_str(), files[i].path.c_str()) != 0) {
       error = files[i].path + ": " + problem(errno);
       for (std::size_t k = i; k < files.size(); ++k)
-        std::remove((files[k].path + ".tmp").c_str());
+        std::remove(temporaries[k].c_str());
       return false;
     }
   return true;
