@@ -1788,23 +1788,22 @@ TEST_F(Cli, SweepPrintsItsJobsAsCommandLinesThatRunElsewhereAndCollects) {
   EXPECT_FALSE(other_rows[0]["ok"].get<bool>()) << other_rows[0].dump();
   EXPECT_NE(other_rows[0]["failure"].get<std::string>().find("another run"), std::string::npos);
   EXPECT_TRUE(other_rows[2]["ok"].get<bool>()) << "lookahead 1.2 is in both grids";
-  // AND neither is a grid of another distance or speed (their 1 m runs were collected as 13.2 m ones)
+  // AND neither is a grid of another distance or speed (their 1 m runs were collected as 13.2 m ones); with
+  // none of its own runs in the folder, nothing is collected and the table there is left as it was (a CLI
+  // audit: it was replaced by failed rows, the heatmaps removed)
+  const std::string table_before = read_text(out / "sweep.jsonl");
   for (const auto& [differs, key] :
        {std::pair<std::string, std::string>{"--distance 2", "requested_distance_m"},
-        {"--distance 1 --speed 0.2", "speed_mps"}}) {
+        {"--distance 1 --speed 0.2", "speed_mps"},
+        {"", "requested_distance_m"}}) {
     const CommandResult longer = run("sweep --config " + config_ + " --lookahead 0.8,1.2 --seeds 3,4 " +
                                      differs + " --out " + out.string() + " --collect");
-    EXPECT_EQ(longer.exit_code, 1) << differs;
-    const auto longer_rows = lines_of(longer.out);
-    ASSERT_EQ(longer_rows.size(), 4u);
-    for (const auto& row : longer_rows) {
-      EXPECT_FALSE(row["ok"].get<bool>()) << differs << ": " << row.dump();
-      EXPECT_TRUE(row["tracking_J_m2"].is_null()) << differs;
-    }
-    for (int i : {0, 2, 3})  // (row 1's run was removed above)
-      EXPECT_NE(longer_rows[i]["failure"].get<std::string>().find("another run's (" + key + " differs"),
-                std::string::npos)
-          << longer_rows[i].dump();
+    EXPECT_EQ(longer.exit_code, 2) << differs;
+    EXPECT_TRUE(longer.out.empty()) << longer.out;
+    EXPECT_NE(longer.err.find("holds this grid's run ("), std::string::npos) << longer.err;
+    EXPECT_NE(longer.err.find("another run's (" + key + " differs"), std::string::npos) << longer.err;
+    EXPECT_EQ(read_text(out / "sweep.jsonl"), table_before) << differs;
+    EXPECT_TRUE(fs::exists(out / "heatmap_tracking_J_m2.png")) << differs;
   }
 }
 
