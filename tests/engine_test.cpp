@@ -365,6 +365,57 @@ TEST(ManualOverride, StartIsRefusedWhileADriveInputIsHeld) {
   EXPECT_TRUE(rig.engine.start_auto(reason)) << reason;
 }
 
+// GIVEN autonomous driving at the cruise WHEN the operator turns the motors off THEN the wheels are braked to
+// rest first and the drivers are disabled then (operator tryout: <E0> at once let the robot coast 0.21 m in
+// 2.1 s, against 0.04 m for Stop), saying so; the robot stops within Stop's distance; motors off at rest are
+// off at once.
+TEST(ManualOverride, MotorsTurnedOffWhileDrivingAreBrakedToRestFirst) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  std::string reason;
+  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+  for (int i = 0; i < 300; ++i)
+    rig.step_to(t += 10000);
+  ASSERT_GT(rig.engine.snapshot().cmd_v_mps, 0.2);
+  const double y_off_m = rig.pose().y_m;
+  const std::uint64_t off_us = t;
+  rig.engine.clear_events();
+  rig.engine.set_motors_enabled(false);
+  std::vector<std::string> said;
+  double y_at_disable_m = NAN, disabled_after_s = NAN;
+  for (int i = 0; i < 300; ++i) {
+    rig.step_to(t += 10000);
+    for (const auto& e : rig.engine.snapshot().events) {
+      said.push_back(e.text);
+      if (e.text.rfind("motors: disabled", 0) == 0 && std::isnan(y_at_disable_m)) {
+        y_at_disable_m = rig.pose().y_m;
+        disabled_after_s = (t - off_us) * 1e-6;
+      }
+    }
+    rig.engine.clear_events();
+    EXPECT_EQ(rig.engine.snapshot().cmd_v_mps, 0.0);
+  }
+  const double coasted_m = rig.pose().y_m - y_off_m;
+  std::printf("motors off at the cruise: disabled after %.2f s, %.3f m on (%.3f m at the disable)\n",
+              disabled_after_s, coasted_m, y_at_disable_m - y_off_m);
+  ASSERT_GE(said.size(), 3u);
+  EXPECT_EQ(said[0], "autonomous: stopped: the motors were disabled");
+  EXPECT_EQ(said[1], "motors: braking to rest before they are disabled");
+  EXPECT_EQ(said[2].rfind("motors: disabled (the wheels at rest ", 0), 0u) << said[2];
+  EXPECT_LT(disabled_after_s, 1.0);
+  EXPECT_LT(coasted_m, 0.06) << "braked as Stop does";
+  const auto& telemetry = rig.engine.snapshot().telemetry;
+  ASSERT_TRUE(telemetry);
+  EXPECT_LE(std::abs(telemetry->left_speed_mradps), 10) << "at rest";
+  // At rest, off at once
+  rig.engine.set_motors_enabled(true);
+  rig.engine.clear_events();
+  rig.engine.set_motors_enabled(false);
+  ASSERT_FALSE(rig.engine.snapshot().events.empty());
+  EXPECT_EQ(rig.engine.snapshot().events.back().text, "motors: disabled");
+}
+
 // Operator tryout: with the motors disabled a held arrow did nothing, and neither the screen nor the log said
 // why. Now it is an event, once a hold; nothing moves; enabled again, the arrow drives.
 TEST(ManualOverride, AnArrowHeldWithTheMotorsDisabledSaysWhyNothingMovesOnceAHold) {

@@ -116,10 +116,10 @@ void Engine::begin_shutdown(std::uint64_t now_us) {
 }
 
 bool Engine::shutdown_may_disable() const {
-  if (!snapshot_.motors_enabled || battery_empty()) return true;
+  // (Motors being braked before they go off are still on.)
+  if ((!snapshot_.motors_enabled && !motors_off_pending_since_us_) || battery_empty()) return true;
   if (snapshot_.link != hal::LinkState::kUp) return true;
   const auto& t = snapshot_.telemetry;
-  constexpr int kAtRestMradps = 10;  // the board's speed at rest reads 0; a wheel still creeping, a few
   // A frame is stamped when it arrives, and it says what the board measured up to a control period before it
   // was sent, on the wire for 42 ms: one that arrived soon after the stop can describe the moment before it
   // (a wheel just starting, read as at rest, review). Only frames from after the watchdog's brake and two
@@ -160,6 +160,7 @@ void Engine::shutdown(std::uint64_t now_us) {
                   (now_us - shutdown_began_us_) * 1e-6, t->left_speed_mradps * 1e-3,
                   t->right_speed_mradps * 1e-3);
   note(text);
+  motors_off_pending_since_us_ = 0;
   board_.send_enable(false);
   // The board keeps a watchdog until told otherwise, and 50 ms would cut the next host's driving into
   // pulses if its <W> were lost (review): the configured one again, harmless now that it is disabled.
@@ -232,13 +233,65 @@ void Engine::set_gains(std::uint8_t kc, std::uint8_t ki) {
 
 void Engine::set_motors_enabled(bool on) {
   if (on != snapshot_.motors_enabled) motors_changed_us_ = snapshot_.now_us;
-  snapshot_.motors_enabled = on;
-  board_.send_enable(on);
+  const bool was_enabled = snapshot_.motors_enabled;
+  snapshot_.motors_enabled = on;  // from now on nothing drives: every command is zero
   if (!on && navigator_.mode() == control::Mode::kAuto) {
     navigator_.stop();
     note("autonomous: stopped: the motors were disabled");
   }
+  // Off while the wheels turn: braked to rest first, as at a quit, then <E0>. The board's drivers off let the
+  // wheels coast (operator tryout: 0.21 m in 2.1 s from the cruise, against 0.04 m for Stop), and an operator
+  // takes "motors off" for the harder stop. At most kMotorsOffBrakeUs, then off whatever the wheels do.
+  const auto& t = snapshot_.telemetry;
+  const bool turning = t && (std::abs(t->left_speed_mradps) > kAtRestMradps ||
+                             std::abs(t->right_speed_mradps) > kAtRestMradps);
+  // Braked as at a quit, by the board's watchdog (50 ms, and no <S> after the zero): braking through the PI
+  // took the thesis' gains 0.17 m (README, the quit).
+  if (!on && was_enabled && turning && snapshot_.link == hal::LinkState::kUp && !shutting_down_) {
+    motors_off_pending_since_us_ = snapshot_.now_us;
+    board_.send_speed(0, 0);
+    board_.send_watchdog(protocol::kMinWatchdogMs);
+    last_command_us_ = snapshot_.now_us;
+    note("motors: braking to rest before they are disabled");
+    return;
+  }
+  if (motors_off_pending_since_us_) {  // on again while braking: the configured watchdog back
+    motors_off_pending_since_us_ = 0;
+    board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
+  }
+  board_.send_enable(on);
   note(on ? "motors: enabled" : "motors: disabled");
+}
+
+void Engine::finish_motors_off(std::uint64_t now_us) {
+  if (!motors_off_pending_since_us_) return;
+  const auto& t = snapshot_.telemetry;
+  // Frames from after the watchdog's brake and two telemetry periods (a frame tells what the board measured
+  // before it was sent, as in shutdown_may_disable).
+  const bool at_rest = t &&
+                       t->stamp_us > motors_off_pending_since_us_ + protocol::kMinWatchdogMs * 1000u +
+                                         2 * command_period_us_ &&
+                       std::abs(t->left_speed_mradps) <= kAtRestMradps &&
+                       std::abs(t->right_speed_mradps) <= kAtRestMradps;
+  const bool timed_out = now_us >= motors_off_pending_since_us_ + kMotorsOffBrakeUs;
+  if (!at_rest && !timed_out && snapshot_.link == hal::LinkState::kUp) return;
+  char text[160];
+  if (at_rest)
+    std::snprintf(text, sizeof text, "motors: disabled (the wheels at rest %.2f s after the zero)",
+                  (now_us - motors_off_pending_since_us_) * 1e-6);
+  else if (snapshot_.link != hal::LinkState::kUp)
+    std::snprintf(text, sizeof text, "motors: disabled (the motor board's link went down while braking)");
+  else
+    std::snprintf(
+        text, sizeof text,
+        "motors: disabled %.1f s after the zero with the wheels still turning (L %+.2f, R %+.2f rad/s)",
+        (now_us - motors_off_pending_since_us_) * 1e-6, t ? t->left_speed_mradps * 1e-3 : 0.0,
+        t ? t->right_speed_mradps * 1e-3 : 0.0);
+  motors_off_pending_since_us_ = 0;
+  board_.send_enable(false);
+  // The configured watchdog again, harmless now that the drivers are off (as after a quit's <E0>).
+  board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
+  note(text);
 }
 
 bool Engine::steering_pose(control::TrackerPose& pose) const {
@@ -307,6 +360,7 @@ void Engine::step(std::uint64_t now_us) {
   board_.poll(now_us);
   if (const auto telemetry = board_.latest(); telemetry && telemetry->stamp_us != last_telemetry_stamp_)
     on_telemetry(*telemetry);
+  if (!shutting_down_) finish_motors_off(now_us);
   // The link first: a board back from a reset is configured (enabled) before the step's first command, else
   // that command meets a disabled board (<NS5>) and the return is logged after the tracking it allowed.
   snapshot_.link = board_.link_state(now_us);
@@ -748,7 +802,9 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
 
 void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
   last_command_us_ = now_us;
-  if (shutting_down_) {  // braking before the motors go off: zero, and no <S> to feed the watchdog
+  if (shutting_down_ || motors_off_pending_since_us_) {
+    // Braking before the motors go off (a quit, or the motors turned off while the wheels turned): zero, and
+    // no <S> to feed the watchdog.
     snapshot_.cmd_v_mps = snapshot_.cmd_omega_radps = 0.0;
     snapshot_.cmd_left_mradps = snapshot_.cmd_right_mradps = 0;
     // A board without the watchdog has only the zero to stop on: said again every period, as a lost one would

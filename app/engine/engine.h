@@ -207,6 +207,13 @@ class Engine {
   protocol::Reject rejection_to_name_ = protocol::Reject::kNone;
   char rejected_id_to_name_ = 0;
   std::uint64_t rejection_noted_us_ = 0, motors_changed_us_ = 0;
+  // The motors asked off while the wheels turned: braking since then (0: not), <E0> at rest
+  // (finish_motors_off) or after kMotorsOffBrakeUs.
+  static constexpr int kAtRestMradps =
+      10;  // the board's speed at rest reads 0; a wheel still creeping, a few
+  static constexpr std::uint64_t kMotorsOffBrakeUs = 1500000;
+  std::uint64_t motors_off_pending_since_us_ = 0;
+  void finish_motors_off(std::uint64_t now_us);
   bool said_manual_ignored_ = false;  // a drive input the engine cannot act on: said once, until released
   bool manual_held_through_fault_ = false;  // … and that input, still held: it drives once let go and pressed
   bool said_manual_still_held_ = false;
