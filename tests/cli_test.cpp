@@ -1583,6 +1583,28 @@ TEST_F(ConsoleWindow, AnArrowHeldWithXsDefaultAutoRepeatNeverDipsToZero) {
   EXPECT_EQ(std::get<0>(run.speed_runs().back()), 0) << "the release stopped it";
 }
 
+// GIVEN the console driving by a held Up WHEN the X server goes away (a VNC or remote-desktop session ends)
+// THEN it quits as for SIGTERM: the wheels braked to rest, the session log whole to its last row, the summary
+// saying why, exit 1 (operator tryout: Xlib's exit(1) from inside the call that noticed, the log cut mid-row,
+// and a segfault in the log thread).
+TEST_F(ConsoleWindow, TheDisplayGoingAwayIsAQuitThatStopsTheRobot) {
+  const WindowRun run = run_window("display-loss");
+  ASSERT_FALSE(run.rows.empty()) << run.output;
+  double driving_s = 0;
+  for (const auto& row : run.rows)
+    driving_s += std::stod(row.at("cmd_v_mps")) > 0.15 ? 0.01 : 0.0;
+  EXPECT_GT(driving_s, 0.0) << "it drove before the display went";
+  const auto& last = run.rows.back();
+  EXPECT_EQ(std::stod(last.at("cmd_v_mps")), 0.0);
+  EXPECT_LT(std::abs(std::stod(last.at("left_speed_radps"))), 0.02) << "the wheels at rest";
+  EXPECT_LT(std::abs(std::stod(last.at("right_speed_radps"))), 0.02) << "the wheels at rest";
+  EXPECT_TRUE(std::isfinite(run.event_at("shutting down: stopped, motors off"))) << run.output;
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "display-loss" / "console.json"));
+  EXPECT_FALSE(summary["ok"].get<bool>());
+  EXPECT_EQ(summary["error"], "the X display went away; the console quit as for SIGTERM");
+  EXPECT_EQ(summary["final_cmd_v_mps"].get<double>(), 0.0);
+}
+
 TEST_F(ConsoleWindow, LosingTheFocusStopsAHeldArrowAndSaysSo) {
   const WindowRun run = run_window("focus-loss");
   double first_drive = NAN;

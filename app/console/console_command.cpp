@@ -108,6 +108,10 @@ bool console_stop_requested() {
   return g_stop != 0;
 }
 
+void request_console_stop() {
+  g_stop = 1;
+}
+
 int run_console(const ConsoleOptions& options) {
   const ConfigResult loaded = load_config(options.config_path);
   if (!loaded.config) {
@@ -236,6 +240,7 @@ int run_console(const ConsoleOptions& options) {
       std::fprintf(stderr, "aumer console: %s\n", usb_status.c_str());
   }
   int code = 0;
+  std::string window_failure;  // the window's own reason for ending (ConsoleSession::window_failure)
   std::uint64_t events_seen = 0;
   bool auto_posted = false;     // --auto's Start was given to the engine (which may have refused it)
   bool auto_cancelled = false;  // a Stop came before it could be
@@ -291,12 +296,17 @@ int run_console(const ConsoleOptions& options) {
     ConsoleSession session{config, *robot, runner, controller, options, usb, usb_status};
     code = run_console_window(session);
     runner.stop();
+    window_failure = session.window_failure;
   }
   if (log_thread) log_thread->finish();
   if (live_thread) live_thread->finish();
   live.stop();
   log.close();
   std::string failure;  // why the session is not "ok", for the summary line
+  if (!window_failure.empty()) {
+    failure = window_failure;
+    if (code == 0) code = 1;
+  }
   const std::string log_error = log.write_error();
   if (!log_error.empty()) {
     failure = "the session log is incomplete: " + log_error;

@@ -30,11 +30,14 @@ struct ConsoleSession {
   ConsoleController& controller;
   const ConsoleOptions& options;
   hal::UsbWatcher& usb;
-  std::string usb_status;  // "hot-plug", "polling" or why there is no USB
+  std::string usb_status;           // "hot-plug", "polling" or why there is no USB
+  std::string window_failure = {};  // why the window ended other than by a quit (the display went away)
 };
 int run_console_window(ConsoleSession& session);
 
 // Set by SIGTERM/SIGINT: the console loops quit cleanly (robot stopped, log closed).
 bool console_stop_requested();
+// The same request from within (the display went away); async-signal-safe.
+void request_console_stop();
 
 }  // namespace aumer::app

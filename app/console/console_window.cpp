@@ -962,7 +962,8 @@ int run_console_window(ConsoleSession& session) {
   glfwSetWindowSizeLimits(window, std::min(1024, width), std::min(720, height), GLFW_DONT_CARE,
                           GLFW_DONT_CARE);
   glfwMakeContextCurrent(window);
-  glfwSwapInterval(0);  // pacing is ours: vsync does nothing under a software renderer
+  watch_display_loss(request_console_stop);  // the X server going away is a quit, not exit(1) mid-drive
+  glfwSwapInterval(0);                       // pacing is ours: vsync does nothing under a software renderer
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();
   ImGui::GetIO().IniFilename = nullptr;  // a fixed dashboard: nothing to remember
@@ -1148,6 +1149,12 @@ int run_console_window(ConsoleSession& session) {
   session.controller.update(now_us());
   g_session = nullptr;
   g_ui = nullptr;
+  if (display_lost()) {
+    // Nothing more to a dead display: the window, its GL context and ImGui's backends are left to the
+    // process's end (their teardown talks to the server).
+    session.window_failure = "the X display went away; the console quit as for SIGTERM";
+    return 1;
+  }
   if (ui.video_texture) glDeleteTextures(1, &ui.video_texture);
   ImGui_ImplOpenGL3_Shutdown();
   ImGui_ImplGlfw_Shutdown();

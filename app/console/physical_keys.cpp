@@ -11,7 +11,39 @@
 // wants Xrandr's, which nothing here uses).
 extern "C" Display* glfwGetX11Display(void);
 
+#include <atomic>
+#include <cstdio>
+
 namespace aumer::app {
+namespace {
+
+std::atomic<bool> g_display_lost{false};
+void (*g_quit)() = nullptr;
+
+int on_io_error(Display*) {
+  if (!g_display_lost.exchange(true))
+    std::fprintf(stderr, "aumer console: the X display went away: quitting as for SIGTERM\n");
+  if (g_quit) g_quit();
+  return 0;  // then the exit handler below, not exit(1)
+}
+
+// Returning marks the display dead: Xlib's calls on it return at once from now on (libX11 1.7 and later).
+void on_io_error_exit(Display*, void*) {}
+
+}  // namespace
+
+bool watch_display_loss(void (*quit)()) {
+  Display* display = glfwGetX11Display();
+  if (!display) return false;
+  g_quit = quit;
+  XSetIOErrorHandler(on_io_error);
+  XSetIOErrorExitHandler(display, on_io_error_exit, nullptr);
+  return true;
+}
+
+bool display_lost() {
+  return g_display_lost.load();
+}
 
 bool arrows_physically_down(GLFWwindow*, bool down[4]) {
   Display* display = glfwGetX11Display();
