@@ -477,6 +477,11 @@ void Engine::step(std::uint64_t now_us) {
   said_battery_empty_ = battery_empty();
   if (!commanded && (manual_changed_ || now_us - last_command_us_ >= command_period_us_)) command(now_us, 0);
   manual_changed_ = false;
+  // The filter's uncertainty as it is now, every step: the steps before the first command read 0 (certain)
+  // beside a pose not yet known (a CLI audit).
+  const auto& cov = filter_.state().covariance;
+  snapshot_.sigma_x_m = std::sqrt(cov(0, 0));
+  snapshot_.sigma_heading_rad = std::sqrt(cov(2, 2));
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   snapshot_.worst_step_s = std::max(snapshot_.worst_step_s, took);
   last_step_s_ = took;

@@ -213,8 +213,8 @@ int run_sim(const SimOptions& options) {
       trajectory << row;
     }
     std::snprintf(row, sizeof row, ",%.5f,%.4f,%.5f,%.4f\n", r.pose_known ? r.pose.x_m : NAN,
-                  r.pose_known ? model::reported_heading_deg(r.pose.heading_rad) : NAN, r.sigma_x_m,
-                  r.sigma_heading_rad * kRadToDeg);
+                  r.pose_known ? model::reported_heading_deg(r.pose.heading_rad) : NAN,
+                  r.pose_known ? r.sigma_x_m : NAN, r.pose_known ? r.sigma_heading_rad * kRadToDeg : NAN);
     trajectory << row;
   };
   // The run ends at the shutdown's first snapshot (the stop); the steps that then brake the wheels to rest
