@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "app/console/console_command.h"
+#include "app/console/console_window.h"
 #include "app/console/input_trickle.h"
 #include "app/console/overlay.h"
 #include "app/console/physical_keys.h"
@@ -101,9 +102,11 @@ struct ConsoleUi {
   std::uint64_t events_seen = 0;
   ImVec2 cursor_world{NAN, NAN};
   ImGuiID text_field = 0;  // the text field that had the keyboard at the last check
-  // The mouse-only drive (thesis listing C.2's two sliders): speed with reverse, and steering.
-  float drive_v_mps = 0.2f, drive_omega_radps = 0.0f;
+  // The mouse-only drive (thesis listing C.2's two sliders): speed with reverse, and steering, as the turn to
+  // the right (omega_from_turn_right_radps: the slider's right is a right turn).
+  float drive_v_mps = 0.2f, drive_turn_right_radps = 0.0f;
   bool pad_stop_was_down = false;
+  float power_block_px = 70;  // the Power section's height at the last frame (the notice's room ends there)
   // Screen rectangles of the widgets a test clicks (AUMER_CONSOLE_LAYOUT=FILE writes them as JSON).
   std::map<std::string, ImVec4> layout;
 };
@@ -152,6 +155,44 @@ void text_wrapped_at_most(const std::string& text, int max_lines) {
     --lo;  // not inside a UTF-8 "°"
   ImGui::TextWrapped("%s...", text.substr(0, lo).c_str());
   if (ImGui::IsItemHovered()) wrapped_tooltip(text);
+}
+
+// Two readouts on one line when they fit the width left, else one under the other: at 800 px the line was cut
+// through its unit ("omega +0.00", operator tryout).
+void text_pair(const std::string& first, const std::string& second) {
+  const std::string both = first + "  " + second;
+  if (ImGui::CalcTextSize(both.c_str()).x <= ImGui::GetContentRegionAvail().x) {
+    ImGui::TextUnformatted(both.c_str());
+  } else {
+    ImGui::TextUnformatted(first.c_str());
+    ImGui::TextUnformatted(second.c_str());
+  }
+}
+
+// Whether a spinner's label fits beside it in the width left; a group of spinners asks for its longest label,
+// so that their labels stand all beside or all above (800 px: "lateral ta", "look-aheac", operator tryout).
+bool label_fits_beside(const char* longest_label) {
+  return ImGui::CalcItemWidth() + ImGui::GetStyle().ItemInnerSpacing.x +
+             ImGui::CalcTextSize(longest_label).x <=
+         ImGui::GetContentRegionAvail().x;
+}
+
+// A spinner with its label beside it, or above it. The field's id stays its label's.
+bool input_double(const char* label, bool beside, double* value, double step, double step_fast,
+                  const char* format, ImGuiInputTextFlags flags) {
+  if (beside) return ImGui::InputDouble(label, value, step, step_fast, format, flags);
+  ImGui::TextUnformatted(label);
+  ImGui::PushID(label);
+  const bool entered = ImGui::InputDouble("##field", value, step, step_fast, format, flags);
+  ImGui::PopID();
+  return entered;
+}
+
+// Wrapped, in a colour: a status line that would run past the column's edge at 800 px.
+void text_wrapped_coloured(const ImVec4& colour, const std::string& text) {
+  ImGui::PushStyleColor(ImGuiCol_Text, colour);
+  ImGui::TextWrapped("%s", text.c_str());
+  ImGui::PopStyleColor();
 }
 
 // A titled divider between control groups (ImGui 1.86 has no SeparatorText).
@@ -322,9 +363,17 @@ void record_history(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession
   const double t = s.now_us * 1e-6;
   if (t - ui.last_sample_s < 0.1) return;
   ui.last_sample_s = t;
-  ui.heading_deg.add(t, s.pose.heading_rad * kRadToDeg);
-  ui.lateral_error_m.add(t, s.pose.x_m - s.tuning.lateral_target_m);
-  ui.sigma_x_m.add(t, s.sigma_x_m);
+  // Before the first fix the pose is dead reckoning from wherever the robot was set down: not plotted, nor
+  // trailed on the map, as a measured one (tryout: a heading trace and "+0.000 m" with the camera missing).
+  if (s.pose_known) {
+    ui.heading_deg.add(t, s.pose.heading_rad * kRadToDeg);
+    ui.lateral_error_m.add(t, s.pose.x_m - s.tuning.lateral_target_m);
+    ui.sigma_x_m.add(t, s.sigma_x_m);
+  } else {  // the band and its series sample together (plot() pairs them by index)
+    ui.heading_deg.gap(t);
+    ui.lateral_error_m.gap(t);
+    ui.sigma_x_m.gap(t);
+  }
   if (s.telemetry && s.link == hal::LinkState::kUp) {
     ui.left_radps.add(t, s.telemetry->left_speed_mradps * 1e-3);
     ui.right_radps.add(t, s.telemetry->right_speed_mradps * 1e-3);
@@ -341,7 +390,7 @@ void record_history(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession
       trail.push_back(ImVec2(x, y));
     if (trail.size() > 4000) trail.pop_front();
   };
-  add_trail(ui.trail_estimate, s.pose.x_m, s.pose.y_m);
+  if (s.pose_known) add_trail(ui.trail_estimate, s.pose.x_m, s.pose.y_m);
   if (session.robot.sim) {
     const vision::VehiclePose p = session.robot.sim->pose();
     add_trail(ui.trail_true, p.x_m, p.y_m);
@@ -351,8 +400,9 @@ void record_history(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession
 // A small line plot of one or two series over the last minute. The header says the current value and the
 // range (outside the trace, so the trace never covers it); a zero line and a time axis (seconds before now)
 // make it read at a glance. `band`, when given, is a σ drawn as ±2σ around `a` (the filter's uncertainty).
+// `no_data` is what the header says when the series has never had a sample.
 void plot(const char* title, const Series& a, const Series* b, const Series* band, ImVec2 size, double now_s,
-          const char* unit, float min_span, const char* format) {
+          const char* unit, float min_span, const char* format, const char* no_data = "no data") {
   const char* point = std::strchr(format, '.');
   const int decimals = point && std::isdigit(static_cast<unsigned char>(point[1])) ? point[1] - '0' : 0;
   auto last = [&](const Series& s) { return s.last() ? readout(s.last()->second, decimals) : NAN; };
@@ -360,14 +410,14 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
   // A series that has stopped (no telemetry: the link lost) must not read as the present value: the wheels'
   // header said +2.30 rad/s with the link silent (operator tryout).
   const double age_s = a.last() ? now_s - a.last()->first : INFINITY;
-  auto make_header = [&](const std::string& name) {
+  auto make_header = [&](const std::string& name, const char* between = " / ") {
     if (age_s > 1.0) {
       if (std::isfinite(age_s))
         std::snprintf(header, sizeof header, "%s  no data for %.0f s", name.c_str(), age_s);
       else
-        std::snprintf(header, sizeof header, "%s  no data", name.c_str());
+        std::snprintf(header, sizeof header, "%s  %s", name.c_str(), no_data);
     } else if (b) {
-      const std::string two = std::string("%s  ") + format + " / " + format + " %s";
+      const std::string two = std::string("%s  ") + format + between + format + " %s";
       std::snprintf(header, sizeof header, two.c_str(), name.c_str(), last(a), last(*b), unit);
     } else {
       const std::string one = std::string("%s  ") + format + " %s";
@@ -381,6 +431,8 @@ void plot(const char* title, const Series& a, const Series* b, const Series* ban
   if (const auto note = full_title.find(" (");
       note != std::string::npos && ImGui::CalcTextSize(header).x > size.x)
     make_header(full_title.substr(0, note));
+  // Narrower still (800 px: "wheels L/R +0.00 / +0.00 r"): the title's first word, the two values closer.
+  if (ImGui::CalcTextSize(header).x > size.x) make_header(full_title.substr(0, full_title.find(" ")), "/");
   float lo = 1e9f, hi = -1e9f;
   auto widen = [&](float v) {
     if (std::isnan(v)) return;  // a gap
@@ -571,11 +623,19 @@ void draw_video(ConsoleUi& ui, const EngineSnapshot& s, float width) {
   // in items came out 4 px short after a two-line refusal.
   if (ImGui::GetCursorPosY() < block_end_y) ImGui::SetCursorPosY(block_end_y);
   // What the overlay's marks mean (overlay.cpp: BGR (0,200,0), (0,140,255), (255,80,0)).
-  legend_item(IM_COL32(0, 200, 0, 255), "runners found");
-  ImGui::SameLine(0, 12);
-  legend_item(IM_COL32(255, 140, 0, 255), "hypothetical points (arrow: off image)");
-  ImGui::SameLine(0, 12);
-  legend_item(IM_COL32(0, 80, 255, 255), "to the VP");
+  // An item that would run past the edge takes the next line (800 px: "(arrow: off imag").
+  bool first = true;
+  for (const auto& [colour, text] :
+       {std::pair{IM_COL32(0, 200, 0, 255), "runners found"},
+        std::pair{IM_COL32(255, 140, 0, 255), "hypothetical points (arrow: off image)"},
+        std::pair{IM_COL32(0, 80, 255, 255), "to the VP"}}) {
+    const float item_px = 18 + ImGui::CalcTextSize(text).x;
+    if (!first && ImGui::GetItemRectMax().x + 12 + item_px <=
+                      ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x)
+      ImGui::SameLine(0, 12);
+    first = false;
+    legend_item(colour, text);
+  }
 }
 
 void draw_map(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& session, ImVec2 size) {
@@ -734,50 +794,81 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   // Manual driving. The thesis' two sliders (listing C.2) are the mouse-only drive: speed with reverse and
   // steering, driving only while the button under them is held (the same lease as a key).
   section("Manual driving");
-  ImGui::PushItemWidth(-96);
+  // The units in the sliders' text, not their labels: at 800 px the labels' 96 px left the sliders 75 px.
+  ImGui::PushItemWidth(-ImGui::CalcTextSize("speed").x - ImGui::GetStyle().ItemInnerSpacing.x);
   // The speed's range is the drive train's top speed (§4.3.4). AlwaysClamp: a value typed after Ctrl+click
   // (3 m/s, 9 rad/s in an operator tryout) is held to the range, as dragging is.
   const float top_mps =
       float(session.config.vehicle.max_wheel_speed_radps * session.config.vehicle.wheel_radius_m);
-  ImGui::SliderFloat("speed m/s", &ui.drive_v_mps, -top_mps, top_mps, "%+.2f", ImGuiSliderFlags_AlwaysClamp);
+  ImGui::SliderFloat("speed", &ui.drive_v_mps, -top_mps, top_mps, "%+.2f m/s", ImGuiSliderFlags_AlwaysClamp);
   mark(ui, "speed slider");
-  ImGui::SliderFloat("turn rad/s", &ui.drive_omega_radps, -1.0f, 1.0f, "%+.2f", ImGuiSliderFlags_AlwaysClamp);
+  // Right is a right turn, and its text says which way in words: "+0.50" on the right was a left turn
+  // (operator tryout). A value typed after Ctrl+click is the turn to the right too.
+  const std::string turn_text = turn_slider_text(ui.drive_turn_right_radps);
+  ImGui::SliderFloat("turn", &ui.drive_turn_right_radps, -1.0f, 1.0f, turn_text.c_str(),
+                     ImGuiSliderFlags_AlwaysClamp);
   mark(ui, "turn slider");
   ImGui::PopItemWidth();
   const double arrow_speed_mps = std::max(0.02, std::abs(double(ui.drive_v_mps)));
   c.lease().set_speed(arrow_speed_mps);  // the arrows' speed
   ImGui::Button("HOLD TO DRIVE", ImVec2(-1, 0));
   mark(ui, "hold to drive");
-  c.pointer(ImGui::IsItemActive(), ui.drive_v_mps, ui.drive_omega_radps, now_us());
-  ImGui::Text("or arrows (%.2f m/s); gamepad: LB", arrow_speed_mps);  // fits the 1024 px layout
-  ImGui::Text("v %+.2f m/s  omega %+.2f rad/s", readout(s.cmd_v_mps, 2), readout(s.cmd_omega_radps, 2));
+  c.pointer(ImGui::IsItemActive(), ui.drive_v_mps, omega_from_turn_right_radps(ui.drive_turn_right_radps),
+            now_us());
+  char arrows[48], v[32], omega[32];
+  std::snprintf(arrows, sizeof arrows, "or arrows (%.2f m/s);", arrow_speed_mps);
+  text_pair(arrows, "gamepad: LB");
+  std::snprintf(v, sizeof v, "v %+.2f m/s", readout(s.cmd_v_mps, 2));
+  std::snprintf(omega, sizeof omega, "omega %+.2f rad/s", readout(s.cmd_omega_radps, 2));
+  text_pair(v, omega);
   // Autonomous.
   section("Autonomous");
   const bool running = s.mode == control::Mode::kAuto;
+  const char *start_label = "Start (F5)", *stop_label = "STOP (Esc, Space)";
+  const ImGuiStyle& style = ImGui::GetStyle();
+  const StartStopLayout buttons =
+      start_stop_layout(ImGui::GetContentRegionAvail().x, ImGui::CalcTextSize(start_label).x,
+                        ImGui::CalcTextSize(stop_label).x, style.FramePadding.x, style.ItemSpacing.x);
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.15f, 0.5f, 0.2f, 1));
-  if (ImGui::Button("Start (F5)", ImVec2(96, 0))) c.start();
+  if (ImGui::Button(start_label, ImVec2(buttons.same_line ? buttons.start_px : -1, 0))) c.start();
   mark(ui, "start");
   ImGui::PopStyleColor();
-  ImGui::SameLine();
+  if (buttons.same_line) ImGui::SameLine();
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.6f, 0.15f, 0.15f, 1));
-  if (ImGui::Button("STOP (Esc, Space)", ImVec2(-1, 0))) c.stop();
+  if (ImGui::Button(stop_label, ImVec2(-1, 0))) c.stop();
   mark(ui, "stop");
   ImGui::PopStyleColor();
   // The engine's present state, then the last thing that happened, with its age: a past event is never
   // read as the present one (issue 11: "runners are out of view" beside a green pose status).
   const bool driven = std::abs(s.cmd_v_mps) > 1e-3 || std::abs(s.cmd_omega_radps) > 1e-3;
-  ImGui::Text("mode %s, %s", running ? "AUTO" : "MANUAL",
-              running             ? control::to_string(s.auto_state)
-              : !s.motors_enabled ? "MOTORS DISABLED"
-              : driven            ? "driving by hand"
-                                  : "idle");
+  ImGui::TextWrapped("mode %s, %s", running ? "AUTO" : "MANUAL",
+                     running             ? control::to_string(s.auto_state)
+                     : !s.motors_enabled ? "MOTORS DISABLED"
+                     : driven            ? "driving by hand"
+                                         : "idle");
   if (running && !s.reason.empty()) text_wrapped_at_most(s.reason, 2);
+  // The notice has the room down to the Power section, which keeps its place at the panel's foot whatever
+  // the notice says (it moved by a line with the notice's length, operator tryout), and at least three lines.
+  // In the window's own coordinates, which scrolling does not change (at 800 × 600 the panel scrolls).
+  const float line_px = ImGui::GetTextLineHeight();
+  const float notice_top_y = ImGui::GetCursorPosY();
+  const float power_top_y = std::max(ImGui::GetWindowHeight() - style.WindowPadding.y - ui.power_block_px,
+                                     notice_top_y + 3 * line_px + style.ItemSpacing.y);
   if (!ui.notice.empty()) {
     char age[32];
     std::snprintf(age, sizeof age, "%.0f s ago: ", std::max(0.0, s.now_us * 1e-6 - ui.notice_t_s));
-    text_wrapped_at_most(age + ui.notice, 3);
+    const std::string text = age + ui.notice;
+    // A refusal whole, even past the room (then, on a small screen, Power moves down); other notices cut
+    // to the room, whole in a tooltip.
+    if (notice_is_refusal(ui.notice))
+      ImGui::TextWrapped("%s", text.c_str());
+    else
+      text_wrapped_at_most(text,
+                           std::max(3, int((power_top_y - notice_top_y - style.ItemSpacing.y) / line_px)));
   }
+  ImGui::SetCursorPosY(std::max(ImGui::GetCursorPosY(), power_top_y));
   // Power.
+  const float power_drawn_y = ImGui::GetCursorPosY();
   section("Power");
   ImGui::PushStyleColor(ImGuiCol_PlotHistogram, battery_colour(s.power.known ? s.power.state : 'E'));
   char label[64];
@@ -789,10 +880,15 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ImGui::ProgressBar(float(s.power.known ? s.power.fraction : 0.0), ImVec2(-1, 0),
                      s.power.known ? label : "no battery telemetry");
   ImGui::PopStyleColor();
+  mark(ui, "battery bar");
+  // The warning's line is kept when there is none: the section's height, the notice's room, stays put.
   if (s.power.warning)
     ImGui::TextColored(ImVec4(1, 0.5f, 0.2f, 1), s.power.state == 'E'
                                                      ? "BATTERY EMPTY: autonomous driving refused"
                                                      : "Battery low: recharge soon");
+  else
+    ImGui::Dummy(ImVec2(1, line_px));
+  ui.power_block_px = ImGui::GetCursorPosY() - power_drawn_y;
   ImGui::TableNextColumn();
   // Pose tracking.
   section("Pose tracking (spline)");
@@ -803,10 +899,11 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   TrackerTuning edited = ui.tuning;
   bool entered = false;
   ImGui::PushItemWidth(100);
-  entered |= ImGui::InputDouble("lateral target m", &edited.lateral_target_m, 0.01, 0.1, "%.3f", on_enter);
+  const bool beside = label_fits_beside("lateral target m");
+  entered |= input_double("lateral target m", beside, &edited.lateral_target_m, 0.01, 0.1, "%.3f", on_enter);
   mark(ui, "lateral target");
-  entered |= ImGui::InputDouble("look-ahead m", &edited.lookahead_m, 0.05, 0.2, "%.3f", on_enter);
-  entered |= ImGui::InputDouble("tension m", &edited.tension_m, 0.05, 0.2, "%.3f", on_enter);
+  entered |= input_double("look-ahead m", beside, &edited.lookahead_m, 0.05, 0.2, "%.3f", on_enter);
+  entered |= input_double("tension m", beside, &edited.tension_m, 0.05, 0.2, "%.3f", on_enter);
   if (entered && c.set_tuning(edited)) ui.tuning = edited;
   // The filter's σ grows with distance and turning without vision (pose_filter.h): say how long since a fix.
   ImGui::Text("sigma x %.1f mm", s.sigma_x_m * 1e3);  // two lines: both units fit at 1024 px
@@ -817,13 +914,16 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   // "no vision fix seen yet" beside a pose the first frame had set).
   const double fix_age_s =
       s.last_taken_capture_us ? (double(s.now_us) - double(s.last_taken_capture_us)) * 1e-6 : INFINITY;
-  if (!s.pose_known)
-    ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no fix yet: dead reckoning");
-  else if (!std::isfinite(fix_age_s))
-    ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no vision fix seen yet: sigma grows");
-  else if (fix_age_s > 1.0)
-    ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "no vision for %.0f s: sigma grows", fix_age_s);
-  else
+  const ImVec4 amber(1, 0.7f, 0.2f, 1);
+  if (!s.pose_known) {
+    text_wrapped_coloured(amber, "no fix yet: dead reckoning");
+  } else if (!std::isfinite(fix_age_s)) {
+    text_wrapped_coloured(amber, "no vision fix seen yet: sigma grows");
+  } else if (fix_age_s > 1.0) {
+    char text[64];
+    std::snprintf(text, sizeof text, "no vision for %.0f s: sigma grows", fix_age_s);
+    text_wrapped_coloured(amber, text);
+  } else
     ImGui::TextUnformatted(s.spline_degenerate ? "spline looped: pure-pursuit fallback" : "vision fix fresh");
   // Motor controller.
   section("Motor controller");
@@ -841,7 +941,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
       ui.ki = int(ki);
     }
   }
-  ImGui::TextDisabled("Enter applies a typed value");
+  text_wrapped_coloured(ImGui::GetStyle().Colors[ImGuiCol_TextDisabled], "Enter applies a typed value");
   // The engine's word, not the box's memory: ticking it only asks (and never starts motion by itself).
   ui.motors = s.motors_enabled;
   if (ImGui::Checkbox("motors enabled", &ui.motors)) c.set_motors_enabled(ui.motors);
@@ -849,12 +949,13 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   if (s.telemetry && s.link != hal::LinkState::kUp)
     ImGui::Text("wheels: link %s\ncounts L %d R %d (last known)", hal::to_string(s.link),
                 s.telemetry->left_counts, s.telemetry->right_counts);
-  else if (s.telemetry)
-    ImGui::Text("wheels L %+.2f R %+.2f rad/s\ncounts L %d R %d",
-                readout(s.telemetry->left_speed_mradps * 1e-3, 2),
-                readout(s.telemetry->right_speed_mradps * 1e-3, 2), s.telemetry->left_counts,
-                s.telemetry->right_counts);
-  else
+  else if (s.telemetry) {
+    char left[32], right[32];
+    std::snprintf(left, sizeof left, "wheels L %+.2f", readout(s.telemetry->left_speed_mradps * 1e-3, 2));
+    std::snprintf(right, sizeof right, "R %+.2f rad/s", readout(s.telemetry->right_speed_mradps * 1e-3, 2));
+    text_pair(left, right);
+    ImGui::Text("counts L %d R %d", s.telemetry->left_counts, s.telemetry->right_counts);
+  } else
     ImGui::TextUnformatted("wheels: no telemetry");
   ImGui::EndTable();
 }
@@ -1097,9 +1198,11 @@ int run_console_window(ConsoleSession& session) {
                     (ImGui::GetContentRegionAvail().y - 4 * ImGui::GetTextLineHeightWithSpacing() - 12) / 2);
     const double now_s = s.now_us * 1e-6;
     ImGui::BeginGroup();
-    plot("heading", ui.heading_deg, nullptr, nullptr, ImVec2(plot_w, plot_h), now_s, "deg", 2.0f, "%+.1f");
+    const char* no_pose = s.pose_known ? "no data" : "no fix yet";
+    plot("heading", ui.heading_deg, nullptr, nullptr, ImVec2(plot_w, plot_h), now_s, "deg", 2.0f, "%+.1f",
+         no_pose);
     plot("lateral error (2-sigma band)", ui.lateral_error_m, nullptr, &ui.sigma_x_m, ImVec2(plot_w, plot_h),
-         now_s, "m", 0.05f, "%+.3f");
+         now_s, "m", 0.05f, "%+.3f", no_pose);
     ImGui::EndGroup();
     // At a fixed column, not after the group: a header wider than its plot pushed the right column off the
     // window ("now" cut off at 1024 px).
@@ -1117,8 +1220,12 @@ int run_console_window(ConsoleSession& session) {
     ImGui::Begin("Map", nullptr, fixed);
     ImGui::Checkbox("follow", &ui.map.follow);
     ImGui::SameLine();
-    ImGui::Text("x %+.3f m  y %.2f m  heading %+.2f deg", readout(s.pose.x_m, 3), readout(s.pose.y_m, 2),
-                readout(s.pose.heading_rad * kRadToDeg, 2));
+    const std::string pose =
+        pose_readout(s.pose_known, s.pose.x_m, s.pose.y_m, s.pose.heading_rad * kRadToDeg);
+    if (s.pose_known)
+      ImGui::TextUnformatted(pose.c_str());
+    else
+      ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", pose.c_str());
     draw_map(ui, s, session, ImGui::GetContentRegionAvail());
     ImGui::End();
     ImGui::SetNextWindowPos(ImVec2(2 * pad_px + left_w, body_h - controls_h + pad_px));

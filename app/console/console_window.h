@@ -1,0 +1,63 @@
+// What the console window shows, as plain functions of what it is given: console_window.cpp draws them, and
+// tests/console_test.cpp checks them without a window (the window's library is not the tests').
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "app/console/overlay.h"
+
+namespace aumer::app {
+
+// The mouse drive's turn slider reads as a person turns: dragged right, it turns right, as the gamepad's
+// stick and the Right arrow do. Its value is the turn to the right, the negated yaw rate (the drive lease's
+// omega is counter-clockwise positive, a left turn); an operator tryout dragged it right and turned left.
+inline double omega_from_turn_right_radps(double turn_right_radps) {
+  return -turn_right_radps;
+}
+
+// The slider's own text: the direction in words and the rate without a sign to decode ("left 0.50 rad/s").
+// No '%' in it: ImGui takes the text as the slider's format.
+inline std::string turn_slider_text(double turn_right_radps) {
+  const double shown = readout(turn_right_radps, 2);
+  if (shown == 0.0) return "straight";
+  char text[32];
+  std::snprintf(text, sizeof text, "%s %.2f rad/s", shown > 0 ? "right" : "left", std::abs(shown));
+  return text;
+}
+
+// Start and STOP on a row `row_px` wide. Side by side when STOP keeps its whole label and is no narrower than
+// Start; else each on a line of its own, the whole row wide. At 800 × 600 STOP got what Start's fixed 96 px
+// left, "STOP (Esc" in 67 px (operator tryout).
+struct StartStopLayout {
+  bool same_line = true;
+  float start_px = 0, stop_px = 0;  // 0: the rest of the row
+};
+inline StartStopLayout start_stop_layout(float row_px, float start_label_px, float stop_label_px,
+                                         float frame_padding_px, float spacing_px) {
+  const float start_px = std::max(96.0f, start_label_px + 2 * frame_padding_px);
+  const float stop_min_px = std::max(start_px, stop_label_px + 2 * frame_padding_px);
+  if (start_px + spacing_px + stop_min_px <= row_px) return {true, start_px, 0};
+  return {false, 0, 0};
+}
+
+// The map's pose readout. Before the first fix the pose is dead reckoning from wherever the robot was set
+// down: no numbers, which would read as a measured pose (tryout: "x +0.000 m y 0.00 m" with the camera
+// missing). Both coordinates to the millimetre (y was to the centimetre beside x's millimetre).
+inline std::string pose_readout(bool pose_known, double x_m, double y_m, double heading_deg) {
+  if (!pose_known) return "pose: no fix yet";
+  char text[96];
+  std::snprintf(text, sizeof text, "x %+.3f m  y %+.3f m  heading %+.2f deg", readout(x_m, 3),
+                readout(y_m, 3), readout(heading_deg, 2));
+  return text;
+}
+
+// A refusal is shown whole: what to do comes at its end ("...: turn back towards the line first"), and a cut
+// at three lines hid it in a tooltip (operator tryout).
+inline bool notice_is_refusal(const std::string& notice) {
+  return notice.find("refused") != std::string::npos;
+}
+
+}  // namespace aumer::app
