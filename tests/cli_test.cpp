@@ -1662,6 +1662,19 @@ TEST_F(ConsoleWindow, WithNoCameraStartIsRefusedAndTheOperatorStillDrives) {
       << run.output;
 }
 
+// Operator tryout on an 800 × 600 screen: STOP clipped to "STOP (Esc" and narrower than Start. Here, as the
+// window laid them out (AUMER_CONSOLE_LAYOUT), with a Start refused and the camera missing.
+TEST_F(ConsoleWindow, OnAn800By600ScreenStopIsWholeAndNoNarrowerThanStart) {
+  const WindowRun run = run_window("camera-down", "800x600");
+  ASSERT_TRUE(std::isfinite(run.event_at("autonomous: Start refused"))) << run.output;
+  const auto layout = nlohmann::json::parse(read_text(dir_ / "camera-down" / "layout.json"));
+  const auto start = layout.at("start"), stop = layout.at("stop");
+  const double stop_label_px = 17 * 7 + 2 * 4;  // "STOP (Esc, Space)" in ProggyClean, and its frame padding
+  EXPECT_GE(stop[2].get<double>(), stop_label_px) << layout.dump();
+  EXPECT_GE(stop[2].get<double>(), start[2].get<double>()) << layout.dump();
+  EXPECT_LE(stop[0].get<double>() + stop[2].get<double>(), 800) << "inside the screen";
+}
+
 TEST_F(ConsoleWindow, TheMouseAloneDrivesForwardAndInReverseOnlyWhileTheButtonIsHeld) {
   const WindowRun run = run_window("mouse");
   ASSERT_FALSE(run.rows.empty()) << run.output;

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "app/console/console_controller.h"
+#include "app/console/console_window.h"
 #include "app/console/drive_lease.h"
 #include "app/console/input_trickle.h"
 #include "app/console/overlay.h"
@@ -124,6 +125,63 @@ TEST(Overlay, WritesALongReasonOnTwoLinesAtTheBottomRatherThanShrinkingIt) {
     EXPECT_GT(first, camera.height * 4 / 5);
     EXPECT_LT(first + height, camera.height);
   }
+}
+
+// Operator tryout: the turn slider dragged right turned the robot left (its value was omega,
+// counter-clockwise positive). Its value is now the turn to the right, and its text names the direction in
+// words.
+TEST(ConsoleWindowRules, TheTurnSliderReadsAsAPersonTurns) {
+  EXPECT_LT(omega_from_turn_right_radps(0.5), 0.0) << "right on the slider: clockwise, as the Right arrow";
+  EXPECT_GT(omega_from_turn_right_radps(-0.5), 0.0);
+  EXPECT_EQ(turn_slider_text(0.5), "right 0.50 rad/s");
+  EXPECT_EQ(turn_slider_text(-0.25), "left 0.25 rad/s");
+  EXPECT_EQ(turn_slider_text(-0.004), "straight") << "no 'left 0.00' for a knob at rest";
+  EXPECT_EQ(turn_slider_text(1.0).find('%'), std::string::npos) << "the text is the slider's format";
+}
+
+// Operator tryout at 800 × 600: STOP got what Start's 96 px left of a 180 px column, "STOP (Esc" in 67 px.
+// Widths from the console's font (ProggyClean, 7 px a character) and ImGui's default style.
+TEST(ConsoleWindowRules, StopIsNeverClippedNorNarrowerThanStart) {
+  const float start_label_px = 7 * 10, stop_label_px = 7 * 17, padding_px = 4, spacing_px = 8;
+  // 1280 × 800: a 298 px column holds both on one line, STOP taking the rest (wider than Start)
+  const StartStopLayout wide = start_stop_layout(298, start_label_px, stop_label_px, padding_px, spacing_px);
+  EXPECT_TRUE(wide.same_line);
+  EXPECT_GE(298 - wide.start_px - spacing_px, stop_label_px + 2 * padding_px);
+  EXPECT_GE(298 - wide.start_px - spacing_px, wide.start_px);
+  // 800 × 600: a 171 px column; each gets a line of its own, the whole width
+  const StartStopLayout narrow =
+      start_stop_layout(171, start_label_px, stop_label_px, padding_px, spacing_px);
+  EXPECT_FALSE(narrow.same_line);
+  // Just wide enough for STOP's label beside Start: side by side; a pixel less: stacked
+  const float both_px = 96 + spacing_px + stop_label_px + 2 * padding_px;
+  EXPECT_TRUE(start_stop_layout(both_px, start_label_px, stop_label_px, padding_px, spacing_px).same_line);
+  EXPECT_FALSE(
+      start_stop_layout(both_px - 1, start_label_px, stop_label_px, padding_px, spacing_px).same_line);
+  // A Start label longer than 96 px widens Start, and STOP must still be as wide
+  const StartStopLayout long_start = start_stop_layout(260, 7 * 20, 7 * 5, padding_px, spacing_px);
+  EXPECT_FALSE(long_start.same_line) << "STOP would be narrower than Start";
+}
+
+// Operator tryout: with the camera missing from the start, the map read "x +0.000 m  y 0.00 m heading +0.00
+// deg", a pose nothing measured, and y had a digit fewer than x.
+TEST(ConsoleWindowRules, APoseWithoutAFixShowsNoNumbersAndBothCoordinatesReadAlike) {
+  EXPECT_EQ(pose_readout(false, 0.0, 0.0, 0.0), "pose: no fix yet");
+  EXPECT_EQ(pose_readout(false, 0.1234, 2.5, 30.0).find_first_of("0123456789"), std::string::npos);
+  EXPECT_EQ(pose_readout(true, 0.1234, 2.5, -0.004), "x +0.123 m  y +2.500 m  heading +0.00 deg");
+  EXPECT_EQ(pose_readout(true, -0.0004, -12.3456, 45.0), "x +0.000 m  y -12.346 m  heading +45.00 deg");
+}
+
+// Operator tryout: a refused Start was cut at three lines just before its remedy ("...: the runners are out
+// of vie..."). A refusal is shown whole; other notices may be cut.
+TEST(ConsoleWindowRules, ARefusalIsShownWhole) {
+  EXPECT_TRUE(
+      notice_is_refusal("autonomous: Start refused: no fresh pose, heading by odometry +40.5°, "
+                        "beyond ±20°: the runners are out of view; turn back towards the "
+                        "line first"));
+  EXPECT_TRUE(notice_is_refusal("motor board link back; autonomous: Start refused: motor board link down"))
+      << "joined with an event of the same half second";
+  EXPECT_TRUE(notice_is_refusal("tension 0.1 m refused: it must be from 1.0 to 5.0 m"));
+  EXPECT_FALSE(notice_is_refusal("window lost focus: manual driving released"));
 }
 
 TEST(DriveLease, ArrowsGiveSpeedAndTurnAtTheSetRadius) {
@@ -429,6 +487,30 @@ TEST_F(ConsoleStack, UpArrowDrivesForwardAndKeyUpStops) {
   EXPECT_TRUE(wait_for(
       [](const EngineSnapshot& x) { return x.cmd_left_mradps == 0 && x.cmd_right_mradps == 0; }, 20ms))
       << "key-up stops within one engine step";
+}
+
+// The turn slider's right, through the mouse drive, the controller and the engine to the simulated robot:
+// it turns clockwise (its heading, counter-clockwise from Y_w, falls), as the Right arrow does.
+TEST_F(ConsoleStack, TheTurnSliderDraggedRightTurnsTheRobotRight) {
+  const double heading_before_rad = robot_->true_pose()->heading_rad;
+  const std::uint64_t end = now() + 1'000'000;
+  std::uint64_t next_frame = now();
+  runner_->run_until(
+      [&](std::uint64_t t) {
+        if (t >= next_frame) {  // the window's frame: HOLD TO DRIVE held, the slider at "right 0.50 rad/s"
+          controller_->pointer(true, 0.1, omega_from_turn_right_radps(0.5), t);
+          controller_->update(t);
+          next_frame = t + 33000;
+        }
+        return t < end;
+      },
+      /*keep_going=*/true);
+  EXPECT_LT(runner_->snapshot().cmd_omega_radps, -0.1);
+  EXPECT_LT(robot_->true_pose()->heading_rad, heading_before_rad - 0.1) << "it turned left";
+  controller_->pointer(false, 0.1, 0.0, now());
+  controller_->update(now());
+  EXPECT_TRUE(wait_for([](const EngineSnapshot& x) { return x.cmd_omega_radps == 0.0; }, 100ms))
+      << "let go: it stops";
 }
 
 TEST_F(ConsoleStack, LostKeyUpStopsWhenTheLeaseRunsOut) {
