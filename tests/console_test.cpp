@@ -171,6 +171,17 @@ TEST(ConsoleWindowRules, APoseWithoutAFixShowsNoNumbersAndBothCoordinatesReadAli
   EXPECT_EQ(pose_readout(true, -0.0004, -12.3456, 45.0), "x +0.000 m  y -12.346 m  heading +45.00 deg");
 }
 
+// Operator tryout: the firmware killed with the camera down, the robot was still drawn as a fix and the plots
+// took fresh samples of the frozen pose. A pose is held (drawn hollow, not plotted) when neither odometry nor
+// vision has fed it for over a second; either one alone keeps it live.
+TEST(ConsoleWindowRules, APoseWithNeitherOdometryNorVisionIsHeldNotLive) {
+  EXPECT_TRUE(pose_is_stale(true, false, 1.5));
+  EXPECT_TRUE(pose_is_stale(true, false, INFINITY)) << "no frame ever taken";
+  EXPECT_FALSE(pose_is_stale(true, false, 0.5)) << "vision alone feeds it";
+  EXPECT_FALSE(pose_is_stale(true, true, 30.0)) << "odometry alone carries it";
+  EXPECT_FALSE(pose_is_stale(false, false, INFINITY)) << "no fix: that state is said on its own";
+}
+
 // Operator tryout: a refused Start was cut at three lines just before its remedy ("...: the runners are out
 // of vie..."). A refusal is shown whole; other notices may be cut.
 TEST(ConsoleWindowRules, ARefusalIsShownWhole) {

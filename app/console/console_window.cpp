@@ -359,13 +359,23 @@ void upload_video(ConsoleUi& ui, const EngineSnapshot& s, const AumerConfig& con
   ui.texture_h = rgb.rows;
 }
 
+// Seconds since the last frame the filter took; infinite before any.
+double vision_age_s(const EngineSnapshot& s) {
+  return s.last_taken_capture_us ? (double(s.now_us) - double(s.last_taken_capture_us)) * 1e-6 : INFINITY;
+}
+
+bool pose_stale(const EngineSnapshot& s) {
+  return pose_is_stale(s.pose_known, s.link == hal::LinkState::kUp, vision_age_s(s));
+}
+
 void record_history(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& session) {
   const double t = s.now_us * 1e-6;
   if (t - ui.last_sample_s < 0.1) return;
   ui.last_sample_s = t;
   // Before the first fix the pose is dead reckoning from wherever the robot was set down: not plotted, nor
   // trailed on the map, as a measured one (tryout: a heading trace and "+0.000 m" with the camera missing).
-  if (s.pose_known) {
+  // Nor is a pose held without odometry or vision (pose_is_stale): a gap, not fresh samples of it.
+  if (s.pose_known && !pose_stale(s)) {
     ui.heading_deg.add(t, s.pose.heading_rad * kRadToDeg);
     ui.lateral_error_m.add(t, s.pose.x_m - s.tuning.lateral_target_m);
     ui.sigma_x_m.add(t, s.sigma_x_m);
@@ -727,7 +737,10 @@ void draw_map(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& sess
   }
   // The estimate: blue when the filter has a fix, hollow amber while it only dead-reckons (no pose from
   // vision yet): a pose without confidence is never drawn as valid.
-  if (s.pose_known)
+  // Held without odometry or vision: hollow, as no fix is (pose_is_stale).
+  if (s.pose_known && pose_stale(s))
+    body(s.pose.x_m, s.pose.y_m, s.pose.heading_rad, IM_COL32(0, 0, 0, 0), IM_COL32(120, 200, 255, 255));
+  else if (s.pose_known)
     body(s.pose.x_m, s.pose.y_m, s.pose.heading_rad, IM_COL32(40, 120, 200, 200),
          IM_COL32(120, 200, 255, 255));
   else
@@ -770,7 +783,9 @@ void draw_map(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& sess
     }
   }
   draw->AddText(ImVec2(origin.x + 6, origin.y + size.y - 18), IM_COL32(150, 150, 150, 255),
-                s.pose_known ? "wheel: zoom   drag: pan" : "NO FIX: dead reckoning only (amber outline)");
+                !s.pose_known   ? "NO FIX: dead reckoning only (amber outline)"
+                : pose_stale(s) ? "POSE HELD: no odometry (link down) and no vision (hollow)"
+                                : "wheel: zoom   drag: pan");
   draw->PopClipRect();
 }
 
@@ -1222,10 +1237,10 @@ int run_console_window(ConsoleSession& session) {
     ImGui::SameLine();
     const std::string pose =
         pose_readout(s.pose_known, s.pose.x_m, s.pose.y_m, s.pose.heading_rad * kRadToDeg);
-    if (s.pose_known)
+    if (s.pose_known && !pose_stale(s))
       ImGui::TextUnformatted(pose.c_str());
-    else
-      ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", pose.c_str());
+    else  // no fix, or a pose held without odometry or vision: amber, as a warning
+      ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s%s", pose_stale(s) ? "held: " : "", pose.c_str());
     draw_map(ui, s, session, ImGui::GetContentRegionAvail());
     ImGui::End();
     ImGui::SetNextWindowPos(ImVec2(2 * pad_px + left_w, body_h - controls_h + pad_px));

@@ -54,6 +54,13 @@ inline std::string pose_readout(bool pose_known, double x_m, double y_m, double 
   return text;
 }
 
+// A pose held with nothing behind it: no odometry (the motor board's link is not up) and no vision pose taken
+// for over a second. The filter's pose then stands still whatever the robot does (tryout: the firmware killed
+// with the camera down, the robot drawn as a fix and the plots adding fresh samples of the frozen pose).
+inline bool pose_is_stale(bool pose_known, bool odometry_up, double vision_age_s) {
+  return pose_known && !odometry_up && !(vision_age_s <= 1.0);
+}
+
 // A refusal is shown whole: what to do comes at its end ("...: turn back towards the line first"), and a cut
 // at three lines hid it in a tooltip (operator tryout).
 inline bool notice_is_refusal(const std::string& notice) {
