@@ -364,6 +364,9 @@ const std::vector<Case> kSilentCases = {
      "aumer estimate: unknown option '-z'"},
     {"UnknownOption", "estimate_top_level_option_after_it", "estimate --version {good}", 2,
      "aumer estimate: unknown option '--version'"},
+    // A CLI audit: the top level's help and exit 0, or "not expected: log1 replay".
+    {"UnknownCommand", "unknown_command_with_help", "replay --help", 2, "aumer: unknown command 'replay'"},
+    {"UnknownCommand", "unknown_command_with_a_file", "replay {good}", 2, "aumer: unknown command 'replay'"},
     {"MissingValue", "firmware_pty_without_value", "--pty", 2, "--pty needs a value", "", false,
      AUMER_FIRMWARE_BINARY},
     {"MissingValue", "firmware_baud_without_value", "--pty {dir}/link --baud", 2, "--baud needs a value", "",

@@ -321,6 +321,25 @@ CommandLine parse_command_line(int argc, const char* const* argv) {
   // before the extras). Long and short options are looked up in the subcommand (the top level's are not
   // taken after it, but for help); an option's value is skipped (`--start-lateral -0.3`), and the arguments
   // after "--" are the positionals'.
+  // A first word that is no command is named as such, with --help or without: `aumer replay --help` printed
+  // the top level's help and exited 0, and `aumer replay log1` said "not expected: log1 replay" (a CLI
+  // audit).
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    std::string names;
+    for (const CLI::App* candidate : app.get_subcommands({})) {
+      known |= candidate->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + candidate->get_name();
+    }
+    if (!known) {
+      line.error =
+          std::string("aumer: unknown command '") + argv[1] + "' (the commands: " + names + "; see --help)";
+      for (char& c : line.error)
+        if (c == '\n' || c == '\r') c = ' ';
+      line.exit_code = 2;
+      return line;
+    }
+  }
   if (argc > 1) {
     const CLI::App* sub = nullptr;
     for (const CLI::App* candidate : app.get_subcommands({}))
