@@ -108,9 +108,25 @@ TEST(Manhattan, CurvesAreNoManhattanScene) {
     ASSERT_GE(segments.size(), 6u) << "enough pieces for RANSAC to try";
     const ManhattanFrame frame = estimate_manhattan_frame(segments, camera);
     EXPECT_FALSE(frame.ok);
-    EXPECT_EQ(frame.error.rfind("no Manhattan structure: the best three directions explain ", 0), 0u)
-        << frame.error;
+    EXPECT_EQ(frame.error.rfind("no Manhattan structure: ", 0), 0u) << frame.error;
   }
+}
+
+// One direction only (parallel stripes and two cross lines): every segment is explained, and what fails is
+// the second direction's support, which the error says (a CLI audit: "explain 6 of 6 segments" read as a
+// pass).
+TEST(Manhattan, OneDirectionAloneIsNamedByTheWeakSecond) {
+  const CameraIntrinsics camera = yud_like_camera();
+  cv::Mat gray(480, 640, CV_8U, cv::Scalar(255));
+  for (int x = 40; x < 620; x += 40)
+    cv::line(gray, {x, 40}, {x, 440}, cv::Scalar(0), 3, cv::LINE_AA);
+  cv::line(gray, {20, 200}, {620, 200}, cv::Scalar(0), 3, cv::LINE_AA);
+  const auto segments = detect_line_segments(gray, 0.025 * std::hypot(gray.cols, gray.rows));
+  const ManhattanFrame frame = estimate_manhattan_frame(segments, camera);
+  EXPECT_FALSE(frame.ok);
+  EXPECT_EQ(frame.error.rfind("no Manhattan structure: the second best supported direction has ", 0), 0u)
+      << frame.error;
+  EXPECT_NE(frame.error.find(", under 10 "), std::string::npos) << frame.error;
 }
 
 // Cases checked by hand: fragments of one edge become one segment spanning them; a parallel edge 5 px away,

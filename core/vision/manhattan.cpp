@@ -252,11 +252,18 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
     constexpr double kMinExplained = 0.3;
     constexpr int kMinSecondSupport = 10;
     if (explained < kMinExplained * circles.size() || by_support[1] < kMinSecondSupport) {
-      char text[200];
-      std::snprintf(
-          text, sizeof text,
-          "no Manhattan structure: the best three directions explain %d of %zu segments (%d, %d, %d)",
-          explained, circles.size(), support[0], support[1], support[2]);
+      // Which test failed is said (a CLI audit: "explain 6 of 6 segments" read as a pass).
+      char text[240];
+      if (explained < kMinExplained * circles.size())
+        std::snprintf(text, sizeof text,
+                      "no Manhattan structure: the best three directions explain %d of %zu segments (%d, %d, "
+                      "%d), under %.0f %%",
+                      explained, circles.size(), support[0], support[1], support[2], 100 * kMinExplained);
+      else
+        std::snprintf(text, sizeof text,
+                      "no Manhattan structure: the second best supported direction has %d segments, under %d "
+                      "(the best three: %d, %d, %d of %zu)",
+                      by_support[1], kMinSecondSupport, support[0], support[1], support[2], circles.size());
       frame.error = text;
       return frame;
     }
