@@ -921,13 +921,26 @@ TEST_F(Cli, PlotWritesTheFiguresOfASimRun) {
   }
   EXPECT_EQ(run("plot " + (dir_ / "nothing-here").string()).exit_code, 2);
   EXPECT_EQ(run("sim --config " + config_ + " --controller magic --out " + run_dir.string()).exit_code, 2);
-  // A cut-off file and rows without a true pose are refused, naming the line (they gave "ok": true).
+  // A file cut mid-row (a run killed while writing) plots without its cut last row, saying so (a CLI audit:
+  // the whole run was refused); a row cut before the end, and rows without a true pose, are refused, naming
+  // the line (they gave "ok": true); so is a file without the columns it plots by.
   const std::string whole = read_text(run_dir / "trajectory.csv");
   fs::create_directories(dir_ / "cut");
   std::ofstream(dir_ / "cut" / "trajectory.csv") << whole.substr(0, whole.size() / 2 + 7);
   CommandResult r = run("plot " + (dir_ / "cut").string());
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("the last row is cut short"), std::string::npos) << r.err;
+  const std::size_t middle = whole.find('\n', whole.size() / 2);
+  std::ofstream(dir_ / "cut" / "trajectory.csv") << whole.substr(0, middle - 9) + whole.substr(middle);
+  r = run("plot " + (dir_ / "cut").string());
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("columns (a cut-off file?)"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.err.find("columns (a cut-off file?)") != std::string::npos ||
+              r.err.find("is not a number") != std::string::npos)
+      << r.err;
+  std::ofstream(dir_ / "cut" / "trajectory.csv") << "garbage\n";
+  r = run("plot " + (dir_ / "cut").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("its header has no column 'y_true_m'"), std::string::npos) << r.err;
   fs::create_directories(dir_ / "nan");
   {
     std::ofstream nan_rows(dir_ / "nan" / "trajectory.csv");

@@ -1,6 +1,7 @@
 // `aumer plot DIR`: the figures of thesis §7.3 from an `aumer sim` run — trajectory.png (lateral position
 // along the corridor: truth, the fusion schemes and the EKF, as Figs. 7.1–7.2 and 7.4–7.6) and heading.png
 // (Fig. 7.3).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -92,10 +93,28 @@ int run_plot(const std::string& dir) {
   std::stringstream header(line);
   for (std::string name; std::getline(header, name, ',');)
     names.push_back(name);
+  // The columns it plots by, named when the header lacks them (a CLI audit: a file of "garbage" read "no
+  // rows with a finite true pose").
+  for (const char* needed : {"y_true_m", "x_true_m", "heading_true_deg"})
+    if (std::find(names.begin(), names.end(), needed) == names.end()) {
+      std::fprintf(stderr, "aumer plot: %s: its header has no column '%s' (not an aumer sim trajectory?)\n",
+                   path.c_str(), needed);
+      return 2;
+    }
+  // A run killed while writing (SIGTERM, a full disk) leaves its last row cut: that row alone is left out,
+  // and said; a cut row before the end is a damaged file (a CLI audit: the whole run was refused).
+  const bool last_row_unended = !text.empty() && text.back() != '\n';
   // Every row whole and every cell a number ("nan" where a source had none): a cut-off last row or a cell of
   // garbage is named, not plotted as a zero (CLI review: a truncated file and rows of nan gave "ok").
   std::map<std::string, std::vector<double>> columns;
   for (int number = 2; std::getline(file, line); ++number) {
+    if (last_row_unended && file.peek() == std::char_traits<char>::eof()) {
+      std::fprintf(stderr,
+                   "aumer plot: %s:%d: the last row is cut short (no end of line: a run stopped while "
+                   "writing): plotted without it\n",
+                   path.c_str(), number);
+      break;
+    }
     std::stringstream row(line);
     std::string cell;
     std::size_t count = 0;
