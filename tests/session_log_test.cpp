@@ -852,6 +852,15 @@ TEST(Replay, OnTheRealClockTheFramesKeepTheirIntervalsFromTheFirst) {
   EXPECT_LT(cut_frames, whole_frames);
   EXPECT_NE(cut_end.find("end of the recording (the log is cut short at byte "), std::string::npos)
       << cut_end;
+  // Cut before its first chunk of images, it says that, not "a log of an older aumer?" (a CLI audit)
+  for (std::size_t keep = 2000; keep < bytes.size(); keep *= 2) {
+    std::ofstream(root / "cut.mcap", std::ios::binary) << bytes.substr(0, keep);
+    auto early = make_mcap_camera((root / "cut.mcap").string(), vision::CameraIntrinsics{}, true);
+    std::string error;
+    if (early->open(error)) break;  // from here on a chunk of frames is whole
+    EXPECT_NE(error.find(": cut short at byte "), std::string::npos) << keep << " bytes: " << error;
+    EXPECT_EQ(error.find("older aumer"), std::string::npos) << error;
+  }
 }
 
 // Operator tryout: a log recorded on the real clock (its steps are the computer's uptime) replayed headless

@@ -68,7 +68,13 @@ class McapCamera final : public hal::Camera {
           {row->second["step_us"].get<std::uint64_t>(), row->second["capture_us"].get<std::uint64_t>(), m});
     }
     if (frames_.empty()) {
-      error = path_ + ": no /camera/image frames with their /aumer/vision step (a log of an older aumer?)";
+      // A log cut before its first whole chunk of images is that, not an older aumer's (a CLI audit).
+      error = cut_short_at ? path_ + ": cut short at byte " + std::to_string(cut_short_at) +
+                                 " (its session did not end cleanly) before any /camera/image frame with its "
+                                 "/aumer/vision step"
+                           : path_ +
+                                 ": no /camera/image frames with their /aumer/vision step (a log of an "
+                                 "older aumer?)";
       close();
       return false;
     }
