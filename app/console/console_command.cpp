@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -18,6 +19,12 @@
 
 namespace aumer::app {
 namespace {
+
+// Figures to the digits they mean (a CLI audit: "duration_s":8.719999999999999).
+double round_to(double value, int decimals) {
+  const double scale = std::pow(10.0, decimals);
+  return std::round(value * scale) / scale;
+}
 
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) {
@@ -389,10 +396,10 @@ int run_console(const ConsoleOptions& options) {
   summary["aumer"] = version();
   summary["steps"] = s.steps;
   summary["clock"] = simulated_clock ? "sim" : "real";
-  summary["duration_s"] = (s.now_us - opened_us) * 1e-6;
+  summary["duration_s"] = round_to((s.now_us - opened_us) * 1e-6, 3);
   summary["missed_deadlines"] = runner.missed_deadlines();
-  summary["worst_step_ms"] = s.worst_step_s * 1e3;
-  summary["longest_step_gap_ms"] = s.longest_step_gap_s * 1e3;
+  summary["worst_step_ms"] = round_to(s.worst_step_s * 1e3, 3);
+  summary["longest_step_gap_ms"] = round_to(s.longest_step_gap_s * 1e3, 3);
   summary["stalls"] = s.stalls;
   summary["link_frames_received"] = s.link_stats.frames_received;
   summary["link_frames_malformed"] = s.link_stats.frames_malformed;  // from the board: dropped bytes
@@ -403,7 +410,7 @@ int run_console(const ConsoleOptions& options) {
   summary["board_answered"] = s.board_answered;  // a board that never answered lost no link
   summary["ran_auto"] = ran_auto.load();
   summary["mode"] = control::to_string(last_mode.load());
-  summary["y_m"] = s.pose.y_m;
+  summary["y_m"] = round_to(s.pose.y_m, 4);
   summary["final_cmd_v_mps"] = s.cmd_v_mps;  // after the shutdown's stop
   if (log_thread) summary["log_rows_dropped"] = log_thread->dropped();
   if (live_thread) summary["live_messages_dropped"] = live_thread->dropped() + live.dropped();
