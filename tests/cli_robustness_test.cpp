@@ -308,6 +308,9 @@ const std::vector<Case> kNonFiniteCases = {
     {"NonFinite", "optics_focal_mm_nan", "optics --focal-mm nan", 2, "--focal-mm"},
     {"NonFinite", "optics_f_number_inf", "optics --f-number inf", 2, "--f-number"},
     {"NonFinite", "optics_subject_m_nan", "optics --subject-m NaN", 2, "--subject-m"},
+    // 0 was taken as "the default" without a word (a CLI audit); left out, the default stands.
+    {"OutOfRange", "optics_subject_m_zero", "optics --subject-m 0", 2, "--subject-m"},
+    {"OutOfRange", "optics_coc_zero", "optics --coc-um 0", 2, "--coc-um"},
     {"NonFinite", "console_duration_nan", "console --headless --duration nan", 2, "--duration"},
     {"NonFinite", "devices_watch_inf", "devices --watch inf", 2, "--watch"},
     {"NonFinite", "calibrate_square_nan", "calibrate --board 9x6 --square nan {good}", 2, "--square"},

@@ -633,6 +633,12 @@ TEST_F(Cli, OpticsReproducesTheThesisLens) {
   EXPECT_NEAR(j["angular_resolution_deg"].get<double>(), 0.071, 0.001);
   EXPECT_NEAR(j["hyperfocal_m"].get<double>(), 1.65, 0.005);
   EXPECT_TRUE(j["depth_of_field_far_m"].is_null());  // infinite at the hyperfocal distance
+  EXPECT_GT(j["depth_of_focus_far_mm"].get<double>(), j["depth_of_focus_near_mm"].get<double>());
+  // A blur cone c·N as long as the focal length leaves the far depth of focus unbounded: null, not the
+  // negative millimetres eq. 5.12 gives there (a CLI audit)
+  const CommandResult wide = run("optics --focal-mm 0.1 --f-number 128 --pixel-um 100");
+  ASSERT_EQ(wide.exit_code, 0) << wide.err;
+  EXPECT_TRUE(lines_of(wide.out).at(0)["depth_of_focus_far_mm"].is_null()) << wide.out;
 }
 
 }  // namespace

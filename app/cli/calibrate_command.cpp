@@ -339,7 +339,10 @@ int run_optics(const OpticsOptions& options) {
   else
     j["depth_of_field_far_m"] = round_to(r.depth_of_field_far_m, 4);
   j["depth_of_focus_near_mm"] = round_to(r.depth_of_focus_near_m * 1e3, 5);
-  j["depth_of_focus_far_mm"] = round_to(r.depth_of_focus_far_m * 1e3, 5);
+  if (std::isinf(r.depth_of_focus_far_m))
+    j["depth_of_focus_far_mm"] = nullptr;  // unbounded (eq. 5.12 with c·N ≥ f)
+  else
+    j["depth_of_focus_far_mm"] = round_to(r.depth_of_focus_far_m * 1e3, 5);
   j["focal_plane_distance_mm"] = round_to(r.focal_plane_distance_m * 1e3, 5);
   j["focal_plane_distance_px"] = round_to(r.focal_plane_distance_px, 2);
   std::cout << json_text(j) << std::endl;

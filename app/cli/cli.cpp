@@ -141,10 +141,12 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   number(s.optics, "--pixel-um", optics.pixel_um, "Pixel pitch, µm", {0, 100, true, "µm"});
   number(s.optics, "--width", optics.width, "Imager width, pixels", {1, 100000, false, "pixels"});
   number(s.optics, "--height", optics.height, "Imager height, pixels", {1, 100000, false, "pixels"});
+  // Above 0: left out, they take their defaults; 0 given was taken as the default without a word (a CLI
+  // audit).
   number(s.optics, "--coc-um", optics.coc_um, "Circle of confusion, µm (default: one pixel)",
-         {0, 1000, false, "µm"});
+         {0, 1000, true, "µm"});
   number(s.optics, "--subject-m", optics.subject_m, "Focus distance, m (default: hyperfocal)",
-         {0, 1e6, false, "m"});
+         {0, 1e6, true, "m"});
 
   SimOptions& simo = line.sim;
   static const std::string speed_why = "the drive train's top speed at 12 V, §4.3.4";

@@ -25,8 +25,11 @@ OpticsReport compute_optics(const LensImager& lens) {
   r.depth_of_field_far_m =
       far_denominator <= 1e-9 * f * f ? std::numeric_limits<double>::infinity() : S * f * f / far_denominator;
   r.depth_of_focus_near_m = S * f * f / ((c * N + f) * (S - f));  // eq. 5.11
-  r.depth_of_focus_far_m = S * f * f / ((f - c * N) * (S - f));   // eq. 5.12
-  r.focal_plane_distance_m = S * f / (S - f);                     // eq. 5.13
+  // eq. 5.12; with the blur circle's cone c·N at least the focal length the far limit is unbounded (the
+  // formula turns negative: a CLI audit, f 0.1 mm at f/128 with 100 µm pixels).
+  r.depth_of_focus_far_m =
+      f > c * N ? S * f * f / ((f - c * N) * (S - f)) : std::numeric_limits<double>::infinity();
+  r.focal_plane_distance_m = S * f / (S - f);  // eq. 5.13
   r.focal_plane_distance_px = r.focal_plane_distance_m / pitch;
   return r;
 }
