@@ -353,6 +353,8 @@ const std::vector<Case> kSilentCases = {
      2, "--scale-to"},
     {"SilentChange", "calibrate_scale_to_garbage",
      "calibrate --board 9x6 --square 0.025 --scale-to big {good}", 2, "--scale-to"},
+    {"SilentChange", "calibrate_scale_to_another_aspect",
+     "calibrate --board 9x6 --square 0.025 --scale-to 320x241 {good}", 2, "changes the aspect ratio"},
     {"DuplicateKey", "config_key_twice", "estimate --config {dup} {good}", 2, "line 3: key 'fx'"},
     {"MissingValue", "estimate_config_without_value", "estimate --config", 2, "--config"},
     {"MissingValue", "sim_speed_without_value", "sim --config {config} --out {dir}/s --speed", 2, "--speed"},

@@ -196,6 +196,12 @@ int run_calibrate(const CalibrateOptions& options) {
     } else if (!image_size.empty() && gray.size() != image_size) {
       reason = "size " + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
                " differs from the first image's";
+    } else if (!scale_to.empty() && image_size.empty() &&
+               std::abs(double(scale_to.width) / gray.cols - double(scale_to.height) / gray.rows) > 1e-9) {
+      // Said at the first image, not after the whole calibration (a CLI audit).
+      std::fprintf(stderr, "aumer calibrate: --scale-to %s changes the aspect ratio of %dx%d (%s)\n",
+                   options.scale_to.c_str(), gray.cols, gray.rows, path.c_str());
+      return 2;
     } else if (auto corners = calib::find_board_corners(gray, board)) {
       image_size = gray.size();
       views.push_back(std::move(*corners));
