@@ -416,6 +416,63 @@ TEST(ManualOverride, MotorsTurnedOffWhileDrivingAreBrakedToRestFirst) {
   EXPECT_EQ(rig.engine.snapshot().events.back().text, "motors: disabled");
 }
 
+// GIVEN the motors turned off at the cruise WHEN they are turned off again while braking (a script's second
+// "motors off"), or the engine is shut down at once, or the link goes down THEN the brake goes on: the second
+// request changes nothing, the shutdown sets the configured watchdog again, and a lost link leaves the board
+// to its watchdog's brake, no <E0> (review).
+TEST(ManualOverride, MotorsOffAgainWhileBrakingKeepsTheBrake) {
+  for (const char* what : {"again", "shutdown", "link"}) {
+    test::SimulatedRig rig;
+    std::uint64_t t = rig.settle();
+    ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+    std::string reason;
+    ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
+    for (int i = 0; i < 300; ++i)
+      rig.step_to(t += 10000);
+    const double y_off_m = rig.pose().y_m;
+    rig.engine.clear_events();
+    rig.engine.set_motors_enabled(false);
+    rig.step_to(t += 10000);
+    std::vector<std::string> said;
+    const std::string w = std::string(what);
+    if (w == "again") rig.engine.set_motors_enabled(false);
+    if (w == "shutdown") rig.engine.shutdown(t);
+    if (w == "link") rig.robot.board().set_telemetry_cut(true);  // commands still reach the board
+    const firmware::Board& board = rig.robot.board().board();
+    bool enabled_when_left = false;
+    for (int i = 0; i < 300; ++i) {
+      rig.step_to(t += 10000);
+      for (const auto& e : rig.engine.snapshot().events) {
+        said.push_back(e.text);
+        if (e.text.rfind("motors: the motor board's link went down while braking", 0) == 0)
+          enabled_when_left = board.enabled();
+      }
+      rig.engine.clear_events();
+    }
+    const double moved_m = rig.pose().y_m - y_off_m;
+    std::printf("motors off, then %s: %.3f m\n", what, moved_m);
+    if (w != "shutdown") {
+      EXPECT_LT(moved_m, 0.06) << what;
+    }
+    for (const auto& text : said)
+      EXPECT_NE(text, "motors: disabled") << what << ": disabled at once, the brake cut";
+    if (w == "link") {
+      bool left_to_watchdog = false;
+      for (const auto& text : said)
+        left_to_watchdog |= text.rfind("motors: the motor board's link went down while braking", 0) == 0;
+      EXPECT_TRUE(left_to_watchdog) << what;
+      EXPECT_TRUE(enabled_when_left) << "no <E0> into a link that cannot be heard, while it brakes";
+      EXPECT_LT(std::abs(board.measured_mradps(0)), 20) << "at rest";
+    }
+    if (w == "shutdown") {  // at once, by the API: off with the wheels turning, and said so
+      bool said_turning = false;
+      for (const auto& text : said)
+        said_turning |= text.rfind("shutting down: motors off ", 0) == 0;
+      EXPECT_TRUE(said_turning);
+    }
+  }
+}
+
 // Operator tryout: with the motors disabled a held arrow did nothing, and neither the screen nor the log said
 // why. Now it is an event, once a hold; nothing moves; enabled again, the arrow drives.
 TEST(ManualOverride, AnArrowHeldWithTheMotorsDisabledSaysWhyNothingMovesOnceAHold) {
@@ -840,6 +897,73 @@ TEST(RollCheck, ABracketTurningSlowlyIsCaughtAtTheLimit) {
   EXPECT_FALSE(w.estimate->ok);
   EXPECT_NE(w.estimate->error.find("cross tees"), std::string::npos) << w.estimate->error;
   EXPECT_NE(w.reason.find("ceiling features lost"), std::string::npos) << w.reason;
+}
+
+// A camera that reports every `period`th frame unreadable, as the file camera does ("unreadable image
+// (skipped)", cleared by its next good frame).
+class SkippingCamera final : public hal::Camera {
+ public:
+  SkippingCamera(hal::Camera& inner, int period) : inner_(inner), period_(period) {}
+  bool open(std::string& error) override { return inner_.open(error); }
+  void close() override { inner_.close(); }
+  std::optional<hal::CameraFrame> grab(std::uint64_t now_us) override {
+    auto frame = inner_.grab(now_us);
+    if (!frame) return frame;
+    if (skipping && ++count_ % period_ == 0) {
+      fault_ = "camera file:x.png: unreadable image (skipped)";
+      return std::nullopt;
+    }
+    fault_.clear();
+    return frame;
+  }
+  std::string describe() const override { return "skipping"; }
+  std::string fault() const override { return fault_; }
+  bool skipping = false;
+
+ private:
+  hal::Camera& inner_;
+  int period_;
+  int count_ = 0;
+  std::string fault_;
+};
+
+// GIVEN autonomous driving WHEN every third frame is unreadable (a recording's damaged frames) THEN the
+// others give poses and the robot keeps tracking: a frame skipped is no camera outage, whose return holds
+// the poses for a median of the roll (review: 2 of 120 frames gave a pose, "camera back, checking its roll",
+// and the robot stopped).
+TEST(RollCheck, FramesSkippedNowAndThenAreNoOutage) {
+  app::AumerConfig config;
+  app::SimSetup setup = app::SimSetup::from(config);
+  app::LockstepRobot robot(config, setup);
+  SkippingCamera camera(robot.camera(), 3);
+  app::Engine engine(config, robot.board(), camera);
+  std::string error;
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(engine.open(t, error)) << error;
+  for (t += 10000; t < 1500000; t += 10000) {
+    robot.advance_to(t);
+    engine.step(t);
+  }
+  ASSERT_TRUE(engine.snapshot().pose_known);
+  std::string reason;
+  ASSERT_TRUE(engine.start_auto(reason)) << reason;
+  for (int i = 0; i < 200; ++i) {
+    robot.advance_to(t += 10000);
+    engine.step(t);
+  }
+  ASSERT_EQ(engine.snapshot().auto_state, control::AutoState::kTracking);
+  const std::uint64_t taken_before = engine.snapshot().frames_taken;
+  camera.skipping = true;
+  bool said_checking = false;
+  for (int i = 0; i < 400; ++i) {
+    robot.advance_to(t += 10000);
+    engine.step(t);
+    said_checking |= engine.snapshot().reason.find("checking its roll") != std::string::npos;
+  }
+  const auto& s = engine.snapshot();
+  EXPECT_GT(s.frames_taken - taken_before, 60u) << "two frames of three are good: 80 in 4 s at 30 Hz";
+  EXPECT_EQ(s.auto_state, control::AutoState::kTracking) << s.reason;
+  EXPECT_FALSE(said_checking);
 }
 
 // GIVEN autonomous driving WHEN the camera is unplugged for a second and comes back knocked 3° on its bracket

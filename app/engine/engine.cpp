@@ -86,9 +86,14 @@ bool Engine::open(std::uint64_t now_us, std::string& error, bool board_may_come_
 
 void Engine::configure_board() {
   board_.send_check_mode(config_.motor_board.check_mode);
-  board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
+  // While motors turned off are braked (finish_motors_off), the brake is kept: the 50 ms watchdog, the
+  // drivers on (an <E0> now would let the wheels coast: review, the link-down reconfigure cut the brake).
+  const bool braking = motors_off_pending_since_us_ != 0;
+  board_.send_watchdog(braking
+                           ? protocol::kMinWatchdogMs
+                           : static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
   board_.send_gains(snapshot_.kc, snapshot_.ki);
-  board_.send_enable(snapshot_.motors_enabled);
+  board_.send_enable(braking || snapshot_.motors_enabled);
 }
 
 void Engine::begin_shutdown(std::uint64_t now_us) {
@@ -131,7 +136,8 @@ bool Engine::shutdown_may_disable() const {
 }
 
 void Engine::shutdown(std::uint64_t now_us) {
-  const bool braked = shutting_down_;
+  // Braked: by begin_shutdown, or by motors turned off while the wheels turned (both set the 50 ms watchdog).
+  const bool braked = shutting_down_ || motors_off_pending_since_us_;
   begin_shutdown(now_us);  // its zero, if it had not been said (every command since has been zero)
   snapshot_.now_us = now_us;
   const auto& t = snapshot_.telemetry;
@@ -249,13 +255,15 @@ void Engine::set_motors_enabled(bool on) {
   // took the thesis' gains 0.17 m (README, the quit).
   if (!on && was_enabled && turning && snapshot_.link == hal::LinkState::kUp && !shutting_down_) {
     motors_off_pending_since_us_ = snapshot_.now_us;
+    motors_off_link_said_ = false;
     board_.send_speed(0, 0);
     board_.send_watchdog(protocol::kMinWatchdogMs);
     last_command_us_ = snapshot_.now_us;
     note("motors: braking to rest before they are disabled");
     return;
   }
-  if (motors_off_pending_since_us_) {  // on again while braking: the configured watchdog back
+  if (!on && motors_off_pending_since_us_) return;  // off again while braking: the brake goes on (review)
+  if (motors_off_pending_since_us_) {               // on again while braking: the configured watchdog back
     motors_off_pending_since_us_ = 0;
     board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
   }
@@ -274,13 +282,21 @@ void Engine::finish_motors_off(std::uint64_t now_us) {
                        std::abs(t->left_speed_mradps) <= kAtRestMradps &&
                        std::abs(t->right_speed_mradps) <= kAtRestMradps;
   const bool timed_out = now_us >= motors_off_pending_since_us_ + kMotorsOffBrakeUs;
-  if (!at_rest && !timed_out && snapshot_.link == hal::LinkState::kUp) return;
+  if (snapshot_.link != hal::LinkState::kUp) {
+    // The link down while braking: no <E0>, which reaching a board that only cannot be heard would cut its
+    // brake (as at a quit, review); its 50 ms watchdog brakes (configure_board keeps it so). Once the brake
+    // has had its time, the drivers go off with the board's next configuration.
+    if (!motors_off_link_said_)
+      note("motors: the motor board's link went down while braking: left to its watchdog, which brakes");
+    motors_off_link_said_ = true;
+    if (timed_out) motors_off_pending_since_us_ = 0;
+    return;
+  }
+  if (!at_rest && !timed_out) return;
   char text[160];
   if (at_rest)
     std::snprintf(text, sizeof text, "motors: disabled (the wheels at rest %.2f s after the zero)",
                   (now_us - motors_off_pending_since_us_) * 1e-6);
-  else if (snapshot_.link != hal::LinkState::kUp)
-    std::snprintf(text, sizeof text, "motors: disabled (the motor board's link went down while braking)");
   else
     std::snprintf(
         text, sizeof text,
@@ -288,6 +304,7 @@ void Engine::finish_motors_off(std::uint64_t now_us) {
         (now_us - motors_off_pending_since_us_) * 1e-6, t ? t->left_speed_mradps * 1e-3 : 0.0,
         t ? t->right_speed_mradps * 1e-3 : 0.0);
   motors_off_pending_since_us_ = 0;
+  motors_off_link_said_ = false;
   board_.send_enable(false);
   // The configured watchdog again, harmless now that the drivers are off (as after a quit's <E0>).
   board_.send_watchdog(static_cast<std::uint16_t>(std::lround(config_.motor_board.watchdog_s * 1000)));
@@ -315,7 +332,8 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
   in.battery_empty = battery_empty();
   in.link_up = board_.link_state(now_us) == hal::LinkState::kUp;
   in.camera_down = !snapshot_.camera_fault.empty();
-  in.camera_checking = camera_back_held_;
+  // Only while its frames come (a held frame, then none for a second, is no check going on: review).
+  in.camera_checking = camera_back_held_ && now_us < snapshot_.frame_capture_us + 1000000;
   in.last_frame_us = snapshot_.frame_capture_us;
   return in;
 }
@@ -360,10 +378,10 @@ void Engine::step(std::uint64_t now_us) {
   board_.poll(now_us);
   if (const auto telemetry = board_.latest(); telemetry && telemetry->stamp_us != last_telemetry_stamp_)
     on_telemetry(*telemetry);
-  if (!shutting_down_) finish_motors_off(now_us);
   // The link first: a board back from a reset is configured (enabled) before the step's first command, else
   // that command meets a disabled board (<NS5>) and the return is logged after the tracking it allowed.
   snapshot_.link = board_.link_state(now_us);
+  if (!shutting_down_) finish_motors_off(now_us);  // with the link as it is now
   // A board that was reset or unplugged has forgotten its settings, and a lost <K1> leaves the two ends
   // disagreeing on checks: while the link is down, say them again every second; once more when it is back.
   const bool up = snapshot_.link == hal::LinkState::kUp;
@@ -495,8 +513,10 @@ void Engine::note_camera_fault(const std::string& fault, std::uint64_t now_us) {
     if (camera_fault_noted_) note("camera back: frames arriving");
     camera_fault_noted_ = false;
   } else {
-    camera_faulted_since_frame_ = true;
     if (snapshot_.camera_fault.empty()) camera_fault_since_us_ = now_us;
+    // An outage, not a frame skipped now and then (a recording's unreadable frame, review: one in three held
+    // every pose for a median and stopped the robot): half a second, as for the event.
+    if (now_us >= camera_fault_since_us_ + 500000) camera_faulted_since_frame_ = true;
     const bool due = camera_fault_noted_
                          ? fault != noted_camera_fault_ && now_us >= camera_fault_noted_us_ + 10000000
                          : now_us >= camera_fault_since_us_ + 500000;
@@ -750,12 +770,14 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
         estimate.ok = false;
         estimate.error = why;
       }
-    } else if (estimate.ok && roll_check_every_frame_ && check_roll && !roll_check_.here_median_rad() &&
-               !roll_check_.median_rad()) {
+    } else if (estimate.ok && (!snapshot_.pose_known || camera_back_) && check_roll &&
+               !roll_check_.here_median_rad() && !roll_check_.median_rad()) {
       // A pose is taken only once a median can judge the roll (three frames where the camera stands, or three
-      // places), not from the first frame that reads under the limit: at the start, after 5 s without a pose,
-      // and when the camera comes back from a fault (perhaps knocked on its bracket, and the filter's gate is
-      // wide after odometry alone). Three frames: 0.1 s at 30 Hz, 1 s at the thesis' 2 Hz.
+      // places), not from the first frame that reads under the limit: at the start, and when the camera comes
+      // back from an outage (perhaps knocked on its bracket, and the filter's gate is wide after odometry
+      // alone; the navigator names that wait as the camera's). Three frames: 0.1 s at 30 Hz, 1 s at the
+      // thesis' 2 Hz. After 5 s without a pose from the same camera, the frames are checked, not held: its
+      // place's readings are kept (forget_other_places), and the wait would read "ceiling features lost".
       held = true;
       std::snprintf(
           why, sizeof why, "checking the mount's roll: %zu of %zu readings here so far (this frame %+.2f°)",
@@ -770,9 +792,10 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
       note(why);
     }
     if (estimate.ok && check_roll) roll_check_every_frame_ = false;  // a checked frame gave the pose
-    if (estimate.ok) pose_long_lost_ = camera_back_ = false;
+    if (estimate.ok) pose_long_lost_ = false;
     camera_back_held_ = camera_back_ && held;
   }
+  if (estimate.ok) camera_back_ = false;  // (the thesis method has no roll to check: its first pose ends it)
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   dead_reckoned_at_frame_ = odo;

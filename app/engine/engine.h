@@ -213,6 +213,7 @@ class Engine {
       10;  // the board's speed at rest reads 0; a wheel still creeping, a few
   static constexpr std::uint64_t kMotorsOffBrakeUs = 1500000;
   std::uint64_t motors_off_pending_since_us_ = 0;
+  bool motors_off_link_said_ = false;  // the link's loss while braking is said once
   void finish_motors_off(std::uint64_t now_us);
   bool said_manual_ignored_ = false;  // a drive input the engine cannot act on: said once, until released
   bool manual_held_through_fault_ = false;  // … and that input, still held: it drives once let go and pressed

@@ -146,6 +146,7 @@ class McapCamera final : public hal::Camera {
       fault_ = "camera mcap:" + path_ + ": a logged image does not decode at the configured size";
       return std::nullopt;
     }
+    fault_.clear();  // one bad image is not the log's end (review: it stayed a fault for the rest)
     return hal::CameraFrame{gray, std::uint64_t(std::int64_t(logged.capture_us) + *offset_us_), ++sequence_};
   }
   std::string describe() const override { return "mcap:" + path_ + " (a session log's images)"; }
