@@ -136,6 +136,7 @@ TEST(ConsoleWindowRules, TheTurnSliderReadsAsAPersonTurns) {
   EXPECT_EQ(turn_slider_text(0.5), "right 0.50 rad/s");
   EXPECT_EQ(turn_slider_text(-0.25), "left 0.25 rad/s");
   EXPECT_EQ(turn_slider_text(-0.004), "straight") << "no 'left 0.00' for a knob at rest";
+  EXPECT_EQ(omega_from_turn_right_radps(-0.004), 0.0) << "and what reads straight drives straight";
   EXPECT_EQ(turn_slider_text(1.0).find('%'), std::string::npos) << "the text is the slider's format";
 }
 

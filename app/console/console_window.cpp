@@ -1115,6 +1115,9 @@ int run_console_window(ConsoleSession& session) {
     // Input still queued for ImGui counts as recent: it is handed over a frame at a time.
     const bool recent_input = now_us() < g_last_input_us + 500'000 || !g_trickle.empty();
     glfwWaitEventsTimeout(moving || recent_input ? 1.0 / 30 : 0.25);
+    // The display gone inside the wait: nothing more of this frame (Xlib's replies on a dead display are
+    // never filled, and a swap on it is Mesa's to survive, review).
+    if (display_lost()) break;
     const std::uint64_t t_us = now_us();
     const double t_s = (t_us - begin_us) * 1e-6;
     if (session.options.duration_s > 0 && t_s >= session.options.duration_s) break;

@@ -15,7 +15,8 @@ namespace aumer::app {
 // stick and the Right arrow do. Its value is the turn to the right, the negated yaw rate (the drive lease's
 // omega is counter-clockwise positive, a left turn); an operator tryout dragged it right and turned left.
 inline double omega_from_turn_right_radps(double turn_right_radps) {
-  return -turn_right_radps;
+  // What the slider reads as "straight" (under 0.005 rad/s) is straight (review: a small turn was sent).
+  return std::abs(turn_right_radps) < 0.005 ? 0.0 : -turn_right_radps;
 }
 
 // The slider's own text: the direction in words and the rate without a sign to decode ("left 0.50 rad/s").

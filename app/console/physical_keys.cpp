@@ -32,6 +32,8 @@ void on_io_error_exit(Display*, void*) {}
 
 }  // namespace
 
+// Xlib's I/O error handler is the process's, not the display's: the console's window is the one display it
+// opens, on the main thread.
 bool watch_display_loss(void (*quit)()) {
   Display* display = glfwGetX11Display();
   if (!display) return false;
@@ -47,7 +49,7 @@ bool display_lost() {
 
 bool arrows_physically_down(GLFWwindow*, bool down[4]) {
   Display* display = glfwGetX11Display();
-  if (!display) return false;
+  if (!display || g_display_lost.load()) return false;  // a dead display's replies are never filled
   char keys[32];
   XQueryKeymap(display, keys);
   const KeySym syms[4] = {XK_Up, XK_Down, XK_Left, XK_Right};
