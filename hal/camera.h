@@ -30,7 +30,8 @@ class Camera {
   virtual ~Camera() = default;
   virtual bool open(std::string& error) = 0;
   virtual void close() = 0;
-  // The oldest frame that has arrived by `now_us`, if any (never blocks).
+  // A frame that has arrived by `now_us`, if any (never blocks): the newest, where the backend can tell (the
+  // simulated camera drops older ones, as a driver overwrites a buffer the reader has not taken).
   virtual std::optional<CameraFrame> grab(std::uint64_t now_us) = 0;
   virtual std::string describe() const = 0;
   // Why the camera delivers nothing (device gone, end of a recording); empty while it works.

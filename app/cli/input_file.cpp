@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
+#include <random>
 #include <utility>
 #include <vector>
 
@@ -229,8 +230,9 @@ namespace {
 
 // A temporary file beside PATH (PATH.tmp.XXXXXX, a name no one else's: a fixed PATH.tmp replaced a user's
 // file of that name, and two outputs given the same path shared one), written, flushed, synced and closed,
-// ready to be renamed over PATH (a regular file or nothing). Its mode is PATH's, or the umask's for a new
-// file, as a plain open would have made it. `temporary` is its name.
+// ready to be renamed over PATH (a regular file or nothing). Created 0666 under the umask, as a plain open
+// makes a file; replacing a file, it takes that file's mode and, where it may, its owner (rename gives PATH
+// the temporary's inode). `temporary` is its name.
 bool write_temporary(const std::string& path, const std::string& text, std::string& temporary,
                      std::string& error) {
   // Only a regular file (or nothing yet) is replaced: renaming over /dev/full or a FIFO would swap a device
@@ -241,26 +243,39 @@ bool write_temporary(const std::string& path, const std::string& text, std::stri
     error = path + ": is not a regular file";
     return false;
   }
-  std::string name = path + ".tmp.XXXXXX";
-  const int fd = mkstemp(name.data());
+  // O_EXCL under a random name, not mkstemp (0600) and a umask read by setting it: that sets the process's
+  // umask to 0 for a moment (review).
+  static const char kLetters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+  std::random_device entropy;
+  int fd = -1;
+  for (int attempt = 0; attempt < 100 && fd < 0; ++attempt) {
+    std::string name = path + ".tmp.";
+    for (int k = 0; k < 6; ++k)
+      name += kLetters[entropy() % (sizeof kLetters - 1)];
+    fd = ::open(name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd >= 0) temporary = name;
+    if (fd < 0 && errno != EEXIST) break;
+  }
   if (fd < 0) {
     error = path + ": " + problem(errno);
     return false;
   }
-  temporary = name;
-  mode_t mode = info.st_mode & 07777;
-  if (!exists) {
-    const mode_t mask = umask(0);
-    umask(mask);
-    mode = 0666 & ~mask;
+  if (exists) {
+    if (fchown(fd, info.st_uid, info.st_gid) != 0) {
+      // Not ours to give away (an unprivileged writer): the file becomes the writer's, as a copy would.
+    }
+    if (fchmod(fd, info.st_mode & 07777) != 0) {
+      const int saved = errno;
+      close(fd);
+      std::remove(temporary.c_str());
+      error = path + ": " + problem(saved);
+      return false;
+    }
   }
   FILE* file = fdopen(fd, "wb");
-  if (!file || fchmod(fd, mode) != 0) {
+  if (!file) {
     const int saved = errno;
-    if (file)
-      std::fclose(file);
-    else
-      close(fd);
+    close(fd);
     std::remove(temporary.c_str());
     error = path + ": " + problem(saved);
     return false;
@@ -279,8 +294,8 @@ bool write_temporary(const std::string& path, const std::string& text, std::stri
   return true;
 }
 
-// The file a path names, whether or not it exists yet: two outputs naming one file (`x.yaml`, `./x.yaml`, a
-// link to it) would write one over the other.
+// The file a path names, whether or not it exists yet: two outputs naming one file (`x.yaml`, `./x.yaml`)
+// would write one over the other.
 std::filesystem::path same_file_key(const std::string& path) {
   std::error_code ec;
   const std::filesystem::path key = std::filesystem::weakly_canonical(path, ec);

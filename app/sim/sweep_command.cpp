@@ -435,19 +435,23 @@ int run_sweep(const SweepOptions& o) {
     // Nor is a grid none of whose folders holds its own run (a CLI audit: --collect without the grid's
     // options replaced a finished sweep's table by one "another run's" row and removed its heatmaps): a row
     // of a summary that is the job's names its preset.
-    std::size_t own = 0;
+    std::size_t own = 0, summaries = 0;
     std::string first_failure;
     for (const Job& job : jobs) {
       const nlohmann::ordered_json row = row_of(job, axes, JobOutcome{});
       own += !row["preset"].is_null();
+      summaries += fs::exists(fs::path(job.out_dir) / "summary.json", ec);
       if (first_failure.empty() && row["failure"].is_string()) first_failure = row["failure"];
     }
     if (!own) {
-      std::fprintf(
-          stderr,
-          "aumer sweep: --collect: none of the %zu jobs' folders in %s/runs holds this grid's run (%s): "
-          "collect with the options the jobs ran with; nothing was written\n",
-          jobs.size(), out_root.c_str(), first_failure.c_str());
+      // Other runs' summaries: the options differ from the jobs'; none at all: the jobs have not run (review:
+      // both read "collect with the options the jobs ran with").
+      std::fprintf(stderr,
+                   "aumer sweep: --collect: none of the %zu jobs' folders in %s/runs holds this grid's run "
+                   "(%s): %s; nothing was written\n",
+                   jobs.size(), out_root.c_str(), first_failure.c_str(),
+                   summaries ? "collect with the options the jobs ran with"
+                             : "no job has written its summary.json (run the --print-jobs lines first)");
       return 2;
     }
   } else {
