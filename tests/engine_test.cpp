@@ -325,6 +325,18 @@ TEST(Confidence, TheEngineTakesNoPoseFromALowConfidenceAnswer) {
   EXPECT_GE(usual.engine.snapshot().estimate->confidence, 0.5);
 }
 
+// The simulated rig settled, then `steps` × 10 ms of autonomous driving; returns the time reached. A rig that
+// could not open or start fails the test here (the caller asserts the mode it needs).
+std::uint64_t drive_autonomously(test::SimulatedRig& rig, int steps) {
+  std::uint64_t t = rig.settle();
+  EXPECT_TRUE(rig.open_error.empty()) << rig.open_error;
+  std::string reason;
+  EXPECT_TRUE(rig.engine.start_auto(reason)) << reason;
+  for (int i = 0; i < steps; ++i)
+    rig.step_to(t += 10000);
+  return t;
+}
+
 // GIVEN autonomous driving WHEN the operator holds a drive input THEN manual driving takes over at once.
 TEST(ManualOverride, AHeldArrowTakesOverFromAutonomousDriving) {
   test::SimulatedRig rig;
@@ -371,12 +383,8 @@ TEST(ManualOverride, StartIsRefusedWhileADriveInputIsHeld) {
 // off at once.
 TEST(ManualOverride, MotorsTurnedOffWhileDrivingAreBrakedToRestFirst) {
   test::SimulatedRig rig;
-  std::uint64_t t = rig.settle();
-  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  std::string reason;
-  ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
-  for (int i = 0; i < 300; ++i)
-    rig.step_to(t += 10000);
+  std::uint64_t t = drive_autonomously(rig, 300);
+  ASSERT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto);
   ASSERT_GT(rig.engine.snapshot().cmd_v_mps, 0.2);
   const double y_off_m = rig.pose().y_m;
   const std::uint64_t off_us = t;
@@ -423,12 +431,8 @@ TEST(ManualOverride, MotorsTurnedOffWhileDrivingAreBrakedToRestFirst) {
 TEST(ManualOverride, MotorsOffAgainWhileBrakingKeepsTheBrake) {
   for (const char* what : {"again", "shutdown", "link"}) {
     test::SimulatedRig rig;
-    std::uint64_t t = rig.settle();
-    ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-    std::string reason;
-    ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
-    for (int i = 0; i < 300; ++i)
-      rig.step_to(t += 10000);
+    std::uint64_t t = drive_autonomously(rig, 300);
+    ASSERT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto);
     const double y_off_m = rig.pose().y_m;
     rig.engine.clear_events();
     rig.engine.set_motors_enabled(false);
@@ -975,12 +979,8 @@ TEST(RollCheck, FramesSkippedNowAndThenAreNoOutage) {
 TEST(RollCheck, ACameraPluggedBackIsJudgedOnAMedianBeforeItsPoses) {
   for (const double rolled_deg : {3.0, 0.0}) {
     test::SimulatedRig rig;
-    std::uint64_t t = rig.settle();
-    ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-    std::string reason;
-    ASSERT_TRUE(rig.engine.start_auto(reason)) << reason;
-    for (int i = 0; i < 400; ++i)
-      rig.step_to(t += 10000);
+    std::uint64_t t = drive_autonomously(rig, 400);
+    ASSERT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto);
     ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
     rig.robot.camera().set_unplugged(true);
     for (int i = 0; i < 100; ++i)
