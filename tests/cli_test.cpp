@@ -1602,6 +1602,22 @@ TEST_F(ConsoleWindow, AnArrowHeldWithXsDefaultAutoRepeatNeverDipsToZero) {
   EXPECT_EQ(std::get<0>(run.speed_runs().back()), 0) << "the release stopped it";
 }
 
+// Operator tryout: STOP held down (Space, or the button with the mouse), F5 started autonomous driving under
+// it. In a real window: Start is refused while Stop is held, both ways, and nothing drives.
+TEST_F(ConsoleWindow, StartIsRefusedWhileStopIsHeld) {
+  const WindowRun run = run_window("stop-held");
+  ASSERT_FALSE(run.rows.empty()) << run.output;
+  int refusals = 0;
+  for (const auto& [t, text] : run.events)
+    refusals += text.find("Start refused: Stop is held") != std::string::npos;
+  EXPECT_EQ(refusals, 2) << "one F5 under a held Space, one under the held STOP button";
+  EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started")));
+  for (const auto& row : run.rows) {
+    EXPECT_EQ(row.at("mode"), "manual") << row.at("t_s");
+    EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << row.at("t_s");
+  }
+}
+
 // GIVEN the console driving by a held Up WHEN the X server goes away (a VNC or remote-desktop session ends)
 // THEN it quits as for SIGTERM: the wheels braked to rest, the session log whole to its last row, the summary
 // saying why, exit 1 (operator tryout: Xlib's exit(1) from inside the call that noticed, the log cut mid-row,

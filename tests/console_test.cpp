@@ -597,6 +597,28 @@ TEST_F(ConsoleStack, StartTracksAndStopReturnsToManualStopped) {
   EXPECT_EQ(s.cmd_left_mradps, 0);
 }
 
+// Operator tryout: STOP held down with the mouse (or Esc, or Space), F5 started autonomous driving under it.
+// While a Stop input is held Start is refused, saying why; let go, Start starts.
+TEST_F(ConsoleStack, StartIsRefusedWhileStopIsHeld) {
+  frames_for(1500ms);  // a pose
+  controller_->stop_held(true);
+  controller_->stop();
+  controller_->start();
+  frames_for(300ms);
+  std::uint64_t seen = 0;
+  bool refused = false;
+  for (const EngineEvent& e : runner_->events_since(seen))
+    refused |= e.text ==
+               "autonomous: Start refused: Stop is held (Esc, Space or the STOP button): let go of it first";
+  EXPECT_TRUE(refused);
+  EXPECT_EQ(runner_->snapshot().mode, control::Mode::kManual);
+  EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0);
+  controller_->stop_held(false);
+  controller_->start();
+  frames_for(300ms);
+  EXPECT_EQ(runner_->snapshot().mode, control::Mode::kAuto) << runner_->snapshot().reason;
+}
+
 TEST_F(ConsoleStack, StartWithTheMotorsOffIsRefusedAndEnablingThemNeverDrives) {
   controller_->set_motors_enabled(false);
   frames_for(100ms);

@@ -38,6 +38,10 @@ void ConsoleController::drive_key_while_typing() {
 }
 
 void ConsoleController::start() {
+  if (stop_held_) {
+    refuse("autonomous: Start refused: Stop is held (Esc, Space or the STOP button): let go of it first");
+    return;
+  }
   // The held drive inputs stay as they are: the engine refuses a Start while one is held (releasing them here
   // let autonomous driving start under an operator still holding Left).
   runner_.post([](Engine& e) {

@@ -54,8 +54,11 @@ class ConsoleController {
   void pointer(bool held, double v_mps, double omega_radps, std::uint64_t now_us) {
     lease_.pointer(held, v_mps, omega_radps, now_us);
   }
-  // Start is queued to the engine; whether it started, or why it was refused, comes back as an event.
+  // Start is queued to the engine; whether it started, or why it was refused, comes back as an event. While a
+  // Stop input is held (Esc, Space, the STOP button), Start is refused here: Stop wins for as long as it is
+  // held (operator tryout: STOP held down with the mouse, F5 started autonomous driving under it).
   void start();
+  void stop_held(bool held) { stop_held_ = held; }
   void stop(const std::string& reason = "stopped by the operator");
   // A line for the operator, shown and logged as the engine's own events are.
   void notice(const std::string& text) { refuse(text); }
@@ -82,6 +85,7 @@ class ConsoleController {
   DriveLease lease_;
   TrackerTuning applied_;  // the tuning last sent (at first the config's)
   bool text_focus_ = false;
+  bool stop_held_ = false;
   bool told_typing_ = false;  // the notice above was given for the present text focus
 };
 

@@ -259,18 +259,38 @@ bool text_field_has_keyboard() {
 // effect in the frame that sees it, which must not wait for the 250 ms idle redraw.
 std::uint64_t g_last_input_us = 0;
 
+// The Stop inputs held down now (Esc, Space, the STOP button): Start is refused while any is (Stop wins for
+// as long as it is held, operator tryout), told to the controller as they change.
+bool g_stop_keys_down[2] = {false, false};
+bool g_stop_button_down = false, g_stop_pad_down = false;  // the STOP button; the gamepad's B
+void tell_stop_held() {
+  if (g_session)
+    g_session->controller.stop_held(g_stop_keys_down[0] || g_stop_keys_down[1] || g_stop_button_down ||
+                                    g_stop_pad_down);
+}
+
 void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
   double x = 0, y = 0;
   glfwGetCursorPos(window, &x, &y);
   g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0, float(x), float(y)});
   g_last_input_us = firmware::monotonic_us();
   // A press on the STOP button stops at once, as Esc does: ImGui sees the click only when the input queued
-  // before it has been handed over, a frame a character of typed text (review).
-  if (button != GLFW_MOUSE_BUTTON_LEFT || action != GLFW_PRESS || !g_session || !g_ui) return;
+  // before it has been handed over, a frame a character of typed text (review). Held, it refuses Start.
+  if (button != GLFW_MOUSE_BUTTON_LEFT || !g_session || !g_ui) return;
+  if (action == GLFW_RELEASE) {
+    g_stop_button_down = false;
+    tell_stop_held();
+    return;
+  }
+  if (action != GLFW_PRESS) return;
   const auto stop = g_ui->layout.find("stop");
   if (stop == g_ui->layout.end()) return;
   const ImVec4& r = stop->second;
-  if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) g_session->controller.stop();
+  if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) {
+    g_stop_button_down = true;
+    tell_stop_held();
+    g_session->controller.stop();
+  }
 }
 
 void on_char(GLFWwindow*, unsigned codepoint) {
@@ -285,9 +305,14 @@ void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
   ConsoleController& c = g_session->controller;
   // Stop wins whatever has the keyboard (issue 11): a spinner being typed into must not swallow the first
   // Esc while autonomous driving goes on.
-  if ((key == GLFW_KEY_ESCAPE || key == GLFW_KEY_SPACE) && action == GLFW_PRESS) {
-    c.stop();
-    g_drop_text_field = text_field_has_keyboard();
+  if (key == GLFW_KEY_ESCAPE || key == GLFW_KEY_SPACE) {
+    // Held (its auto-repeat included), Start is refused; released, it may start again.
+    g_stop_keys_down[key == GLFW_KEY_SPACE] = action != GLFW_RELEASE;
+    tell_stop_held();
+    if (action == GLFW_PRESS) {
+      c.stop();
+      g_drop_text_field = text_field_has_keyboard();
+    }
     return;
   }
   // F5 types nothing into a field: it is Start wherever the keyboard is (it was swallowed, without a word,
@@ -330,6 +355,10 @@ void on_focus(GLFWwindow* window, int focused) {
   // Never drive a window nobody is looking at. Said (shown and logged through the engine's events, like every
   // other notice) only when it released something: an idle window losing the focus, as every window does
   // under a desktop without a window manager, is no news.
+  if (!focused) {  // their releases go to another window now
+    g_stop_keys_down[0] = g_stop_keys_down[1] = g_stop_button_down = false;
+    tell_stop_held();
+  }
   if (!focused && g_session && g_session->controller.focus_lost())
     g_session->runner.post(
         [](Engine& e) { e.operator_notice("window lost focus: manual driving released"); });
@@ -1133,6 +1162,10 @@ int run_console_window(ConsoleSession& session) {
       const bool stop_down = state.buttons[GLFW_GAMEPAD_BUTTON_B] == GLFW_PRESS;
       if (stop_down && !ui.pad_stop_was_down) session.controller.stop();
       ui.pad_stop_was_down = stop_down;
+      if (stop_down != g_stop_pad_down) {
+        g_stop_pad_down = stop_down;
+        tell_stop_held();
+      }
     }
     session.controller.gamepad(pad, t_us);
     // While focused, GLFW knows which arrows are held: that renews the lease between X's auto-repeats (the
