@@ -90,6 +90,7 @@ struct ConsoleUi {
   GLuint video_texture = 0;
   int texture_w = 0, texture_h = 0;
   std::uint64_t shown_frame = ~0ull;
+  bool shown_stale = false;  // the frame shown was drawn dimmed
   MapView map;
   std::deque<ImVec2> trail_estimate, trail_true;  // world metres
   Series heading_deg, lateral_error_m, sigma_x_m, left_radps, right_radps, battery_v;
@@ -369,13 +370,17 @@ void on_focus(GLFWwindow* window, int focused) {
 }
 
 void upload_video(ConsoleUi& ui, const EngineSnapshot& s, const AumerConfig& config) {
-  if (s.frame.empty() || s.frame_sequence == ui.shown_frame) return;
+  // Drawn again when the camera goes down or stops sending, not only for a new frame: the last frame came
+  // before the fault, and was shown bright, its green estimate as fresh as ever (operator tryout).
+  const bool stale = !s.camera_fault.empty() || s.now_us > s.frame_capture_us + 1000000;
+  if (s.frame.empty() || (s.frame_sequence == ui.shown_frame && stale == ui.shown_stale)) return;
   ui.shown_frame = s.frame_sequence;
+  ui.shown_stale = stale;
   vision::PoseEstimate none;
   none.error = "no estimate yet";
   cv::Mat bgr = draw_estimate_overlay(s.frame, {config.camera, config.mount.roll_rad},
                                       s.estimate ? *s.estimate : none, s.estimate_accepted);
-  if (!s.camera_fault.empty()) bgr *= 0.4;  // the last frame of a camera that is down: stale, dimmed
+  if (stale) bgr *= 0.4;  // the last frame of a camera that is down or silent: stale, dimmed
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   if (!ui.video_texture) glGenTextures(1, &ui.video_texture);

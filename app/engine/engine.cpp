@@ -201,7 +201,9 @@ bool Engine::start_auto(std::string& reason) {
     // operator held Left. Which of the two drives would be a guess; neither starts.
     reason = "a drive input is held (an arrow key, the mouse drive or the gamepad): release it first";
   } else if (!snapshot_.camera_fault.empty()) {
-    reason = "the camera is down: " + snapshot_.camera_fault;
+    // With what to do, as the other refusals (operator tryout: the reason ended at the fault).
+    reason =
+        "the camera is down: " + snapshot_.camera_fault + "; Start once its frames arrive (camera.source)";
   } else {
     control::NavigatorInputs in = navigator_inputs(snapshot_.now_us);
     // Only here, not in every control step's inputs: a refusal for want of a pose quotes it.
