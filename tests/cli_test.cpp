@@ -1063,6 +1063,9 @@ TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
   ASSERT_LE(rows.size(), 451u + 300u);
   EXPECT_EQ(rows.back().at("mode"), "manual");
   EXPECT_EQ(std::stod(rows.back().at("cmd_v_mps")), 0.0);
+  // One row an instant (operator tryout: the shutdown's snapshot repeated the last step's row)
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    EXPECT_GT(std::stod(rows[i].at("t_s")), std::stod(rows[i - 1].at("t_s"))) << "row " << i;
   double forward_from = 1e9, forward_to = -1, auto_from = 1e9, auto_to = -1;
   int after_stop_moving = 0;
   for (const auto& row : rows) {

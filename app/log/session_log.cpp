@@ -234,7 +234,13 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
   for (char& c : reason)
     if (c == ',' || c == '\n' || c == '"') c = ';';
   // No csv_ when streaming (open_stream). A short write is remembered: the log is then not the session.
-  if (csv_ &&
+  // One row an instant (t_s, to the millisecond): the shutdown's last snapshot (its "motors off" event) comes
+  // at the instant of the step before it, and its row repeated that one (operator tryout: every session.csv
+  // ended on a doubled row). Its events are logged as ever.
+  const std::uint64_t row_ms = std::uint64_t(std::llround(t_s * 1e3));  // the instant as the row says it
+  const bool new_instant = row_ms != last_row_ms_;
+  last_row_ms_ = row_ms;
+  if (csv_ && new_instant &&
       std::fprintf(
           csv_,
           "%.3f,%s,%.4f,%.5f,%s,%.3f,%.3f,%.3f,%.3f,%d,%d,%.3f,%c,%.5f,%.5f,%.4f,%.5f,%.4f,%d,%.5f,%.4f,"

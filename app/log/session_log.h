@@ -60,6 +60,7 @@ class SessionLog {
   std::uint16_t image_channel_ = 0, annotations_channel_ = 0, pose_channel_ = 0, true_pose_channel_ = 0,
                 tf_channel_ = 0, scene_channel_ = 0, log_channel_ = 0;
   std::uint64_t first_us_ = 0, last_flush_us_ = 0, last_frame_logged_ = ~0ull, frames_seen_ = 0;
+  std::uint64_t last_row_ms_ = ~0ull;  // the instant (t_s, ms) of the last CSV row
   std::uint64_t last_trail_us_ = 0;
   std::uint64_t last_trail_sent_us_ = 0;         // the trail entity: once a second (it persists in a viewer)
   bool spline_shown_ = false;                    // a spline entity was sent and not deleted since
