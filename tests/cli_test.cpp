@@ -1639,7 +1639,7 @@ TEST_F(ConsoleWindow, TheDisplayGoingAwayIsAQuitThatStopsTheRobot) {
   EXPECT_TRUE(std::isfinite(run.event_at("shutting down: stopped, motors off"))) << run.output;
   const auto summary = nlohmann::json::parse(read_text(dir_ / "display-loss" / "console.json"));
   EXPECT_FALSE(summary["ok"].get<bool>());
-  EXPECT_EQ(summary["error"], "the X display went away; the console quit as for SIGTERM");
+  EXPECT_EQ(summary["error"], "the connection to the X display was lost; the console quit as for SIGTERM");
   EXPECT_EQ(summary["final_cmd_v_mps"].get<double>(), 0.0);
 }
 

@@ -1315,7 +1315,7 @@ int run_console_window(ConsoleSession& session) {
   if (display_lost()) {
     // Nothing more to a dead display: the window, its GL context and ImGui's backends are left to the
     // process's end (their teardown talks to the server).
-    session.window_failure = "the X display went away; the console quit as for SIGTERM";
+    session.window_failure = "the connection to the X display was lost; the console quit as for SIGTERM";
     return 1;
   }
   if (ui.video_texture) glDeleteTextures(1, &ui.video_texture);

@@ -22,7 +22,8 @@ void (*g_quit)() = nullptr;
 
 int on_io_error(Display*) {
   if (!g_display_lost.exchange(true))
-    std::fprintf(stderr, "aumer console: the X display went away: quitting as for SIGTERM\n");
+    std::fprintf(stderr,
+                 "aumer console: the connection to the X display was lost: quitting as for SIGTERM\n");
   if (g_quit) g_quit();
   return 0;  // then the exit handler below, not exit(1)
 }
