@@ -106,7 +106,6 @@ struct ConsoleUi {
   // The mouse-only drive (thesis listing C.2's two sliders): speed with reverse, and steering, as the turn to
   // the right (omega_from_turn_right_radps: the slider's right is a right turn).
   float drive_v_mps = 0.2f, drive_turn_right_radps = 0.0f;
-  bool pad_stop_was_down = false;
   float power_block_px = 70;  // the Power section's height at the last frame (the notice's room ends there)
   // Screen rectangles of the widgets a test clicks (AUMER_CONSOLE_LAYOUT=FILE writes them as JSON).
   std::map<std::string, ImVec4> layout;
@@ -1165,11 +1164,10 @@ int run_console_window(ConsoleSession& session) {
       pad.turn = -state.axes[GLFW_GAMEPAD_AXIS_LEFT_X];
       // B (circle) is the gamepad's Stop: on its press, whatever the window is doing.
       const bool stop_down = state.buttons[GLFW_GAMEPAD_BUTTON_B] == GLFW_PRESS;
-      if (stop_down && !ui.pad_stop_was_down) session.controller.stop();
-      ui.pad_stop_was_down = stop_down;
-      if (stop_down != g_stop_pad_down) {
+      if (stop_down != g_stop_pad_down) {  // held, it refuses Start; pressed, it stops
         g_stop_pad_down = stop_down;
         tell_stop_held();
+        if (stop_down) session.controller.stop();
       }
     }
     session.controller.gamepad(pad, t_us);
