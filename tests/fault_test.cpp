@@ -29,6 +29,7 @@ namespace aumer {
 namespace {
 
 using test::now_us;
+using test::TempLink;
 
 // A serial line with faults between two file descriptors: each byte is, at the set rates, bit-flipped
 // (one random bit), dropped, or sent twice.
@@ -168,8 +169,8 @@ TEST(NoisyLine, WithoutCrcWrongSpeedsGetThrough) {
 }
 
 TEST(Watchdog, HostKilledMidDriveTheFirmwareStopsTheWheels) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-kill-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-kill");
+  const std::string& link = temp_link.path;
   test::FirmwareProcess firmware(link);
   ASSERT_TRUE(std::filesystem::is_symlink(link));
   auto observer = hal::make_serial_motor_board(link);  // reads telemetry, never sends
@@ -437,8 +438,8 @@ TEST(BoardFault, ADeviceGoneBeforeItAnsweredIsNamedAsGoneNotSilent) {
 // Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without a "link
 // back", so the notice still read "link lost" beside "board up".
 TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-later-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-later");
+  const std::string& link = temp_link.path;
   app::AumerConfig config;
   std::string error;
   config.motor_board.port = {app::DeviceSource::Kind::kSerial, link};
@@ -461,8 +462,8 @@ TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
 TEST(BoardFault, ABoardFoundLaterThatStaysSilentIsNoAnswer) {
   SilentPort port;
   ASSERT_FALSE(port.path.empty());
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-later-silent-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-later-silent");
+  const std::string& link = temp_link.path;
   std::filesystem::remove(link);
   EngineOnPort rig(link);
   std::string error;

@@ -26,6 +26,7 @@ namespace {
 
 using test::FirmwareProcess;
 using test::now_us;
+using test::TempLink;
 
 // Polls the board for `seconds` of wall-clock time.
 void pump(MotorBoard& board, double seconds, std::function<void()> every_100ms = {}) {
@@ -52,8 +53,8 @@ bool pump_until(MotorBoard& board, const std::function<bool()>& done, double max
 }
 
 TEST(SerialMotorBoard, DrivesTheHostFirmwareOverAPseudoTerminal) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-fw-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-fw");
+  const std::string& link = temp_link.path;
   FirmwareProcess firmware(link);
   ASSERT_TRUE(std::filesystem::is_symlink(link));
   auto board = make_serial_motor_board(link);
@@ -114,8 +115,8 @@ TEST(SerialMotorBoard, DrivesTheHostFirmwareOverAPseudoTerminal) {
 }
 
 TEST(SerialMotorBoard, AdapterUnpluggedAndPluggedBackRecoversWithoutARestart) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-replug-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-replug");
+  const std::string& link = temp_link.path;
   auto board = make_serial_motor_board(link);
   std::string error;
   {
@@ -139,8 +140,8 @@ TEST(SerialMotorBoard, AdapterUnpluggedAndPluggedBackRecoversWithoutARestart) {
 // A board missing when the console starts (not plugged in yet) is taken up once it appears, as after an
 // unplug: the window opens with the link lost instead of the console ending.
 TEST(SerialMotorBoard, ABoardMissingAtTheStartIsTakenUpOnceItAppears) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-late-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-late");
+  const std::string& link = temp_link.path;
   auto board = make_serial_motor_board(link);
   std::string error;
   ASSERT_FALSE(board->open(error));
@@ -156,8 +157,8 @@ TEST(SerialMotorBoard, ABoardMissingAtTheStartIsTakenUpOnceItAppears) {
 // Integrator tryout: two consoles on one port both ran "ok", each reading half of the telemetry. The second
 // is refused, naming the port as in use; once the first lets go, the port is free again.
 TEST(SerialMotorBoard, APortInUseByAnotherProgramIsRefused) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-shared-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-shared");
+  const std::string& link = temp_link.path;
   FirmwareProcess firmware(link);
   auto first = make_serial_motor_board(link), second = make_serial_motor_board(link);
   std::string error;
@@ -171,8 +172,8 @@ TEST(SerialMotorBoard, APortInUseByAnotherProgramIsRefused) {
 // Review: a device back but held by another program says so beside why it went away, the same text at every
 // retry (a first version added a clause a second).
 TEST(SerialMotorBoard, ADeviceBackButInUseSaysSoOnceNotGrowing) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-back-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-back");
+  const std::string& link = temp_link.path;
   auto board = make_serial_motor_board(link), other = make_serial_motor_board(link);
   std::string error;
   {
@@ -242,8 +243,8 @@ void expect_taken_up_through_the_link_made_again(MotorBoard& board, const std::s
 // session), which would be put in raw mode and sent speed frames. Through an unchanged link, or named by its
 // number, a pty created since is refused; a link replaced (a restarted aumer-firmware) is followed.
 void expect_a_reused_number_is_refused(bool via_link) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-reused-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-reused");
+  const std::string& link = temp_link.path;
   std::filesystem::remove(link);
   auto first = std::make_unique<HeldPty>();
   ASSERT_FALSE(first->path.empty());
@@ -304,8 +305,8 @@ TEST(SerialMotorBoard, APtyNamedByItsNumberIsNotReopenedOnceTheNumberIsAnotherPt
 // after the link, someone else's; it is refused, and taken once the firmware makes its link again. A link to
 // a link is judged by the last one, which names the pty.
 TEST(SerialMotorBoard, ALinkToAPtyNewerThanTheLinkIsRefusedAtTheStart) {
-  const std::string link =
-      (std::filesystem::temp_directory_path() / ("aumer-stale-" + std::to_string(getpid()))).string();
+  const TempLink temp_link("aumer-stale");
+  const std::string& link = temp_link.path;
   std::filesystem::remove(link);
   auto killed = std::make_unique<HeldPty>();
   ASSERT_FALSE(killed->path.empty());

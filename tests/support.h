@@ -23,6 +23,22 @@ inline std::uint64_t now_us() {
       .count();
 }
 
+// A firmware link's path of this test's own in the temporary directory (the process id keeps parallel runs
+// apart), removed at the end with its lock file: aumer-firmware leaves LINK.lock by design (removing it would
+// race the next instance), and the test knows no instance follows; without this every run left one in /tmp.
+struct TempLink {
+  explicit TempLink(const std::string& stem)
+      : path((std::filesystem::temp_directory_path() / (stem + "-" + std::to_string(::getpid()))).string()) {}
+  ~TempLink() {
+    std::error_code ignored;
+    std::filesystem::remove(path, ignored);
+    std::filesystem::remove(path + ".lock", ignored);
+  }
+  TempLink(const TempLink&) = delete;
+  TempLink& operator=(const TempLink&) = delete;
+  const std::string path;
+};
+
 // `aumer-firmware --pty LINK` as a child process, terminated with SIGTERM on destruction.
 class FirmwareProcess {
  public:
