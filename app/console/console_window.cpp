@@ -966,10 +966,11 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   if (!s.pose_known) {
     text_wrapped_coloured(amber, "no fix yet: dead reckoning");
   } else if (!std::isfinite(fix_age_s)) {
-    text_wrapped_coloured(amber, "no vision fix seen yet: sigma grows");
+    text_wrapped_coloured(amber, "no vision fix seen yet: sigma grows as it drives");
   } else if (fix_age_s > 1.0) {
+    // "As it drives": standing, the filter's sigma stays (tryout: "sigma grows" beside a constant sigma).
     char text[64];
-    std::snprintf(text, sizeof text, "no vision for %.0f s: sigma grows", fix_age_s);
+    std::snprintf(text, sizeof text, "no vision for %.0f s: sigma grows as it drives", fix_age_s);
     text_wrapped_coloured(amber, text);
   } else
     ImGui::TextUnformatted(s.spline_degenerate ? "spline looped: pure-pursuit fallback" : "vision fix fresh");
