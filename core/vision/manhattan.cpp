@@ -345,7 +345,14 @@ ManhattanFrame estimate_manhattan_frame(const std::vector<LineSegment>& segments
   // three finite points (given: (307.6, 251.5), 674.9), P1080018 alone (316, 252), 672. In these images the
   // truth is an orthogonal frame pitched about 2° from the segments' (P1080018: vertical point at v = −4448
   // against −3511, both horizontal points 24 px higher), which no fit to these segments, with this camera,
-  // reaches.
+  // reaches. Stop 37 (a scratch harness reproducing 94.12; horizons: this free vertical / the line through
+  // the free horizontal points / the orthogonal frame's): segments ambiguous between two directions (a
+  // best-to-second margin of 0.1–2°, or within 2–4° of two) left out of the refinement, the free refits or
+  // both; one fixed assignment from RANSAC's frame (0.5–2°), 1–4 rounds instead of 8, hysteresis (a segment
+  // keeps its direction to 2° + 0.25–2°), soft responsibilities (σ 0.5–2°), an inlier angle annealed from
+  // 3° to 0.5°: 92.3–94.19, none beyond the seeds' 94.12–94.17, chosen leave-one-series-out at most 94.17.
+  // Started from the truth's own frame with its 2° assignment held fixed, the orthogonal fit's horizon falls
+  // from 96.5 (one step) to 95.0 (converged): the high scores come from knowing the truth, not the procedure.
   std::array<Eigen::Vector3d, 3> free_axes;
   for (int k = 0; k < 3; ++k) {
     Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
