@@ -26,6 +26,8 @@ const char* to_string(LinkState state);
 
 struct LinkStats {
   std::uint32_t frames_received = 0;
+  // Of those, <S…> frames: of the host's own form, so alone they may be its commands echoed back.
+  std::uint32_t frames_speed = 0;
   std::uint32_t frames_malformed = 0;  // bytes from the board that did not make a valid frame
   // Of those, frames well formed but without a check while check mode is on: a board that does not check.
   std::uint32_t frames_unchecked = 0;

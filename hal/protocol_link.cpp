@@ -63,7 +63,15 @@ void ProtocolLink::receive(const char* data, std::size_t length, std::uint64_t n
     if (event.kind != protocol::ParseEvent::Kind::kFrame) continue;
     const protocol::Frame& f = parser_.frame();
     ++stats_.frames_received;
-    last_frame_us_ = now_us;
+    // An <S…> alone says nothing of a board: the host's own speed frames have the same form, so a line that
+    // echoes what it is sent (a loopback, a device that echoes) read back as a board that answered (operator
+    // tryout: "board up" and Start accepted with no telemetry at all). Only what the host never sends is
+    // the board's: <P>, <V>, <I>, <N>.
+    if (f.id != 'S') {
+      last_frame_us_ = now_us;
+    } else {
+      ++stats_.frames_speed;
+    }
     switch (f.id) {
       case 'S':
         pending_.left_speed_mradps = f.s16(0);

@@ -385,6 +385,40 @@ TEST(BoardFault, APortThatNeverAnswersIsAnEventNamingIt) {
   EXPECT_FALSE(rig.engine.snapshot().board_answered);
 }
 
+// Operator tryout: a port that echoes every byte it is sent (a loopback, a device that echoes) gave the host
+// its own <S…> frames back, and the console showed "board up", drove "by hand" and took Start, with no
+// telemetry at all. It is a port that never answered, and the event says what came back.
+TEST(BoardFault, APortThatEchoesTheHostsFramesIsNoAnswer) {
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  ASSERT_EQ(fcntl(port.master, F_SETFL, O_NONBLOCK), 0);
+  EngineOnPort rig(port.path);
+  std::string error;
+  ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
+  const std::string named_text =
+      "motor board: no answer on " + port.path + ": only frames of the host's own form";
+  bool named = false;
+  bool ever_up = false;
+  std::size_t echoed = 0;
+  for (int i = 0; i < 1000 && !named; ++i) {  // a hang guard of 10 s
+    rig.engine.step(now_us());
+    char buffer[512];
+    for (ssize_t n; (n = ::read(port.master, buffer, sizeof buffer)) > 0;) {
+      ASSERT_EQ(::write(port.master, buffer, std::size_t(n)), n);
+      echoed += std::size_t(n);
+    }
+    ever_up = ever_up || rig.engine.snapshot().link == hal::LinkState::kUp;
+    for (const auto& e : rig.engine.snapshot().events)
+      named = named || e.text.find(named_text) != std::string::npos;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_GT(rig.engine.snapshot().link_stats.frames_received, 0u)
+      << "its <S> frames came back (" << echoed << " bytes echoed)";
+  EXPECT_FALSE(ever_up) << "its own frames read as a board that answered";
+  EXPECT_FALSE(rig.engine.snapshot().board_answered);
+  EXPECT_TRUE(named) << rig.engine.snapshot().link_fault;
+}
+
 // Integrator tryout: a board without the CRC extension (PROTOCOL.md: optional) sent telemetry without checks,
 // and the console, in check mode, said "no answer … not the motor board". It names the mode instead.
 TEST(BoardFault, ABoardThatAnswersWithoutChecksIsNamedAsSuch) {

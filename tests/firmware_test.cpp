@@ -98,6 +98,31 @@ TEST(Protocol, HostParsesTelemetryFrames) {
     EXPECT_EQ(e.kind, ParseEvent::Kind::kFrame);
 }
 
+// Operator tryout: a port that echoes what it is sent read back the host's own <S…> frames as a board's, and
+// the console showed "board up" and took Start with no telemetry at all. Only frames the host never sends
+// make the link live.
+TEST(Protocol, TheHostsOwnFramesReadBackAreNoAnswer) {
+  for (const bool checked : {true, false}) {
+    hal::ProtocolLink link;
+    link.set_check_mode(checked);
+    const std::string echoed = link.check_mode_frame(checked) + link.u16('W', 500) + link.gains(8, 5) +
+                               link.flag('E', true) + link.identify() + link.speed(0, 0) +
+                               link.speed(2613, 2615) + link.speed(-300, 300);
+    link.receive(echoed.data(), echoed.size(), 1000);
+    EXPECT_EQ(link.last_frame_us(), 0u) << "its own frames made the link live; checked " << checked;
+    EXPECT_FALSE(link.latest().has_value());
+    EXPECT_EQ(link.stats().frames_received, 3u) << "its <S> frames, parsed as frames of the board's form";
+    // A board's telemetry set (board.cpp's send_telemetry): live.
+    char out[protocol::kMaxFrameBytes];
+    std::string telemetry(out, protocol::encode_speed(out, 1000, -1000, checked));
+    telemetry.append(out, protocol::encode_positions(out, 33536, -1, checked));
+    telemetry.append(out, protocol::encode_battery(out, 11300, 'L', checked));
+    link.receive(telemetry.data(), telemetry.size(), 2000);
+    EXPECT_EQ(link.last_frame_us(), 2000u) << "a board's telemetry set; checked " << checked;
+    EXPECT_TRUE(link.latest().has_value());
+  }
+}
+
 TEST(Protocol, HostRejectsLetterSlotsProtocolMdDoesNotAllow) {
   // Found by tools/fuzz (link target): a battery state 'Q' made a telemetry sample.
   FrameParser parser(Direction::kBoardToHost);
