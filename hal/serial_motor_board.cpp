@@ -2,6 +2,7 @@
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -113,6 +114,20 @@ speed_t to_speed(unsigned baud) {
   }
 }
 
+// Whether `fd` is this process's own terminal: /dev/tty (whichever terminal the process has), or the device
+// its standard input, output or error is.
+bool is_own_terminal(int fd) {
+  struct stat port {};
+  if (::fstat(fd, &port) != 0 || !S_ISCHR(port.st_mode)) return false;
+  if (port.st_rdev == makedev(5, 0)) return true;
+  for (const int standard : {STDIN_FILENO, STDOUT_FILENO, STDERR_FILENO}) {
+    struct stat s {};
+    if (::isatty(standard) && ::fstat(standard, &s) == 0 && S_ISCHR(s.st_mode) && s.st_rdev == port.st_rdev)
+      return true;
+  }
+  return false;
+}
+
 class SerialMotorBoard final : public MotorBoard {
  public:
   SerialMotorBoard(std::string device, unsigned baud) : device_(std::move(device)), baud_(baud) {}
@@ -136,6 +151,16 @@ class SerialMotorBoard final : public MotorBoard {
     termios tio{};
     if (tcgetattr(fd_, &tio) != 0) {
       error = device_ + ": not a serial device (" + std::strerror(errno) + ")";
+      close();
+      return false;
+    }
+    // The terminal aumer runs in is a terminal too (operator tryout: with port /dev/tty the host's frames
+    // went onto the operator's screen, and the shell was left raw at 9600 baud, without echo, after the
+    // console).
+    if (is_own_terminal(fd_)) {
+      error = device_ +
+              ": the terminal aumer runs in, not a serial port to the motor board (the board's adapter is "
+              "/dev/ttyUSB0, /dev/ttyACM0 or a /dev/serial/by-id/… name; `aumer devices` lists them)";
       close();
       return false;
     }

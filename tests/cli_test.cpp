@@ -2,15 +2,20 @@
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
+#include <pty.h>
 #include <sys/file.h>
+#include <sys/ioctl.h>
+#include <sys/select.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <termios.h>
 #include <unistd.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -1314,6 +1319,61 @@ TEST_F(Cli, HeadlessConsoleWithACameraThatCannotOpenSaysSo) {
     const auto summary = nlohmann::json::parse(r.out);
     EXPECT_EQ(summary.at("ok"), false) << r.out;
     EXPECT_NE(summary.at("error").get<std::string>().find(source), std::string::npos) << r.out;
+  }
+}
+
+// Operator tryout: motor_board.port: /dev/tty (the terminal the console runs in) was taken for the board: the
+// host's frames were written onto the operator's terminal and it was left raw at 9600 baud, no echo, no line
+// editing, after the console ended. The terminal aumer runs in, by either name, is refused and left alone.
+TEST_F(Cli, TheTerminalTheConsoleRunsInIsRefusedAsTheMotorBoardAndLeftAsItWas) {
+  fs::create_directories(dir_ / "frames");
+  cv::imwrite((dir_ / "frames" / "0.png").string(),
+              aumer::sim::render_ceiling({}, {}, aumer::sim::CeilingScene::corridor(),
+                                         aumer::sim::SensorEffects::clean()));
+  const fs::path config = dir_ / "own_terminal.yaml";
+  for (const bool by_its_name : {false, true}) {
+    int master = -1, slave = -1;
+    char name[256] = {};
+    ASSERT_EQ(openpty(&master, &slave, name, nullptr, nullptr), 0) << std::strerror(errno);
+    const std::string port = by_its_name ? std::string(name) : "/dev/tty";
+    std::ofstream(config) << "camera: {source: \"file:" << (dir_ / "frames").string() << "\"}\n"
+                          << "motor_board: {port: " << port << "}\n";
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {  // the pty as the controlling terminal and stdio, as a console started from a terminal
+      ::setsid();
+      if (::ioctl(slave, TIOCSCTTY, 0) != 0) ::_exit(120);
+      ::dup2(slave, 0), ::dup2(slave, 1), ::dup2(slave, 2);
+      ::close(master);
+      ::execl(AUMER_BINARY, AUMER_BINARY, "console", "--headless", "--duration", "2", "--config",
+              config.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(slave);  // the child's now: its end, closed with it
+    std::string seen;
+    int status = 0;
+    for (int i = 0; i < 3000; ++i) {  // a hang guard of 30 s; the loop ends with the child
+      fd_set fds;
+      FD_ZERO(&fds);
+      FD_SET(master, &fds);
+      timeval wait{0, 10000};
+      if (::select(master + 1, &fds, nullptr, nullptr, &wait) > 0) {
+        char buffer[4096];
+        const ssize_t n = ::read(master, buffer, sizeof buffer);
+        if (n > 0) seen.append(buffer, std::size_t(n));
+      }
+      if (::waitpid(child, &status, WNOHANG) == child) break;
+    }
+    termios after{};
+    ASSERT_EQ(tcgetattr(master, &after), 0);  // the terminal's own settings, as the shell gets them back
+    ::close(master);
+    ASSERT_TRUE(WIFEXITED(status)) << seen;
+    EXPECT_EQ(WEXITSTATUS(status), 1) << seen;
+    EXPECT_NE(seen.find(port + ": the terminal aumer runs in, not a serial port"), std::string::npos) << seen;
+    EXPECT_EQ(seen.find("<S"), std::string::npos)
+        << "frames for the board on the operator's terminal: " << seen;
+    EXPECT_TRUE(after.c_lflag & ECHO) << "left without echo; " << port;
+    EXPECT_TRUE(after.c_lflag & ICANON) << "left without line editing; " << port;
   }
 }
 
