@@ -619,6 +619,59 @@ TEST_F(ConsoleStack, StartIsRefusedWhileStopIsHeld) {
   EXPECT_EQ(runner_->snapshot().mode, control::Mode::kAuto) << runner_->snapshot().reason;
 }
 
+// Operator tryout: Space (or the STOP button) held down and Up pressed under it, the robot drove; the mouse
+// drive too. Stop wins while it is held: nothing drives, a notice says why, and what was pressed under it
+// drives only once let go and pressed again after the Stop.
+TEST_F(ConsoleStack, NoDriveInputDrivesWhileStopIsHeld) {
+  frames_for(500ms);
+  controller_->stop_held(true);
+  controller_->stop();
+  const double y_before_m = robot_->true_pose()->y_m;
+  controller_->key(DriveKey::kForward, true, now());
+  frames_for(1000ms, {DriveKey::kForward});
+  EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "Up pressed under a held Stop drove";
+  controller_->key(DriveKey::kForward, false, now());
+  const auto hold_pointer = [&](std::chrono::milliseconds duration) {
+    const std::uint64_t end = now() + std::uint64_t(duration.count()) * 1000;
+    std::uint64_t next_frame = now();
+    double most_mps = 0.0;
+    runner_->run_until(
+        [&](std::uint64_t t) {
+          if (t >= next_frame) {  // the window's frame: HOLD TO DRIVE held
+            controller_->pointer(true, 0.2, 0.0, t);
+            controller_->update(t);
+            next_frame = t + 33000;
+          }
+          most_mps = std::max(most_mps, runner_->snapshot().cmd_v_mps);
+          return t < end;
+        },
+        /*keep_going=*/true);
+    return most_mps;
+  };
+  EXPECT_EQ(hold_pointer(500ms), 0.0) << "the mouse drive under a held Stop drove";
+  EXPECT_LT(std::abs(robot_->true_pose()->y_m - y_before_m), 0.002);
+  std::uint64_t seen = 0;
+  int told = 0;
+  for (const EngineEvent& e : runner_->events_since(seen))
+    told += e.text.find("Stop is held (Esc, Space or the STOP button): nothing drives") != std::string::npos;
+  EXPECT_EQ(told, 1) << "said why, once a hold";
+  controller_->stop_held(false);
+  EXPECT_EQ(hold_pointer(300ms), 0.0) << "held from under the Stop: let go and pressed again first";
+  controller_->pointer(false, 0.2, 0.0, now());
+  controller_->update(now());
+  frames_for(200ms);
+  EXPECT_GT(hold_pointer(500ms), 0.1) << "pressed again after the Stop: it drives";
+  controller_->pointer(false, 0.2, 0.0, now());
+  controller_->update(now());
+  const bool none_down[4] = {false, false, false, false};  // the keyboard's own state: Up is up
+  controller_->lease().keys_physically_down(none_down, now());
+  frames_for(200ms);
+  controller_->lease().keys_physically_down(none_down, now());
+  controller_->key(DriveKey::kForward, true, now());
+  frames_for(300ms, {DriveKey::kForward});
+  EXPECT_GT(runner_->snapshot().cmd_v_mps, 0.1) << "Up pressed after the Stop drives";
+}
+
 TEST_F(ConsoleStack, StartWithTheMotorsOffIsRefusedAndEnablingThemNeverDrives) {
   controller_->set_motors_enabled(false);
   frames_for(100ms);

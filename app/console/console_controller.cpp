@@ -127,6 +127,19 @@ void ConsoleController::set_motors_enabled(bool on) {
 }
 
 void ConsoleController::update(std::uint64_t now_us) {
+  // Stop wins for as long as it is held, over drive inputs pressed under it too (operator tryout: Space or
+  // the STOP button held down, Up pressed: the robot drove). What was pressed drives only once let go and
+  // pressed again after the Stop, as what was held through a Stop.
+  if (stop_held_) {
+    if (lease_.stop_latch() && !told_stop_held_) {
+      told_stop_held_ = true;
+      refuse(
+          "Stop is held (Esc, Space or the STOP button): nothing drives; what was pressed under it drives "
+          "again only once let go and pressed again");
+    }
+  } else {
+    told_stop_held_ = false;
+  }
   ManualRequest request = lease_.request(now_us);
   if (text_focus_) {  // the arrows edit the field; a held gamepad is still held (not a release)
     const bool released = request.released;

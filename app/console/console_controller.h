@@ -56,7 +56,8 @@ class ConsoleController {
   }
   // Start is queued to the engine; whether it started, or why it was refused, comes back as an event. While a
   // Stop input is held (Esc, Space, the STOP button), Start is refused here: Stop wins for as long as it is
-  // held (operator tryout: STOP held down with the mouse, F5 started autonomous driving under it).
+  // held (operator tryout: STOP held down with the mouse, F5 started autonomous driving under it), and no
+  // drive input drives (update).
   void start();
   void stop_held(bool held) { stop_held_ = held; }
   void stop(const std::string& reason = "stopped by the operator");
@@ -86,7 +87,8 @@ class ConsoleController {
   TrackerTuning applied_;  // the tuning last sent (at first the config's)
   bool text_focus_ = false;
   bool stop_held_ = false;
-  bool told_typing_ = false;  // the notice above was given for the present text focus
+  bool told_typing_ = false;     // the notice above was given for the present text focus
+  bool told_stop_held_ = false;  // a drive input pressed under the present Stop hold was told why it is not
 };
 
 // One line of a console script: "TIME_S ACTION [ARGS]" (# starts a comment). Actions: key-down KEY,
