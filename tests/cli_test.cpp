@@ -1322,6 +1322,24 @@ TEST_F(Cli, HeadlessConsoleWithACameraThatCannotOpenSaysSo) {
   }
 }
 
+// Operator tryout: a config with neither the camera nor the board there (camera.source v4l2:/dev/video7,
+// motor_board.port /dev/ttyUSB9) named only the board, headless; once it was plugged in, the next start named
+// the camera. One start names both.
+TEST_F(Cli, HeadlessConsoleWithNeitherDeviceThereNamesBoth) {
+  const fs::path config = dir_ / "neither.yaml";
+  std::ofstream(config) << "camera: {source: \"v4l2:/dev/video-none\"}\n"
+                        << "motor_board: {port: /nonexistent/ttyUSB9}\n";
+  const CommandResult r = run("console --headless --duration 2 --config " + config.string());
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_EQ(summary.at("ok"), false) << r.out;
+  const std::string error = summary.at("error").get<std::string>();
+  EXPECT_NE(error.find("motor board: /nonexistent/ttyUSB9"), std::string::npos) << error;
+  EXPECT_NE(error.find("(motor_board.port in " + config.string() + ")"), std::string::npos) << error;
+  EXPECT_NE(error.find("camera v4l2:/dev/video-none"), std::string::npos) << error;
+  EXPECT_NE(error.find("(camera.source in " + config.string() + ")"), std::string::npos) << error;
+}
+
 // Operator tryout: motor_board.port: /dev/tty (the terminal the console runs in) was taken for the board: the
 // host's frames were written onto the operator's terminal and it was left raw at 9600 baud, no echo, no line
 // editing, after the console ended. The terminal aumer runs in, by either name, is refused and left alone.

@@ -188,9 +188,13 @@ int run_console(const ConsoleOptions& options) {
   // Headless, nobody would see a missing board: one error, no run. The window opens with the link lost and
   // the board tried every second, as for a missing camera (operator tryout: a missing port ended the console
   // before any window, while a missing camera opened it with CAMERA DOWN).
-  if (!engine.open(clock.now_us(), error, !options.headless))
-    return start_failed("motor board: " + error +
-                        (config.motor_board.port.is_sim() ? "" : key_hint("motor_board.port", options)));
+  if (!engine.open(clock.now_us(), error, !options.headless)) {
+    std::string text = "motor board: " + error +
+                       (config.motor_board.port.is_sim() ? "" : key_hint("motor_board.port", options));
+    if (const std::string& camera = engine.snapshot().camera_fault; !camera.empty())
+      text += "; " + camera + key_hint("camera.source", options);
+    return start_failed(text);
+  }
   for (const EngineEvent& event : engine.snapshot().events)
     std::fprintf(stderr, "aumer console: %s\n", event.text.c_str());
   if (!engine.snapshot().camera_fault.empty()) {

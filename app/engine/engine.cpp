@@ -58,7 +58,13 @@ Engine::Engine(const AumerConfig& config, hal::MotorBoard& board, hal::Camera& c
 
 bool Engine::open(std::uint64_t now_us, std::string& error, bool board_may_come_later) {
   if (!board_.open(error)) {
-    if (!board_may_come_later) return false;
+    if (!board_may_come_later) {
+      // The camera is tried too, so that one failed start names both (operator tryout: a config with neither
+      // there named the board, and the next start, once it was plugged in, the camera).
+      std::string camera_error;
+      if (!camera_.open(camera_error)) snapshot_.camera_fault = camera_error;
+      return false;
+    }
     // As an unplugged board: the link reads lost, and the device is tried again every second.
     board_.retry_later();
     snapshot_.now_us = now_us;

@@ -104,8 +104,9 @@ class Engine {
 
   // Opens the board (required: false with the reason, unless `board_may_come_later`: then the link reads
   // lost, an event says why, and the backend tries it again every second) and the camera (a failure is
-  // reported in the snapshot and retried by the backend); sets the watchdog, check mode and gains, enables
-  // the motors (with zero speed).
+  // reported in the snapshot and retried by the backend; tried also when the board's failure returns false,
+  // so that its fault can be named with the board's); sets the watchdog, check mode and gains, enables the
+  // motors (with zero speed).
   bool open(std::uint64_t now_us, std::string& error, bool board_may_come_later = false);
   // One control step at `now_us` (monotonic microseconds).
   void step(std::uint64_t now_us);
