@@ -35,7 +35,8 @@ constexpr std::uintptr_t kRis = kSysCtl + 0x050, kMisc = kSysCtl + 0x058, kRcc =
 constexpr std::uintptr_t kRcgc0 = kSysCtl + 0x100, kRcgc1 = kSysCtl + 0x104, kRcgc2 = kSysCtl + 0x108;
 constexpr std::uintptr_t kGpioA = 0x40004000, kGpioB = 0x40005000, kGpioC = 0x40006000, kGpioD = 0x40007000,
                          kGpioE = 0x40024000, kGpioF = 0x40025000;
-constexpr std::uintptr_t kGpioDir = 0x400, kGpioAfsel = 0x420, kGpioPdr = 0x514, kGpioDen = 0x51C;
+constexpr std::uintptr_t kGpioDir = 0x400, kGpioAfsel = 0x420, kGpioPur = 0x510, kGpioPdr = 0x514,
+                         kGpioDen = 0x51C;
 constexpr std::uintptr_t kUart0 = 0x4000C000;
 constexpr std::uintptr_t kQei[2] = {0x4002C000, 0x4002D000};
 constexpr std::uintptr_t kPwm = 0x40028000;
@@ -194,6 +195,10 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
       REG(group.port + kGpioAfsel) |= group.pins;
       REG(group.port + kGpioDen) |= group.pins;
     }
+    // U0Rx pulled up: a pin left floating reads noise as bytes and line errors (a TTL link whose adapter is
+    // unplugged or unpowered: NAK traffic, rejected frames); pulled up it idles high, a quiet line. A driven
+    // line (an RS-232 transceiver, a powered adapter) is not affected.
+    REG(kGpioA + kGpioPur) |= 1u << 0;
     // UART0 at the configured baud rate, 8N1.
     REG(kUart0 + 0x030) = 0;  // CTL off while configuring
     REG(kUart0 + 0x024) = kUartIbrd;
