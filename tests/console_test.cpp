@@ -230,6 +230,39 @@ TEST(DriveLease, KeyUpFocusLossAndSilenceStop) {
 // An arrow already down when the window gets the focus (pressed elsewhere, or held through a focus loss):
 // its events do not drive, auto-repeats and releases alike (a remote desktop sends auto-repeat as
 // release/press pairs); the keyboard's own state, up for 150 ms, gives it back.
+// Operator tryout: a VNC viewer that dropped while holding HOLD TO DRIVE left x11vnc holding the button, and
+// the robot drove on for 13 s. A held button sends no events: held still 3 s it stops, and stays stopped
+// (moving the pointer after does not restart it) until let go and pressed again; movement keeps it going.
+TEST(DriveLease, ThePointerDriveHeldStillStopsAfterThreeSecondsUntilPressedAgain) {
+  DriveLease lease(0.5, 0.2, 0.5);
+  std::uint64_t t = 1'000'000;
+  const auto hold_for = [&](std::uint64_t us, bool moving) {  // UI frames of 33 ms
+    for (const std::uint64_t end = t + us; t < end; t += 33'000) {
+      if (moving) lease.pointer_moved(t);
+      lease.pointer(true, 0.2, 0.0, t);
+    }
+  };
+  hold_for(2'900'000, false);
+  EXPECT_TRUE(lease.request(t).active) << "held still under 3 s: it drives";
+  EXPECT_FALSE(lease.take_pointer_held_still());
+  hold_for(200'000, false);
+  EXPECT_FALSE(lease.request(t).active) << "held still past 3 s: stopped";
+  EXPECT_TRUE(lease.take_pointer_held_still()) << "once, for the notice";
+  EXPECT_FALSE(lease.take_pointer_held_still());
+  EXPECT_FALSE(lease.request(t).released) << "still held: not a release";
+  hold_for(1'000'000, true);
+  EXPECT_FALSE(lease.request(t).active) << "moving it now does not restart it";
+  lease.pointer(false, 0.2, 0.0, t);
+  t += 33'000;
+  // Pressed again, and moved now and then (a hand on the mouse): it drives on past 3 s.
+  for (int second = 0; second < 10; ++second) {
+    hold_for(900'000, false);
+    hold_for(100'000, true);
+  }
+  EXPECT_TRUE(lease.request(t).active) << "10 s with the pointer moving now and then";
+  EXPECT_FALSE(lease.take_pointer_held_still());
+}
+
 TEST(DriveLease, AnArrowHeldBeforeTheFocusCameDrivesOnlyOnceReleasedAndPressedAgain) {
   DriveLease lease(0.5, 0.2, 0.5);
   const bool up_down[4] = {true, false, false, false}, none[4] = {false, false, false, false};

@@ -140,6 +140,11 @@ void ConsoleController::update(std::uint64_t now_us) {
   } else {
     told_stop_held_ = false;
   }
+  if (lease_.take_pointer_held_still())
+    refuse(
+        "HOLD TO DRIVE stopped: held 3 s with the pointer still (a remote viewer that drops leaves the "
+        "button "
+        "down); move the pointer a little while holding it, or let go and press again");
   ManualRequest request = lease_.request(now_us);
   if (text_focus_) {  // the arrows edit the field; a held gamepad is still held (not a release)
     const bool released = request.released;

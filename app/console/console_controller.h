@@ -54,6 +54,9 @@ class ConsoleController {
   void pointer(bool held, double v_mps, double omega_radps, std::uint64_t now_us) {
     lease_.pointer(held, v_mps, omega_radps, now_us);
   }
+  // The pointer moved while the control is held: its sign of life (DriveLease::pointer). A script's
+  // pointer-hold never moves: it drives 3 s at most, as a mouse held still does.
+  void pointer_moved(std::uint64_t now_us) { lease_.pointer_moved(now_us); }
   // Start is queued to the engine; whether it started, or why it was refused, comes back as an event. While a
   // Stop input is held (Esc, Space, the STOP button), Start is refused here: Stop wins for as long as it is
   // held (operator tryout: STOP held down with the mouse, F5 started autonomous driving under it), and no

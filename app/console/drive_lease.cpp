@@ -62,10 +62,29 @@ void DriveLease::pointer(bool held, double v_mps, double omega_radps, std::uint6
     return;
   }
   if (held || pointer_held_) held_seen_us_ = now_us;
+  if (held && !pointer_held_) pointer_alive_us_ = now_us;  // the press
+  if (held && now_us - pointer_alive_us_ > kPointerStillLimitUs) {
+    // Held still too long: maybe nobody holds it (see the declaration). Stopped as by a Stop.
+    pointer_held_ = false;
+    pointer_us_ = 0;
+    pointer_latched_ = true;
+    pointer_held_still_ = true;
+    return;
+  }
   pointer_held_ = held;
   pointer_v_mps_ = v_mps;
   pointer_omega_radps_ = omega_radps;
   if (held) pointer_us_ = now_us;
+}
+
+void DriveLease::pointer_moved(std::uint64_t now_us) {
+  if (pointer_held_) pointer_alive_us_ = now_us;
+}
+
+bool DriveLease::take_pointer_held_still() {
+  const bool was = pointer_held_still_;
+  pointer_held_still_ = false;
+  return was;
 }
 
 void DriveLease::block_held_keys() {

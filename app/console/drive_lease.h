@@ -72,8 +72,17 @@ class DriveLease {
   // auto-repeat starts), for at most `max_hold_s` after the last real event.
   void keys_held(const bool held[4], std::uint64_t now_us);
   // The mouse-only drive (the thesis' two sliders): while the operator holds the drive control down, the
-  // robot drives at (v, ω); it stops on release and when the renewals stop, like a key.
+  // robot drives at (v, ω); it stops on release and when the renewals stop, like a key. A held button sends
+  // no events, so the press and the pointer's movement are its signs of life: held still for
+  // kPointerStillLimitUs it stops and stays stopped until let go and pressed again (operator tryout: a VNC
+  // viewer that dropped with the button down left x11vnc holding it, and the robot drove on for 13 s, until
+  // the button was released by hand; a key's auto-repeat stops with the viewer, a held button does not).
   void pointer(bool held, double v_mps, double omega_radps, std::uint64_t now_us);
+  // The pointer moved this UI frame (while the drive control is held: renews it).
+  void pointer_moved(std::uint64_t now_us);
+  // True once after the pointer drive stopped for being held still (for the notice).
+  bool take_pointer_held_still();
+  static constexpr std::uint64_t kPointerStillLimitUs = 3'000'000;
 
   ManualRequest request(std::uint64_t now_us) const;
 
@@ -90,6 +99,8 @@ class DriveLease {
   bool pointer_held_ = false;
   double pointer_v_mps_ = 0.0, pointer_omega_radps_ = 0.0;
   std::uint64_t pointer_us_ = 0;
+  std::uint64_t pointer_alive_us_ = 0;  // the press, or the last movement while held
+  bool pointer_held_still_ = false;     // see take_pointer_held_still
   GamepadSample pad_;
   bool pad_button_held_ = false;    // the last sample's dead-man button, whatever release_all did with pad_
   std::uint64_t held_seen_us_ = 0;  // the last time any drive input was seen held
