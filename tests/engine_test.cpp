@@ -538,6 +538,8 @@ TEST(ManualOverride, AnArrowHeldThroughALostLinkDrivesOnlyOncePressedAgain) {
   hold(2.0, 0.2);
   ASSERT_NE(rig.engine.snapshot().link, hal::LinkState::kUp);
   EXPECT_EQ(said("manual driving ignored: the motor board link is down"), 1);
+  EXPECT_EQ(said("manual driving ignored: the motor board link is down ("), 0)
+      << "the link lost was just said: not again in brackets";
   rig.robot.board().set_line_cut(false);
   hold(2.0, 0.2);  // still held as the link comes back
   ASSERT_EQ(rig.engine.snapshot().link, hal::LinkState::kUp);

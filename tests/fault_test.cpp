@@ -469,6 +469,22 @@ TEST(BoardFault, ADeviceGoneBeforeItAnsweredIsNamedAsGoneNotSilent) {
   EXPECT_FALSE(rig.engine.snapshot().board_answered);
 }
 
+// Operator tryout: an arrow pressed with a board that never answered said only "the motor board link is
+// down"; why (no answer on the port, or a port that does not exist) was only in the status bar's tooltip.
+TEST(BoardFault, ADriveInputIgnoredForABoardThatNeverAnsweredSaysWhy) {
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  EngineOnPort rig(port.path);
+  std::string error;
+  ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
+  ASSERT_TRUE(step_until_event(rig.engine, "motor board: no answer on " + port.path, 10));
+  rig.engine.set_motors_enabled(true);
+  rig.engine.set_manual(0.2, 0.0, now_us());
+  EXPECT_TRUE(step_until_event(
+      rig.engine,
+      "manual driving ignored: the motor board link is down (motor board: no answer on " + port.path, 1));
+}
+
 // Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without a "link
 // back", so the notice still read "link lost" beside "board up".
 TEST(BoardFault, ABoardFoundLaterIsALinkBack) {

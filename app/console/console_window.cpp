@@ -1033,8 +1033,11 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
     fields.push_back({cursor, plain, true});
   }
   const hal::LinkState link = s.link;
+  // A board that never answered has no link to lose (operator tryout: "LINK LOST" for a port that was never
+  // there, as if it had been up once).
   fields.push_back({std::string("board ") +
-                        (link == hal::LinkState::kSilent ? "LINK LOST" : hal::to_string(link)) +
+                        (link == hal::LinkState::kSilent ? (s.board_answered ? "LINK LOST" : "NO ANSWER")
+                                                         : hal::to_string(link)) +
                         (session.robot.sim ? " (sim)" : ""),
                     link == hal::LinkState::kUp ? good : bad, false, s.link_fault});
   const bool camera_down = !camera_live(s);

@@ -909,9 +909,15 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
     // that first half second drives once it answers, as a hold does at any start.
     const bool first_answer_due =
         !snapshot_.board_answered && board_.link_state(now_us) == hal::LinkState::kWaiting;
+    // For a board that never answered, with why (operator tryout: "the motor board link is down" alone, the
+    // reason, a port that does not exist, only in the status bar's tooltip); a lost link was just said.
+    const std::string link_down =
+        "the motor board link is down" + (snapshot_.board_answered || snapshot_.link_fault.empty()
+                                              ? std::string()
+                                              : " (" + snapshot_.link_fault + ")");
     const char* ignored = !snapshot_.motors_enabled ? "the motors are disabled"
                           : first_answer_due        ? "the motor board has not answered yet"
-                          : !link_up                ? "the motor board link is down"
+                          : !link_up                ? link_down.c_str()
                           : battery_empty() ? "the battery is empty (the board has disabled its drivers)"
                                             : nullptr;
     if (manual_input && ignored && !said_manual_ignored_)
