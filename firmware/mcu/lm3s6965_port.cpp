@@ -67,6 +67,11 @@ static_assert(kCpuHz == 50000000, "the LM3S6965 runs at most 50 MHz");
 constexpr std::uint32_t kBaudDivisorX64 = (kCpuHz * 4 + kConfig.baud / 2) / kConfig.baud;
 constexpr std::uint32_t kUartIbrd = kBaudDivisorX64 / 64, kUartFbrd = kBaudDivisorX64 % 64;
 static_assert(kUartIbrd == 325 && kUartFbrd == 33, "9600 baud at 50 MHz: 325 + 33/64 (325.52 exact)");
+// The real limit behind the line above (review): with the FIFOs off the loop hands the UART one byte a wake,
+// and it wakes every 1 ms tick, so it keeps a line busy only up to 10 bits a millisecond. A faster line
+// (115200 for a 10 ms telemetry period: 3800 bytes a second) needs the TX FIFO or a TX interrupt, not only
+// new divisors.
+static_assert(kConfig.baud / 10 <= 1000, "the transmit path sends one byte a 1 ms tick: at most 10000 baud");
 constexpr std::uint32_t kSysTickReload = kCpuHz / 1000 - 1;  // 1 ms
 static_assert(kSysTickReload <= 0xFFFFFF, "SysTick is 24 bits");
 constexpr std::uint32_t kPwmLoad =
