@@ -220,6 +220,33 @@ TEST(SessionLog, VisionOkIsAnAcceptedEstimateOfAFreshFrame) {
       << "fresh, fresh, 1.1 s old, 15 s old, rejected";
 }
 
+// Operator tryout: the event said at the open (a motor-board port that does not exist), a few microseconds
+// before the first row, was logged at t_s 18446744073709.5, an unsigned difference gone below zero.
+TEST(SessionLog, AnEventSaidBeforeTheFirstRowIsLoggedJustBeforeZero) {
+  const fs::path dir = fs::path(testing::TempDir()) / "session_log_early_event";
+  fs::remove_all(dir);
+  SessionLog log;
+  std::string error;
+  ASSERT_TRUE(log.open(dir.string(), error)) << error;
+  EngineSnapshot s;
+  s.now_us = 1'000'000;
+  s.events.push_back({999'990, "motor board: /dev/ttyUSB9: No such file or directory"});
+  log.write(s);
+  s.events.clear();
+  s.now_us = 1'010'000;
+  log.write(s);
+  log.close();
+  bool found = false;
+  for (const std::string& payload : read_mcap(read_all(dir / "session.mcap")).payloads) {
+    if (payload.find("/dev/ttyUSB9") == std::string::npos || payload.find("\"t_s\"") == std::string::npos)
+      continue;
+    const auto event = nlohmann::json::parse(payload);
+    EXPECT_NEAR(event.at("t_s").get<double>(), -10e-6, 1e-9) << payload;
+    found = true;
+  }
+  EXPECT_TRUE(found);
+}
+
 // Researcher tryout: an image's timestamp was the step that received it, so Foxglove showed it (and its
 // annotations) half a second late against /tf at 0.5 s latency; and the battery read 0 V before any
 // telemetry. The image keeps the step as its log time (the replay pairs it with that step's /aumer/vision),

@@ -307,9 +307,12 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
     }
     out_->write(vision_channel_, log_ns, json_text(vision));
   }
+  // Signed: an event said before the first row (a device that failed to open) is before the session's zero
+  // (tryout: the unsigned difference logged it at t_s 18446744073709.5).
   for (const EngineEvent& event : s.events)
     out_->write(event_channel_, log_ns,
-                json_text(nlohmann::json{{"t_s", (event.t_us - first_us_) * 1e-6}, {"text", event.text}}));
+                json_text(nlohmann::json{{"t_s", (double(event.t_us) - double(first_us_)) * 1e-6},
+                                         {"text", event.text}}));
   for (const EngineEvent& event : s.events) {
     // Refusals and stops are warnings (the operator asked for something that did not happen), and so are the
     // faults: a board lost, silent, restarted or refusing, wheels not following, an input ignored, a camera
