@@ -261,6 +261,14 @@ TEST(DriveLease, ThePointerDriveHeldStillStopsAfterThreeSecondsUntilPressedAgain
   }
   EXPECT_TRUE(lease.request(t).active) << "10 s with the pointer moving now and then";
   EXPECT_FALSE(lease.take_pointer_held_still());
+  // A focus loss it is held through is no new press (review: a script's pointer-hold with a focus-lost every
+  // 2.5 s drove 10 s): it drives again only once let go and pressed again.
+  lease.release_all();
+  hold_for(100'000, false);
+  EXPECT_FALSE(lease.request(t).active) << "held through a focus loss: not a new press";
+  lease.pointer(false, 0.2, 0.0, t);
+  hold_for(100'000, false);
+  EXPECT_TRUE(lease.request(t).active) << "let go and pressed again";
 }
 
 TEST(DriveLease, AnArrowHeldBeforeTheFocusCameDrivesOnlyOnceReleasedAndPressedAgain) {
@@ -642,7 +650,8 @@ TEST_F(ConsoleStack, StartIsRefusedWhileStopIsHeld) {
   bool refused = false;
   for (const EngineEvent& e : runner_->events_since(seen))
     refused |= e.text ==
-               "autonomous: Start refused: Stop is held (Esc, Space or the STOP button): let go of it first";
+               "autonomous: Start refused: Stop is held (Esc, Space, the STOP button or the gamepad's B): "
+               "let go of it first";
   EXPECT_TRUE(refused);
   EXPECT_EQ(runner_->snapshot().mode, control::Mode::kManual);
   EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0);
@@ -650,6 +659,36 @@ TEST_F(ConsoleStack, StartIsRefusedWhileStopIsHeld) {
   controller_->start();
   frames_for(300ms);
   EXPECT_EQ(runner_->snapshot().mode, control::Mode::kAuto) << runner_->snapshot().reason;
+}
+
+// Review: the gamepad's dead-man held through an Esc held down was told as "pressed under it"; what the Stop
+// itself latched is told by the Stop, once.
+TEST_F(ConsoleStack, WhatTheStopItselfLatchedIsNotToldAsPressedUnderIt) {
+  GamepadSample pad{true, true, 1.0, 0.0};  // LB held, stick forward
+  const auto pad_frames = [&](std::chrono::milliseconds duration) {
+    const std::uint64_t end = now() + std::uint64_t(duration.count()) * 1000;
+    std::uint64_t next_frame = now();
+    runner_->run_until(
+        [&](std::uint64_t t) {
+          if (t >= next_frame) {
+            controller_->gamepad(pad, t);
+            controller_->update(t);
+            next_frame = t + 33000;
+          }
+          return t < end;
+        },
+        /*keep_going=*/true);
+  };
+  pad_frames(500ms);
+  ASSERT_GT(runner_->snapshot().cmd_v_mps, 0.05) << "the gamepad drives";
+  controller_->stop_held(true);
+  controller_->stop();
+  pad_frames(500ms);
+  EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0);
+  std::uint64_t seen = 0;
+  for (const EngineEvent& e : runner_->events_since(seen))
+    EXPECT_EQ(e.text.find("pressed under it"), std::string::npos) << e.text;
+  controller_->stop_held(false);
 }
 
 // Operator tryout: Space (or the STOP button) held down and Up pressed under it, the robot drove; the mouse
@@ -686,7 +725,8 @@ TEST_F(ConsoleStack, NoDriveInputDrivesWhileStopIsHeld) {
   std::uint64_t seen = 0;
   int told = 0;
   for (const EngineEvent& e : runner_->events_since(seen))
-    told += e.text.find("Stop is held (Esc, Space or the STOP button): nothing drives") != std::string::npos;
+    told += e.text.find("Stop is held (Esc, Space, the STOP button or the gamepad's B): nothing drives") !=
+            std::string::npos;
   EXPECT_EQ(told, 1) << "said why, once a hold";
   controller_->stop_held(false);
   EXPECT_EQ(hold_pointer(300ms), 0.0) << "held from under the Stop: let go and pressed again first";

@@ -39,7 +39,10 @@ void ConsoleController::drive_key_while_typing() {
 
 void ConsoleController::start() {
   if (stop_held_) {
-    refuse("autonomous: Start refused: Stop is held (Esc, Space or the STOP button): let go of it first");
+    refuse(
+        "autonomous: Start refused: Stop is held (Esc, Space, the STOP button or the gamepad's B): let go of "
+        "it "
+        "first");
     return;
   }
   // The held drive inputs stay as they are: the engine refuses a Start while one is held (releasing them here
@@ -130,21 +133,26 @@ void ConsoleController::update(std::uint64_t now_us) {
   // Stop wins for as long as it is held, over drive inputs pressed under it too (operator tryout: Space or
   // the STOP button held down, Up pressed: the robot drove). What was pressed drives only once let go and
   // pressed again after the Stop, as what was held through a Stop.
+  // Told only for an input pressed under the hold: what the Stop itself latched was told by stop() (review:
+  // the gamepad's dead-man held through Esc read as pressed under it).
   if (stop_held_) {
-    if (lease_.stop_latch() && !told_stop_held_) {
+    const int latched_before = lease_.latched_inputs();
+    lease_.stop_latch();
+    if (lease_.latched_inputs() > latched_before && !told_stop_held_) {
       told_stop_held_ = true;
       refuse(
-          "Stop is held (Esc, Space or the STOP button): nothing drives; what was pressed under it drives "
-          "again only once let go and pressed again");
+          "Stop is held (Esc, Space, the STOP button or the gamepad's B): nothing drives; what was pressed "
+          "under it drives again only once let go and pressed again");
     }
   } else {
     told_stop_held_ = false;
   }
+  // Moving it now does not restart it (review: the notice said it would): only a new press does.
   if (lease_.take_pointer_held_still())
     refuse(
         "HOLD TO DRIVE stopped: held 3 s with the pointer still (a remote viewer that drops leaves the "
         "button "
-        "down); move the pointer a little while holding it, or let go and press again");
+        "down): let go and press again, and while holding it move the pointer now and then to drive on");
   ManualRequest request = lease_.request(now_us);
   if (text_focus_) {  // the arrows edit the field; a held gamepad is still held (not a release)
     const bool released = request.released;

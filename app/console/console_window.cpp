@@ -1175,6 +1175,10 @@ int run_console_window(ConsoleSession& session) {
         tell_stop_held();
         if (stop_down) session.controller.stop();
       }
+    } else if (g_stop_pad_down) {
+      // Unplugged with B down (review): its Stop is no longer held, or every drive input stayed latched.
+      g_stop_pad_down = false;
+      tell_stop_held();
     }
     session.controller.gamepad(pad, t_us);
     // While focused, GLFW knows which arrows are held: that renews the lease between X's auto-repeats (the

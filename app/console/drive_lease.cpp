@@ -107,6 +107,10 @@ bool DriveLease::stop_latch() {
 
 bool DriveLease::release_all() {
   bool was_held = pointer_held_;
+  // The pointer drive held through it drives again only once let go, as through a Stop: a press is its sign
+  // of life (pointer), and a focus loss the script's pointer-hold went on holding through read as a new press
+  // every time, restarting the 3 s limit (review). The window's button is released by a focus loss anyway.
+  pointer_latched_ = pointer_latched_ || pointer_held_;
   for (bool& h : held_) {
     was_held |= h;
     h = false;

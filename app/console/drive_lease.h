@@ -65,6 +65,11 @@ class DriveLease {
   int block_until_released(const bool physically_down[4]);
   void keys_physically_down(const bool down[4], std::uint64_t now_us);
   bool any_blocked() const { return blocked_[0] || blocked_[1] || blocked_[2] || blocked_[3]; }
+  // How many drive inputs are held off (keys blocked, the pointer and the gamepad latched).
+  int latched_inputs() const {
+    return int(blocked_[0]) + int(blocked_[1]) + int(blocked_[2]) + int(blocked_[3]) + int(pointer_latched_) +
+           int(pad_latched_);
+  }
   // Polled every UI frame; renews the lease only while the dead-man button is held.
   void gamepad(const GamepadSample& sample, std::uint64_t now_us);
   // Polled every UI frame while the window has focus: which arrows the window system reports held. A key
