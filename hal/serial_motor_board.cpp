@@ -114,12 +114,16 @@ speed_t to_speed(unsigned baud) {
   }
 }
 
-// Whether `fd` is this process's own terminal: /dev/tty (whichever terminal the process has), or the device
-// its standard input, output or error is.
+// Whether `fd` is this process's own terminal: /dev/tty (whichever terminal the process has), its controlling
+// terminal by any name (review: /dev/pts/N with the output redirected, `… >log 2>&1 </dev/null &`, was
+// taken), the device its standard input, output or error is, or the system console (/dev/tty0, the
+// foreground virtual terminal, and /dev/console: never a motor board's line).
 bool is_own_terminal(int fd) {
   struct stat port {};
   if (::fstat(fd, &port) != 0 || !S_ISCHR(port.st_mode)) return false;
-  if (port.st_rdev == makedev(5, 0)) return true;
+  if (port.st_rdev == makedev(5, 0) || port.st_rdev == makedev(5, 1) || port.st_rdev == makedev(4, 0))
+    return true;
+  if (::tcgetsid(fd) != -1) return true;  // the kernel answers only for the caller's controlling terminal
   for (const int standard : {STDIN_FILENO, STDOUT_FILENO, STDERR_FILENO}) {
     struct stat s {};
     if (::isatty(standard) && ::fstat(standard, &s) == 0 && S_ISCHR(s.st_mode) && s.st_rdev == port.st_rdev)

@@ -1349,7 +1349,11 @@ TEST_F(Cli, TheTerminalTheConsoleRunsInIsRefusedAsTheMotorBoardAndLeftAsItWas) {
               aumer::sim::render_ceiling({}, {}, aumer::sim::CeilingScene::corridor(),
                                          aumer::sim::SensorEffects::clean()));
   const fs::path config = dir_ / "own_terminal.yaml";
-  for (const bool by_its_name : {false, true}) {
+  // Review: by its name with the output elsewhere (`aumer console … >log 2>&1 </dev/null &` from that
+  // terminal), the pty is only the controlling terminal, and was taken.
+  for (const int mode : {0, 1, 2}) {
+    const bool by_its_name = mode > 0, stdio_on_it = mode < 2;
+    const fs::path output = dir_ / "own_terminal_output.txt";
     int master = -1, slave = -1;
     char name[256] = {};
     ASSERT_EQ(openpty(&master, &slave, name, nullptr, nullptr), 0) << std::strerror(errno);
@@ -1361,7 +1365,14 @@ TEST_F(Cli, TheTerminalTheConsoleRunsInIsRefusedAsTheMotorBoardAndLeftAsItWas) {
     if (child == 0) {  // the pty as the controlling terminal and stdio, as a console started from a terminal
       ::setsid();
       if (::ioctl(slave, TIOCSCTTY, 0) != 0) ::_exit(120);
-      ::dup2(slave, 0), ::dup2(slave, 1), ::dup2(slave, 2);
+      if (stdio_on_it) {
+        ::dup2(slave, 0), ::dup2(slave, 1), ::dup2(slave, 2);
+      } else {
+        const int nothing = ::open("/dev/null", O_RDONLY);
+        const int file = ::open(output.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        ::dup2(nothing, 0), ::dup2(file, 1), ::dup2(file, 2);
+      }
+      ::close(slave);
       ::close(master);
       ::execl(AUMER_BINARY, AUMER_BINARY, "console", "--headless", "--duration", "2", "--config",
               config.c_str(), static_cast<char*>(nullptr));
@@ -1370,7 +1381,8 @@ TEST_F(Cli, TheTerminalTheConsoleRunsInIsRefusedAsTheMotorBoardAndLeftAsItWas) {
     ::close(slave);  // the child's now: its end, closed with it
     std::string seen;
     int status = 0;
-    for (int i = 0; i < 3000; ++i) {  // a hang guard of 30 s; the loop ends with the child
+    bool reaped = false;
+    for (int i = 0; i < 3000 && !reaped; ++i) {  // a hang guard of 30 s; the loop ends with the child
       fd_set fds;
       FD_ZERO(&fds);
       FD_SET(master, &fds);
@@ -1378,16 +1390,25 @@ TEST_F(Cli, TheTerminalTheConsoleRunsInIsRefusedAsTheMotorBoardAndLeftAsItWas) {
       if (::select(master + 1, &fds, nullptr, nullptr, &wait) > 0) {
         char buffer[4096];
         const ssize_t n = ::read(master, buffer, sizeof buffer);
-        if (n > 0) seen.append(buffer, std::size_t(n));
+        if (n > 0)
+          seen.append(buffer, std::size_t(n));
+        else
+          ::usleep(10000);  // no slave open (EIO at once): the guard's pace, not a spin
       }
-      if (::waitpid(child, &status, WNOHANG) == child) break;
+      reaped = ::waitpid(child, &status, WNOHANG) == child;
+    }
+    if (!reaped) {  // hung: not left running past the test (review)
+      ::kill(child, SIGKILL);
+      ::waitpid(child, &status, 0);
     }
     termios after{};
     ASSERT_EQ(tcgetattr(master, &after), 0);  // the terminal's own settings, as the shell gets them back
     ::close(master);
-    ASSERT_TRUE(WIFEXITED(status)) << seen;
+    ASSERT_TRUE(WIFEXITED(status)) << "mode " << mode << ": " << seen;
     EXPECT_EQ(WEXITSTATUS(status), 1) << seen;
-    EXPECT_NE(seen.find(port + ": the terminal aumer runs in, not a serial port"), std::string::npos) << seen;
+    const std::string said = stdio_on_it ? seen : read_text(output);
+    EXPECT_NE(said.find(port + ": the terminal aumer runs in, not a serial port"), std::string::npos)
+        << "mode " << mode << ": " << said;
     EXPECT_EQ(seen.find("<S"), std::string::npos)
         << "frames for the board on the operator's terminal: " << seen;
     EXPECT_TRUE(after.c_lflag & ECHO) << "left without echo; " << port;
