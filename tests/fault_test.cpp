@@ -476,17 +476,26 @@ TEST(BoardFault, ADriveInputIgnoredForABoardThatNeverAnsweredSaysWhy) {
   ASSERT_FALSE(port.path.empty());
   EngineOnPort rig(port.path);
   std::string error;
-  ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
-  ASSERT_TRUE(step_until_event(rig.engine, "motor board: no answer on " + port.path, 10));
+  std::uint64_t t = 1'000'000;  // simulated: the port stays silent, so nothing waits on bytes (review)
+  ASSERT_TRUE(rig.engine.open(t, error)) << error;
+  const auto said = [&](const std::string& text) {
+    for (const auto& e : rig.engine.snapshot().events)
+      if (e.text.find(text) != std::string::npos) return true;
+    return false;
+  };
+  for (const std::uint64_t end = t + 5'000'000; t < end && !said("motor board: no answer on " + port.path);)
+    rig.engine.step(t += 10'000);
+  ASSERT_TRUE(said("motor board: no answer on " + port.path));
   rig.engine.set_motors_enabled(true);
-  rig.engine.set_manual(0.2, 0.0, now_us());
-  EXPECT_TRUE(step_until_event(
-      rig.engine,
-      "manual driving ignored: the motor board link is down (motor board: no answer on " + port.path, 1));
+  rig.engine.set_manual(0.2, 0.0, t);
+  rig.engine.step(t += 10'000);
+  EXPECT_TRUE(
+      said("manual driving ignored: the motor board link is down (motor board: no answer on " + port.path));
 }
 
-// Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without a "link
-// back", so the notice still read "link lost" beside "board up".
+// Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without an
+// event, so the notice still read "link lost" beside "board up". It is said, as its first answer (operator
+// tryout: "link back" for a board that had never been up).
 TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
   const TempLink temp_link("aumer-later");
   const std::string& link = temp_link.path;
@@ -497,9 +506,13 @@ TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
   auto camera = hal::make_file_camera("/nonexistent/recording", config.camera, {});
   app::Engine engine(config, *board, *camera);
   ASSERT_TRUE(engine.open(now_us(), error, /*board_may_come_later=*/true)) << error;
-  ASSERT_FALSE(step_until_event(engine, "link back", 1.5));
+  ASSERT_FALSE(step_until_event(engine, "link up", 1.5));
   test::FirmwareProcess late(link);  // plugged in
-  EXPECT_TRUE(step_until_event(engine, "motor board link back", 15));
+  EXPECT_TRUE(step_until_event(engine, "motor board answered: link up", 15));
+  for (const auto& e : engine.snapshot().events) {
+    EXPECT_EQ(e.text.find("link back"), std::string::npos) << e.text;
+    EXPECT_EQ(e.text.find("link lost"), std::string::npos) << e.text;
+  }
   EXPECT_TRUE(engine.snapshot().board_answered);
   // Its first frames, before it heard <K1>, had no check; that is a board booting, not one without checks
   // (review: it was told to set check_mode false)

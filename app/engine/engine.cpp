@@ -65,11 +65,10 @@ bool Engine::open(std::uint64_t now_us, std::string& error, bool board_may_come_
       if (!camera_.open(camera_error)) snapshot_.camera_fault = camera_error;
       return false;
     }
-    // As an unplugged board: the link reads lost, and the device is tried again every second.
+    // As an unplugged board: tried again every second. Not "link lost": it never had one (operator tryout).
     board_.retry_later();
     snapshot_.now_us = now_us;
-    snapshot_.link_fault =
-        "motor board link lost: " + error + " (tried again every second; motor_board.port)";
+    snapshot_.link_fault = "motor board: " + error + " (tried again every second; motor_board.port)";
     note(snapshot_.link_fault);
     link_lost_ = true;
     error.clear();
@@ -461,7 +460,8 @@ void Engine::step(std::uint64_t now_us) {
     link_lost_ = true;
   }
   const bool back = up && link_lost_;
-  if (back) note("motor board link back");
+  // A board's first answer is not a link back (operator tryout: "link back" for a board never up).
+  if (back) note(snapshot_.board_answered ? "motor board link back" : "motor board answered: link up");
   if (up) snapshot_.link_fault.clear();
   if (up) snapshot_.board_answered = true;
   // Not while braking to shut down: <W> and <E1> again would undo the brake (begin_shutdown).

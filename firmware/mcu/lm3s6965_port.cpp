@@ -71,7 +71,7 @@ static_assert(kUartIbrd == 325 && kUartFbrd == 33, "9600 baud at 50 MHz: 325 + 3
 // and it wakes every 1 ms tick, so it keeps a line busy only up to 10 bits a millisecond. A faster line
 // (115200 for a 10 ms telemetry period: 3800 bytes a second) needs the TX FIFO or a TX interrupt, not only
 // new divisors.
-static_assert(kConfig.baud / 10 <= 1000, "the transmit path sends one byte a 1 ms tick: at most 10000 baud");
+static_assert(kConfig.baud <= 10000, "the transmit path sends one byte a 1 ms tick: at most 10000 baud");
 constexpr std::uint32_t kSysTickReload = kCpuHz / 1000 - 1;  // 1 ms
 static_assert(kSysTickReload <= 0xFFFFFF, "SysTick is 24 bits");
 constexpr std::uint32_t kPwmLoad =
