@@ -1819,16 +1819,22 @@ TEST_F(ConsoleWindow, TheMouseAloneDrivesForwardAndInReverseOnlyWhileTheButtonIs
   for (const auto& [sign, first, last] : run.speed_runs())
     if (last - first > 0.2 || sign == 0) signs.push_back(sign);
   // At rest, forward while held, stopped on release, reverse after the slider, stopped again; then held 4.5 s
-  // with the pointer still: reverse, stopped under the held button, with the notice.
-  EXPECT_EQ(signs, (std::vector<int>{0, 1, 0, -1, 0, -1, 0}));
+  // with the pointer still: reverse, stopped under the held button, with the notice; then held, slid off the
+  // button (stopped: operator tryout, it drove on with the button drawn released) and back onto it.
+  EXPECT_EQ(signs, (std::vector<int>{0, 1, 0, -1, 0, -1, 0, -1, 0, -1, 0}));
   for (const auto& row : run.rows)
     EXPECT_EQ(row.at("mode"), "manual");
-  const auto runs = run.speed_runs();
-  ASSERT_GE(runs.size(), 2u);
-  const auto& still_hold = runs[runs.size() - 2];
   const double notice_s = run.event_at("HOLD TO DRIVE stopped: held 3 s with the pointer still");
   ASSERT_TRUE(std::isfinite(notice_s)) << run.output;
-  EXPECT_GT(notice_s, std::get<1>(still_hold)) << "only the hold held still was stopped";
+  // The reverse run the notice came in: the last one begun before it, the third of the four reverse holds.
+  std::tuple<int, double, double> still_hold{0, NAN, NAN};
+  int reverse_runs_before = 0;
+  for (const auto& r : run.speed_runs())
+    if (std::get<0>(r) == -1 && std::get<1>(r) < notice_s && std::get<2>(r) - std::get<1>(r) > 0.2) {
+      still_hold = r;
+      ++reverse_runs_before;
+    }
+  EXPECT_EQ(reverse_runs_before, 2) << "only the hold held still was stopped";
   EXPECT_LE(std::get<2>(still_hold), notice_s + 0.1) << "the drive stopped with the notice";
 }
 

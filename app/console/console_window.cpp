@@ -861,10 +861,12 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   c.lease().set_speed(arrow_speed_mps);  // the arrows' speed
   ImGui::Button("HOLD TO DRIVE", ImVec2(-1, 0));
   mark(ui, "hold to drive");
+  // Held on the button: slid off it, it is let go (operator tryout: it drove on, the button drawn released);
+  // back on it with the button still down, a press again.
+  const bool drive_held = ImGui::IsItemActive() && ImGui::IsItemHovered();
   const ImVec2 pointer_delta = ImGui::GetIO().MouseDelta;
-  if (ImGui::IsItemActive() && (pointer_delta.x != 0 || pointer_delta.y != 0)) c.pointer_moved(now_us());
-  c.pointer(ImGui::IsItemActive(), ui.drive_v_mps, omega_from_turn_right_radps(ui.drive_turn_right_radps),
-            now_us());
+  if (drive_held && (pointer_delta.x != 0 || pointer_delta.y != 0)) c.pointer_moved(now_us());
+  c.pointer(drive_held, ui.drive_v_mps, omega_from_turn_right_radps(ui.drive_turn_right_radps), now_us());
   char arrows[48], v[32], omega[32];
   std::snprintf(arrows, sizeof arrows, "or arrows (%.2f m/s);", arrow_speed_mps);
   text_pair(arrows, "gamepad: LB");
