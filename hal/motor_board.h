@@ -28,6 +28,9 @@ struct LinkStats {
   std::uint32_t frames_received = 0;
   // Of those, <S…> frames: of the host's own form, so alone they may be its commands echoed back.
   std::uint32_t frames_speed = 0;
+  // Frames only the host sends (<K…>, <W…>, <E…>, …) that came back: an echo, not noise (not in
+  // frames_malformed; review: an echoing line was also reported as noise on the line every 5 s).
+  std::uint32_t frames_echoed = 0;
   std::uint32_t frames_malformed = 0;  // bytes from the board that did not make a valid frame
   // Of those, frames well formed but without a check while check mode is on: a board that does not check.
   std::uint32_t frames_unchecked = 0;

@@ -55,6 +55,11 @@ void ProtocolLink::receive(const char* data, std::size_t length, std::uint64_t n
     if (data[i] == '*') frame_has_check_ = true;
     const protocol::ParseEvent event = parser_.feed(data[i]);
     if (event.kind == protocol::ParseEvent::Kind::kRejected) {
+      if (event.reason == protocol::Reject::kUnknown && event.id != '?' &&
+          protocol::payload_length(event.id, protocol::Direction::kHostToBoard) >= 0) {
+        ++stats_.frames_echoed;  // a command of the host's: no board sends one
+        continue;
+      }
       ++stats_.frames_malformed;
       // A well-formed frame without a check, in check mode: a board that does not check (no CRC extension).
       if (event.reason == protocol::Reject::kCheckFailed && !frame_has_check_) ++stats_.frames_unchecked;

@@ -417,6 +417,10 @@ TEST(BoardFault, APortThatEchoesTheHostsFramesIsNoAnswer) {
   EXPECT_FALSE(ever_up) << "its own frames read as a board that answered";
   EXPECT_FALSE(rig.engine.snapshot().board_answered);
   EXPECT_TRUE(named) << rig.engine.snapshot().link_fault;
+  // Its commands echoed are an echo, not noise on the line (review: both were said)
+  EXPECT_GT(rig.engine.snapshot().link_stats.frames_echoed, 0u);
+  for (const auto& e : rig.engine.snapshot().events)
+    EXPECT_EQ(e.text.find("made no valid frame"), std::string::npos) << e.text;
 }
 
 // Integrator tryout: a board without the CRC extension (PROTOCOL.md: optional) sent telemetry without checks,

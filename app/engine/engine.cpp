@@ -443,7 +443,8 @@ void Engine::step(std::uint64_t now_us) {
                   " carry no check: it did not take <K1> (a board without the CRC extension, or one that "
                   "does "
                   "not hear the host); check the line, or set motor_board.check_mode: false"
-        : board_.stats().frames_speed > 0 && board_.stats().frames_speed == board_.stats().frames_received
+        : board_.stats().frames_echoed > 0 || (board_.stats().frames_speed > 0 &&
+                                               board_.stats().frames_speed == board_.stats().frames_received)
             ? "motor board: no answer on " + where +
                   ": only frames of the host's own form came back (<S…>, no telemetry): a line that echoes "
                   "what it is sent (a loopback, or not the motor board)"
