@@ -513,6 +513,23 @@ class ConsoleStack : public ::testing::Test {
   void frames_for(std::chrono::milliseconds duration, std::initializer_list<DriveKey> held = {}) {
     run(duration, held, [](const EngineSnapshot&) { return false; });
   }
+  // UI frames every 33 ms for `duration` of simulated time, each giving the controller `input(t)` (a held
+  // gamepad, the pointer drive) before its update.
+  template <class Input>
+  void frames_with(std::chrono::milliseconds duration, Input input) {
+    const std::uint64_t end = now() + static_cast<std::uint64_t>(duration.count()) * 1000;
+    std::uint64_t next_frame = now();
+    runner_->run_until(
+        [&](std::uint64_t t) {
+          if (t >= next_frame) {
+            input(t);
+            controller_->update(t);
+            next_frame = t + 33000;
+          }
+          return t < end;
+        },
+        /*keep_going=*/true);
+  }
   template <class Predicate>
   bool wait_for(Predicate done, std::chrono::milliseconds timeout) {
     return run(timeout, {}, done);
@@ -664,20 +681,9 @@ TEST_F(ConsoleStack, StartIsRefusedWhileStopIsHeld) {
 // Review: the gamepad's dead-man held through an Esc held down was told as "pressed under it"; what the Stop
 // itself latched is told by the Stop, once.
 TEST_F(ConsoleStack, WhatTheStopItselfLatchedIsNotToldAsPressedUnderIt) {
-  GamepadSample pad{true, true, 1.0, 0.0};  // LB held, stick forward
+  const GamepadSample pad{true, true, 1.0, 0.0};  // LB held, stick forward
   const auto pad_frames = [&](std::chrono::milliseconds duration) {
-    const std::uint64_t end = now() + std::uint64_t(duration.count()) * 1000;
-    std::uint64_t next_frame = now();
-    runner_->run_until(
-        [&](std::uint64_t t) {
-          if (t >= next_frame) {
-            controller_->gamepad(pad, t);
-            controller_->update(t);
-            next_frame = t + 33000;
-          }
-          return t < end;
-        },
-        /*keep_going=*/true);
+    frames_with(duration, [&](std::uint64_t t) { controller_->gamepad(pad, t); });
   };
   pad_frames(500ms);
   ASSERT_GT(runner_->snapshot().cmd_v_mps, 0.05) << "the gamepad drives";
