@@ -40,9 +40,8 @@ void ConsoleController::drive_key_while_typing() {
 void ConsoleController::start() {
   if (stop_held_) {
     refuse(
-        "autonomous: Start refused: Stop is held (Esc, Space, the STOP button or the gamepad's B): let go of "
-        "it "
-        "first");
+        "autonomous: Start refused: Stop is held (Esc, Space, the STOP button or the gamepad's B): "
+        "let go of it first");
     return;
   }
   // The held drive inputs stay as they are: the engine refuses a Start while one is held (releasing them here
@@ -151,8 +150,8 @@ void ConsoleController::update(std::uint64_t now_us) {
   if (lease_.take_pointer_held_still())
     refuse(
         "HOLD TO DRIVE stopped: held 3 s with the pointer still (a remote viewer that drops leaves the "
-        "button "
-        "down): let go and press again, and while holding it move the pointer now and then to drive on");
+        "button down): let go and press again, and while holding it move the pointer now and then to drive "
+        "on");
   ManualRequest request = lease_.request(now_us);
   if (text_focus_) {  // the arrows edit the field; a held gamepad is still held (not a release)
     const bool released = request.released;
