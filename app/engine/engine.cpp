@@ -912,10 +912,12 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
         !snapshot_.board_answered && board_.link_state(now_us) == hal::LinkState::kWaiting;
     // For a board that never answered, with why (operator tryout: "the motor board link is down" alone, the
     // reason, a port that does not exist, only in the status bar's tooltip); a lost link was just said.
+    // Built only while the link is down: this runs every command step.
     const std::string link_down =
-        "the motor board link is down" + (snapshot_.board_answered || snapshot_.link_fault.empty()
-                                              ? std::string()
-                                              : " (" + snapshot_.link_fault + ")");
+        link_up ? std::string()
+                : "the motor board link is down" + (snapshot_.board_answered || snapshot_.link_fault.empty()
+                                                        ? std::string()
+                                                        : " (" + snapshot_.link_fault + ")");
     const char* ignored = !snapshot_.motors_enabled ? "the motors are disabled"
                           : first_answer_due        ? "the motor board has not answered yet"
                           : !link_up                ? link_down.c_str()
