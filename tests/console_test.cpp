@@ -710,21 +710,12 @@ TEST_F(ConsoleStack, NoDriveInputDrivesWhileStopIsHeld) {
   EXPECT_EQ(runner_->snapshot().cmd_v_mps, 0.0) << "Up pressed under a held Stop drove";
   controller_->key(DriveKey::kForward, false, now());
   const auto hold_pointer = [&](std::chrono::milliseconds duration) {
-    const std::uint64_t end = now() + std::uint64_t(duration.count()) * 1000;
-    std::uint64_t next_frame = now();
-    double most_mps = 0.0;
-    runner_->run_until(
-        [&](std::uint64_t t) {
-          if (t >= next_frame) {  // the window's frame: HOLD TO DRIVE held
-            controller_->pointer(true, 0.2, 0.0, t);
-            controller_->update(t);
-            next_frame = t + 33000;
-          }
-          most_mps = std::max(most_mps, runner_->snapshot().cmd_v_mps);
-          return t < end;
-        },
-        /*keep_going=*/true);
-    return most_mps;
+    double most_mps = 0.0;                        // the command stands between frames: sampled at each
+    frames_with(duration, [&](std::uint64_t t) {  // the window's frame: HOLD TO DRIVE held
+      most_mps = std::max(most_mps, runner_->snapshot().cmd_v_mps);
+      controller_->pointer(true, 0.2, 0.0, t);
+    });
+    return std::max(most_mps, runner_->snapshot().cmd_v_mps);
   };
   EXPECT_EQ(hold_pointer(500ms), 0.0) << "the mouse drive under a held Stop drove";
   EXPECT_LT(std::abs(robot_->true_pose()->y_m - y_before_m), 0.002);
