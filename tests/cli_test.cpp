@@ -1818,9 +1818,9 @@ TEST_F(ConsoleWindow, TheMouseAloneDrivesForwardAndInReverseOnlyWhileTheButtonIs
   std::vector<int> signs;
   for (const auto& [sign, first, last] : run.speed_runs())
     if (last - first > 0.2 || sign == 0) signs.push_back(sign);
-  // At rest, forward while held, stopped on release, reverse after the slider, stopped again; then held 4.5 s
-  // with the pointer still: reverse, stopped under the held button, with the notice; then held, slid off the
-  // button (stopped: operator tryout, it drove on with the button drawn released) and back onto it.
+  // At rest, forward while held, stopped on release, reverse after the slider, stopped again; then held with
+  // the pointer still past 3 s: reverse, stopped under the held button, with the notice; then held, slid off
+  // the button (stopped: operator tryout, it drove on with the button drawn released) and back onto it.
   EXPECT_EQ(signs, (std::vector<int>{0, 1, 0, -1, 0, -1, 0, -1, 0, -1, 0}));
   for (const auto& row : run.rows)
     EXPECT_EQ(row.at("mode"), "manual");
