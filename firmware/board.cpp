@@ -30,6 +30,7 @@ Board::Board(const BoardConfig& config, BoardPort& port) : config_(config), port
 }
 
 void Board::receive(char byte, std::uint64_t now_us) {
+  last_now_us_ = now_us;
   const protocol::ParseEvent event = parser_.feed(byte);
   if (event.kind == protocol::ParseEvent::Kind::kRejected) {
     reject(event.id, event.reason);
@@ -46,7 +47,37 @@ void Board::receive_error() {
 void Board::reject(char id, protocol::Reject reason) {
   ++counters_.frames_rejected;
   char out[protocol::kMaxFrameBytes];
-  send(out, protocol::encode_reject(out, id, reason, check_mode_));
+  send_reply(out, protocol::encode_reject(out, id, reason, check_mode_));
+}
+
+void Board::send_reply(const char* data, std::size_t length) {
+  if (replies_waiting_ == kReplyQueueDepth) {
+    ++counters_.replies_dropped;
+    return;
+  }
+  const int slot = (reply_first_ + replies_waiting_) % kReplyQueueDepth;
+  for (std::size_t i = 0; i < length; ++i)
+    reply_queue_[slot][i] = data[i];
+  reply_length_[slot] = static_cast<std::uint8_t>(length);
+  ++replies_waiting_;
+  send_waiting_replies();
+}
+
+void Board::send_waiting_replies() {
+  // Before the first service() no set is scheduled yet: the first comes a period after it.
+  const std::uint64_t next_set_us =
+      next_telemetry_us_ != 0 ? next_telemetry_us_ : last_now_us_ + std::uint64_t(telemetry_ms_) * 1000;
+  // 32-bit arithmetic (the Cortex-M3 has no 64-bit divide): the wait is at most one period, ≤ 1 s.
+  const std::uint32_t until_set_us =
+      next_set_us > last_now_us_ ? static_cast<std::uint32_t>(next_set_us - last_now_us_) : 0;
+  const std::size_t line_bytes = until_set_us / (protocol::kBitsPerByte * 1000000u / config_.baud);
+  while (replies_waiting_ > 0) {
+    const std::size_t pending = port_.uart_pending(), length = reply_length_[reply_first_];
+    if (pending > 0 && pending + length > line_bytes) return;
+    send(reply_queue_[reply_first_], length);
+    reply_first_ = (reply_first_ + 1) % kReplyQueueDepth;
+    --replies_waiting_;
+  }
 }
 
 // References, PI state and drive output to zero at once, whatever the encoders report: a stop must not depend
@@ -148,8 +179,9 @@ void Board::handle(const protocol::Frame& frame, std::uint64_t now_us) {
     }
     case 'Q': {
       char out[protocol::kMaxFrameBytes];
-      send(out, protocol::encode_identity(out, protocol::kVersion,
-                                          protocol::kFeatureWatchdog | protocol::kFeatureCrc, check_mode_));
+      send_reply(out,
+                 protocol::encode_identity(out, protocol::kVersion,
+                                           protocol::kFeatureWatchdog | protocol::kFeatureCrc, check_mode_));
       break;
     }
     default:
@@ -309,6 +341,7 @@ void Board::send_telemetry() {
 }
 
 void Board::service(std::uint64_t now_us) {
+  last_now_us_ = now_us;
   if (next_control_us_ == 0) next_control_us_ = now_us + config_.control_period_us;
   if (next_telemetry_us_ == 0) next_telemetry_us_ = now_us + std::uint64_t(telemetry_ms_) * 1000;
   check_watchdog(now_us);
@@ -321,6 +354,7 @@ void Board::service(std::uint64_t now_us) {
     next_telemetry_us_ += std::uint64_t(telemetry_ms_) * 1000;
     if (next_telemetry_us_ <= now_us) next_telemetry_us_ = now_us + std::uint64_t(telemetry_ms_) * 1000;
   }
+  send_waiting_replies();
 }
 
 }  // namespace aumer::firmware

@@ -20,6 +20,8 @@ class BoardPort {
   virtual void enable_drivers(bool on) = 0;                  // off: bridges open, wheels coast
   virtual std::uint16_t battery_millivolts() = 0;
   virtual void uart_write(const char* data, std::size_t length) = 0;
+  // Bytes written and not yet on the line (the transmit queue's depth).
+  virtual std::size_t uart_pending() = 0;
 
  protected:
   ~BoardPort() = default;  // never owned through this interface (and no heap on the MCU)
@@ -45,6 +47,9 @@ struct BoardCounters {
   std::uint32_t frames_rejected = 0;
   std::uint32_t watchdog_stops = 0;
   std::uint32_t drive_faults = 0;
+  // Replies (<N…>, <I…>) dropped because kReplyQueueDepth were waiting for the line already (a flood of bad
+  // or <Q> frames; see Board::send_reply).
+  std::uint32_t replies_dropped = 0;
 };
 
 class Board {
@@ -81,6 +86,17 @@ class Board {
   void handle(const protocol::Frame& frame, std::uint64_t now_us);
   void reject(char id, protocol::Reject reason);
   void send(const char* data, std::size_t length) { port_.uart_write(data, length); }
+  // A reply to the host (a rejection, the identity) waits in the reply queue, and goes to the UART when it
+  // will be on the line before the next telemetry set is due, or when nothing else is queued there
+  // (send_waiting_replies, from here and every service()). A reply is dropped, and counted, only when
+  // kReplyQueueDepth wait already. Why: replies are drawn by what the host sends, telemetry by the clock. A
+  // host flooding the line with bad frames (each <> draws a 5-byte <N?1>, more than it took to send) filled
+  // the transmit buffer with NAKs, and the telemetry sets behind them were dropped whole (firmware review;
+  // BoardLine.AFloodOfBadFramesAtTheLineRateLeavesTheTelemetryOnTime: 4 of 151 sets in 10 s reached the
+  // host). Replies now take the line's spare time, and a set waits at most for one reply (10 bytes, 10 ms at
+  // 9600 baud); a lone reply is never dropped, since the host reads a missing <NR3> as its period in force.
+  void send_reply(const char* data, std::size_t length);
+  void send_waiting_replies();
   void check_watchdog(std::uint64_t now_us);
   void control_step(std::uint64_t now_us);
   void send_telemetry();
@@ -90,6 +106,12 @@ class Board {
 
   const BoardConfig& config_;
   BoardPort& port_;
+  // The latest time receive() or service() was given (receive_error has none).
+  std::uint64_t last_now_us_ = 0;
+  static constexpr int kReplyQueueDepth = 8;
+  char reply_queue_[kReplyQueueDepth][protocol::kMaxFrameBytes] = {};
+  std::uint8_t reply_length_[kReplyQueueDepth] = {};
+  int reply_first_ = 0, replies_waiting_ = 0;
   protocol::FrameParser parser_{protocol::Direction::kHostToBoard};
   bool enabled_ = false;
   bool check_mode_ = false;

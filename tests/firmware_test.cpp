@@ -390,6 +390,7 @@ class FailedEncoderPort final : public firmware::BoardPort {
   void enable_drivers(bool on) override { drivers_enabled = on; }
   std::uint16_t battery_millivolts() override { return battery_mv; }
   void uart_write(const char* data, std::size_t length) override { transmitted.append(data, length); }
+  std::size_t uart_pending() override { return 0; }  // the test reads what was sent as if on the line at once
 
   std::int16_t duty[2] = {0, 0};
   bool drivers_enabled = false;
@@ -764,7 +765,8 @@ TEST(BoardDriveFault, FullSpeedReversalsOfHealthyWheelsAreNoFault) {
 
 // Review: a flood of requests (each <> draws a 5-byte <N?1>) filled the MCU's transmit buffer and single
 // bytes were dropped mid-frame; the host port's queue had no bound, and replies came seconds late. Both
-// queue a frame whole or not at all, within the MCU's 512 bytes.
+// queue a frame whole or not at all, within the MCU's 512 bytes; the board now hands the port no more replies
+// than the line carries before the next telemetry set, and keeps 8 waiting.
 TEST(BoardLine, AFloodOfRequestsDropsWholeRepliesAndTheQueueStaysBounded) {
   firmware::SimulatedDriveTrainPort port;
   firmware::BoardConfig config;
@@ -772,13 +774,111 @@ TEST(BoardLine, AFloodOfRequestsDropsWholeRepliesAndTheQueueStaysBounded) {
   for (int i = 0; i < 1000; ++i)
     for (char c : std::string("<>"))
       board.receive(c, 1000);
-  EXPECT_LE(port.transmit_pending(), firmware::SimulatedDriveTrainPort::kTransmitCapacity);
-  EXPECT_GT(port.frames_dropped(), 0u);
+  // The first set is due 66 ms on: 63 bytes at 9600 baud, 12 whole <N?1>; 8 more wait their turn.
+  EXPECT_EQ(port.transmit_pending(), 60u);
+  EXPECT_EQ(board.counters().replies_dropped, 1000u - 12u - 8u);
+  EXPECT_EQ(board.counters().frames_rejected, 1000u);
   const std::string queued = port.take_transmit(port.transmit_pending());
   std::string whole;
   for (std::size_t i = 0; i < queued.size() / 5; ++i)
     whole += "<N?1>";
   EXPECT_EQ(queued, whole) << "whole frames only";
+}
+
+// Firmware review: replies are drawn by the host, telemetry by the clock. A host flooding the line with bad
+// frames at 9600 baud (each <> draws a 5-byte <N?1>, 2.5 times what it took to send) filled the transmit
+// buffer with NAKs, and the telemetry sets behind them were dropped whole: 4 of 151 sets reached the host in
+// these 10 s. Here the line runs at its pace both ways, on the simulated clock.
+TEST(BoardLine, AFloodOfBadFramesAtTheLineRateLeavesTheTelemetryOnTime) {
+  firmware::SimulatedDriveTrainPort port;
+  firmware::BoardConfig config;
+  firmware::Board board(config, port);
+  const double bytes_per_ms = config.baud / (protocol::kBitsPerByte * 1000.0);  // 0.96 at 9600 baud
+  double rx_credit = 0, tx_credit = 0;
+  std::uint64_t now_us = 1000;
+  std::string flood = "<>", line;
+  std::vector<int> speed_frame_ms;  // when each <S…> arrived whole at the host
+  std::size_t searched = 0, sent = 0;
+  for (int ms = 1; ms <= 10000; ++ms) {
+    now_us += 1000;
+    for (rx_credit += bytes_per_ms; rx_credit >= 1; rx_credit -= 1)
+      board.receive(flood[sent++ % flood.size()], now_us);
+    board.service(now_us);
+    port.step_physics(0.001);
+    tx_credit += bytes_per_ms;
+    const std::string out = port.take_transmit(static_cast<std::size_t>(tx_credit));
+    tx_credit -= static_cast<double>(out.size());
+    if (port.transmit_pending() == 0 && tx_credit > 1) tx_credit = 1;  // an idle line saves up no bytes
+    line += out;
+    while (true) {
+      const std::size_t at = line.find("<S", searched);
+      const std::size_t end = at == std::string::npos ? at : line.find('>', at);
+      if (end == std::string::npos) break;
+      speed_frame_ms.push_back(ms);
+      searched = end + 1;
+    }
+  }
+  line += port.take_transmit(port.transmit_pending());  // what was still queued at the end
+  // THEN every telemetry set of the 10 s came through on time: set k is due at 68 + 66·k ms (the first
+  // service at 2 ms, then one period), and its <S…> is on the line within 17 ms of that (its own 11 bytes,
+  // one 5-byte reply ahead of it, a 1 ms tick)
+  ASSERT_EQ(speed_frame_ms.size(), 151u) << "10 s at one set every 66 ms";
+  for (std::size_t k = 0; k < speed_frame_ms.size(); ++k) {
+    const int due_ms = 68 + 66 * static_cast<int>(k);
+    EXPECT_GE(speed_frame_ms[k], due_ms) << "set " << k;
+    EXPECT_LE(speed_frame_ms[k], due_ms + 17) << "set " << k;
+  }
+  EXPECT_EQ(port.frames_dropped(), 0u) << "nothing dropped by the full buffer";
+  // and the flood was still answered, as far as the line had room
+  std::size_t naks = 0;
+  for (std::size_t at = 0; (at = line.find("<N?1>", at)) != std::string::npos; ++at)
+    ++naks;
+  EXPECT_GT(naks, 500u);
+  EXPECT_GT(board.counters().replies_dropped, 0u);
+  EXPECT_LE(board.counters().frames_rejected - naks - board.counters().replies_dropped, 8u) << "waiting";
+}
+
+// The other side of the rule above: a reply that finds the line busy waits for it and is not dropped (a host
+// reads a missing <NR3> as its period in force). At 50 ms a set fills the line for 39.6 ms of every 50 (at
+// the shortest period, 40 ms, there is no room for replies: firmware/README.md).
+TEST(BoardLine, AReplyThatFindsTheLineBusyWaitsForItAndIsNotDropped) {
+  firmware::SimulatedDriveTrainPort port;
+  firmware::BoardConfig config;
+  firmware::Board board(config, port);
+  std::uint64_t now_us = 1000;
+  std::string line;
+  double tx_credit = 0;
+  auto run_ms = [&](int ms) {
+    for (int i = 0; i < ms; ++i) {
+      now_us += 1000;
+      board.service(now_us);
+      tx_credit += config.baud / (protocol::kBitsPerByte * 1000.0);
+      const std::string out = port.take_transmit(static_cast<std::size_t>(tx_credit));
+      tx_credit -= static_cast<double>(out.size());
+      if (port.transmit_pending() == 0 && tx_credit > 1) tx_credit = 1;
+      line += out;
+    }
+  };
+  for (char c : std::string("<R0032>"))
+    board.receive(c, now_us);
+  run_ms(200);
+  ASSERT_EQ(board.telemetry_ms(), 50);
+  int answered = 0;
+  for (int request = 0; request < 20; ++request) {
+    // WHEN a refused <R0001> and a <Q> arrive just after a set went to the UART (the line busy 39 ms on)
+    while (port.transmit_pending() < 30)
+      run_ms(1);
+    line.clear();
+    for (char c : std::string("<R0001><Q>"))
+      board.receive(c, now_us);
+    run_ms(120);
+    // THEN both are answered within 120 ms
+    answered += line.find("<NR3>") != std::string::npos && line.find("<I0103>") != std::string::npos;
+  }
+  EXPECT_EQ(answered, 20);
+  EXPECT_EQ(board.counters().replies_dropped, 0u);
+  EXPECT_EQ(port.frames_dropped(), 0u);
+  EXPECT_EQ(board.telemetry_ms(), 50) << "the refused period did not take";
 }
 
 TEST(BoardLine, ASlowerLineStartsWithAPeriodItCarries) {
@@ -841,6 +941,7 @@ class WrappingEncoderPort final : public firmware::BoardPort {
   void enable_drivers(bool) override {}
   std::uint16_t battery_millivolts() override { return 12600; }
   void uart_write(const char*, std::size_t) override {}
+  std::size_t uart_pending() override { return 0; }
   std::int32_t start = INT32_MAX - 20000;
   std::int64_t counts = 0;
   std::int16_t duty[2] = {0, 0};

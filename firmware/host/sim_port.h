@@ -31,6 +31,7 @@ class SimulatedDriveTrainPort : public BoardPort {
     }
     tx_.append(data, length);
   }
+  std::size_t uart_pending() override { return tx_.size(); }
   std::uint32_t frames_dropped() const { return frames_dropped_; }
 
   // Advances the world by dt_s with the present drive outputs (substeps of at most 1 ms).

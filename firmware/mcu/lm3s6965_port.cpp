@@ -158,6 +158,7 @@ struct Ring {
   T data[N];
   // Room for n more elements (one slot stays empty to tell full from empty).
   std::size_t room() const { return (tail + N - head - 1) % N; }
+  std::size_t size() const { return (head + N - tail) % N; }
   bool push(T b) {
     const std::uint16_t next = static_cast<std::uint16_t>((head + 1) % N);
     if (next == tail)
@@ -297,6 +298,9 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
     }
     return taken ? static_cast<std::uint16_t>(sum * 15000u / (1024u * taken)) : 0;
 #endif
+  }
+  std::size_t uart_pending() override {
+    return g_tx.size();
   }
   void uart_write(const char* data, std::size_t length) override {
     // A frame goes whole or not at all: a frame cut by a full buffer is garbage on the line (review: a

@@ -23,6 +23,7 @@ class NullPort : public firmware::BoardPort {
   void enable_drivers(bool) override {}
   std::uint16_t battery_millivolts() override { return 12400; }
   void uart_write(const char*, std::size_t) override {}
+  std::size_t uart_pending() override { return 0; }
 };
 
 int hex(char c) {
