@@ -183,6 +183,17 @@ TEST(ConsoleWindowRules, APoseWithNeitherOdometryNorVisionIsHeldNotLive) {
   EXPECT_FALSE(pose_is_stale(false, false, INFINITY)) << "no fix: that state is said on its own";
 }
 
+// Operator tryout: with the motor board's link down and no fix yet, the map said "dead reckoning only",
+// and nothing was reckoned. The footer says what the drawn pose rests on.
+TEST(ConsoleWindowRules, TheMapFooterSaysWhatThePoseRestsOn) {
+  EXPECT_STREQ(map_footer(false, true, INFINITY), "NO FIX: dead reckoning only (amber outline)");
+  EXPECT_STREQ(map_footer(false, false, INFINITY),
+               "NO FIX and no odometry (link down): the pose is not tracked");
+  EXPECT_STREQ(map_footer(true, false, 1.5), "POSE HELD: no odometry (link down) and no vision (hollow)");
+  EXPECT_STREQ(map_footer(true, false, 0.5), "wheel: zoom   drag: pan") << "vision alone feeds it";
+  EXPECT_STREQ(map_footer(true, true, 30.0), "wheel: zoom   drag: pan") << "odometry alone carries it";
+}
+
 // Operator tryout: a refused Start was cut at three lines just before its remedy ("...: the runners are out
 // of vie..."). A refusal is shown whole; other notices may be cut.
 TEST(ConsoleWindowRules, ARefusalIsShownWhole) {

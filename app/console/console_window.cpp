@@ -816,9 +816,7 @@ void draw_map(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& sess
     }
   }
   draw->AddText(ImVec2(origin.x + 6, origin.y + size.y - 18), IM_COL32(150, 150, 150, 255),
-                !s.pose_known   ? "NO FIX: dead reckoning only (amber outline)"
-                : pose_stale(s) ? "POSE HELD: no odometry (link down) and no vision (hollow)"
-                                : "wheel: zoom   drag: pan");
+                map_footer(s.pose_known, s.link == hal::LinkState::kUp, vision_age_s(s)));
   draw->PopClipRect();
 }
 

@@ -62,6 +62,17 @@ inline bool pose_is_stale(bool pose_known, bool odometry_up, double vision_age_s
   return pose_known && !odometry_up && !(vision_age_s <= 1.0);
 }
 
+// The map's footer: what the drawn pose rests on. Before a first fix without odometry either, nothing is
+// reckoned at all (tryout: "dead reckoning only" with the motor board's link down).
+inline const char* map_footer(bool pose_known, bool odometry_up, double vision_age_s) {
+  if (!pose_known)
+    return odometry_up ? "NO FIX: dead reckoning only (amber outline)"
+                       : "NO FIX and no odometry (link down): the pose is not tracked";
+  if (pose_is_stale(pose_known, odometry_up, vision_age_s))
+    return "POSE HELD: no odometry (link down) and no vision (hollow)";
+  return "wheel: zoom   drag: pan";
+}
+
 // A refusal is shown whole: what to do comes at its end ("...: turn back towards the line first"), and a cut
 // at three lines hid it in a tooltip (operator tryout).
 inline bool notice_is_refusal(const std::string& notice) {
