@@ -1713,6 +1713,10 @@ TEST_F(ConsoleWindow, StartIsRefusedWhileStopIsHeld) {
   for (const auto& [t, text] : run.events)
     refusals += text.find("Start refused: Stop is held") != std::string::npos;
   EXPECT_EQ(refusals, 2) << "one F5 under a held Space, one under the held STOP button";
+  int stops = 0;
+  for (const auto& [t, text] : run.events)
+    stops += text == "stop: stopped by the operator";
+  EXPECT_EQ(stops, 2) << "Space, then the STOP button: its press and ImGui's click on release are one Stop";
   EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started")));
   for (const auto& row : run.rows) {
     EXPECT_EQ(row.at("mode"), "manual") << row.at("t_s");
