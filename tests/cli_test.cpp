@@ -1112,6 +1112,28 @@ TEST_F(Cli, ASecondSessionIntoAFolderHoldingALogIsRefusedAndTheLogKept) {
   EXPECT_EQ(read_text(log / "session.mcap"), first_mcap);
 }
 
+// Operator tryout: a full disk under the session log was said only when the session ended. It is an event
+// at once (headless: on stderr), with the session going on, and the summary is not "ok".
+TEST_F(Cli, ASessionLogThatCannotBeWrittenIsSaidDuringTheSession) {
+  const fs::path log = dir_ / "full";
+  fs::create_directories(log);
+  fs::create_symlink("/dev/full", log / "session.mcap");  // every write: no space left on device
+  const CommandResult r = run("console --headless --clock sim --duration 3 --log " + log.string());
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const std::string said =
+      "aumer console: session log: " + (log / "session.mcap").string() +
+      ": not all of it could be written (a full disk or a lost device): the log is not the "
+      "whole session from here\n";
+  const std::size_t at = r.err.find(said);
+  ASSERT_NE(at, std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(said, at + 1), std::string::npos) << "once: " << r.err;
+  EXPECT_LT(at, r.err.find("shutting down")) << "during the session: " << r.err;
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(summary["ok"].get<bool>());
+  EXPECT_NE(summary["error"].get<std::string>().find("the session log is incomplete"), std::string::npos);
+  EXPECT_GT(read_csv(log / "session.csv").size(), 250u) << "the CSV, on a disk with room, is whole";
+}
+
 // Integrator tryout: the quit sent <S0000> and <E0> together, and <E0> opens the bridges, so a robot quit
 // while driving coasted on (0.23 m in 2.3 s from 0.3 m/s) where a Stop brakes it. The shutdown now brakes
 // to rest, then turns the motors off.

@@ -334,6 +334,70 @@ TEST(SessionLog, ASplineNoLongerFollowedIsDeletedFromTheScene) {
   EXPECT_EQ(deleted[2], "");
 }
 
+// Operator tryout: a log grows about 3 GB an hour (every camera frame), and a full disk was said only when
+// the session ended. A write that fails is said at once, during the session, once.
+TEST(SessionLog, AWriteThatFailsIsSaidDuringTheSessionOnce) {
+  const fs::path dir = fs::path(testing::TempDir()) / "session_log_full_now";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  fs::create_symlink("/dev/full", dir / "session.mcap");  // every write: no space left on device
+  SessionLog log;
+  std::vector<std::string> warnings;
+  log.set_warning_handler([&](const std::string& text) { warnings.push_back(text); });
+  std::string error;
+  ASSERT_TRUE(log.open(dir.string(), error)) << error;
+  EngineSnapshot s;
+  for (int i = 0; i < 300; ++i) {
+    s.now_us = 5'000'000 + i * 10'000;
+    log.write(s);
+  }
+  ASSERT_EQ(warnings.size(), 1u) << "before close, and once";
+  EXPECT_EQ(warnings[0],
+            "session log: " + (dir / "session.mcap").string() +
+                ": not all of it could be written (a full disk or a lost device): the log is not "
+                "the whole session from here");
+  log.close();
+  fs::remove_all(dir);
+}
+
+// The disk's free space, from the real file system (statvfs) at the log's real rate: a limit of more than any
+// disk holds warns once, at the first check (5 s of session time), with the space the test reads itself; a
+// limit of zero never.
+TEST(SessionLog, ADiskFillingIsSaidOnceWithWhatIsLeft) {
+  for (const double limit_s : {1e15, 0.0}) {
+    const fs::path dir = fs::path(testing::TempDir()) / "session_log_disk";
+    fs::remove_all(dir);
+    SessionLog log;
+    std::vector<std::pair<std::uint64_t, std::string>> warnings;
+    EngineSnapshot s;
+    log.set_warning_handler([&](const std::string& text) { warnings.emplace_back(s.now_us, text); });
+    SessionLogSettings settings;
+    settings.low_disk_warning_s = limit_s;
+    std::string error;
+    ASSERT_TRUE(log.open(dir.string(), error, settings)) << error;
+    for (int i = 0; i < 2000; ++i) {  // 20 s at 100 Hz
+      s.now_us = 1'000'000 + i * 10'000;
+      log.write(s);
+    }
+    log.close();
+    if (limit_s == 0) {
+      EXPECT_TRUE(warnings.empty()) << warnings[0].second;
+      continue;
+    }
+    ASSERT_EQ(warnings.size(), 1u);
+    EXPECT_GE(warnings[0].first, 6'000'000u) << "at the first check, 5 s on";
+    EXPECT_LE(warnings[0].first, 6'600'000u) << "at the first check, 5 s on";
+    const std::string& text = warnings[0].second;
+    double free_gb = 0;
+    ASSERT_EQ(std::sscanf(text.c_str(), "session log: %lf GB free on ", &free_gb), 1) << text;
+    const fs::space_info space = fs::space(dir);
+    EXPECT_NEAR(free_gb, space.available / 1e9, 0.05 * space.available / 1e9 + 0.01) << text;
+    EXPECT_NE(text.find(" on " + dir.string() + ": about "), std::string::npos) << text;
+    EXPECT_NE(text.find(" MB/s (camera.log_every: N keeps every Nth frame"), std::string::npos) << text;
+    fs::remove_all(dir);
+  }
+}
+
 // CLI review: on a full disk the console's log was 4 kB of a session and its summary said ok. A log that
 // could not be written in full says which file.
 TEST(SessionLog, AWriteThatFailsIsReportedNotSilent) {

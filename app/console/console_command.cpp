@@ -218,6 +218,10 @@ int run_console(const ConsoleOptions& options) {
   EngineRunner runner(engine, clock, config.control.rate_hz);
   std::unique_ptr<SessionLogThread> log_thread;
   if (!options.log_dir.empty()) {
+    // The log's warnings (a disk filling, a write that failed) are the engine's events: the window's notice,
+    // headless stderr, and the log itself while it can still be written.
+    log.set_warning_handler(
+        [&runner](const std::string& text) { runner.post([text](Engine& e) { e.operator_notice(text); }); });
     log_thread = std::make_unique<SessionLogThread>(log, /*drop_when_behind=*/!simulated_clock);
     runner.add_observer([&](const EngineSnapshot& s) { log_thread->push(s, robot->true_pose()); });
   }

@@ -31,6 +31,7 @@ class McapWriter final : public ChannelWriter {
   bool is_open() const { return file_ != nullptr; }
   // A short write, flush or close since open (a full disk): the file is not the whole log.
   bool write_failed() const { return write_failed_; }
+  std::uint64_t bytes_written() const { return offset_; }
 
  private:
   struct Schema {

@@ -3,6 +3,7 @@
 
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
@@ -317,11 +318,14 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
     // Refusals and stops are warnings (the operator asked for something that did not happen), and so are the
     // faults: a board lost, silent, restarted or refusing, wheels not following, an input ignored, a camera
     // fault (its events start with "camera " and a source; "camera back" is news, not a warning), and the
-    // board's ("motor board: " and why: a port missing at the start, frames without checks).
+    // board's ("motor board: " and why: a port missing at the start, frames without checks), and the log's
+    // own
+    // ("session log: ", a disk filling or a write that failed).
     bool warning = false;
-    for (const char* phrase : {"refused", "stopped", "lost", "no answer", "restarted", "jumped",
-                               "do not follow", "ignored", "battery empty", "camera down", "camera sim:",
-                               "camera v4l2:", "camera file:", "camera mcap:", "motor board: "})
+    for (const char* phrase :
+         {"refused", "stopped", "lost", "no answer", "restarted", "jumped", "do not follow", "ignored",
+          "battery empty", "camera down",
+          "camera sim:", "camera v4l2:", "camera file:", "camera mcap:", "motor board: ", "session log: "})
       warning |= event.text.find(phrase) != std::string::npos;
     out_->write(log_channel_, log_ns,
                 json_text(json{{"timestamp", stamp(log_ns)},
@@ -336,7 +340,41 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
     last_flush_us_ = s.now_us;
     if (std::fflush(csv_) != 0) csv_failed_ = true;
     mcap_.flush_chunk();
+    check_disk(s.now_us);
   }
+}
+
+void SessionLog::check_disk(std::uint64_t now_us) {
+  if (!warn_) return;
+  if (!write_failure_said_ && !write_error().empty()) {
+    write_failure_said_ = true;
+    warn_("session log: " + write_error() + ": the log is not the whole session from here");
+  }
+  constexpr std::uint64_t kCheckUs = 5000000;
+  if (last_disk_check_us_ == 0) last_disk_check_us_ = first_us_;
+  if (now_us < last_disk_check_us_ + kCheckUs) return;
+  struct statvfs disk {};
+  const long csv_bytes = csv_ ? std::ftell(csv_) : 0;
+  const std::uint64_t written =
+      mcap_.bytes_written() + static_cast<std::uint64_t>(csv_bytes > 0 ? csv_bytes : 0);
+  const double rate_bps = double(written - bytes_at_disk_check_) / ((now_us - last_disk_check_us_) * 1e-6);
+  last_disk_check_us_ = now_us;
+  bytes_at_disk_check_ = written;
+  if (::statvfs(dir_.c_str(), &disk) != 0 || rate_bps <= 0) return;
+  const double free_bytes = double(disk.f_bavail) * double(disk.f_frsize);
+  const double left_s = free_bytes / rate_bps;
+  const double limit_s = settings_.low_disk_warning_s;
+  const int level = left_s < limit_s / 5 ? 2 : left_s < limit_s ? 1 : 0;
+  if (left_s > 2 * limit_s) disk_warning_said_ = 0;  // room came back (a hysteresis: no warning every 5 s)
+  if (level <= disk_warning_said_) return;
+  disk_warning_said_ = level;
+  char left[32], text[400];
+  std::snprintf(left, sizeof left, left_s < 120 ? "%.0f s" : "%.0f min", left_s < 120 ? left_s : left_s / 60);
+  std::snprintf(text, sizeof text,
+                "session log: %.2f GB free on %s: about %s more of this log at its %.2f MB/s "
+                "(camera.log_every: N keeps every Nth frame; or log to a larger disk)",
+                free_bytes / 1e9, dir_.c_str(), left, rate_bps / 1e6);
+  warn_(text);
 }
 
 SessionLogThread::SessionLogThread(SessionLog& log, bool drop_when_behind, std::size_t capacity)

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <deque>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -30,6 +31,9 @@ struct SessionLogSettings {
   vision::CameraMount mount;
   int image_every = 1;
   bool png = false;  // camera.log_png: lossless, for a replay that sees the very frames
+  // A warning when the disk holds less than this much more logging at the log's present rate (session
+  // time), and again under a fifth of it.
+  double low_disk_warning_s = 600;
   static SessionLogSettings from(const AumerConfig& config);
 };
 
@@ -44,9 +48,15 @@ class SessionLog {
   void close();
   // After close: empty, or which file could not be written in full and why. The log is then not the session.
   std::string write_error() const;
+  // Called on the writing thread, during the session, with what the operator should know before the end: a
+  // write that failed (the log is not the whole session from there), the disk filling (see
+  // SessionLogSettings::low_disk_warning_s). Each said once; the disk's again once room came back. Why: a log
+  // grows about 3 GB an hour with every camera frame, and a full disk was said only when the session ended.
+  void set_warning_handler(std::function<void(const std::string&)> handler) { warn_ = std::move(handler); }
 
  private:
   void add_channels();
+  void check_disk(std::uint64_t now_us);
   void write_foxglove(const EngineSnapshot& s, const std::optional<vision::VehiclePose>& truth,
                       std::uint64_t log_ns, bool new_frame);
   std::FILE* csv_ = nullptr;
@@ -66,6 +76,10 @@ class SessionLog {
   bool spline_shown_ = false;                    // a spline entity was sent and not deleted since
   std::deque<std::pair<double, double>> trail_;  // the estimated path, x_m and y_m, a point each 0.1 s
   std::int64_t epoch_offset_ns_ = 0;
+  std::function<void(const std::string&)> warn_;
+  bool write_failure_said_ = false;
+  int disk_warning_said_ = 0;  // 0 none, 1 under low_disk_warning_s, 2 under a fifth of it
+  std::uint64_t last_disk_check_us_ = 0, bytes_at_disk_check_ = 0;
 };
 
 // Writes a SessionLog from its own thread (PX4's logger): the engine's loop only queues a copy of each
