@@ -816,6 +816,9 @@ void draw_map(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& sess
       if (!session.robot.sim && std::string(text) == "true") continue;
       const float w = ImGui::CalcTextSize(text).x;
       if (at.x + w > origin.x + size.x - 6) at = ImVec2(origin.x + 6, at.y + ImGui::GetTextLineHeight() + 2);
+      // On a backing of the map's own colour: the grid was drawn through the text (operator tryout).
+      draw->AddRectFilled(ImVec2(at.x - 2, at.y), ImVec2(at.x + w + 2, at.y + ImGui::GetTextLineHeight()),
+                          IM_COL32(20, 22, 26, 220));
       draw->AddText(at, colour, text);
       at.x += w + ImGui::CalcTextSize("   ").x;
     }
