@@ -18,7 +18,10 @@
 #include "app/engine/engine.h"
 #include "app/engine/engine_runner.h"
 #include "app/engine/robot.h"
+#include "core/control/drive_command.h"
+#include "core/model/kinematics.h"
 #include "firmware/host/pty_firmware.h"
+#include "firmware/protocol.h"
 
 namespace aumer::app {
 namespace {
@@ -192,6 +195,22 @@ TEST(ConsoleWindowRules, TheMapFooterSaysWhatThePoseRestsOn) {
   EXPECT_STREQ(map_footer(true, false, 1.5), "POSE HELD: no odometry (link down) and no vision (hollow)");
   EXPECT_STREQ(map_footer(true, false, 0.5), "wheel: zoom   drag: pan") << "vision alone feeds it";
   EXPECT_STREQ(map_footer(true, true, 30.0), "wheel: zoom   drag: pan") << "odometry alone carries it";
+}
+
+// Operator tryout: the sliders' 0.26 m/s at 0.8 rad/s drove at 0.16 m/s (a wheel at its top speed, the curve
+// kept), and only the v/omega readout said so.
+TEST(ConsoleWindowRules, ADriveScaledToTheWheelsTopSpeedSaysSo) {
+  const control::WheelCommand wheels =
+      control::wheel_command(model::DriveGeometry{}, 0.26, 0.8, protocol::kMaxSpeedRefMradps);
+  EXPECT_NEAR(wheels.v_mps, 0.16, 0.005) << "the engine's own scaling";
+  EXPECT_EQ(manual_scaling_note(true, 0.26, 0.8, wheels.v_mps, wheels.omega_radps),
+            "slowed to 61 % of what is asked: a wheel at its top speed (same curve)");
+  EXPECT_EQ(manual_scaling_note(true, 0.0, 2.0, 0.0, 1.5),
+            "slowed to 75 % of what is asked: a wheel at its top speed (same curve)")
+      << "turning on the spot";
+  EXPECT_EQ(manual_scaling_note(true, 0.2, 0.0, 0.2, 0.0), "") << "driven as asked";
+  EXPECT_EQ(manual_scaling_note(true, 0.2, 0.0, 0.0, 0.0), "") << "ignored: said on its own";
+  EXPECT_EQ(manual_scaling_note(false, 0.0, 0.0, 0.3, 0.1), "") << "autonomous";
 }
 
 // Operator tryout: a refused Start was cut at three lines just before its remedy ("...: the runners are out

@@ -879,6 +879,9 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   std::snprintf(v, sizeof v, "v %+.2f m/s", readout(s.cmd_v_mps, 2));
   std::snprintf(omega, sizeof omega, "omega %+.2f rad/s", readout(s.cmd_omega_radps, 2));
   text_pair(v, omega);
+  const std::string scaled = manual_scaling_note(s.mode == control::Mode::kManual, s.manual_v_mps,
+                                                 s.manual_omega_radps, s.cmd_v_mps, s.cmd_omega_radps);
+  if (!scaled.empty()) ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", scaled.c_str());
   // Autonomous.
   section("Autonomous");
   const bool running = s.mode == control::Mode::kAuto;

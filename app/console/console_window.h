@@ -62,6 +62,24 @@ inline bool pose_is_stale(bool pose_known, bool odometry_up, double vision_age_s
   return pose_known && !odometry_up && !(vision_age_s <= 1.0);
 }
 
+// Under the v/ω readout while driving by hand: a drive asked for beyond a wheel's top speed is scaled down
+// along the same curve (control::wheel_command, §4.2.1), and only the readout said so (operator tryout: the
+// sliders' 0.26 m/s at 0.8 rad/s drove at 0.16 m/s). Empty when nothing is scaled, or nothing is driven at
+// all (an ignored input says why on its own).
+inline std::string manual_scaling_note(bool manual, double asked_v_mps, double asked_omega_radps,
+                                       double cmd_v_mps, double cmd_omega_radps) {
+  if (!manual || (cmd_v_mps == 0.0 && cmd_omega_radps == 0.0)) return "";
+  const double asked = std::abs(asked_v_mps) > 1e-6 ? asked_v_mps : asked_omega_radps;
+  const double driven = std::abs(asked_v_mps) > 1e-6 ? cmd_v_mps : cmd_omega_radps;
+  if (std::abs(asked) < 1e-6) return "";
+  const double fraction = driven / asked;
+  if (!(fraction < 0.99)) return "";
+  char text[120];
+  std::snprintf(text, sizeof text,
+                "slowed to %.0f %% of what is asked: a wheel at its top speed (same curve)", 100 * fraction);
+  return text;
+}
+
 // The map's footer: what the drawn pose rests on. Before a first fix without odometry either, nothing is
 // reckoned at all (tryout: "dead reckoning only" with the motor board's link down).
 inline const char* map_footer(bool pose_known, bool odometry_up, double vision_age_s) {
