@@ -2,7 +2,7 @@
 // also the board QEMU emulates as lm3s6965evb), clocked at 50 MHz from the PLL: UART0 for the link, the two
 // quadrature encoder interfaces (QEI0/QEI1) for the encoders, the PWM module for the two H-bridges
 // (sign-magnitude, one PWM pair per motor, and one enable output per bridge), ADC0 channel 0 for the battery
-// through a 15 V full-scale divider, SysTick for the 1 ms time base, the watchdog timer against a hang. No
+// through a 15 V full-scale divider, SysTick for the 100 µs time base, the watchdog timer against a hang. No
 // heap; bytes move through fixed ring buffers. See firmware/README.md.
 #include <cstddef>
 #include <cstdint>
@@ -67,20 +67,26 @@ static_assert(kCpuHz == 50000000, "the LM3S6965 runs at most 50 MHz");
 constexpr std::uint32_t kBaudDivisorX64 = (kCpuHz * 4 + kConfig.baud / 2) / kConfig.baud;
 constexpr std::uint32_t kUartIbrd = kBaudDivisorX64 / 64, kUartFbrd = kBaudDivisorX64 % 64;
 static_assert(kUartIbrd == 325 && kUartFbrd == 33, "9600 baud at 50 MHz: 325 + 33/64 (325.52 exact)");
-// The real limit behind the line above (review): with the FIFOs off the loop hands the UART one byte a wake,
-// and it wakes every 1 ms tick, so it keeps a line busy only up to 10 bits a millisecond. A faster line
-// (115200 for a 10 ms telemetry period: 3800 bytes a second) needs the TX FIFO or a TX interrupt, not only
-// new divisors.
-static_assert(kConfig.baud <= 10000, "the transmit path sends one byte a 1 ms tick: at most 10000 baud");
-constexpr std::uint32_t kSysTickReload = kCpuHz / 1000 - 1;  // 1 ms
+// The time base: 100 µs, a divisor of the control period T_s = 65.6 ms, so every control period is 656
+// ticks, as the thesis board's came from its real-time interrupt (Appendix C.1, RTICTL). With a 1 ms tick the
+// periods were 65 or 66 ms (the first tick at or after each 65.6 ms), and the wheel speed, counts over the
+// nominal period, was off by up to ±0.9 % in a five-period pattern (firmware review).
+constexpr std::uint32_t kTickUs = 100;
+static_assert(kConfig.control_period_us % kTickUs == 0, "every control period a whole number of ticks");
+static_assert(1000000 % kTickUs == 0 && kConfig.control_period_us / kTickUs == 656);
+constexpr std::uint32_t kSysTickReload = kCpuHz / (1000000 / kTickUs) - 1;  // 4999
 static_assert(kSysTickReload <= 0xFFFFFF, "SysTick is 24 bits");
+// The real limit of the transmit path (review): with the FIFOs off the loop hands the UART one byte a wake,
+// and it wakes every tick, so it keeps a line busy only up to 10 bits a tick (100 000 baud). A faster line
+// needs the TX FIFO or a TX interrupt, not only new divisors.
+static_assert(kConfig.baud <= 10 * 1000000 / kTickUs, "the transmit path sends one byte a tick");
 constexpr std::uint32_t kPwmLoad =
     kCpuHz / 16000;  // 16 kHz, as the thesis' drivers (§3.2.4); PWM clock = CPU
 static_assert(kPwmLoad <= 0x10000, "the PWM counter is 16 bits");
 constexpr std::uint32_t kEncoderEdgesPerCount = 2;  // QEI counts both PhA edges: 1024 per 512-slot wheel
 // The watchdog timer runs from the system clock: a first time-out (100 ms without a feed) raises its flag, a
 // second one with the flag still set resets the chip, which comes back with the drivers off. The main loop
-// feeds it every pass (at least every 1 ms tick).
+// feeds it every pass (at least every 100 µs tick).
 constexpr std::uint32_t kWatchdogLoad = kCpuHz / 10;
 
 // ---- pins ------------------------------------------------------------------------------------------------
@@ -233,7 +239,7 @@ class Lm3s6965Port final : public aumer::firmware::BoardPort {
     REG(kAdc0 + 0x0A0) = 0;        // SSMUX3: AIN0
     REG(kAdc0 + 0x0A4) = 0x6;      // SSCTL3: END0 | IE0
     REG(kAdc0 + 0x000) = 1u << 3;  // ACTSS: SS3 on
-    // SysTick: 1 ms from the CPU clock.
+    // SysTick: 100 µs from the CPU clock.
     REG(kSysTick + 0x4) = kSysTickReload;
     REG(kSysTick + 0x8) = 0;
     REG(kSysTick + 0x0) = 0x7;  // CLKSOURCE | TICKINT | ENABLE
@@ -323,7 +329,7 @@ Lm3s6965Port g_port;
 }  // namespace
 
 extern "C" void SysTick_Handler() {
-  g_now_us = g_now_us + 1000;
+  g_now_us = g_now_us + kTickUs;
 }
 
 extern "C" void UART0_Handler() {
