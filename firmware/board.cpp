@@ -46,19 +46,15 @@ void Board::receive_error() {
 
 void Board::reject(char id, protocol::Reject reason) {
   ++counters_.frames_rejected;
-  char out[protocol::kMaxFrameBytes];
-  send_reply(out, protocol::encode_reject(out, id, reason, check_mode_));
+  queue_reply(false, id, reason);
 }
 
-void Board::send_reply(const char* data, std::size_t length) {
+void Board::queue_reply(bool identity, char id, protocol::Reject reason) {
   if (replies_waiting_ == kReplyQueueDepth) {
     ++counters_.replies_dropped;
     return;
   }
-  const int slot = (reply_first_ + replies_waiting_) % kReplyQueueDepth;
-  for (std::size_t i = 0; i < length; ++i)
-    reply_queue_[slot][i] = data[i];
-  reply_length_[slot] = static_cast<std::uint8_t>(length);
+  reply_queue_[(reply_first_ + replies_waiting_) % kReplyQueueDepth] = {identity, id, reason};
   ++replies_waiting_;
   send_waiting_replies();
 }
@@ -71,10 +67,19 @@ void Board::send_waiting_replies() {
   const std::uint32_t until_set_us =
       next_set_us > last_now_us_ ? static_cast<std::uint32_t>(next_set_us - last_now_us_) : 0;
   const std::size_t line_bytes = until_set_us / (protocol::kBitsPerByte * 1000000u / config_.baud);
+  std::size_t room = line_bytes + kReplyOverrunBytes;
+  if (room > kMaxReplyBacklogBytes) room = kMaxReplyBacklogBytes;
   while (replies_waiting_ > 0) {
-    const std::size_t pending = port_.uart_pending(), length = reply_length_[reply_first_];
-    if (pending > 0 && pending + length > line_bytes) return;
-    send(reply_queue_[reply_first_], length);
+    const Reply& reply = reply_queue_[reply_first_];
+    char out[protocol::kMaxFrameBytes];
+    const std::size_t length =
+        reply.identity
+            ? protocol::encode_identity(out, protocol::kVersion,
+                                        protocol::kFeatureWatchdog | protocol::kFeatureCrc, check_mode_)
+            : protocol::encode_reject(out, reply.id, reply.reason, check_mode_);
+    const std::size_t pending = port_.uart_pending();
+    if (pending > 0 && pending + length > room) return;
+    send(out, length);
     reply_first_ = (reply_first_ + 1) % kReplyQueueDepth;
     --replies_waiting_;
   }
@@ -177,13 +182,9 @@ void Board::handle(const protocol::Frame& frame, std::uint64_t now_us) {
       parser_.require_check(check_mode_);
       break;
     }
-    case 'Q': {
-      char out[protocol::kMaxFrameBytes];
-      send_reply(out,
-                 protocol::encode_identity(out, protocol::kVersion,
-                                           protocol::kFeatureWatchdog | protocol::kFeatureCrc, check_mode_));
+    case 'Q':
+      queue_reply(/*identity=*/true);
       break;
-    }
     default:
       return reject(frame.id, Reject::kUnknown);
   }

@@ -20,7 +20,8 @@ class BoardPort {
   virtual void enable_drivers(bool on) = 0;                  // off: bridges open, wheels coast
   virtual std::uint16_t battery_millivolts() = 0;
   virtual void uart_write(const char* data, std::size_t length) = 0;
-  // Bytes written and not yet on the line (the transmit queue's depth).
+  // Bytes written and not yet handed to the UART (the transmit queue's depth; the UART's own holding and
+  // shift registers, two bytes at most, are not counted).
   virtual std::size_t uart_pending() = 0;
 
  protected:
@@ -86,16 +87,19 @@ class Board {
   void handle(const protocol::Frame& frame, std::uint64_t now_us);
   void reject(char id, protocol::Reject reason);
   void send(const char* data, std::size_t length) { port_.uart_write(data, length); }
-  // A reply to the host (a rejection, the identity) waits in the reply queue, and goes to the UART when it
-  // will be on the line before the next telemetry set is due, or when nothing else is queued there
-  // (send_waiting_replies, from here and every service()). A reply is dropped, and counted, only when
-  // kReplyQueueDepth wait already. Why: replies are drawn by what the host sends, telemetry by the clock. A
-  // host flooding the line with bad frames (each <> draws a 5-byte <N?1>, more than it took to send) filled
-  // the transmit buffer with NAKs, and the telemetry sets behind them were dropped whole (firmware review;
-  // BoardLine.AFloodOfBadFramesAtTheLineRateLeavesTheTelemetryOnTime: 4 of 151 sets in 10 s reached the
-  // host). Replies now take the line's spare time, and a set waits at most for one reply (10 bytes, 10 ms at
-  // 9600 baud); a lone reply is never dropped, since the host reads a missing <NR3> as its period in force.
-  void send_reply(const char* data, std::size_t length);
+  // A reply to the host: a rejection (`id`, `reason`) or the identity. It waits in the reply
+  // queue and goes to the UART (send_waiting_replies, from here and every service()) when the transmit queue
+  // is empty, or when the queue with it drains no more than kReplyOverrunBytes after the next telemetry set
+  // is due, and then never past kMaxReplyBacklogBytes. It is encoded then, in the check mode of that moment:
+  // a reply queued before a <K1> and sent after it is checked, as the host then reads. A reply is dropped,
+  // and counted, only when kReplyQueueDepth wait already. Why: replies are drawn by what the host sends,
+  // telemetry by the clock. A host flooding the line with bad frames (each <> draws a 5-byte <N?1>, more
+  // than it took to send) filled the transmit buffer with NAKs, and the telemetry sets behind them were
+  // dropped whole (firmware review; BoardLine.AFloodOfBadFramesAtTheLineRateLeavesTheTelemetryOnTime: 4 of
+  // 151 sets in 10 s reached the host). Replies now take the line's spare time, a set waits at most for one
+  // reply's overrun (10 bytes, 10.4 ms at 9600 baud), and a lone reply goes at once (the host reads a missing
+  // <NR3> as its period in force).
+  void queue_reply(bool identity, char id = 0, protocol::Reject reason = protocol::Reject::kMalformed);
   void send_waiting_replies();
   void check_watchdog(std::uint64_t now_us);
   void control_step(std::uint64_t now_us);
@@ -109,8 +113,18 @@ class Board {
   // The latest time receive() or service() was given (receive_error has none).
   std::uint64_t last_now_us_ = 0;
   static constexpr int kReplyQueueDepth = 8;
-  char reply_queue_[kReplyQueueDepth][protocol::kMaxFrameBytes] = {};
-  std::uint8_t reply_length_[kReplyQueueDepth] = {};
+  // The longest reply, checked: <I0103*XX>.
+  static constexpr std::size_t kReplyOverrunBytes =
+      static_cast<std::size_t>(protocol::frame_bytes('I', protocol::Direction::kBoardToHost, true));
+  // Replies never fill the port's transmit buffer past this (with a set and a reply it stays within the MCU
+  // port's 511 bytes and the host port's): a long period's line time would, and the port drop whole frames.
+  static constexpr std::size_t kMaxReplyBacklogBytes = 128;
+  struct Reply {
+    bool identity;  // <I…>; otherwise <N…> for the rejected frame's identifier and the reason
+    char id;
+    protocol::Reject reason;
+  };
+  Reply reply_queue_[kReplyQueueDepth] = {};
   int reply_first_ = 0, replies_waiting_ = 0;
   protocol::FrameParser parser_{protocol::Direction::kHostToBoard};
   bool enabled_ = false;

@@ -774,9 +774,10 @@ TEST(BoardLine, AFloodOfRequestsDropsWholeRepliesAndTheQueueStaysBounded) {
   for (int i = 0; i < 1000; ++i)
     for (char c : std::string("<>"))
       board.receive(c, 1000);
-  // The first set is due 66 ms on: 63 bytes at 9600 baud, 12 whole <N?1>; 8 more wait their turn.
-  EXPECT_EQ(port.transmit_pending(), 60u);
-  EXPECT_EQ(board.counters().replies_dropped, 1000u - 12u - 8u);
+  // The first set is due 66 ms on: 63 bytes at 9600 baud and a reply's 10-byte overrun, 14 whole <N?1>; 8
+  // more wait their turn.
+  EXPECT_EQ(port.transmit_pending(), 70u);
+  EXPECT_EQ(board.counters().replies_dropped, 1000u - 14u - 8u);
   EXPECT_EQ(board.counters().frames_rejected, 1000u);
   const std::string queued = port.take_transmit(port.transmit_pending());
   std::string whole;
@@ -785,100 +786,206 @@ TEST(BoardLine, AFloodOfRequestsDropsWholeRepliesAndTheQueueStaysBounded) {
   EXPECT_EQ(queued, whole) << "whole frames only";
 }
 
+// The board and its host port on a serial line run at the line's pace both ways (10 bits a byte), on the
+// simulated clock, a millisecond at a time as the host ports service it: what the host sends is fed in no
+// faster than the line carries it, and what it receives is kept with the millisecond it arrived whole.
+class PacedLine {
+ public:
+  firmware::SimulatedDriveTrainPort port;
+  firmware::BoardConfig config;
+  firmware::Board board{config, port};
+  std::uint64_t now_us = 1000;
+  std::string received;  // everything the host has received
+  int ms = 0;            // milliseconds run
+
+  // Queues `bytes` for the host to send (at the line's pace, after what is queued).
+  void send(const std::string& bytes) { to_send_ += bytes; }
+  // Runs `count` milliseconds; `flood` (when not empty) is sent over and over whenever nothing else is.
+  void run_ms(int count, const std::string& flood = "") {
+    const double bytes_per_ms = config.baud / (protocol::kBitsPerByte * 1000.0);  // 0.96 at 9600 baud
+    for (int i = 0; i < count; ++i, ++ms) {
+      now_us += 1000;
+      if (to_send_.empty() && flood.empty())
+        rx_credit_ = std::min(rx_credit_, 1.0);  // an idle line saves none
+      for (rx_credit_ += bytes_per_ms; rx_credit_ >= 1 && (!to_send_.empty() || !flood.empty());
+           rx_credit_ -= 1) {
+        if (to_send_.empty()) to_send_ = flood;
+        board.receive(to_send_[0], now_us);
+        to_send_.erase(0, 1);
+      }
+      board.service(now_us);
+      port.step_physics(0.001);
+      tx_credit_ += bytes_per_ms;
+      const std::string out = port.take_transmit(static_cast<std::size_t>(tx_credit_));
+      tx_credit_ -= static_cast<double>(out.size());
+      if (port.transmit_pending() == 0 && tx_credit_ > 1) tx_credit_ = 1;
+      for (char c : out) {
+        received += c;
+        if (c == '>') arrived_ms_.push_back(ms + 1);
+      }
+    }
+  }
+  // The host-side millisecond at which each whole frame that starts with `prefix` arrived, from byte `from`.
+  std::vector<int> arrivals(const std::string& prefix, std::size_t from = 0) const {
+    std::vector<int> when;
+    std::size_t frame = 0;
+    for (std::size_t at = 0; at < received.size(); ++at) {
+      if (received[at] != '>') continue;
+      const std::size_t begin = received.rfind('<', at);
+      if (begin != std::string::npos && begin >= from && received.compare(begin, prefix.size(), prefix) == 0)
+        when.push_back(arrived_ms_[frame]);
+      ++frame;
+    }
+    return when;
+  }
+  // Frames received whole, from byte `from`.
+  std::vector<std::string> frames(std::size_t from = 0) const {
+    std::vector<std::string> out;
+    for (std::size_t at = received.find('<', from); at != std::string::npos;
+         at = received.find('<', at + 1)) {
+      const std::size_t end = received.find('>', at);
+      if (end == std::string::npos) break;
+      out.push_back(received.substr(at, end - at + 1));
+    }
+    return out;
+  }
+
+ private:
+  std::string to_send_;
+  double rx_credit_ = 0, tx_credit_ = 0;
+  std::vector<int> arrived_ms_;  // per '>' received
+};
+
 // Firmware review: replies are drawn by the host, telemetry by the clock. A host flooding the line with bad
 // frames at 9600 baud (each <> draws a 5-byte <N?1>, 2.5 times what it took to send) filled the transmit
 // buffer with NAKs, and the telemetry sets behind them were dropped whole: 4 of 151 sets reached the host in
-// these 10 s. Here the line runs at its pace both ways, on the simulated clock.
+// these 10 s.
 TEST(BoardLine, AFloodOfBadFramesAtTheLineRateLeavesTheTelemetryOnTime) {
-  firmware::SimulatedDriveTrainPort port;
-  firmware::BoardConfig config;
-  firmware::Board board(config, port);
-  const double bytes_per_ms = config.baud / (protocol::kBitsPerByte * 1000.0);  // 0.96 at 9600 baud
-  double rx_credit = 0, tx_credit = 0;
-  std::uint64_t now_us = 1000;
-  std::string flood = "<>", line;
-  std::vector<int> speed_frame_ms;  // when each <S…> arrived whole at the host
-  std::size_t searched = 0, sent = 0;
-  for (int ms = 1; ms <= 10000; ++ms) {
-    now_us += 1000;
-    for (rx_credit += bytes_per_ms; rx_credit >= 1; rx_credit -= 1)
-      board.receive(flood[sent++ % flood.size()], now_us);
-    board.service(now_us);
-    port.step_physics(0.001);
-    tx_credit += bytes_per_ms;
-    const std::string out = port.take_transmit(static_cast<std::size_t>(tx_credit));
-    tx_credit -= static_cast<double>(out.size());
-    if (port.transmit_pending() == 0 && tx_credit > 1) tx_credit = 1;  // an idle line saves up no bytes
-    line += out;
-    while (true) {
-      const std::size_t at = line.find("<S", searched);
-      const std::size_t end = at == std::string::npos ? at : line.find('>', at);
-      if (end == std::string::npos) break;
-      speed_frame_ms.push_back(ms);
-      searched = end + 1;
-    }
-  }
-  line += port.take_transmit(port.transmit_pending());  // what was still queued at the end
+  PacedLine line;
+  line.run_ms(10000, "<>");
+  line.received += line.port.take_transmit(line.port.transmit_pending());  // what was still queued at the end
   // THEN every telemetry set of the 10 s came through on time: set k is due at 68 + 66·k ms (the first
-  // service at 2 ms, then one period), and its <S…> is on the line within 17 ms of that (its own 11 bytes,
-  // one 5-byte reply ahead of it, a 1 ms tick)
+  // service at 2 ms, then one period), and its <S…> is on the line within 24 ms of that (its own 11 bytes,
+  // at most the replies' 10-byte overrun ahead of it, a 1 ms tick)
+  const std::vector<int> speed_frame_ms = line.arrivals("<S");
   ASSERT_EQ(speed_frame_ms.size(), 151u) << "10 s at one set every 66 ms";
+  int latest_ms = 0;
   for (std::size_t k = 0; k < speed_frame_ms.size(); ++k) {
     const int due_ms = 68 + 66 * static_cast<int>(k);
     EXPECT_GE(speed_frame_ms[k], due_ms) << "set " << k;
-    EXPECT_LE(speed_frame_ms[k], due_ms + 17) << "set " << k;
+    latest_ms = std::max(latest_ms, speed_frame_ms[k] - due_ms);
   }
-  EXPECT_EQ(port.frames_dropped(), 0u) << "nothing dropped by the full buffer";
+  EXPECT_LE(latest_ms, 24);
+  EXPECT_EQ(line.port.frames_dropped(), 0u) << "nothing dropped by the full buffer";
   // and the flood was still answered, as far as the line had room
   std::size_t naks = 0;
-  for (std::size_t at = 0; (at = line.find("<N?1>", at)) != std::string::npos; ++at)
-    ++naks;
+  for (const std::string& frame : line.frames())
+    naks += frame == "<N?1>";
+  const firmware::BoardCounters& counters = line.board.counters();
   EXPECT_GT(naks, 500u);
-  EXPECT_GT(board.counters().replies_dropped, 0u);
-  EXPECT_LE(board.counters().frames_rejected - naks - board.counters().replies_dropped, 8u) << "waiting";
+  EXPECT_GT(counters.replies_dropped, 0u);
+  EXPECT_LE(counters.frames_rejected - naks - counters.replies_dropped, 8u) << "waiting";
+}
+
+// At a long period the line has room for more than the transmit buffer holds: replies still never fill it
+// (review: at 1000 ms, 200 <> left 510 bytes queued and 98 replies dropped by the port, none counted).
+TEST(BoardLine, AtALongPeriodRepliesStillNeverFillTheTransmitBuffer) {
+  PacedLine line;
+  line.send("<R03E8>");
+  line.run_ms(100);
+  ASSERT_EQ(line.board.telemetry_ms(), 1000);
+  for (int i = 0; i < 200; ++i)
+    for (char c : std::string("<>"))
+      line.board.receive(c, line.now_us);
+  EXPECT_LE(line.port.transmit_pending(), 128u);
+  line.run_ms(3000);
+  EXPECT_EQ(line.port.frames_dropped(), 0u);
+  const firmware::BoardCounters& counters = line.board.counters();
+  std::size_t naks = 0;
+  for (const std::string& frame : line.frames())
+    naks += frame == "<N?1>";
+  EXPECT_EQ(naks + counters.replies_dropped, 200u) << "each reply sent or counted";
+  EXPECT_GE(line.arrivals("<S").size(), 3u) << "the sets of the 3 s";
 }
 
 // The other side of the rule above: a reply that finds the line busy waits for it and is not dropped (a host
-// reads a missing <NR3> as its period in force). At 50 ms a set fills the line for 39.6 ms of every 50 (at
-// the shortest period, 40 ms, there is no room for replies: firmware/README.md).
+// reads a missing <NR3> as its period in force). At 50 ms a set fills the line for 39.6 ms of every 50.
 TEST(BoardLine, AReplyThatFindsTheLineBusyWaitsForItAndIsNotDropped) {
-  firmware::SimulatedDriveTrainPort port;
-  firmware::BoardConfig config;
-  firmware::Board board(config, port);
-  std::uint64_t now_us = 1000;
-  std::string line;
-  double tx_credit = 0;
-  auto run_ms = [&](int ms) {
-    for (int i = 0; i < ms; ++i) {
-      now_us += 1000;
-      board.service(now_us);
-      tx_credit += config.baud / (protocol::kBitsPerByte * 1000.0);
-      const std::string out = port.take_transmit(static_cast<std::size_t>(tx_credit));
-      tx_credit -= static_cast<double>(out.size());
-      if (port.transmit_pending() == 0 && tx_credit > 1) tx_credit = 1;
-      line += out;
-    }
-  };
-  for (char c : std::string("<R0032>"))
-    board.receive(c, now_us);
-  run_ms(200);
-  ASSERT_EQ(board.telemetry_ms(), 50);
+  PacedLine line;
+  line.send("<R0032>");
+  line.run_ms(200);
+  ASSERT_EQ(line.board.telemetry_ms(), 50);
   int answered = 0;
   for (int request = 0; request < 20; ++request) {
     // WHEN a refused <R0001> and a <Q> arrive just after a set went to the UART (the line busy 39 ms on)
-    while (port.transmit_pending() < 30)
-      run_ms(1);
-    line.clear();
+    while (line.port.transmit_pending() < 30)
+      line.run_ms(1);
+    const std::size_t from = line.received.size();
     for (char c : std::string("<R0001><Q>"))
-      board.receive(c, now_us);
-    run_ms(120);
+      line.board.receive(c, line.now_us);
+    line.run_ms(120);
     // THEN both are answered within 120 ms
-    answered += line.find("<NR3>") != std::string::npos && line.find("<I0103>") != std::string::npos;
+    const std::vector<std::string> frames = line.frames(from);
+    answered += std::count(frames.begin(), frames.end(), "<NR3>") == 1 &&
+                std::count(frames.begin(), frames.end(), "<I0103>") == 1;
   }
   EXPECT_EQ(answered, 20);
-  EXPECT_EQ(board.counters().replies_dropped, 0u);
-  EXPECT_EQ(port.frames_dropped(), 0u);
-  EXPECT_EQ(board.telemetry_ms(), 50) << "the refused period did not take";
+  EXPECT_EQ(line.board.counters().replies_dropped, 0u);
+  EXPECT_EQ(line.port.frames_dropped(), 0u);
+  EXPECT_EQ(line.board.telemetry_ms(), 50) << "the refused period did not take";
+}
+
+// At the shortest period the line carries, 40 ms (a set takes 39.6 ms of it), a lone request is still
+// answered within a period: a reply may run one reply's length past the next set's time (review: waiting
+// for an idle line, a <Q> waited up to 720 ms).
+TEST(BoardLine, AtTheShortestPeriodALoneRequestIsAnsweredWithinAPeriod) {
+  PacedLine line;
+  line.send("<R0028>");
+  line.run_ms(200);
+  ASSERT_EQ(line.board.telemetry_ms(), 40);
+  int slowest_ms = 0;
+  for (int phase_ms = 0; phase_ms < 40; phase_ms += 3) {
+    line.run_ms(2000 + phase_ms);  // the line back to telemetry alone, then a request at another phase
+    const int asked_ms = line.ms;
+    const std::size_t from = line.received.size();
+    for (char c : std::string("<Q>"))
+      line.board.receive(c, line.now_us);
+    line.run_ms(200);
+    const std::vector<int> answered = line.arrivals("<I0103>", from);
+    ASSERT_EQ(answered.size(), 1u) << "phase " << phase_ms;
+    slowest_ms = std::max(slowest_ms, answered[0] - asked_ms);
+  }
+  EXPECT_LE(slowest_ms, 40 + 8) << "a set ahead of it, and its own 7 bytes";
+  EXPECT_EQ(line.port.frames_dropped(), 0u);
+}
+
+// A reply is encoded when it goes to the UART, in the check mode then: NAKs queued while a set went out and
+// then sent after a <K1> are checked, as the host, which reads checked frames from its <K1> on, can take them
+// (review: they went out unchecked, were dropped by the host and counted as a board without checks).
+TEST(BoardLine, RepliesWaitingAcrossAK1AreSentChecked) {
+  PacedLine line;
+  line.run_ms(100);
+  while (line.port.transmit_pending() < 30)
+    line.run_ms(1);
+  for (int i = 0; i < 11; ++i)
+    for (char c : std::string("<>"))
+      line.board.receive(c, line.now_us);
+  const std::size_t sent_unchecked = line.received.size() + line.port.transmit_pending();
+  char k1[protocol::kMaxFrameBytes];
+  for (char c : std::string(k1, protocol::encode_flag(k1, 'K', true, true)))
+    line.board.receive(c, line.now_us);
+  ASSERT_TRUE(line.board.check_mode());
+  line.run_ms(500);
+  int checked_naks = 0;
+  for (const std::string& frame : line.frames(sent_unchecked)) {
+    EXPECT_NE(frame.find('*'), std::string::npos) << frame << ": unchecked after <K1>";
+    checked_naks += frame.rfind("<N?1*", 0) == 0;
+  }
+  EXPECT_GT(checked_naks, 0) << "some NAKs waited across the <K1>";
+  int unchecked_naks = 0;  // handed to the UART before the <K1>: unchecked then, rightly
+  for (const std::string& frame : line.frames())
+    unchecked_naks += frame == "<N?1>";
+  EXPECT_EQ(unchecked_naks + checked_naks + int(line.board.counters().replies_dropped), 11);
 }
 
 TEST(BoardLine, ASlowerLineStartsWithAPeriodItCarries) {

@@ -19,6 +19,7 @@ struct AumerDriveRecord {
   std::uint32_t updates;            // set_drive calls: one per wheel and control period while the loop runs
   std::uint32_t tx_frames_dropped;  // frames not sent whole: the transmit buffer was full
   std::uint32_t rx_line_errors;     // bytes received with a framing, parity, break or overrun error
+  std::uint32_t replies_dropped;    // replies the board dropped with eight waiting (BoardCounters)
 };
 volatile AumerDriveRecord aumer_drive_record;
 }
@@ -386,6 +387,7 @@ int main() {
       }
     }
     board.service(now);
+    aumer_drive_record.replies_dropped = board.counters().replies_dropped;
     std::uint8_t byte;
     while (!(REG(kUart0 + 0x018) & (1u << 5)) && g_tx.pop(byte))
       REG(kUart0 + 0x000) = byte;  // while TX not full
