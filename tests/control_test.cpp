@@ -412,6 +412,38 @@ TEST(WheelFollowMonitor, AQuarterOfTheCommandAfterAReversalIsStillFollowing) {
   EXPECT_EQ(reports, 1);
 }
 
+// Integrator tryout: a board that ignored <S> turned its wheels at 1 rad/s under a zero command, unsaid. Told
+// to stop for 3 s and still turning: said once an episode, and remembered; a brake from full speed is no
+// such thing, nor a robot pushed with its drivers off.
+TEST(WheelFollowMonitor, WheelsTurningWithNoCommandAreReportedOnce) {
+  const double dt = 0.0656;
+  control::WheelFollowMonitor monitor;
+  int reports = 0;
+  double first_s = NAN;
+  for (int i = 1; i <= 150; ++i)
+    if (!monitor.update(dt, 0.0, 0.0, 1.0, 1.0).empty() && reports++ == 0) first_s = i * dt;
+  EXPECT_EQ(reports, 1);
+  EXPECT_GE(first_s, 3.0);
+  EXPECT_LT(first_s, 3.1);
+  EXPECT_TRUE(monitor.uncommanded());
+  monitor.reset();
+  EXPECT_TRUE(monitor.uncommanded()) << "the session had it";
+  // A stop from 2.6 rad/s, braked to rest in 1.2 s
+  control::WheelFollowMonitor braking;
+  for (int i = 0; i < 60; ++i)
+    braking.update(dt, 2.6, 2.6, 2.6, 2.6);
+  for (int i = 1; i <= 150; ++i) {
+    const double speed = std::max(0.0, 2.6 * (1 - i * dt / 1.2));
+    EXPECT_EQ(braking.update(dt, 0.0, 0.0, speed, speed), "") << i * dt << " s into the stop";
+  }
+  EXPECT_FALSE(braking.uncommanded());
+  // Pushed by hand, the drivers off
+  control::WheelFollowMonitor pushed;
+  for (int i = 0; i < 150; ++i)
+    EXPECT_EQ(pushed.update(dt, 0.0, 0.0, 1.0, 1.0, /*drivers_on=*/false), "");
+  EXPECT_FALSE(pushed.uncommanded());
+}
+
 // A gap in the telemetry (a cut link, a board reset) is no evidence of the wheels: the board's watchdog
 // stopped them while the host could not hear it, and the first sample after the gap, at rest under a
 // command that stood all along, would read as three seconds of not following. The hold starts again.

@@ -458,6 +458,39 @@ TEST(BoardFault, ABoardThatAnswersWithoutChecksIsNamedAsSuch) {
   }
 }
 
+// Integrator tryout: a board that ignored <S> and turned its wheels at 1 rad/s under a zero command for 10 s
+// went without a word, and the session ended "ok". Here, on a real pty, a board that sends the telemetry of
+// wheels at 1 rad/s whatever it is told: once both wheels have been told to stop for 3 s, an event says so,
+// and the session has it.
+TEST(BoardFault, WheelsTurningWithNoCommandAreSaid) {
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  EngineOnPort rig(port.path);
+  std::string error;
+  ASSERT_TRUE(rig.engine.open(now_us(), error)) << error;
+  std::int32_t counts = 0;
+  bool said = false;
+  for (int set = 0; set < 150 && !said; ++set) {  // a hang guard of 10 s
+    char out[3 * protocol::kMaxFrameBytes];
+    std::size_t n = protocol::encode_speed(out, 1000, 1000, true);
+    n += protocol::encode_positions(out + n, counts, counts, true);
+    n += protocol::encode_battery(out + n, 12600, 'F', true);
+    counts += 2201;  // 1 rad/s for 66 ms at 33 536 counts a radian
+    ASSERT_EQ(::write(port.master, out, n), ssize_t(n));
+    said = step_until_event(rig.engine, "motor board: the wheels turn with no command: left +", 0.066);
+  }
+  ASSERT_TRUE(said);
+  const app::EngineSnapshot& s = rig.engine.snapshot();
+  EXPECT_TRUE(s.wheels_uncommanded);
+  EXPECT_EQ(s.cmd_left_mradps, 0);
+  EXPECT_EQ(s.cmd_right_mradps, 0);
+  for (const auto& e : s.events) {
+    if (e.text.find("with no command") != std::string::npos) {
+      EXPECT_NE(e.text.find("both told to stop 3 s ago"), std::string::npos) << e.text;
+    }
+  }
+}
+
 // Review: a device that went away (EIO: an unplugged adapter, the far end of a pty closed) before it ever
 // answered read "no answer on PORT (not the motor board, …)". It is named as gone.
 TEST(BoardFault, ADeviceGoneBeforeItAnsweredIsNamedAsGoneNotSilent) {

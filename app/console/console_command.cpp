@@ -366,6 +366,13 @@ int run_console(const ConsoleOptions& options) {
     failure = failure.empty() ? never : failure + "; " + never;
     if (code == 0) code = 1;
   }
+  // Wheels that turned under a zero command: a board that does not act on the host's commands is no session
+  // (integrator tryout: 1 rad/s for 10 s, and "ok": true).
+  if (s.wheels_uncommanded) {
+    const std::string runaway = "the wheels turned with no command (the board did not act on the commands)";
+    failure = failure.empty() ? runaway : failure + "; " + runaway;
+    if (code == 0) code = 1;
+  }
   // --auto that never started said nothing and ended "ok" (integrator tryout: 61 frames, none answered).
   // Named with its cause, and a failure once a pose had its chance (frames due, as above): the session did
   // not do what it was asked. Not where the camera or the board has been named already, nor after a Stop.

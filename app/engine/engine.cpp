@@ -680,12 +680,16 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
   // Not judged while the board has its drivers off for a known reason (the motors disabled, the battery
   // empty: the review saw an empty battery blamed on the wheels); a zero command ends an episode.
   const bool drivers_off = !snapshot_.motors_enabled || battery_empty();
-  const std::string not_following =
-      wheel_monitor_.update(dt, drivers_off ? 0.0 : snapshot_.cmd_left_mradps * 1e-3,
-                            drivers_off ? 0.0 : snapshot_.cmd_right_mradps * 1e-3,
-                            telemetry.left_speed_mradps * 1e-3, telemetry.right_speed_mradps * 1e-3);
+  const std::string not_following = wheel_monitor_.update(
+      dt, drivers_off ? 0.0 : snapshot_.cmd_left_mradps * 1e-3,
+      drivers_off ? 0.0 : snapshot_.cmd_right_mradps * 1e-3, telemetry.left_speed_mradps * 1e-3,
+      telemetry.right_speed_mradps * 1e-3, !drivers_off);
+  const bool uncommanded = wheel_monitor_.uncommanded() && !snapshot_.wheels_uncommanded;
+  snapshot_.wheels_uncommanded = wheel_monitor_.uncommanded();
   if (!not_following.empty()) {
-    if (navigator_.mode() == control::Mode::kAuto)
+    if (uncommanded)
+      note("motor board: " + not_following);
+    else if (navigator_.mode() == control::Mode::kAuto)
       stop_auto(not_following);
     else
       note("manual driving: " + not_following);

@@ -87,8 +87,9 @@ struct EngineSnapshot {
   hal::LinkState link = hal::LinkState::kClosed;
   std::string link_fault;  // while the link is not up: the last event saying why (empty once it is up)
   hal::LinkStats link_stats;
-  bool board_answered = false;    // the motor board's link has been up in this session
-  std::uint32_t link_losses = 0;  // times it went from up to silent
+  bool board_answered = false;      // the motor board's link has been up in this session
+  bool wheels_uncommanded = false;  // the wheels turned with no command in this session (WheelFollowMonitor)
+  std::uint32_t link_losses = 0;    // times it went from up to silent
   hal::PowerStatus power;
   double worst_step_s = 0.0;
   // The longest time between two steps, and how many were over kStallS: a host that stalled (stopped, swapped

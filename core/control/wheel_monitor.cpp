@@ -20,7 +20,8 @@ bool WheelFollowMonitor::Wheel::update(const WheelFollowSettings& s, double alph
 }
 
 std::string WheelFollowMonitor::update(double dt_s, double command_left_radps, double command_right_radps,
-                                       double measured_left_radps, double measured_right_radps) {
+                                       double measured_left_radps, double measured_right_radps,
+                                       bool drivers_on) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return {};
   if (dt_s > settings_.max_gap_s) {
     reset();
@@ -29,6 +30,24 @@ std::string WheelFollowMonitor::update(double dt_s, double command_left_radps, d
   const double alpha = 1.0 - std::exp(-dt_s / settings_.average_s);
   const bool left = left_.update(settings_, alpha, dt_s, command_left_radps, measured_left_radps);
   const bool right = right_.update(settings_, alpha, dt_s, command_right_radps, measured_right_radps);
+  // Told to stop and turning on: the brake from full speed takes about a second, the averages another two.
+  const bool told_to_stop = drivers_on && command_left_radps == 0.0 && command_right_radps == 0.0;
+  stopped_held_s_ = told_to_stop ? stopped_held_s_ + dt_s : 0.0;
+  const bool turning = std::max(std::abs(left_.measured_radps), std::abs(right_.measured_radps)) >=
+                       settings_.min_command_radps;
+  if (stopped_held_s_ >= settings_.hold_s && turning) {
+    if (uncommanded_) return {};  // said once an episode
+    uncommanded_ = uncommanded_seen_ = true;
+    char text[360];
+    std::snprintf(
+        text, sizeof text,
+        "the wheels turn with no command: left %+.2f rad/s, right %+.2f (%.0f s averages), both told "
+        "to stop %.0f s ago (the board not acting on the commands, or a motor driver stuck on): the "
+        "console cannot stop them; cut the motor power",
+        left_.measured_radps, right_.measured_radps, settings_.average_s, stopped_held_s_);
+    return text;
+  }
+  if (!told_to_stop || !turning) uncommanded_ = false;
   if (!left && !right) {
     failing_ = false;
     return {};
@@ -50,6 +69,8 @@ void WheelFollowMonitor::reset() {
   left_ = {};
   right_ = {};
   failing_ = false;
+  stopped_held_s_ = 0.0;
+  uncommanded_ = false;  // uncommanded_seen_ stays: the session had it
 }
 
 }  // namespace aumer::control
