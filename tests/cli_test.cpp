@@ -1112,6 +1112,37 @@ TEST_F(Cli, ASecondSessionIntoAFolderHoldingALogIsRefusedAndTheLogKept) {
   EXPECT_EQ(read_text(log / "session.mcap"), first_mcap);
 }
 
+// Integrator tryout: a folder of one still image as the camera (a frozen camera, as a stalled driver handing
+// out its last buffer) had every frame taken as a fresh pose: the robot turned 26° on its encoders while the
+// estimate stayed put, "tracking". The same picture while the wheels move is no pose; standing, it is.
+TEST_F(Cli, AFrozenCameraGivesNoPoseOnceTheWheelsMove) {
+  const fs::path rendered = dir_ / "rendered", still = dir_ / "still";
+  ASSERT_EQ(run("render --out " + rendered.string() + " --count 1 --seed 3").exit_code, 0);
+  fs::create_directories(still);
+  for (int i = 0; i < 150; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%04d.png", i);
+    fs::copy_file(rendered / "realistic_0000.png", still / name);
+  }
+  const fs::path config = dir_ / "still.yaml";
+  std::ofstream(config) << "camera: {source: 'file:" << still.string() << "'}\n";
+  const fs::path script = dir_ / "drive.txt";
+  std::ofstream(script) << "1.0 key-hold up 2.0\n";
+  // On the real clock (a file camera): the drive is 2 s at 0.2 m/s, the 5 cm passed after a quarter second.
+  const CommandResult standing = run("console --headless --duration 3 --config " + config.string());
+  EXPECT_EQ(standing.err.find("camera frozen"), std::string::npos) << "standing still: " << standing.err;
+  const CommandResult driven =
+      run("console --headless --duration 4 --config " + config.string() + " --script " + script.string());
+  const std::size_t said = driven.err.find("aumer console: vision: no pose taken: camera frozen: ");
+  ASSERT_NE(said, std::string::npos) << driven.err;
+  EXPECT_NE(driven.err.find("frames of the same picture while the wheels moved 0.0", said), std::string::npos)
+      << "said as the wheels passed 5 cm: " << driven.err;
+  EXPECT_EQ(driven.err.find("camera: the pictures change again"), std::string::npos)
+      << "never: " << driven.err;
+  const auto summary = nlohmann::json::parse(driven.out);
+  EXPECT_LT(summary["frames_taken"].get<int>(), summary["frames"].get<int>() / 2) << summary;
+}
+
 // Operator tryout: a full disk under the session log was said only when the session ended. It is an event
 // at once (headless: on stderr), with the session going on, and the summary is not "ok".
 TEST_F(Cli, ASessionLogThatCannotBeWrittenIsSaidDuringTheSession) {

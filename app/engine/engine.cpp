@@ -812,6 +812,45 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     if (estimate.ok) pose_long_lost_ = false;
     camera_back_held_ = camera_back_ && held;
   }
+  // A camera that delivers the same picture while the wheels move is frozen (a stalled driver handing out its
+  // last buffer, a recording of one still): every frame of it would be taken as a fresh pose of the place it
+  // shows, and the filter put the gap down to odometry (integrator tryout: a folder of one still image, the
+  // robot turned 26° on its encoders while the estimate stayed at −1.5°, "tracking"). A real sensor's noise
+  // never gives two equal frames, nor the simulated camera two of different places; equal frames standing
+  // still are fine. The same content since the odometry moved 5 cm or turned 2° is no pose.
+  {
+    std::uint64_t hash = 1469598103934665603ull;  // FNV-1a, 64 bits, over the pixels row by row
+    for (int row = 0; row < frame.gray.rows; ++row) {
+      const unsigned char* p = frame.gray.ptr<unsigned char>(row);
+      for (int col = 0; col < frame.gray.cols * frame.gray.channels(); ++col)
+        hash = (hash ^ p[col]) * 1099511628211ull;
+    }
+    if (hash != frame_content_hash_ || same_content_frames_ == 0) {
+      if (frozen_said_) note("camera: the pictures change again");
+      frame_content_hash_ = hash;
+      odometry_at_content_ = odo;
+      same_content_frames_ = 1;
+      frozen_said_ = false;
+    } else {
+      ++same_content_frames_;
+      const double moved_m =
+          std::hypot(odo.x_m - odometry_at_content_.x_m, odo.y_m - odometry_at_content_.y_m);
+      const double turned_rad =
+          std::abs(std::remainder(odo.heading_rad - odometry_at_content_.heading_rad, 2 * M_PI));
+      if (moved_m > 0.05 || turned_rad > 2 * M_PI / 180) {
+        char why[240];
+        std::snprintf(
+            why, sizeof why,
+            "camera frozen: %llu frames of the same picture while the wheels moved %.2f m and turned "
+            "%.1f° (a stalled camera or driver, or a recording of one still)",
+            static_cast<unsigned long long>(same_content_frames_), moved_m, turned_rad * 180 / M_PI);
+        if (!frozen_said_) note(std::string("vision: no pose taken: ") + why);
+        frozen_said_ = true;
+        estimate.ok = false;
+        estimate.error = why;
+      }
+    }
+  }
   if (estimate.ok) camera_back_ = false;  // (the thesis method has no roll to check: its first pose ends it)
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();

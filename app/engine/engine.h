@@ -174,6 +174,12 @@ class Engine {
   odometry::FusionScheme dead_reckoning_;  // encoder odometry alone: the tracking prior between frames
   odometry::Pose2 dead_reckoned_at_frame_;
   std::uint64_t previous_frame_capture_us_ = 0;
+  // A frozen camera (see on_frame): the content of the last frame, the odometry when that content first came,
+  // how many frames in a row have had it, and whether that has been said.
+  std::uint64_t frame_content_hash_ = 0;
+  odometry::Pose2 odometry_at_content_;
+  std::uint64_t same_content_frames_ = 0;
+  bool frozen_said_ = false;
   // The mount's roll against the cross tees (on_frame): the readings judged, when the last checked frame was
   // captured, whether every frame is checked until a pose (the start, a long loss, the camera back), whether
   // the last reading was near the limit, and whether the readings refuse poses (then every frame is checked

@@ -317,14 +317,14 @@ void SessionLog::write(const EngineSnapshot& s, const std::optional<vision::Vehi
   for (const EngineEvent& event : s.events) {
     // Refusals and stops are warnings (the operator asked for something that did not happen), and so are the
     // faults: a board lost, silent, restarted or refusing, wheels not following, an input ignored, a camera
-    // fault (its events start with "camera " and a source; "camera back" is news, not a warning), and the
-    // board's ("motor board: " and why: a port missing at the start, frames without checks), and the log's
-    // own
-    // ("session log: ", a disk filling or a write that failed).
+    // fault (its events start with "camera " and a source; "camera back" is news, not a warning) or a frozen
+    // camera, the board's ("motor board: " and why: a port missing at the start, frames without checks,
+    // wheels turning with no command), and the log's own ("session log: ", a disk filling or a write that
+    // failed).
     bool warning = false;
     for (const char* phrase :
          {"refused", "stopped", "lost", "no answer", "restarted", "jumped", "do not follow", "ignored",
-          "battery empty", "camera down",
+          "battery empty", "camera down", "camera frozen",
           "camera sim:", "camera v4l2:", "camera file:", "camera mcap:", "motor board: ", "session log: "})
       warning |= event.text.find(phrase) != std::string::npos;
     out_->write(log_channel_, log_ns,
