@@ -1769,7 +1769,8 @@ TEST_F(ConsoleWindow, StartIsRefusedWhileStopIsHeld) {
   int stops = 0;
   for (const auto& [t, text] : run.events)
     stops += text == "stop: stopped by the operator";
-  EXPECT_EQ(stops, 2) << "Space, then the STOP button: its press and ImGui's click on release are one Stop";
+  EXPECT_EQ(stops, 4) << "Space, the STOP button held (its press and ImGui's click on release are one Stop), "
+                         "then a double click: two";
   EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started")));
   for (const auto& row : run.rows) {
     EXPECT_EQ(row.at("mode"), "manual") << row.at("t_s");

@@ -263,9 +263,12 @@ std::uint64_t g_last_input_us = 0;
 // as long as it is held, operator tryout), told to the controller as they change.
 bool g_stop_keys_down[2] = {false, false};
 bool g_stop_button_down = false, g_stop_pad_down = false;  // the STOP button; the gamepad's B
-// The press on STOP stopped already (on_mouse_button): ImGui's click on its release is the same Stop, not a
-// second one (a click logged two stop events: operator tryout).
-bool g_stop_taken_at_press = false;
+// Presses on STOP that stopped already (on_mouse_button): ImGui's click on each one's release is the same
+// Stop, not a second one (a click logged two stop events: operator tryout). A count, not a flag: the
+// callbacks of a double click can all come in one poll, ahead of ImGui's frames (review). Forgotten at a
+// frame with every input handed over, the button up and no click (a press slid off STOP has none), so no
+// later click is taken for one.
+int g_stop_presses_taken = 0;
 void tell_stop_held() {
   if (g_session)
     g_session->controller.stop_held(g_stop_keys_down[0] || g_stop_keys_down[1] || g_stop_button_down ||
@@ -286,13 +289,12 @@ void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
     return;
   }
   if (action != GLFW_PRESS) return;
-  g_stop_taken_at_press = false;
   const auto stop = g_ui->layout.find("stop");
   if (stop == g_ui->layout.end()) return;
   const ImVec4& r = stop->second;
   if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) {
     g_stop_button_down = true;
-    g_stop_taken_at_press = true;
+    ++g_stop_presses_taken;
     tell_stop_held();
     g_session->controller.stop();
   }
@@ -896,7 +898,14 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ImGui::PopStyleColor();
   if (buttons.same_line) ImGui::SameLine();
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.6f, 0.15f, 0.15f, 1));
-  if (ImGui::Button(stop_label, ImVec2(-1, 0)) && !std::exchange(g_stop_taken_at_press, false)) c.stop();
+  if (ImGui::Button(stop_label, ImVec2(-1, 0))) {
+    if (g_stop_presses_taken > 0)
+      --g_stop_presses_taken;
+    else
+      c.stop();
+  } else if (!ImGui::IsMouseDown(ImGuiMouseButton_Left) && g_trickle.empty()) {
+    g_stop_presses_taken = 0;  // every press handed to ImGui, the button up, no click
+  }
   mark(ui, "stop");
   ImGui::PopStyleColor();
   // The engine's present state, then the last thing that happened, with its age: a past event is never
