@@ -334,7 +334,7 @@ TEST(SessionLog, ASplineNoLongerFollowedIsDeletedFromTheScene) {
   EXPECT_EQ(deleted[2], "");
 }
 
-// Operator tryout: a log grows about 3 GB an hour (every camera frame), and a full disk was said only when
+// Operator tryout: a log grows about 2.4 GB an hour (every camera frame), and a full disk was said only when
 // the session ended. A write that fails is said at once, during the session, once.
 TEST(SessionLog, AWriteThatFailsIsSaidDuringTheSessionOnce) {
   const fs::path dir = fs::path(testing::TempDir()) / "session_log_full_now";
@@ -393,9 +393,91 @@ TEST(SessionLog, ADiskFillingIsSaidOnceWithWhatIsLeft) {
     const fs::space_info space = fs::space(dir);
     EXPECT_NEAR(free_gb, space.available / 1e9, 0.05 * space.available / 1e9 + 0.01) << text;
     EXPECT_NE(text.find(" on " + dir.string() + ": about "), std::string::npos) << text;
-    EXPECT_NE(text.find(" MB/s (camera.log_every: N keeps every Nth frame"), std::string::npos) << text;
+    EXPECT_NE(text.find(" kB/s (camera.log_every: N keeps every Nth frame"), std::string::npos) << text;
     fs::remove_all(dir);
   }
+}
+
+// The warning's levels on the real file system: a limit set to twice what the disk holds at the log's rate
+// without images (measured first, in a log of its own) warns at the first check; camera frames then raise
+// the rate far past five times, and the second level is said; the rate falling back says nothing more (the
+// free space did not come back: review, the warning came again when the rate rose after a lull).
+TEST(SessionLog, TheDiskWarningSaysItsSecondLevelWhenTheRateRisesAndNotAgainAfter) {
+  const fs::path base = fs::path(testing::TempDir()) / "session_log_levels";
+  fs::remove_all(base);
+  auto write_rows = [](SessionLog& log, EngineSnapshot& s, double from_s, double to_s, bool frames) {
+    cv::Mat noise(240, 320, CV_8UC1);
+    for (double t = from_s; t < to_s - 1e-9; t += 0.01) {
+      s.now_us = static_cast<std::uint64_t>(std::llround(t * 1e6));
+      if (frames) {
+        cv::randu(noise, 0, 256);
+        s.frame = noise.clone();
+        ++s.frame_sequence;
+        s.estimate = vision::PoseEstimate{};
+      } else {
+        s.estimate.reset();
+      }
+      log.write(s);
+    }
+  };
+  // The rate without images, 1 → 6 s (between two checks, as the log measures it)
+  double rows_rate_bps = 0;
+  {
+    SessionLog log;
+    std::string error;
+    ASSERT_TRUE(log.open((base / "rate").string(), error)) << error;
+    EngineSnapshot s;
+    write_rows(log, s, 1.0, 1.01, false);
+    const auto size = [&] {
+      return fs::file_size(base / "rate" / "session.csv") + fs::file_size(base / "rate" / "session.mcap");
+    };
+    const auto before = size();
+    write_rows(log, s, 1.01, 6.01, false);
+    rows_rate_bps = double(size() - before) / 5.0;
+    log.close();
+  }
+  ASSERT_GT(rows_rate_bps, 0);
+  const double free_bytes = double(fs::space(base).available);
+  SessionLog log;
+  std::vector<std::pair<double, std::string>> warnings;
+  EngineSnapshot s;
+  log.set_warning_handler([&](const std::string& text) { warnings.emplace_back(s.now_us * 1e-6, text); });
+  SessionLogSettings settings;
+  settings.low_disk_warning_s = 2 * free_bytes / rows_rate_bps;
+  std::string error;
+  ASSERT_TRUE(log.open((base / "levels").string(), error, settings)) << error;
+  write_rows(log, s, 1.0, 6.5, false);    // level 1 at the check at 6 s
+  write_rows(log, s, 6.5, 11.5, true);    // level 2 at 11 s (320 × 240 of noise, 100 a second)
+  write_rows(log, s, 11.5, 22.0, false);  // the rate back down: nothing more
+  log.close();
+  ASSERT_EQ(warnings.size(), 2u) << (warnings.empty() ? "" : warnings.back().second);
+  EXPECT_NEAR(warnings[0].first, 6.0, 0.02) << warnings[0].second;
+  EXPECT_NEAR(warnings[1].first, 11.0, 0.02) << warnings[1].second;
+  EXPECT_NE(warnings[0].second.find(" kB/s (camera.log_every"), std::string::npos) << warnings[0].second;
+  EXPECT_NE(warnings[1].second.find(" MB/s (camera.log_every"), std::string::npos) << warnings[1].second;
+  fs::remove_all(base);
+}
+
+// Review: the log's folder removed during the session left the log writing to unlinked files, gone at the
+// close, without a word. Said once, at the next check.
+TEST(SessionLog, ItsFolderRemovedIsSaidOnce) {
+  const fs::path dir = fs::path(testing::TempDir()) / "session_log_removed";
+  fs::remove_all(dir);
+  SessionLog log;
+  std::vector<std::string> warnings;
+  log.set_warning_handler([&](const std::string& text) { warnings.push_back(text); });
+  std::string error;
+  ASSERT_TRUE(log.open(dir.string(), error)) << error;
+  EngineSnapshot s;
+  for (int i = 0; i < 2000; ++i) {  // 20 s; the folder removed at 3 s
+    s.now_us = 1'000'000 + i * 10'000;
+    if (i == 200) fs::remove_all(dir);
+    log.write(s);
+  }
+  log.close();
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0], "session log: " + dir.string() + ": " + std::strerror(ENOENT) +
+                             " (the folder was removed?): what is logged now is lost when the session ends");
 }
 
 // CLI review: on a full disk the console's log was 4 kB of a session and its summary said ok. A log that

@@ -7,8 +7,11 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "app/engine/engine_runner.h"
 #include "app/log/foxglove_server.h"
@@ -210,6 +213,11 @@ int run_console(const ConsoleOptions& options) {
   FoxgloveServer live;
   if (options.foxglove_port && !live.start(options.foxglove_port, config.live.open, error))
     return start_failed(error);
+  struct {  // the session log's warnings, and which the engine took (below)
+    std::mutex mutex;
+    std::vector<std::string> texts;
+    std::vector<bool> delivered;
+  } log_warnings;
   SessionLog log;
   // A --log that cannot be written is a usage error (exit 2), with the summary line as every failed start
   // (researcher tryout: stdout was empty).
@@ -219,9 +227,27 @@ int run_console(const ConsoleOptions& options) {
   std::unique_ptr<SessionLogThread> log_thread;
   if (!options.log_dir.empty()) {
     // The log's warnings (a disk filling, a write that failed) are the engine's events: the window's notice,
-    // headless stderr, and the log itself while it can still be written.
-    log.set_warning_handler(
-        [&runner](const std::string& text) { runner.post([text](Engine& e) { e.operator_notice(text); }); });
+    // headless stderr, and the log itself while it can still be written. One the engine no longer took (the
+    // log thread can be seconds behind a simulated clock's engine, and drains after it stopped) goes to
+    // stderr at the end (review: it was lost).
+    log.set_warning_handler([&runner, &log_warnings](const std::string& text) {
+      std::size_t index;
+      {
+        std::lock_guard<std::mutex> lock(log_warnings.mutex);
+        index = log_warnings.texts.size();
+        log_warnings.texts.push_back(text);
+        log_warnings.delivered.push_back(false);
+      }
+      runner.post([&log_warnings, index](Engine& e) {
+        std::string said;
+        {
+          std::lock_guard<std::mutex> lock(log_warnings.mutex);
+          log_warnings.delivered[index] = true;
+          said = log_warnings.texts[index];
+        }
+        e.operator_notice(said);
+      });
+    });
     log_thread = std::make_unique<SessionLogThread>(log, /*drop_when_behind=*/!simulated_clock);
     runner.add_observer([&](const EngineSnapshot& s) { log_thread->push(s, robot->true_pose()); });
   }
@@ -314,6 +340,12 @@ int run_console(const ConsoleOptions& options) {
     window_failure = session.window_failure;
   }
   if (log_thread) log_thread->finish();
+  {
+    std::lock_guard<std::mutex> lock(log_warnings.mutex);
+    for (std::size_t i = 0; i < log_warnings.texts.size(); ++i)
+      if (!log_warnings.delivered[i])
+        std::fprintf(stderr, "aumer console: %s\n", log_warnings.texts[i].c_str());
+  }
   if (live_thread) live_thread->finish();
   live.stop();
   log.close();

@@ -351,30 +351,49 @@ void SessionLog::check_disk(std::uint64_t now_us) {
     warn_("session log: " + write_error() + ": the log is not the whole session from here");
   }
   constexpr std::uint64_t kCheckUs = 5000000;
-  if (last_disk_check_us_ == 0) last_disk_check_us_ = first_us_;
-  if (now_us < last_disk_check_us_ + kCheckUs) return;
-  struct statvfs disk {};
   const long csv_bytes = csv_ ? std::ftell(csv_) : 0;
   const std::uint64_t written =
       mcap_.bytes_written() + static_cast<std::uint64_t>(csv_bytes > 0 ? csv_bytes : 0);
+  if (last_disk_check_us_ == 0) {
+    // The rate from the rows on: the header and the schemas, written at the open, are no rate.
+    last_disk_check_us_ = now_us;
+    bytes_at_disk_check_ = written;
+    return;
+  }
+  if (now_us < last_disk_check_us_ + kCheckUs) return;
   const double rate_bps = double(written - bytes_at_disk_check_) / ((now_us - last_disk_check_us_) * 1e-6);
   last_disk_check_us_ = now_us;
   bytes_at_disk_check_ = written;
-  if (::statvfs(dir_.c_str(), &disk) != 0 || rate_bps <= 0) return;
+  struct statvfs disk {};
+  if (::statvfs(dir_.c_str(), &disk) != 0) {
+    // The folder removed under the log: the files written on are unlinked, and gone at the close (review).
+    if (!folder_gone_said_)
+      warn_("session log: " + dir_ + ": " + std::strerror(errno) +
+            " (the folder was removed?): what is logged now is lost when the session ends");
+    folder_gone_said_ = true;
+    return;
+  }
+  if (rate_bps <= 0) return;
   const double free_bytes = double(disk.f_bavail) * double(disk.f_frsize);
   const double left_s = free_bytes / rate_bps;
   const double limit_s = settings_.low_disk_warning_s;
   const int level = left_s < limit_s / 5 ? 2 : left_s < limit_s ? 1 : 0;
-  if (left_s > 2 * limit_s) disk_warning_said_ = 0;  // room came back (a hysteresis: no warning every 5 s)
+  // Room came back: keyed on the free space, not on what is left at the rate (a camera down for a while
+  // lowers the rate, and the warning came again when its frames did: review).
+  if (disk_warning_said_ && free_bytes > 2 * free_at_warning_bytes_) disk_warning_said_ = 0;
   if (level <= disk_warning_said_) return;
   disk_warning_said_ = level;
-  char left[32], text[400];
+  free_at_warning_bytes_ = free_bytes;
+  char left[32], rate[32];
   std::snprintf(left, sizeof left, left_s < 120 ? "%.0f s" : "%.0f min", left_s < 120 ? left_s : left_s / 60);
-  std::snprintf(text, sizeof text,
-                "session log: %.2f GB free on %s: about %s more of this log at its %.2f MB/s "
-                "(camera.log_every: N keeps every Nth frame; or log to a larger disk)",
-                free_bytes / 1e9, dir_.c_str(), left, rate_bps / 1e6);
-  warn_(text);
+  std::snprintf(rate, sizeof rate, rate_bps < 1e6 ? "%.0f kB/s" : "%.1f MB/s",
+                rate_bps < 1e6 ? rate_bps / 1e3 : rate_bps / 1e6);
+  char free_text[32];
+  std::snprintf(free_text, sizeof free_text, "%.2f GB", free_bytes / 1e9);
+  warn_("session log: " + std::string(free_text) + " free on " + dir_ + ": about " + left +
+        " more of this log at its " + rate +
+        " (camera.log_every: N keeps every Nth frame; or log to a larger "
+        "disk)");
 }
 
 SessionLogThread::SessionLogThread(SessionLog& log, bool drop_when_behind, std::size_t capacity)

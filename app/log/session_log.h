@@ -50,8 +50,9 @@ class SessionLog {
   std::string write_error() const;
   // Called on the writing thread, during the session, with what the operator should know before the end: a
   // write that failed (the log is not the whole session from there), the disk filling (see
-  // SessionLogSettings::low_disk_warning_s). Each said once; the disk's again once room came back. Why: a log
-  // grows about 3 GB an hour with every camera frame, and a full disk was said only when the session ended.
+  // SessionLogSettings::low_disk_warning_s), the folder removed. Each said once; the disk's again once the
+  // free space has doubled. Why: a log grows about 2.4 GB an hour with every camera frame (README), and a
+  // full disk was said only when the session ended.
   void set_warning_handler(std::function<void(const std::string&)> handler) { warn_ = std::move(handler); }
 
  private:
@@ -79,6 +80,8 @@ class SessionLog {
   std::function<void(const std::string&)> warn_;
   bool write_failure_said_ = false;
   int disk_warning_said_ = 0;  // 0 none, 1 under low_disk_warning_s, 2 under a fifth of it
+  double free_at_warning_bytes_ = 0;
+  bool folder_gone_said_ = false;
   std::uint64_t last_disk_check_us_ = 0, bytes_at_disk_check_ = 0;
 };
 
