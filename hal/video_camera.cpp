@@ -41,6 +41,13 @@ cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics&
   return resized;
 }
 
+// The images a folder recording holds, by their names: png, jpg, pgm, bmp, tif.
+bool is_image_name(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".bmp" || ext == ".tif";
+}
+
 bool read_file(const std::string& path, std::vector<unsigned char>& bytes) {
   std::ifstream file(path, std::ios::binary);
   if (!file) return false;
@@ -235,11 +242,7 @@ class FileCamera final : public Camera {
         // Regular files only: opening a FIFO blocks until a writer comes (tryout: the console hung for good).
         std::error_code entry_ec;
         if (!entry.is_regular_file(entry_ec)) continue;
-        std::string ext = entry.path().extension().string();
-        std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-        if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".bmp" ||
-            ext == ".tif")
-          images_.push_back(entry.path().string());
+        if (is_image_name(entry.path())) images_.push_back(entry.path().string());
       }
       std::sort(images_.begin(), images_.end());
       if (images_.empty()) {
@@ -249,6 +252,10 @@ class FileCamera final : public Camera {
       return fail("no such file or folder", error);
     } else if (!std::filesystem::is_regular_file(path_, ec)) {
       return fail("is not a regular file or a folder (a FIFO, device or socket)", error);
+    } else if (is_image_name(path_)) {
+      // One image: a recording of one frame, read as a folder's are (integrator tryout: opened as a video, a
+      // corrupt one printed FFmpeg's "Invalid PNG signature" and read as "end of the recording").
+      images_.push_back(path_);
     } else if (!(video_.open(path_, cv::CAP_FFMPEG) && video_.isOpened()) &&
                !(video_.open(path_, cv::CAP_OPENCV_MJPEG) && video_.isOpened())) {
       // FFmpeg reads what webcams record; OpenCV's own MJPEG reader covers builds without it.
@@ -297,7 +304,8 @@ class FileCamera final : public Camera {
           const cv::Exception&) {  // a decoder's assertion is a frame it cannot read, not the console's end
         frame.release();
       }
-      if (frame.empty()) return skip(source + ": unreadable image (skipped)");
+      if (frame.empty())
+        return skip(source + ": cannot decode the image (corrupt, or not an image; skipped)");
     } else {
       source = path_ + " frame " + std::to_string(next_);
       if (!video_.read(frame) || frame.empty()) {

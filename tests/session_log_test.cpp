@@ -611,6 +611,34 @@ TEST(FileCamera, BadSourcesAreNamedAndStayFaulted) {
   EXPECT_NE(error.find("is a folder, not a V4L2 camera"), std::string::npos) << error;
 }
 
+// Integrator tryout: one image file as the camera was opened as a video; a corrupt one printed FFmpeg's
+// "Invalid PNG signature" on stderr and read as "end of the recording". It is a recording of one frame, read
+// as a folder's images are.
+TEST(FileCamera, OneImageIsARecordingOfOneFrame) {
+  const vision::CameraIntrinsics camera;
+  const fs::path dir = fs::path(testing::TempDir()) / "one_image";
+  fs::create_directories(dir);
+  const fs::path good = dir / "frame.png", bad = dir / "broken.png";
+  ASSERT_TRUE(cv::imwrite(good.string(), cv::Mat(camera.height, camera.width, CV_8UC1, cv::Scalar(90))));
+  std::ofstream(bad) << "hello";
+  std::string error;
+  auto one = hal::make_file_camera(good.string(), camera, {});
+  ASSERT_TRUE(one->open(error)) << error;
+  const auto frame = one->grab(1'000'000);
+  ASSERT_TRUE(frame.has_value());
+  EXPECT_EQ(frame->gray.at<unsigned char>(10, 10), 90);
+  EXPECT_FALSE(one->grab(2'000'000).has_value());
+  EXPECT_NE(one->fault().find("end of the recording"), std::string::npos) << one->fault();
+  auto broken = hal::make_file_camera(bad.string(), camera, {});
+  ASSERT_TRUE(broken->open(error)) << error;
+  EXPECT_FALSE(broken->grab(1'000'000).has_value());
+  EXPECT_NE(
+      broken->fault().find(bad.string() + ": cannot decode the image (corrupt, or not an image; skipped)"),
+      std::string::npos)
+      << broken->fault();
+  fs::remove_all(dir);
+}
+
 // Operator tryout: a recording missing when the console started was never taken up once it appeared. It is
 // tried again every second, as a V4L2 camera is.
 TEST(FileCamera, AMissingRecordingIsTakenUpOnceItAppears) {

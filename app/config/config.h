@@ -33,7 +33,8 @@ const char* to_string(Feedback feedback);
 
 // Where frames come from (camera.source): the rendered ceiling, a V4L2 device, or a recording.
 struct CameraSourceConfig {
-  // sim | v4l2:INDEX | v4l2:/dev/videoN | file:PATH (a video or an image folder) | mcap:FILE (a session log)
+  // sim | v4l2:INDEX | v4l2:/dev/videoN | file:PATH (a video, an image folder or one image) | mcap:FILE
+  // (a session log)
   DeviceSource source;
   double rate_hz = 30.0;     // sim and file playback rate; requested from V4L2
   double latency_s = 0.033;  // sim: capture to delivery; v4l2: assumed transfer time for the capture stamp
