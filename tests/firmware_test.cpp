@@ -800,6 +800,11 @@ class PacedLine {
 
   // Queues `bytes` for the host to send (at the line's pace, after what is queued).
   void send(const std::string& bytes) { to_send_ += bytes; }
+  // Sends `<R…>` and runs until the board has taken it (200 ms).
+  void set_period(const std::string& frame) {
+    send(frame);
+    run_ms(200);
+  }
   // Runs `count` milliseconds; `flood` (when not empty) is sent over and over whenever nothing else is.
   void run_ms(int count, const std::string& flood = "") {
     const double bytes_per_ms = config.baud / (protocol::kBitsPerByte * 1000.0);  // 0.96 at 9600 baud
@@ -891,8 +896,7 @@ TEST(BoardLine, AFloodOfBadFramesAtTheLineRateLeavesTheTelemetryOnTime) {
 // (review: at 1000 ms, 200 <> left 510 bytes queued and 98 replies dropped by the port, none counted).
 TEST(BoardLine, AtALongPeriodRepliesStillNeverFillTheTransmitBuffer) {
   PacedLine line;
-  line.send("<R03E8>");
-  line.run_ms(100);
+  line.set_period("<R03E8>");
   ASSERT_EQ(line.board.telemetry_ms(), 1000);
   for (int i = 0; i < 200; ++i)
     for (char c : std::string("<>"))
@@ -912,8 +916,7 @@ TEST(BoardLine, AtALongPeriodRepliesStillNeverFillTheTransmitBuffer) {
 // reads a missing <NR3> as its period in force). At 50 ms a set fills the line for 39.6 ms of every 50.
 TEST(BoardLine, AReplyThatFindsTheLineBusyWaitsForItAndIsNotDropped) {
   PacedLine line;
-  line.send("<R0032>");
-  line.run_ms(200);
+  line.set_period("<R0032>");
   ASSERT_EQ(line.board.telemetry_ms(), 50);
   int answered = 0;
   for (int request = 0; request < 20; ++request) {
@@ -940,8 +943,7 @@ TEST(BoardLine, AReplyThatFindsTheLineBusyWaitsForItAndIsNotDropped) {
 // for an idle line, a <Q> waited up to 720 ms).
 TEST(BoardLine, AtTheShortestPeriodALoneRequestIsAnsweredWithinAPeriod) {
   PacedLine line;
-  line.send("<R0028>");
-  line.run_ms(200);
+  line.set_period("<R0028>");
   ASSERT_EQ(line.board.telemetry_ms(), 40);
   int slowest_ms = 0;
   for (int phase_ms = 0; phase_ms < 40; phase_ms += 3) {

@@ -334,6 +334,15 @@ TEST(SessionLog, ASplineNoLongerFollowedIsDeletedFromTheScene) {
   EXPECT_EQ(deleted[2], "");
 }
 
+// A session log with the warnings it gives collected.
+struct WarnedLog {
+  SessionLog log;
+  std::vector<std::string> warnings;
+  WarnedLog() {
+    log.set_warning_handler([this](const std::string& text) { warnings.push_back(text); });
+  }
+};
+
 // Operator tryout: a log grows about 2.4 GB an hour (every camera frame), and a full disk was said only when
 // the session ended. A write that fails is said at once, during the session, once.
 TEST(SessionLog, AWriteThatFailsIsSaidDuringTheSessionOnce) {
@@ -341,9 +350,9 @@ TEST(SessionLog, AWriteThatFailsIsSaidDuringTheSessionOnce) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   fs::create_symlink("/dev/full", dir / "session.mcap");  // every write: no space left on device
-  SessionLog log;
-  std::vector<std::string> warnings;
-  log.set_warning_handler([&](const std::string& text) { warnings.push_back(text); });
+  WarnedLog warned;
+  SessionLog& log = warned.log;
+  const std::vector<std::string>& warnings = warned.warnings;
   std::string error;
   ASSERT_TRUE(log.open(dir.string(), error)) << error;
   EngineSnapshot s;
@@ -463,9 +472,9 @@ TEST(SessionLog, TheDiskWarningSaysItsSecondLevelWhenTheRateRisesAndNotAgainAfte
 TEST(SessionLog, ItsFolderRemovedIsSaidOnce) {
   const fs::path dir = fs::path(testing::TempDir()) / "session_log_removed";
   fs::remove_all(dir);
-  SessionLog log;
-  std::vector<std::string> warnings;
-  log.set_warning_handler([&](const std::string& text) { warnings.push_back(text); });
+  WarnedLog warned;
+  SessionLog& log = warned.log;
+  const std::vector<std::string>& warnings = warned.warnings;
   std::string error;
   ASSERT_TRUE(log.open(dir.string(), error)) << error;
   EngineSnapshot s;
