@@ -290,19 +290,14 @@ TEST(Config, DeviceAndControlSectionsAreCheckedByName) {
            {"motor_board: {port: 'sim:lab'}", "motor_board.port"},
            {"motor_board: {baud: 1000}", "motor_board.baud"},
            {"motor_board: {baud: 14400}", "motor_board.baud"},
-           // Integrator tryout: at 1200 and 2400 baud the host's commands queued faster than the line carried
-           // them (the robot drove 14.7 s after a Stop); at 4800 with checks the board refused <K1> for its
-           // 66 ms period, and the host blamed the board. Either way the line must carry the traffic.
+           // Integrator tryout: at 4800 with checks the board refused <K1> for its 66 ms period, and the host
+           // blamed the board. The line must carry the board's telemetry.
            {"motor_board: {baud: 4800}",
             "motor_board.baud 4800 cannot carry the board's checked telemetry: a set takes 98 ms on it, more "
             "than "
             "its 66 ms period; 9600 baud or faster"},
            {"motor_board: {baud: 2400, check_mode: false}",
             "motor_board.baud 2400 cannot carry the board's unchecked telemetry: a set takes 158 ms"},
-           {"camera: {rate_hz: 60}",
-            "motor_board.baud 9600 cannot carry the host's speed commands: 1052 bytes a second "
-            "(one every 66 ms and one a camera frame at camera.rate_hz 60) on a line of 960; "
-            "a faster line, or a lower camera.rate_hz"},
            {"motor_board: {check_mode: maybe}", "motor_board.check_mode"},
            // Tryout: beyond the board's 50–5000 ms, taken here and refused by the board without a word.
            {"motor_board: {watchdog_s: 8}", "motor_board.watchdog_s"},

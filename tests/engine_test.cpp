@@ -1076,4 +1076,32 @@ TEST(FusionRecorder, AJIsOnlyOverDataItHad) {
 }
 
 }  // namespace
+// Review: a gamepad's stick changes the manual command every engine step, so the engine sent an <S> every
+// step, 100 a second: 1400 bytes on a 9600-baud line that carries 960. The surplus queued (in the kernel;
+// here in the simulated line's own queue) and a Stop reached the board seconds late. The host now sends no
+// faster than the line carries, the newest command waiting for room: here, 10 s of a stick moving every step,
+// then a Stop, on the simulated clock.
+TEST(ManualOverride, AStickMovingEveryStepNeverQueuesCommandsBehindAStop) {
+  aumer::test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  for (int step = 0; step < 1000; ++step, t += 10000) {
+    const double wobble = 0.02 * ((step % 7) - 3);  // a stick never quite still
+    rig.engine.set_manual(0.15 + wobble, 0.3 * wobble, t, false);
+    rig.step_to(t);
+  }
+  ASSERT_GT(std::abs(rig.robot.board().board().reference_mradps(0)), 500) << "it was driving";
+  rig.engine.set_manual(0.0, 0.0, t, true);
+  rig.engine.stop_auto("stopped by the operator");
+  const std::uint64_t stopped_us = t;
+  std::uint64_t zero_at_board_us = 0;
+  for (; t < stopped_us + 3000000 && !zero_at_board_us; t += 10000) {
+    rig.step_to(t);
+    const firmware::Board& board = rig.robot.board().board();
+    if (board.reference_mradps(0) == 0 && board.reference_mradps(1) == 0) zero_at_board_us = t;
+  }
+  ASSERT_NE(zero_at_board_us, 0u) << "the Stop never reached the board";
+  EXPECT_LE(zero_at_board_us - stopped_us, 50000u) << "the Stop behind queued commands";
+}
+
 }  // namespace aumer

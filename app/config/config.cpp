@@ -326,18 +326,13 @@ AumerConfig parse(const YAML::Node& root) {
                     speed.key, speed.value, speed.set ? "" : " (its default)", top_mps);
       throw ConfigFailure{text};
     }
-  // A line too slow for the link, both ways (integrator tryout: at 1200 and 2400 baud the host's commands
-  // queued in the kernel faster than the line carried them, and the robot drove 14.7 s after a Stop; at 4800
-  // with checks the board refused <K1> for its 66 ms period and the host blamed a board without checks). The
-  // board sends a telemetry set every 66 ms (the engine's command period too), and the host an <S> every
-  // period and one for each camera frame.
+  // A line too slow for the board's telemetry, a set every 66 ms (integrator tryout: at 4800 with checks the
+  // board refused <K1> for its period and the host blamed a board without checks; at 1200 and 2400 baud the
+  // host's commands had queued too, which the engine now paces to the line: Engine::send_speed_paced).
   {
     const MotorBoardConfig& line = config.motor_board;
     const double bytes_per_s = line.baud / double(protocol::kBitsPerByte);
     const double telemetry_ms = protocol::telemetry_set_bytes(line.check_mode) * 1000.0 / bytes_per_s;
-    const double command_bytes_per_s =
-        protocol::frame_bytes('S', protocol::Direction::kHostToBoard, line.check_mode) *
-        (1000.0 / protocol::kDefaultTelemetryMs + config.camera_source.rate_hz);
     char text[400] = "";
     if (telemetry_ms > protocol::kDefaultTelemetryMs)
       std::snprintf(
@@ -350,14 +345,6 @@ AumerConfig parse(const YAML::Node& root) {
                   protocol::telemetry_set_bytes(false) * 1000.0 / bytes_per_s <= protocol::kDefaultTelemetryMs
               ? ", or motor_board.check_mode: false"
               : "");
-    else if (command_bytes_per_s > bytes_per_s)
-      std::snprintf(
-          text, sizeof text,
-          "motor_board.baud %u cannot carry the host's speed commands: %.0f bytes a second (one every "
-          "%u ms and one a camera frame at camera.rate_hz %g) on a line of %.0f; a faster line, or a "
-          "lower camera.rate_hz",
-          line.baud, command_bytes_per_s, unsigned(protocol::kDefaultTelemetryMs),
-          config.camera_source.rate_hz, bytes_per_s);
     if (text[0]) throw ConfigFailure{text};
   }
   // A lateral target the wheels cannot reach without touching a wall: `aumer sim` refused it, while the

@@ -506,7 +506,12 @@ void Engine::step(std::uint64_t now_us) {
     note(text);
   }
   said_battery_empty_ = battery_empty();
-  if (!commanded && (manual_changed_ || now_us - last_command_us_ >= command_period_us_)) command(now_us, 0);
+  if (!commanded && (manual_changed_ || now_us - last_command_us_ >= command_period_us_)) {
+    command(now_us, 0);
+  } else if (speed_waiting_ && !shutting_down_ && !motors_off_pending_since_us_ &&
+             board_.link_state(now_us) != hal::LinkState::kSilent) {
+    send_speed_paced(now_us);  // the newest command, which waited for the line
+  }
   manual_changed_ = false;
   // The filter's uncertainty as it is now, every step: the steps before the first command read 0 (certain)
   // beside a pose not yet known (a CLI audit).
@@ -884,6 +889,23 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
   snapshot_.estimate = std::move(estimate);
 }
 
+void Engine::send_speed_paced(std::uint64_t now_us) {
+  const double frame_bytes =
+      protocol::frame_bytes('S', protocol::Direction::kHostToBoard, config_.motor_board.check_mode);
+  const double bytes_per_us = config_.motor_board.baud / (protocol::kBitsPerByte * 1e6);
+  if (now_us > line_credit_us_)
+    line_credit_bytes_ =
+        std::min(2 * frame_bytes, line_credit_bytes_ + double(now_us - line_credit_us_) * bytes_per_us);
+  line_credit_us_ = std::max(line_credit_us_, now_us);
+  if (line_credit_bytes_ < frame_bytes) {
+    speed_waiting_ = true;  // the newest command goes at the next step with room
+    return;
+  }
+  line_credit_bytes_ -= frame_bytes;
+  speed_waiting_ = false;
+  board_.send_speed(snapshot_.cmd_left_mradps, snapshot_.cmd_right_mradps);
+}
+
 void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
   last_command_us_ = now_us;
   if (shutting_down_ || motors_off_pending_since_us_) {
@@ -991,8 +1013,7 @@ void Engine::command(std::uint64_t now_us, std::uint64_t caused_by_capture_us) {
   snapshot_.cmd_left_mradps = wheels.left_mradps;
   snapshot_.cmd_right_mradps = wheels.right_mradps;
   // A board that stopped answering gets nothing: commanding into a dead link is how runaways start.
-  if (board_.link_state(now_us) != hal::LinkState::kSilent)
-    board_.send_speed(snapshot_.cmd_left_mradps, snapshot_.cmd_right_mradps);
+  if (board_.link_state(now_us) != hal::LinkState::kSilent) send_speed_paced(now_us);
   if (caused_by_capture_us && now_us >= caused_by_capture_us) {
     // Capture → command on the wire: the frame's age, then the 10-byte S frame at the line's rate (8N1).
     const double latency_s =

@@ -152,6 +152,15 @@ class Engine {
  private:
   void on_telemetry(const hal::MotorTelemetry& telemetry);
   void on_frame(hal::CameraFrame&& frame);
+  // <S> with the command in force, no faster than the line carries them: a token bucket of two frames at
+  // motor_board.baud, the newest command waiting for room (send_speed_paced is called again by the next
+  // step). Why: a gamepad's stick changes the command every engine step, 100 <S> a second, 1400 bytes on a
+  // 9600-baud line of 960 (review), and at 1200 or 2400 baud even the periodic ones were too many
+  // (integrator tryout): the surplus queued in the kernel, and a Stop reached the board seconds late.
+  void send_speed_paced(std::uint64_t now_us);
+  double line_credit_bytes_ = 0;
+  std::uint64_t line_credit_us_ = 0;
+  bool speed_waiting_ = false;
   void command(std::uint64_t now_us, std::uint64_t caused_by_capture_us);
   void note(const std::string& text) { snapshot_.events.push_back({snapshot_.now_us, text}); }
   // The pose the tracker steers from (Feedback), and whether it is fresh enough to drive on.
