@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "core/control/drive_command.h"
 #include "core/model/drive_train.h"
@@ -689,10 +690,9 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
       dt, drivers_off ? 0.0 : snapshot_.cmd_left_mradps * 1e-3,
       drivers_off ? 0.0 : snapshot_.cmd_right_mradps * 1e-3, telemetry.left_speed_mradps * 1e-3,
       telemetry.right_speed_mradps * 1e-3, !drivers_off);
-  const bool uncommanded = wheel_monitor_.uncommanded() && !snapshot_.wheels_uncommanded;
   snapshot_.wheels_uncommanded = wheel_monitor_.uncommanded();
   if (!not_following.empty()) {
-    if (uncommanded)
+    if (wheel_monitor_.said_uncommanded())
       note("motor board: " + not_following);
     else if (navigator_.mode() == control::Mode::kAuto)
       stop_auto(not_following);
@@ -712,6 +712,38 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
   snapshot_.pose = {mean.x(), mean.y(), mean.z()};
 }
 
+std::string Engine::frozen_camera(const cv::Mat& gray, const odometry::Pose2& odo) {
+  // A uniform picture (a covered lens, the lights off) is no frozen camera: the estimator says what it sees.
+  double lowest = 0, highest = 0;
+  if (!gray.empty()) cv::minMaxLoc(gray, &lowest, &highest);
+  bool same = !gray.empty() && lowest < highest && !previous_picture_.empty() &&
+              previous_picture_.size() == gray.size() && previous_picture_.type() == gray.type();
+  for (int row = 0; same && row < gray.rows; ++row)
+    same = std::memcmp(previous_picture_.ptr(row), gray.ptr(row), gray.cols * gray.elemSize()) == 0;
+  if (!same) {
+    if (frozen_said_) note("camera: the pictures change again");
+    frozen_said_ = false;
+    previous_picture_ = gray.clone();  // a copy: a driver may hand out the same buffer, refilled
+    odometry_at_picture_ = odo;
+    same_picture_frames_ = 1;
+    return {};
+  }
+  ++same_picture_frames_;
+  const double moved_m = std::hypot(odo.x_m - odometry_at_picture_.x_m, odo.y_m - odometry_at_picture_.y_m);
+  const double turned_rad =
+      std::abs(std::remainder(odo.heading_rad - odometry_at_picture_.heading_rad, 2 * M_PI));
+  if (moved_m <= 0.05 && turned_rad <= 2 * M_PI / 180) return {};
+  char why[240];
+  std::snprintf(
+      why, sizeof why,
+      "camera frozen: %llu frames of the same picture while the wheels moved %.2f m and turned %.1f° (a "
+      "stalled camera or driver, or a recording of one still)",
+      static_cast<unsigned long long>(same_picture_frames_), moved_m, turned_rad * 180 / M_PI);
+  if (!frozen_said_) note(std::string("vision: no pose taken: ") + why);
+  frozen_said_ = true;
+  return why;
+}
+
 void Engine::on_frame(hal::CameraFrame&& frame) {
   ++snapshot_.frames;
   if (previous_frame_capture_us_ && frame.capture_us > previous_frame_capture_us_) {
@@ -722,7 +754,11 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
   const auto started = std::chrono::steady_clock::now();
   const odometry::Pose2& odo = dead_reckoning_.pose();
   vision::PoseEstimate estimate;
-  if (vision::is_thesis(config_.estimator_method)) {
+  const std::string frozen = frozen_camera(frame.gray, odo);
+  if (!frozen.empty()) {
+    estimate.ok = false;  // no estimate, and the roll check's state as it was: nothing new was seen
+    estimate.error = frozen;
+  } else if (vision::is_thesis(config_.estimator_method)) {
     estimate = vision::estimate_thesis(config_.estimator_settings(), frame.gray,
                                        vision::thesis_variant(config_.estimator_method));  // C.3, no tracking
   } else {
@@ -816,45 +852,6 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     if (estimate.ok && check_roll) roll_check_every_frame_ = false;  // a checked frame gave the pose
     if (estimate.ok) pose_long_lost_ = false;
     camera_back_held_ = camera_back_ && held;
-  }
-  // A camera that delivers the same picture while the wheels move is frozen (a stalled driver handing out its
-  // last buffer, a recording of one still): every frame of it would be taken as a fresh pose of the place it
-  // shows, and the filter put the gap down to odometry (integrator tryout: a folder of one still image, the
-  // robot turned 26° on its encoders while the estimate stayed at −1.5°, "tracking"). A real sensor's noise
-  // never gives two equal frames, nor the simulated camera two of different places; equal frames standing
-  // still are fine. The same content since the odometry moved 5 cm or turned 2° is no pose.
-  {
-    std::uint64_t hash = 1469598103934665603ull;  // FNV-1a, 64 bits, over the pixels row by row
-    for (int row = 0; row < frame.gray.rows; ++row) {
-      const unsigned char* p = frame.gray.ptr<unsigned char>(row);
-      for (int col = 0; col < frame.gray.cols * frame.gray.channels(); ++col)
-        hash = (hash ^ p[col]) * 1099511628211ull;
-    }
-    if (hash != frame_content_hash_ || same_content_frames_ == 0) {
-      if (frozen_said_) note("camera: the pictures change again");
-      frame_content_hash_ = hash;
-      odometry_at_content_ = odo;
-      same_content_frames_ = 1;
-      frozen_said_ = false;
-    } else {
-      ++same_content_frames_;
-      const double moved_m =
-          std::hypot(odo.x_m - odometry_at_content_.x_m, odo.y_m - odometry_at_content_.y_m);
-      const double turned_rad =
-          std::abs(std::remainder(odo.heading_rad - odometry_at_content_.heading_rad, 2 * M_PI));
-      if (moved_m > 0.05 || turned_rad > 2 * M_PI / 180) {
-        char why[240];
-        std::snprintf(
-            why, sizeof why,
-            "camera frozen: %llu frames of the same picture while the wheels moved %.2f m and turned "
-            "%.1f° (a stalled camera or driver, or a recording of one still)",
-            static_cast<unsigned long long>(same_content_frames_), moved_m, turned_rad * 180 / M_PI);
-        if (!frozen_said_) note(std::string("vision: no pose taken: ") + why);
-        frozen_said_ = true;
-        estimate.ok = false;
-        estimate.error = why;
-      }
-    }
   }
   if (estimate.ok) camera_back_ = false;  // (the thesis method has no roll to check: its first pose ends it)
   snapshot_.estimate_ms =

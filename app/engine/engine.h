@@ -183,11 +183,17 @@ class Engine {
   odometry::FusionScheme dead_reckoning_;  // encoder odometry alone: the tracking prior between frames
   odometry::Pose2 dead_reckoned_at_frame_;
   std::uint64_t previous_frame_capture_us_ = 0;
-  // A frozen camera (see on_frame): the content of the last frame, the odometry when that content first came,
-  // how many frames in a row have had it, and whether that has been said.
-  std::uint64_t frame_content_hash_ = 0;
-  odometry::Pose2 odometry_at_content_;
-  std::uint64_t same_content_frames_ = 0;
+  // A camera that delivers the same picture while the wheels move is frozen (a stalled driver handing out its
+  // last buffer, a recording of one still): every frame of it would be taken as a fresh pose of the place it
+  // shows, and the filter put the gap down to odometry (integrator tryout: a folder of one still image, the
+  // robot turned 26° on its encoders while the estimate stayed at −1.5°, "tracking"). A real sensor's noise
+  // never gives two equal frames, nor the simulated camera two of different places; equal frames standing
+  // still are fine, and a uniform picture (a covered lens) is the estimator's to name. The same picture since
+  // the odometry moved 5 cm or turned 2° is no pose: the reason, said once an episode; empty otherwise.
+  std::string frozen_camera(const cv::Mat& gray, const odometry::Pose2& odo);
+  cv::Mat previous_picture_;
+  odometry::Pose2 odometry_at_picture_;
+  std::uint64_t same_picture_frames_ = 0;
   bool frozen_said_ = false;
   // The mount's roll against the cross tees (on_frame): the readings judged, when the last checked frame was
   // captured, whether every frame is checked until a pose (the start, a long loss, the camera back), whether
