@@ -1112,6 +1112,23 @@ TEST_F(Cli, ASecondSessionIntoAFolderHoldingALogIsRefusedAndTheLogKept) {
   EXPECT_EQ(read_text(log / "session.mcap"), first_mcap);
 }
 
+// Review: with the thesis' gains (Kc 2, Ki 1) a wheel slows for seconds after a Stop, and a check of wheels
+// turning with no command read that as a runaway ("cut the motor power", the session not ok). An ordinary
+// Stop, by hand with either gains, is no such thing.
+TEST_F(Cli, AStopWithTheThesisGainsIsNoRunaway) {
+  const fs::path script = dir_ / "stop.txt";
+  std::ofstream(script) << "0.5 pointer-hold 0.25 0 2.9\n3.5 stop\n";
+  for (const char* gains : {"thesis", "aumer"}) {
+    const fs::path config = dir_ / (std::string(gains) + ".yaml");
+    std::ofstream(config) << "motor_board: {gains: " << gains << "}\n";
+    const CommandResult r = run("console --headless --clock sim --duration 12 --config " + config.string() +
+                                " --script " + script.string());
+    EXPECT_EQ(r.err.find("with no command"), std::string::npos) << gains << ": " << r.err;
+    const auto summary = nlohmann::json::parse(r.out);
+    EXPECT_TRUE(summary["ok"].get<bool>()) << gains << ": " << summary;
+  }
+}
+
 // Integrator tryout: a folder of one still image as the camera (a frozen camera, as a stalled driver handing
 // out its last buffer) had every frame taken as a fresh pose: the robot turned 26° on its encoders while the
 // estimate stayed put, "tracking". The same picture while the wheels move is no pose; standing, it is.

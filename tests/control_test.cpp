@@ -437,6 +437,15 @@ TEST(WheelFollowMonitor, WheelsTurningWithNoCommandAreReportedOnce) {
     EXPECT_EQ(braking.update(dt, 0.0, 0.0, speed, speed), "") << i * dt << " s into the stop";
   }
   EXPECT_FALSE(braking.uncommanded());
+  // The thesis' gains slow a wheel for seconds (review: 2.5 to 0.64 rad/s over the first 3 s, reported)
+  control::WheelFollowMonitor slow;
+  for (int i = 0; i < 60; ++i)
+    slow.update(dt, 2.5, 2.5, 2.5, 2.5);
+  for (int i = 1; i <= 300; ++i) {
+    const double speed = 2.5 * std::exp(-i * dt / 2.2);
+    EXPECT_EQ(slow.update(dt, 0.0, 0.0, speed, speed), "") << i * dt << " s into the stop";
+  }
+  EXPECT_FALSE(slow.uncommanded());
   // Pushed by hand, the drivers off
   control::WheelFollowMonitor pushed;
   for (int i = 0; i < 150; ++i)

@@ -30,14 +30,32 @@ std::string WheelFollowMonitor::update(double dt_s, double command_left_radps, d
   const double alpha = 1.0 - std::exp(-dt_s / settings_.average_s);
   const bool left = left_.update(settings_, alpha, dt_s, command_left_radps, measured_left_radps);
   const bool right = right_.update(settings_, alpha, dt_s, command_right_radps, measured_right_radps);
-  // Told to stop and turning on: the brake from full speed takes about a second, the averages another two.
+  // Told to stop and turning on, not slowing: the brake from full speed takes about a second with aumer's
+  // gains, and the averages another two; the thesis' gains slow a wheel for seconds (review: 2.5 to 0.64
+  // rad/s over the 3 s, reported as turning), so a wheel is judged only once it has not slowed by a tenth
+  // over a second, as the firmware's own stop check does (firmware/README.md).
   const bool told_to_stop = drivers_on && command_left_radps == 0.0 && command_right_radps == 0.0;
   stopped_held_s_ = told_to_stop ? stopped_held_s_ + dt_s : 0.0;
+  if (!told_to_stop) {
+    since_speed_check_s_ = 0.0;
+    not_slowing_ = false;
+    speed_at_check_radps_[0] = speed_at_check_radps_[1] = 0.0;
+  } else if ((since_speed_check_s_ += dt_s) >= 1.0) {
+    const double now_radps[2] = {std::abs(left_.measured_radps), std::abs(right_.measured_radps)};
+    not_slowing_ = false;
+    for (int w = 0; w < 2; ++w) {
+      not_slowing_ |=
+          now_radps[w] >= settings_.min_command_radps && now_radps[w] >= 0.9 * speed_at_check_radps_[w];
+      speed_at_check_radps_[w] = now_radps[w];
+    }
+    since_speed_check_s_ = 0.0;
+  }
   const bool turning = std::max(std::abs(left_.measured_radps), std::abs(right_.measured_radps)) >=
                        settings_.min_command_radps;
-  if (stopped_held_s_ >= settings_.hold_s && turning) {
+  said_uncommanded_ = false;
+  if (stopped_held_s_ >= settings_.hold_s && turning && not_slowing_) {
     if (uncommanded_) return {};  // said once an episode
-    uncommanded_ = uncommanded_seen_ = true;
+    uncommanded_ = uncommanded_seen_ = said_uncommanded_ = true;
     char text[360];
     std::snprintf(
         text, sizeof text,
@@ -69,8 +87,9 @@ void WheelFollowMonitor::reset() {
   left_ = {};
   right_ = {};
   failing_ = false;
-  stopped_held_s_ = 0.0;
-  uncommanded_ = false;  // uncommanded_seen_ stays: the session had it
+  stopped_held_s_ = since_speed_check_s_ = 0.0;
+  speed_at_check_radps_[0] = speed_at_check_radps_[1] = 0.0;
+  uncommanded_ = not_slowing_ = said_uncommanded_ = false;  // uncommanded_seen_ stays: the session had it
 }
 
 }  // namespace aumer::control

@@ -32,14 +32,17 @@ class WheelFollowMonitor {
   // episode, empty otherwise; an episode ends when a wheel's command drops below the threshold or the wheels
   // follow again, or at a gap of over max_gap_s (nothing is judged on its sample).
   // And the other way round, when `drivers_on` (not a robot pushed by hand with its motors off): both wheels
-  // told to stop for hold_s and one still turning faster than min_command_radps on average is said once an
-  // episode, and uncommanded() holds from then on (integrator tryout: a board that ignored <S> turned its
+  // told to stop for hold_s and one still turning faster than min_command_radps on average, and not slower by
+  // a tenth than a second before, is said once an episode (said_uncommanded() then), and uncommanded() holds
+  // from then on (integrator tryout: a board that ignored <S> turned its
   // wheels at 1 rad/s for 10 s under a zero command, and nothing said so).
   std::string update(double dt_s, double command_left_radps, double command_right_radps,
                      double measured_left_radps, double measured_right_radps, bool drivers_on = true);
   bool failing() const { return failing_; }
   // The wheels turned with no command at some time (reset() keeps it: the session had it).
   bool uncommanded() const { return uncommanded_seen_; }
+  // What the last update() said was that (not a failure to follow).
+  bool said_uncommanded() const { return said_uncommanded_; }
   void reset();
 
  private:
@@ -52,7 +55,9 @@ class WheelFollowMonitor {
   Wheel left_, right_;
   bool failing_ = false;
   double stopped_held_s_ = 0.0;  // how long both wheels have been told to stop, with the drivers on
-  bool uncommanded_ = false, uncommanded_seen_ = false;
+  double since_speed_check_s_ = 0.0, speed_at_check_radps_[2] = {0.0, 0.0};  // once a second while told so
+  bool not_slowing_ = false;  // at the last check, a wheel turning and not a tenth slower than the one before
+  bool uncommanded_ = false, uncommanded_seen_ = false, said_uncommanded_ = false;
 };
 
 }  // namespace aumer::control
