@@ -49,7 +49,7 @@ struct BoardCounters {
   std::uint32_t watchdog_stops = 0;
   std::uint32_t drive_faults = 0;
   // Replies (<N…>, <I…>) dropped because kReplyQueueDepth were waiting for the line already (a flood of bad
-  // or <Q> frames; see Board::send_reply).
+  // or <Q> frames; see Board::queue_reply).
   std::uint32_t replies_dropped = 0;
 };
 
@@ -61,7 +61,8 @@ class Board {
   void receive(char byte, std::uint64_t now_us);
   // A byte the UART received with an error (framing, parity, break, overrun): its frame is rejected.
   void receive_error();
-  // Runs what is due: the control period and the telemetry period. Call at least every millisecond.
+  // Runs what is due: the control period and the telemetry period. Call at least every millisecond (the MCU
+  // port: every 100 µs tick).
   void service(std::uint64_t now_us);
 
   bool enabled() const { return enabled_; }

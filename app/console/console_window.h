@@ -71,7 +71,7 @@ inline std::string manual_scaling_note(bool manual, double asked_v_mps, double a
   if (!manual || (cmd_v_mps == 0.0 && cmd_omega_radps == 0.0)) return "";
   const double asked = std::abs(asked_v_mps) > 1e-6 ? asked_v_mps : asked_omega_radps;
   const double driven = std::abs(asked_v_mps) > 1e-6 ? cmd_v_mps : cmd_omega_radps;
-  if (std::abs(asked) < 1e-6) return "";
+  if (std::abs(asked) < 0.02) return "";  // rounding to whole mrad/s alone scales a creep by a few per cent
   const double fraction = driven / asked;
   if (!(fraction < 0.99)) return "";
   char text[120];

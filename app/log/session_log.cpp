@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -380,7 +381,9 @@ void SessionLog::check_disk(std::uint64_t now_us) {
   const int level = left_s < limit_s / 5 ? 2 : left_s < limit_s ? 1 : 0;
   // Room came back: keyed on the free space, not on what is left at the rate (a camera down for a while
   // lowers the rate, and the warning came again when its frames did: review).
-  if (disk_warning_said_ && free_bytes > 2 * free_at_warning_bytes_) disk_warning_said_ = 0;
+  // Doubled, and by a gigabyte at least (review: a warning at 0 bytes free came again at the first freed).
+  if (disk_warning_said_ && free_bytes > std::max(2 * free_at_warning_bytes_, free_at_warning_bytes_ + 1e9))
+    disk_warning_said_ = 0;
   if (level <= disk_warning_said_) return;
   disk_warning_said_ = level;
   free_at_warning_bytes_ = free_bytes;

@@ -51,8 +51,8 @@ class SessionLog {
   // Called on the writing thread, during the session, with what the operator should know before the end: a
   // write that failed (the log is not the whole session from there), the disk filling (see
   // SessionLogSettings::low_disk_warning_s), the folder removed. Each said once; the disk's again once the
-  // free space has doubled. Why: a log grows about 2.4 GB an hour with every camera frame (README), and a
-  // full disk was said only when the session ended.
+  // free space has doubled (and grown by a GB). Why: a log grows about 2.4 GB an hour with every camera frame
+  // (README), and a full disk was said only when the session ended.
   void set_warning_handler(std::function<void(const std::string&)> handler) { warn_ = std::move(handler); }
 
  private:
