@@ -204,9 +204,8 @@ TEST(ConsoleWindowRules, ADriveScaledToTheWheelsTopSpeedSaysSo) {
       control::wheel_command(model::DriveGeometry{}, 0.26, 0.8, protocol::kMaxSpeedRefMradps);
   EXPECT_NEAR(wheels.v_mps, 0.16, 0.005) << "the engine's own scaling";
   EXPECT_EQ(manual_scaling_note(true, 0.26, 0.8, wheels.v_mps, wheels.omega_radps),
-            "slowed to 61 % of what is asked: a wheel at its top speed (same curve)");
-  EXPECT_EQ(manual_scaling_note(true, 0.0, 2.0, 0.0, 1.5),
-            "slowed to 75 % of what is asked: a wheel at its top speed (same curve)")
+            "slowed to 61 %: a wheel at top speed");
+  EXPECT_EQ(manual_scaling_note(true, 0.0, 2.0, 0.0, 1.5), "slowed to 75 %: a wheel at top speed")
       << "turning on the spot";
   EXPECT_EQ(manual_scaling_note(true, 0.2, 0.0, 0.2, 0.0), "") << "driven as asked";
   EXPECT_EQ(manual_scaling_note(true, 0.2, 0.0, 0.0, 0.0), "") << "ignored: said on its own";

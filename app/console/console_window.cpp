@@ -883,7 +883,15 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   text_pair(v, omega);
   const std::string scaled = manual_scaling_note(s.mode == control::Mode::kManual, s.manual_v_mps,
                                                  s.manual_omega_radps, s.cmd_v_mps, s.cmd_omega_radps);
-  if (!scaled.empty()) ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", scaled.c_str());
+  // On a line of its own that is kept when empty: STOP below it must not move as the drive is scaled.
+  if (!scaled.empty()) {
+    ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", scaled.c_str());
+    if (ImGui::IsItemHovered())
+      ImGui::SetTooltip(
+          "the drive asked for is beyond a wheel's top speed: both are scaled down, the curve kept");
+  } else {
+    ImGui::Dummy(ImVec2(1, ImGui::GetTextLineHeight()));
+  }
   // Autonomous.
   section("Autonomous");
   const bool running = s.mode == control::Mode::kAuto;

@@ -75,8 +75,7 @@ inline std::string manual_scaling_note(bool manual, double asked_v_mps, double a
   const double fraction = driven / asked;
   if (!(fraction < 0.99)) return "";
   char text[120];
-  std::snprintf(text, sizeof text,
-                "slowed to %.0f %% of what is asked: a wheel at its top speed (same curve)", 100 * fraction);
+  std::snprintf(text, sizeof text, "slowed to %.0f %%: a wheel at top speed", 100 * fraction);
   return text;
 }
 
