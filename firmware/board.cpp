@@ -60,6 +60,7 @@ void Board::queue_reply(bool identity, char id, protocol::Reject reason) {
 }
 
 void Board::send_waiting_replies() {
+  if (replies_waiting_ == 0) return;  // called every service(): every 100 µs tick on the MCU
   // Before the first service() no set is scheduled yet: the first comes a period after it.
   const std::uint64_t next_set_us =
       next_telemetry_us_ != 0 ? next_telemetry_us_ : last_now_us_ + std::uint64_t(telemetry_ms_) * 1000;
