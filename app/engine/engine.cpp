@@ -713,13 +713,17 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
 }
 
 std::string Engine::frozen_camera(const cv::Mat& gray, const odometry::Pose2& odo) {
-  // A uniform picture (a covered lens, the lights off) is no frozen camera: the estimator says what it sees.
-  double lowest = 0, highest = 0;
-  if (!gray.empty()) cv::minMaxLoc(gray, &lowest, &highest);
-  bool same = !gray.empty() && lowest < highest && !previous_picture_.empty() &&
-              previous_picture_.size() == gray.size() && previous_picture_.type() == gray.type();
+  bool same = !gray.empty() && !previous_picture_.empty() && previous_picture_.size() == gray.size() &&
+              previous_picture_.type() == gray.type();
   for (int row = 0; same && row < gray.rows; ++row)
     same = std::memcmp(previous_picture_.ptr(row), gray.ptr(row), gray.cols * gray.elemSize()) == 0;
+  // A uniform picture (a covered lens, the lights off) is no frozen camera: the estimator says what it sees.
+  // Looked at only for a picture seen before (not on every frame).
+  if (same) {
+    double lowest = 0, highest = 0;
+    cv::minMaxLoc(gray, &lowest, &highest);
+    same = lowest < highest;
+  }
   if (!same) {
     if (frozen_said_) note("camera: the pictures change again");
     frozen_said_ = false;
