@@ -655,5 +655,131 @@ TEST(PoseFilter, DelayedMeasurementsAreAppliedAtTheirCaptureTime) {
   EXPECT_EQ(filter.correct(1, 0, 0), fusion::PoseFilter::Update::kTooOld);
 }
 
+// A robot standing still, frames at 30 Hz, the odometry's heading step every 66 ms: `frame(t)` gives each
+// frame's (θ, x), and the filter's answer to each is counted.
+struct StandingRun {
+  fusion::PoseFilter filter;
+  std::uint64_t t = 0;
+  int gated = 0, applied = 0, relocalised = 0;
+  std::uint64_t relocalised_at_us = 0;
+  StandingRun() {
+    filter.reset(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal().toDenseMatrix());
+  }
+  template <class Frame>
+  void run_to(std::uint64_t end_us, Frame frame) {
+    for (; t < end_us; t += 11000) {  // 1 ms per step of 11 ms: telemetry every 66, a frame every 33
+      if (t % 66000 == 0) filter.predict(t, 0.0, 0.0);
+      if (t % 33000 != 0) continue;
+      const std::pair<double, double> z = frame(t);
+      switch (filter.correct(filter.state().stamp_us, z.first, z.second)) {
+        case fusion::PoseFilter::Update::kApplied:
+          ++applied;
+          break;
+        case fusion::PoseFilter::Update::kGated:
+          ++gated;
+          break;
+        case fusion::PoseFilter::Update::kRelocalised:
+          ++relocalised;
+          relocalised_at_us = t;
+          break;
+        case fusion::PoseFilter::Update::kTooOld:
+          ADD_FAILURE() << "too old at " << t;
+          break;
+      }
+    }
+  }
+};
+
+// GIVEN a robot lifted and set down 0.3 m to the side and turned 10° (the wheels never turned) WHEN its
+// frames say so THEN the filter gates them for a second, then rests on them, once, and says how far it
+// jumped.
+TEST(PoseFilter, ARobotMovedByHandIsFoundAgainFromFramesThatAgree) {
+  StandingRun run;
+  run.run_to(1000000, [](std::uint64_t) { return std::make_pair(0.0, 0.0); });
+  ASSERT_EQ(run.gated, 0);
+  run.run_to(4000000, [](std::uint64_t) { return std::make_pair(10 * kDeg, 0.3); });
+  EXPECT_EQ(run.relocalised, 1);
+  EXPECT_EQ(run.filter.relocalised(), 1u);
+  // the first gated frame at 1.023 s starts the run; one second later it is found again
+  EXPECT_NEAR(run.relocalised_at_us * 1e-6, 2.0, 0.05);
+  EXPECT_EQ(run.gated, int(run.filter.gated()));
+  EXPECT_NEAR(run.filter.state().mean(0), 0.3, 0.005);
+  EXPECT_NEAR(run.filter.state().mean(2), 10 * kDeg, 0.2 * kDeg);
+  EXPECT_NEAR(run.filter.last_jump()(0), 0.3, 0.005);
+  EXPECT_NEAR(run.filter.last_jump()(2), 10 * kDeg, 0.2 * kDeg);
+  EXPECT_EQ(run.filter.disputed_since_us(), 0u) << "the dispute is over";
+  EXPECT_GT(run.applied, 50) << "the frames after it are taken";
+}
+
+// GIVEN an estimator's outliers: every third frame far off, each elsewhere, for 3 s, and a run of wrong
+// frames that disagree with each other THEN the filter takes the good frames and never moves to the outliers.
+TEST(PoseFilter, OutliersThatDisagreeWithEachOtherNeverMoveIt) {
+  StandingRun run;
+  int frame = 0;
+  run.run_to(3000000, [&](std::uint64_t) {
+    ++frame;
+    if (frame % 3) return std::make_pair(0.0, 0.0);
+    return std::make_pair((frame % 2 ? 5.0 : -4.0) * kDeg, 0.1 * (frame % 7) - 0.3);
+  });
+  run.run_to(6000000, [&](std::uint64_t) {
+    ++frame;
+    return std::make_pair(((frame * 37) % 11 - 5.0) * kDeg, 0.05 * ((frame * 13) % 9) + 0.1);
+  });
+  EXPECT_EQ(run.relocalised, 0);
+  EXPECT_NEAR(run.filter.state().mean(0), 0.0, 0.005);
+  EXPECT_NEAR(run.filter.state().mean(2), 0.0, 0.2 * kDeg);
+  EXPECT_GT(run.filter.disputed_since_us(), 0u) << "the last frames were all gated";
+}
+
+// GIVEN a camera whose error grows, 9 mm of lateral position a second (a bracket turning slowly: each frame
+// passes a second track's gate, a little further off than the last) THEN the filter never moves to it.
+TEST(PoseFilter, ACameraDriftingOffIsNeverTakenForARobotMoved) {
+  StandingRun run;
+  run.run_to(1000000, [](std::uint64_t) { return std::make_pair(0.0, 0.0); });
+  run.run_to(8000000, [](std::uint64_t t) {
+    const double s = (t - 1000000) * 1e-6;
+    return std::make_pair(0.1 * kDeg * s, 0.02 + 0.009 * s);
+  });
+  EXPECT_EQ(run.relocalised, 0);
+  EXPECT_NEAR(run.filter.state().mean(0), 0.0, 0.005);
+}
+
+// A frame may arrive up to history_s after its capture: 4 s is taken (--latency allows 5).
+TEST(PoseFilter, AFrameFourSecondsLateIsApplied) {
+  fusion::PoseFilter filter;
+  filter.reset(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal().toDenseMatrix());
+  for (std::uint64_t t = 66000; t <= 8000000; t += 66000)
+    filter.predict(t, 0.0, 0.0);
+  EXPECT_EQ(filter.correct(filter.state().stamp_us - 4000000, 0.0, 0.004),
+            fusion::PoseFilter::Update::kApplied);
+  EXPECT_EQ(filter.correct(0, 0.0, 0.0), fusion::PoseFilter::Update::kTooOld);
+}
+
+// GIVEN a robot driving at 0.2 m/s with frames captured 0.5 s before they arrive, pushed 0.2 m aside THEN the
+// restart is made at each frame's capture and the odometry since is replayed: x is the frames', and y the
+// odometry's, no step back.
+TEST(PoseFilter, ARestartIsMadeAtTheCaptureAndTheOdometrySinceReplayed) {
+  fusion::PoseFilter filter;
+  filter.reset(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal().toDenseMatrix());
+  std::vector<std::uint64_t> captures;
+  int relocalised = 0;
+  double travelled_m = 0;
+  for (std::uint64_t t = 66000; t <= 6000000; t += 66000) {
+    filter.predict(t, 0.2 * 0.066, 0.0);
+    travelled_m += 0.2 * 0.066;
+    if (t % (4 * 66000) == 0) captures.push_back(t);
+    if (!captures.empty() && t >= captures.front() + 500000) {
+      const double true_x = captures.front() >= 2000000 ? 0.2 : 0.0;
+      relocalised +=
+          filter.correct(captures.front(), 0.0, true_x) == fusion::PoseFilter::Update::kRelocalised;
+      captures.erase(captures.begin());
+    }
+  }
+  EXPECT_EQ(relocalised, 1);
+  EXPECT_NEAR(filter.state().mean(0), 0.2, 0.005);
+  EXPECT_NEAR(filter.state().mean(1), travelled_m, 0.005);
+  EXPECT_NEAR(filter.last_jump()(1), 0.0, 1e-6) << "y is the odometry's";
+}
+
 }  // namespace
 }  // namespace aumer

@@ -2,11 +2,25 @@
 // encoder odometry increments and corrects with the vision heading and lateral position, each applied at its
 // frame's capture time although it arrives later (the filter rewinds to the capture, updates and replays the
 // odometry since), with χ² gating of outliers and a covariance the console can show.
+//
+// The gate alone trusted the odometry for ever: a robot lifted and set down 30 cm aside, or turned 10° by
+// hand, had every frame after gated, and its pose stayed where the wheels said with σ 1 mm (engine test,
+// before this). So a run of gated frames that agree with each other restarts the filter from them: the first
+// one starts a second track (the first's odometry, x and θ from the frame at its capture), the next ones must
+// pass that track's own gate, and `relocalise_frames` of them over `relocalise_after_s` replace the first
+// track. Frames that disagree with each other as well (an estimator's outliers) restart the second track and
+// never move the pose. Nor does a camera whose error grows (a bracket turning slowly: its frames pass the
+// second track's gate one by one, each a little further off, and the filter followed them to a roll of 1.47°
+// where the gate alone had stopped at 0.68°): the run's frames, against its first carried on by the odometry,
+// must show no trend beyond the odometry's own error and the frames' scatter (run_steady), or the run starts
+// again.
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <deque>
+#include <optional>
+#include <vector>
 
 namespace aumer::fusion {
 
@@ -22,7 +36,15 @@ struct PoseFilterSettings {
   double vision_heading_sigma_rad = 0.0035;  // 0.2°
   double vision_lateral_sigma_m = 0.005;
   double gate_chi2 = 13.8;  // 2 dof, 99.9 %
-  double history_s = 3.0;   // how late a measurement may arrive
+  // How late a measurement may arrive: beyond the 5 s `aumer sim --latency` allows (at 3 s, a latency of
+  // 3.05 s had every frame dropped).
+  double history_s = 6.0;
+  // Gated frames that agree with each other, this many over this long (capture to capture), restart the
+  // filter from them: 3 frames at the thesis' 2 Hz camera span 1 s; at 30 Hz the second is what counts. The
+  // navigator slows after 0.6 s without a taken frame and stops after 2 s, so a pose found again within
+  // about a second lets autonomous driving resume.
+  int relocalise_frames = 3;
+  double relocalise_after_s = 1.0;
 };
 
 struct FilterState {
@@ -40,24 +62,59 @@ class PoseFilter {
   // Odometry increment over (previous stamp, stamp_us]: travel of the axle midpoint and heading change.
   void predict(std::uint64_t stamp_us, double travel_m, double turn_rad);
 
-  enum class Update { kApplied, kGated, kTooOld };
+  // kRelocalised: the frame completed a run of gated frames that agree with each other, and the filter now
+  // rests on them (relocalised(), last_jump()).
+  enum class Update { kApplied, kGated, kTooOld, kRelocalised };
   // Vision heading and lateral position of the vehicle, captured at `capture_us` (≤ the latest stamp).
   Update correct(std::uint64_t capture_us, double heading_rad, double lateral_m);
 
-  const FilterState& state() const { return history_.back(); }
+  const FilterState& state() const { return track_.states.back(); }
+  const PoseFilterSettings& settings() const { return settings_; }
   std::uint32_t gated() const { return gated_; }
+  // Times a run of agreeing gated frames restarted the filter, and the last restart's change of (x, y, θ).
+  std::uint32_t relocalised() const { return relocalised_; }
+  const Eigen::Vector3d& last_jump() const { return last_jump_; }
+  // While the last frame was gated: the capture time of the first frame of the present run of agreeing gated
+  // frames, and how many there are so far (0 when the last frame was taken).
+  std::uint64_t disputed_since_us() const { return candidate_ ? candidate_first_capture_us_ : 0; }
+  int disputing_frames() const { return candidate_ ? candidate_frames_ : 0; }
+  // The present run's frame, as far from the filter as it is (x and θ at its capture): what the operator is
+  // told while the frames are in dispute.
+  const Eigen::Vector2d& dispute() const { return dispute_; }
 
  private:
   struct Step {
     FilterState after;
     double travel_m, turn_rad;
   };
+  // States and the odometry steps between them; states[i + 1] follows steps[i].
+  struct Track {
+    std::deque<Step> steps;
+    std::deque<FilterState> states{FilterState{}};
+  };
   static void propagate(FilterState& s, std::uint64_t stamp_us, double travel_m, double turn_rad,
                         const PoseFilterSettings& settings);
+  void predict(Track& track, std::uint64_t stamp_us, double travel_m, double turn_rad) const;
+  // The index of the last state at or before `capture_us`; false when the capture is older than the history.
+  static bool state_at(const Track& track, std::uint64_t capture_us, size_t& index);
+  void replay_from(Track& track, size_t index) const;
+  Update correct(Track& track, std::uint64_t capture_us, double heading_rad, double lateral_m) const;
+  // x and θ at the capture set to the frame's (variances the frame's own, uncorrelated); y and the turn bias
+  // kept, as the wheels are the same; the odometry since replayed.
+  void restart_at(Track& track, std::uint64_t capture_us, double heading_rad, double lateral_m) const;
   PoseFilterSettings settings_;
-  std::deque<Step> history_steps_;
-  std::deque<FilterState> history_{FilterState{}};
-  std::uint32_t gated_ = 0;
+  Track track_;
+  std::optional<Track> candidate_;              // started by a gated frame
+  std::optional<Track> origin_;                 // the run's first frame, carried on by the odometry alone
+  std::vector<Eigen::Vector2d> run_residuals_;  // each frame of the run (θ, x) against origin_
+  std::vector<std::uint64_t> run_captures_us_;
+  void start_run(std::uint64_t capture_us, double heading_rad, double lateral_m);
+  bool run_steady() const;
+  std::uint64_t candidate_first_capture_us_ = 0;
+  int candidate_frames_ = 0;
+  Eigen::Vector2d dispute_{0, 0};
+  std::uint32_t gated_ = 0, relocalised_ = 0;
+  Eigen::Vector3d last_jump_{0, 0, 0};
 };
 
 }  // namespace aumer::fusion
