@@ -1104,4 +1104,107 @@ TEST(ManualOverride, AStickMovingEveryStepNeverQueuesCommandsBehindAStop) {
   EXPECT_LE(zero_at_board_us - stopped_us, 50000u) << "the Stop behind queued commands";
 }
 
+// The events since the last call, as one text per line (and forgotten by the engine).
+std::string take_events(app::Engine& engine) {
+  std::string text;
+  for (const auto& e : engine.snapshot().events)
+    text += e.text + "\n";
+  engine.clear_events();
+  return text;
+}
+
+// GIVEN a robot standing with a pose WHEN it is lifted and set down 0.3 m aside and turned 10° (its wheels
+// never turn) THEN Start is refused while the filter gates its frames, saying so, and within about a second
+// the pose is found again from frames that agree with each other, with an event. Before, every frame after
+// was gated and the pose stayed the odometry's, 0.3 m and 10° off with σ 1 mm, and Start drove on it.
+TEST(Relocalisation, ARobotLiftedAndSetDownElsewhereIsFoundAgainSayingSo) {
+  test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  vision::VehiclePose moved = rig.pose();
+  moved.x_m += 0.3;
+  moved.heading_rad += 10 * M_PI / 180;
+  rig.robot.world().set_pose(moved);
+  const std::uint64_t moved_us = t;
+  for (int i = 0; i < 30; ++i)
+    rig.step_to(t += 10000);
+  std::string reason;
+  EXPECT_FALSE(rig.engine.start_auto(reason));
+  EXPECT_NE(
+      reason.find("no fresh pose: the filter gates the camera's last frames (last frame: it disagrees with "
+                  "the odometry by +0.3"),
+      std::string::npos)
+      << reason;
+  std::string events = take_events(rig.engine);
+  for (; t < moved_us + 3000000 && events.find("pose found again") == std::string::npos; t += 10000) {
+    rig.step_to(t);
+    events += take_events(rig.engine);
+  }
+  ASSERT_NE(events.find("vision: pose found again +0.300 m aside and +10.0° round from the odometry's"),
+            std::string::npos)
+      << events;
+  EXPECT_LE(t - moved_us, 1500000u) << "a second of frames that agree, and their latency";
+  const auto& s = rig.engine.snapshot();
+  EXPECT_EQ(s.relocalisations, 1u);
+  EXPECT_NEAR(s.pose.x_m, moved.x_m, 0.01);
+  EXPECT_NEAR(s.pose.heading_rad, moved.heading_rad, 0.3 * M_PI / 180);
+  for (int i = 0; i < 10; ++i)
+    rig.step_to(t += 10000);
+  EXPECT_TRUE(rig.engine.start_auto(reason)) << reason;
+}
+
+// GIVEN autonomous driving WHEN the robot is pushed 0.15 m aside THEN it slows, naming the dispute, takes the
+// pose the frames agree on, tracks again from it, and is back on the line; without the restart it steered
+// on the odometry's pose, 0.15 m off, for the rest of the run.
+TEST(Relocalisation, APushWhileDrivingSlowsThenTracksFromTheFoundPose) {
+  test::SimulatedRig rig;
+  std::uint64_t t = drive_autonomously(rig, 300);
+  ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
+  take_events(rig.engine);
+  vision::VehiclePose pushed = rig.pose();
+  pushed.x_m += 0.15;
+  rig.robot.world().set_pose(pushed);
+  std::string events;
+  for (int i = 0; i < 300; ++i) {
+    rig.step_to(t += 10000);
+    events += take_events(rig.engine);
+  }
+  const size_t slowing = events.find("autonomous: the camera's frames disagree with the odometry: slowing");
+  const size_t found = events.find("vision: pose found again +0.15");
+  const size_t tracking = events.find("autonomous: camera and odometry agree again: tracking");
+  ASSERT_NE(slowing, std::string::npos) << events;
+  ASSERT_NE(found, std::string::npos) << events;
+  ASSERT_NE(tracking, std::string::npos) << events;
+  EXPECT_LT(slowing, found) << events;
+  EXPECT_LT(found, tracking) << events;
+  for (int i = 0; i < 1500; ++i)
+    rig.step_to(t += 10000);
+  EXPECT_EQ(rig.engine.snapshot().mode, control::Mode::kAuto);
+  EXPECT_NEAR(rig.pose().x_m, 0.0, 0.03) << "back on the line";
+  EXPECT_NEAR(rig.engine.snapshot().pose.x_m, rig.pose().x_m, 0.01);
+}
+
+// GIVEN a camera whose frames arrive 7 s after their capture, more than the filter keeps THEN the engine says
+// so once and takes no pose from them (before, `aumer sim --latency 3.05` dropped every frame unsaid, the
+// frames counted as taken).
+TEST(Relocalisation, FramesOlderThanTheFiltersHistoryAreSaidAndNotTaken) {
+  app::AumerConfig config;
+  app::SimSetup setup = app::SimSetup::from(config);
+  setup.camera.latency_s = 7.0;
+  test::SimulatedRig rig(config, setup);
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(rig.engine.open(t, rig.open_error)) << rig.open_error;
+  std::string events;
+  for (int i = 0; i < 1200; ++i) {
+    rig.step_to(t += 10000);
+    events += take_events(rig.engine);
+  }
+  const std::string said = "older than the filter's 6 s of history: its pose is not used";
+  const size_t first = events.find(said);
+  ASSERT_NE(first, std::string::npos) << events;
+  EXPECT_EQ(events.find(said, first + 1), std::string::npos) << "said once\n" << events;
+  const auto& s = rig.engine.snapshot();
+  EXPECT_GT(s.frames_ok, s.frames_taken);
+}
+
 }  // namespace aumer

@@ -453,6 +453,7 @@ int run_console(const ConsoleOptions& options) {
   summary["frames"] = s.frames;
   summary["frames_ok"] = s.frames_ok;
   summary["frames_taken"] = s.frames_taken;  // by the filter (frames_ok includes those its gate refused)
+  summary["relocalisations"] = s.relocalisations;  // the filter restarted from frames that agreed
   summary["link_losses"] = s.link_losses;
   summary["board_answered"] = s.board_answered;  // a board that never answered lost no link
   summary["ran_auto"] = ran_auto.load();

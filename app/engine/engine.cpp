@@ -214,6 +214,7 @@ bool Engine::start_auto(std::string& reason) {
     control::NavigatorInputs in = navigator_inputs(snapshot_.now_us);
     // Only here, not in every control step's inputs: a refusal for want of a pose quotes it.
     if (snapshot_.estimate && !snapshot_.estimate->ok) in.last_frame_error = snapshot_.estimate->error;
+    if (in.vision_disputed) in.last_frame_error = dispute_text();
     started = navigator_.start(in, reason);
   }
   snapshot_.reason = started ? "" : reason;
@@ -343,6 +344,10 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
   // Only while its frames come (a held frame, then none for a second, is no check going on: review).
   in.camera_checking = camera_back_held_ && now_us < snapshot_.frame_capture_us + 1000000;
   in.last_frame_us = snapshot_.frame_capture_us;
+  // Only while the last frame's pose was gated: frames that give no pose since are features lost (a knocked
+  // bracket's frames are gated, then refused by the roll check).
+  in.vision_disputed = config_.control.feedback != Feedback::kVision && filter_.disputed_since_us() != 0 &&
+                       snapshot_.estimate && snapshot_.estimate->ok && !snapshot_.estimate_accepted;
   return in;
 }
 
@@ -712,6 +717,17 @@ void Engine::on_telemetry(const hal::MotorTelemetry& telemetry) {
   snapshot_.pose = {mean.x(), mean.y(), mean.z()};
 }
 
+std::string Engine::dispute_text() const {
+  const Eigen::Vector2d& off = filter_.dispute();
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "it disagrees with the odometry by %+.3f m and %+.1f° (%d frames so far that agree with each "
+                "other: the pose is found again on %d over %.0f s)",
+                off(0), off(1) * 180 / M_PI, filter_.disputing_frames(), filter_.settings().relocalise_frames,
+                filter_.settings().relocalise_after_s);
+  return text;
+}
+
 std::string Engine::frozen_camera(const cv::Mat& gray, const odometry::Pose2& odo) {
   bool same = !gray.empty() && !previous_picture_.empty() && previous_picture_.size() == gray.size() &&
               previous_picture_.type() == gray.type();
@@ -861,7 +877,7 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
   snapshot_.estimate_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   dead_reckoned_at_frame_ = odo;
-  const std::uint32_t gated_before = filter_.gated();
+  bool taken = false;  // the filter took the frame's pose (not gated out, not older than its history)
   if (estimate.ok) {
     ++snapshot_.frames_ok;
     if (!snapshot_.pose_known) {
@@ -870,11 +886,45 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
                     Eigen::Vector3d(estimate.lateral_m, filter_.state().mean.y(), estimate.heading_rad),
                     Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal().toDenseMatrix());
       snapshot_.pose_known = true;
+      last_vision_capture_us_ = frame.capture_us;
+      taken = true;
     } else {
-      filter_.correct(std::min(frame.capture_us, filter_.state().stamp_us), estimate.heading_rad,
-                      estimate.lateral_m);
+      const std::uint64_t capture_us = std::min(frame.capture_us, filter_.state().stamp_us);
+      const std::uint64_t disputed_since_us = filter_.disputed_since_us();
+      const int disputing = filter_.disputing_frames();
+      const auto update = filter_.correct(capture_us, estimate.heading_rad, estimate.lateral_m);
+      if (update == fusion::PoseFilter::Update::kRelocalised) {
+        const Eigen::Vector3d& jump = filter_.last_jump();
+        char text[320];
+        std::snprintf(
+            text, sizeof text,
+            "vision: pose found again %+.3f m aside and %+.1f° round from the odometry's: %d frames "
+            "over %.1f s agree with each other and not with it (the robot lifted or pushed, or a "
+            "wheel slipped)",
+            std::round(jump(0) * 1000) / 1000 + 0.0, std::round(jump(2) * 1800 / M_PI) / 10 + 0.0,
+            disputing + 1, (capture_us - disputed_since_us) * 1e-6);
+        note(text);
+        snapshot_.relocalisations = filter_.relocalised();
+      }
+      taken = update == fusion::PoseFilter::Update::kApplied ||
+              update == fusion::PoseFilter::Update::kRelocalised;
+      if (update == fusion::PoseFilter::Update::kTooOld && !said_too_old_) {
+        // Silently dropped before: at --latency 3.05 every frame was, "ok" with the filter on odometry alone
+        // (researcher tryout).
+        char text[224];
+        std::snprintf(
+            text, sizeof text,
+            "vision: a frame captured %.2f s before the latest odometry is older than the filter's "
+            "%.0f s of history: its pose is not used (the camera's latency is too long)",
+            (filter_.state().stamp_us - std::min(filter_.state().stamp_us, frame.capture_us)) * 1e-6,
+            filter_.settings().history_s);
+        note(text);
+      }
+      said_too_old_ = update == fusion::PoseFilter::Update::kTooOld;
+      // The navigator's freshness counts the frames the filter took (with ekf feedback): a robot moved by
+      // hand had every frame gated, and drove on the odometry's pose as if it were seen.
+      if (taken || config_.control.feedback == Feedback::kVision) last_vision_capture_us_ = frame.capture_us;
     }
-    last_vision_capture_us_ = frame.capture_us;
     snapshot_.filter_gated = filter_.gated();
     const auto& mean = filter_.state().mean;
     snapshot_.pose = {mean.x(), mean.y(), mean.z()};
@@ -882,7 +932,7 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
   snapshot_.frame = frame.gray;
   snapshot_.frame_sequence = frame.sequence;
   snapshot_.frame_capture_us = frame.capture_us;
-  snapshot_.estimate_accepted = estimate.ok && filter_.gated() == gated_before;
+  snapshot_.estimate_accepted = taken;
   if (snapshot_.estimate_accepted) {
     ++snapshot_.frames_taken;
     snapshot_.last_taken_capture_us = frame.capture_us;

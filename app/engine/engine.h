@@ -63,6 +63,9 @@ struct EngineSnapshot {
   control::TrackerPose pose;  // the EKF (or dead reckoning until the first frame)
   double sigma_x_m = 0.0, sigma_heading_rad = 0.0;
   std::uint32_t filter_gated = 0;  // frames the filter's χ² gate rejected
+  // Times frames that agreed with each other and not with the odometry restarted the filter (a robot lifted
+  // or pushed, a wheel that slipped: PoseFilter).
+  std::uint32_t relocalisations = 0;
   bool spline_valid = false;
   control::CardinalSpline spline;
   bool spline_degenerate = false;
@@ -191,6 +194,9 @@ class Engine {
   // still are fine, and a uniform picture (a covered lens) is the estimator's to name. The same picture since
   // the odometry moved 5 cm or turned 2° is no pose: the reason, said once an episode; empty otherwise.
   std::string frozen_camera(const cv::Mat& gray, const odometry::Pose2& odo);
+  // While the filter gates the frames: how far the last one is from it, for a Start refused meanwhile.
+  std::string dispute_text() const;
+  bool said_too_old_ = false;  // the last frame was older than the filter's history (said once a run of them)
   cv::Mat previous_picture_;
   odometry::Pose2 odometry_at_picture_;
   std::uint64_t same_picture_frames_ = 0;

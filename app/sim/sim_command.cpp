@@ -390,6 +390,7 @@ int run_sim(const SimOptions& options) {
   summary["start_heading_deg"] = model::reported_heading_deg_as_given(o.start_heading_deg);
   summary["degenerate_splines"] = s.degenerate_splines;
   summary["ekf_gated"] = s.filter_gated;
+  summary["ekf_relocalised"] = s.relocalisations;  // restarts from frames that agreed and not with it
   // Null without a frame that led to a command (a run without poses has no latency, not one of 0 s).
   summary["capture_to_command_latency_s"] =
       s.capture_to_command_count

@@ -61,6 +61,12 @@ bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
              ": the runners are out of view; turn back towards the line first" + (fresh ? "" : last_frame);
     return false;
   }
+  // Start on a pose the last frame contradicts is Start on a guess (a robot lifted and set down elsewhere:
+  // until its frames agree the pose is the odometry's); one outlier frame clears at the next.
+  if (in.vision_disputed) {
+    reason = "no fresh pose: the filter gates the camera's last frames" + last_frame;
+    return false;
+  }
   if (!fresh) {
     reason = "no fresh pose: no camera frame has given one for a while" + last_frame;
     return false;
@@ -118,6 +124,7 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
           (interruption_ == Interruption::kLink       ? std::string("motor board link back")
            : interruption_ == Interruption::kFeatures ? std::string("ceiling features back")
            : interruption_ == Interruption::kCamera   ? std::string("camera back")
+           : interruption_ == Interruption::kDisputed ? std::string("camera and odometry agree again")
                                                       : "heading back inside " + heading_limit_text_) +
           ": tracking";
     interruption_ = Interruption::kNone;
@@ -136,10 +143,13 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
     state_ = AutoState::kSlowing;
     out.drive = true;
     out.speed_mps = settings_.slow_factor * settings_.cruise_speed_mps;
-    out.reason = checking ? "camera back, checking its roll: slowing"
-                 : camera ? "camera down: slowing"
-                          : "ceiling features lost: slowing";
-    interruption_ = camera ? Interruption::kCamera : Interruption::kFeatures;
+    out.reason = checking             ? "camera back, checking its roll: slowing"
+                 : camera             ? "camera down: slowing"
+                 : in.vision_disputed ? "the camera's frames disagree with the odometry: slowing"
+                                      : "ceiling features lost: slowing";
+    interruption_ = camera               ? Interruption::kCamera
+                    : in.vision_disputed ? Interruption::kDisputed
+                                         : Interruption::kFeatures;
     return out;
   }
   state_ = AutoState::kStopped;
@@ -153,6 +163,9 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
   } else if (camera) {
     out.reason = "camera down: stopped until its frames return" + at_most_text_;
     interruption_ = Interruption::kCamera;
+  } else if (in.vision_disputed) {
+    out.reason = "the camera's frames disagree with the odometry: stopped until they agree" + at_most_text_;
+    interruption_ = Interruption::kDisputed;
   } else {
     out.reason = "ceiling features lost: stopped until they return" + at_most_text_;
     interruption_ = Interruption::kFeatures;

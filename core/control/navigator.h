@@ -44,6 +44,9 @@ struct NavigatorInputs {
   // What the estimator said of the last frame when it gave no pose (empty otherwise): a Start refused for
   // want of a pose quotes it, since the runners may be in plain view and refused.
   std::string last_frame_error;
+  // The last frames gave poses the filter gated (they disagree with the odometry, PoseFilter): no fresh pose
+  // because of that, named as such rather than as features lost.
+  bool vision_disputed = false;
 };
 
 struct NavigatorOutput {
@@ -73,7 +76,7 @@ class Navigator {
   Mode mode_ = Mode::kManual;
   AutoState state_ = AutoState::kIdle;
   // What interrupted tracking, so that its return can be named.
-  enum class Interruption { kNone, kLink, kFeatures, kCamera, kHeading };
+  enum class Interruption { kNone, kLink, kFeatures, kCamera, kHeading, kDisputed };
   Interruption interruption_ = Interruption::kNone;
   std::uint64_t stopped_since_us_ = 0;      // when the present stop began; 0 while driving
   std::uint64_t camera_lost_frame_us_ = 0;  // the last frame when the camera went down
