@@ -1775,6 +1775,23 @@ TEST_F(ConsoleWindow, AnArrowHeldWithXsDefaultAutoRepeatNeverDipsToZero) {
   EXPECT_EQ(std::get<0>(run.speed_runs().back()), 0) << "the release stopped it";
 }
 
+// Operator tryout: over x11vnc, which turns X's auto-repeat off while a viewer is connected, a held arrow
+// drove 1.5 s and stopped without a word. In a real window with `xset r off`: it stops after a second without
+// key events, and the notice names the auto-repeat.
+TEST_F(ConsoleWindow, AnArrowHeldWithAutoRepeatOffStopsSayingWhy) {
+  const WindowRun run = run_window("held-key-no-repeat");
+  ASSERT_FALSE(run.rows.empty()) << run.output;
+  EXPECT_NE(read_text(dir_ / "held-key-no-repeat" / "xset.txt").find("off"), std::string::npos)
+      << "auto-repeat was not off";
+  EXPECT_TRUE(std::isfinite(run.event_at("the X server's keyboard auto-repeat is off (x11vnc")))
+      << run.output;
+  double longest_s = 0;
+  for (const auto& [sign, first, last] : run.speed_runs())
+    if (sign == 1) longest_s = std::max(longest_s, last - first);
+  EXPECT_GT(longest_s, 0.5) << "it drove while the key was held";
+  EXPECT_LT(longest_s, 1.5) << "a second with no key event stops it";
+}
+
 // Operator tryout: STOP held down (Space, or the button with the mouse), F5 started autonomous driving under
 // it. In a real window: Start is refused while Stop is held, both ways, and nothing drives.
 TEST_F(ConsoleWindow, StartIsRefusedWhileStopIsHeld) {

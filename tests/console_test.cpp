@@ -256,6 +256,35 @@ TEST(DriveLease, KeyUpFocusLossAndSilenceStop) {
   EXPECT_FALSE(lease.release_all()) << "the gamepad is polled again next frame: nothing to say of it";
 }
 
+// Operator tryout: over x11vnc (which turns X's auto-repeat off while a viewer is connected) a held arrow
+// drove 1.5 s and stopped without a word: held with no key event for a second, it stops as a lost key-up,
+// once a hold, and says so; a new press drives again.
+TEST(DriveLease, AnArrowHeldASecondWithoutKeyEventsStopsAndSaysSoOnce) {
+  DriveLease lease(0.5, 0.2, 0.5);
+  lease.key(DriveKey::kForward, true, 1'000'000);
+  const bool up_held[4] = {true, false, false, false};
+  std::uint64_t t = 1'000'000;
+  for (; t <= 1'990'000; t += 33'000) {
+    lease.keys_held(up_held, t);
+    EXPECT_TRUE(lease.request(t).active) << t;
+  }
+  EXPECT_FALSE(lease.take_hold_cut());
+  int cuts = 0;
+  for (; t <= 3'000'000; t += 33'000) {
+    lease.keys_held(up_held, t);
+    cuts += lease.take_hold_cut();
+  }
+  EXPECT_FALSE(lease.request(t).active);
+  EXPECT_EQ(cuts, 1) << "said once a hold";
+  lease.key(DriveKey::kForward, true, t);  // pressed again
+  EXPECT_TRUE(lease.request(t).active);
+  for (std::uint64_t end = t + 1'200'000; t <= end; t += 33'000) {
+    lease.keys_held(up_held, t);
+    cuts += lease.take_hold_cut();
+  }
+  EXPECT_EQ(cuts, 2) << "a new hold is said again";
+}
+
 // An arrow already down when the window gets the focus (pressed elsewhere, or held through a focus loss):
 // its events do not drive, auto-repeats and releases alike (a remote desktop sends auto-repeat as
 // release/press pairs); the keyboard's own state, up for 150 ms, gives it back.
@@ -646,15 +675,32 @@ TEST_F(ConsoleStack, FocusLossAndTextFocusStop) {
       count += e.text.find("a text field has the keyboard: the arrows do not drive") != std::string::npos;
     return count;
   };
-  controller_->drive_key_while_typing();
-  controller_->drive_key_while_typing();
+  controller_->drive_key_while_typing(DriveKey::kLeft);
+  controller_->drive_key_while_typing(DriveKey::kRight);
   frames_for(100ms);
   EXPECT_EQ(typing_notices(), 1);
   controller_->text_focus(false);
   controller_->text_focus(true);
-  controller_->drive_key_while_typing();
+  controller_->drive_key_while_typing(DriveKey::kForward);
   frames_for(100ms);
   EXPECT_EQ(typing_notices(), 1) << "said again once the keyboard has been out of the fields";
+}
+
+// Operator tryout: Enter in the look-ahead field, then Right held 0.1 s later while the field still had the
+// keyboard: "the arrows do not drive", and about a second later (X's auto-repeat, the field gone) the robot
+// turned, the notice still on screen. The arrow pressed into the field drives only once let go and pressed
+// again.
+TEST_F(ConsoleStack, AnArrowPressedWhileTypingDrivesOnlyOncePressedAgain) {
+  controller_->text_focus(true);
+  controller_->drive_key_while_typing(DriveKey::kRight);  // its press went to the field
+  frames_for(100ms);
+  controller_->text_focus(false);          // Enter: the arrows are the robot's again
+  frames_for(1500ms, {DriveKey::kRight});  // Right still held: X's auto-repeat
+  EXPECT_EQ(runner_->snapshot().cmd_omega_radps, 0.0) << "the held arrow drove after the notice said not";
+  const bool none_down[4] = {false, false, false, false};
+  frames_with(300ms, [&](std::uint64_t t) { controller_->lease().keys_physically_down(none_down, t); });
+  frames_for(300ms, {DriveKey::kRight});  // let go, pressed again
+  EXPECT_LT(runner_->snapshot().cmd_omega_radps, -0.1) << "pressed again, it turns right";
 }
 
 TEST_F(ConsoleStack, EngineStopsWhenTheUiStopsRenewing) {

@@ -30,11 +30,15 @@ void ConsoleController::text_focus(bool taken) {
   text_focus_ = taken;
 }
 
-void ConsoleController::drive_key_while_typing() {
+void ConsoleController::drive_key_while_typing(DriveKey key) {
+  bool pressed[4] = {false, false, false, false};
+  pressed[static_cast<int>(key)] = true;
+  lease_.block_until_released(pressed);
   if (told_typing_) return;
   told_typing_ = true;
   refuse(
-      "a text field has the keyboard: the arrows do not drive (Enter or a click elsewhere gives them back)");
+      "a text field has the keyboard: the arrows do not drive (Enter or a click elsewhere gives them back; "
+      "an arrow pressed meanwhile drives once let go and pressed again)");
 }
 
 void ConsoleController::start() {
@@ -152,6 +156,14 @@ void ConsoleController::update(std::uint64_t now_us) {
         "HOLD TO DRIVE stopped: held 3 s with the pointer still (a remote viewer that drops leaves the "
         "button down): let go and press again, and while holding it move the pointer now and then to drive "
         "on");
+  if (lease_.take_hold_cut())
+    refuse(auto_repeat_ == 0
+               ? "manual driving stopped: an arrow held 1 s with no key event, and the X server's keyboard "
+                 "auto-repeat is off (x11vnc turns it off while a viewer is connected unless started with "
+                 "-repeat; `xset r on` turns it back on), so a held arrow cannot be told from a lost key-up: "
+                 "press it again, or drive with HOLD TO DRIVE"
+               : "manual driving stopped: an arrow held 1 s with no key event (a key-up lost, or no "
+                 "auto-repeat reaching the console): press it again to drive");
   ManualRequest request = lease_.request(now_us);
   if (text_focus_) {  // the arrows edit the field; a held gamepad is still held (not a release)
     const bool released = request.released;

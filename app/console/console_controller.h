@@ -44,7 +44,9 @@ class ConsoleController {
   // An arrow pressed while a text field has the keyboard: a notice saying why nothing moves, once until no
   // field has it (an operator tryout pressed the arrows in a spinner and saw nothing happen, without a word).
   // The window reports a move straight from one field to the next (Tab) as text_focus(false) first.
-  void drive_key_while_typing();
+  // The arrow drives only once let go and pressed again, as the notice says: held on after Enter, X's
+  // auto-repeat drove it about a second later, the notice still on screen (operator tryout).
+  void drive_key_while_typing(DriveKey key);
   void gamepad(const GamepadSample& sample, std::uint64_t now_us) { lease_.gamepad(sample, now_us); }
   // The arrows the window system reports held (polled every UI frame while focused).
   void keys_held(const bool held[4], std::uint64_t now_us) {
@@ -82,6 +84,9 @@ class ConsoleController {
 
   // Once per UI frame (and at least every 100 ms): the lease's request to the engine.
   void update(std::uint64_t now_us);
+  // The X server's keyboard auto-repeat: 1 on, 0 off, −1 not known (the window polls it): named in the
+  // notice of a held arrow cut for want of key events.
+  void keyboard_auto_repeat(int state) { auto_repeat_ = state; }
 
  private:
   void refuse(const std::string& text);  // a notice through the engine: shown and logged like its own
@@ -92,6 +97,7 @@ class ConsoleController {
   bool stop_held_ = false;
   bool told_typing_ = false;     // the notice above was given for the present text focus
   bool told_stop_held_ = false;  // a drive input pressed under the present Stop hold was told why it is not
+  int auto_repeat_ = -1;
 };
 
 // One line of a console script: "TIME_S ACTION [ARGS]" (# starts a comment). Actions: key-down KEY,

@@ -102,7 +102,8 @@ struct ConsoleUi {
   double notice_t_s = -1;  // engine time it happened
   std::uint64_t events_seen = 0;
   ImVec2 cursor_world{NAN, NAN};
-  ImGuiID text_field = 0;  // the text field that had the keyboard at the last check
+  ImGuiID text_field = 0;                   // the text field that had the keyboard at the last check
+  std::uint64_t auto_repeat_polled_us = 0;  // when the X server's keyboard auto-repeat was last asked
   // The mouse-only drive (thesis listing C.2's two sliders): speed with reverse, and steering, as the turn to
   // the right (omega_from_turn_right_radps: the slider's right is a right turn).
   float drive_v_mps = 0.2f, drive_turn_right_radps = 0.0f;
@@ -331,7 +332,10 @@ void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
   if (text_field_has_keyboard()) {  // a spinner is being typed into: the arrows are its own
     if (action == GLFW_PRESS && glfwGetWindowAttrib(window, GLFW_FOCUSED) &&
         (key == GLFW_KEY_UP || key == GLFW_KEY_DOWN || key == GLFW_KEY_LEFT || key == GLFW_KEY_RIGHT))
-      c.drive_key_while_typing();
+      c.drive_key_while_typing(key == GLFW_KEY_UP     ? DriveKey::kForward
+                               : key == GLFW_KEY_DOWN ? DriveKey::kBackward
+                               : key == GLFW_KEY_LEFT ? DriveKey::kLeft
+                                                      : DriveKey::kRight);
     return;
   }
   const bool down = action != GLFW_RELEASE;
@@ -1235,6 +1239,12 @@ int run_console_window(ConsoleSession& session) {
     if (text_field != ui.text_field && ui.text_field != 0) session.controller.text_focus(false);
     ui.text_field = text_field;
     session.controller.text_focus(text_field != 0);
+    // x11vnc turns auto-repeat off while a viewer is connected: asked once a second, for the notice of an
+    // arrow cut for want of key events (a round trip to the server, so not every frame).
+    if (t_us >= ui.auto_repeat_polled_us + 1000000) {
+      ui.auto_repeat_polled_us = t_us;
+      session.controller.keyboard_auto_repeat(keyboard_auto_repeat());
+    }
     session.controller.update(t_us);
     for (const hal::UsbEvent& event : session.usb.poll(t_us)) {
       const std::string text = "USB " + session.controller.usb_event(event, session.config);

@@ -18,7 +18,10 @@ void DriveLease::key(DriveKey key, bool down, std::uint64_t now_us) {
   if (blocked_[k]) return;
   if (held_[k] || down) held_seen_us_ = now_us;  // held until now
   held_[k] = down;
-  if (down) last_event_us_ = last_renewal_us_ = now_us;
+  if (down) {
+    last_event_us_ = last_renewal_us_ = now_us;
+    hold_cut_seen_ = false;
+  }
 }
 
 int DriveLease::block_until_released(const bool physically_down[4]) {
@@ -54,6 +57,14 @@ void DriveLease::keys_held(const bool held[4], std::uint64_t now_us) {
   }
   if (any) held_seen_us_ = now_us;
   if (any && last_event_us_ && now_us - last_event_us_ <= max_hold_us_) last_renewal_us_ = now_us;
+  if (any && last_event_us_ && now_us - last_event_us_ > max_hold_us_ && !hold_cut_seen_)
+    hold_cut_ = hold_cut_seen_ = true;
+}
+
+bool DriveLease::take_hold_cut() {
+  const bool was = hold_cut_;
+  hold_cut_ = false;
+  return was;
 }
 
 void DriveLease::pointer(bool held, double v_mps, double omega_radps, std::uint64_t now_us) {

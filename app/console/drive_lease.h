@@ -87,6 +87,10 @@ class DriveLease {
   void pointer_moved(std::uint64_t now_us);
   // True once after the pointer drive stopped for being held still (for the notice).
   bool take_pointer_held_still();
+  // True once after an arrow the window still reports held stopped driving for want of any key event for
+  // max_hold_s (keys_held): a lost key-up, or an X server with auto-repeat off, as x11vnc sets it while a
+  // viewer is connected (operator tryout: over VNC a held arrow drove 1.5 s and stopped without a word).
+  bool take_hold_cut();
   static constexpr std::uint64_t kPointerStillLimitUs = 3'000'000;
 
   ManualRequest request(std::uint64_t now_us) const;
@@ -104,8 +108,9 @@ class DriveLease {
   bool pointer_held_ = false;
   double pointer_v_mps_ = 0.0, pointer_omega_radps_ = 0.0;
   std::uint64_t pointer_us_ = 0;
-  std::uint64_t pointer_alive_us_ = 0;  // the press, or the last movement while held
-  bool pointer_held_still_ = false;     // see take_pointer_held_still
+  std::uint64_t pointer_alive_us_ = 0;             // the press, or the last movement while held
+  bool pointer_held_still_ = false;                // see take_pointer_held_still
+  bool hold_cut_ = false, hold_cut_seen_ = false;  // see take_hold_cut; seen: for the present hold
   GamepadSample pad_;
   bool pad_button_held_ = false;    // the last sample's dead-man button, whatever release_all did with pad_
   std::uint64_t held_seen_us_ = 0;  // the last time any drive input was seen held

@@ -61,4 +61,12 @@ bool arrows_physically_down(GLFWwindow*, bool down[4]) {
   return true;
 }
 
+int keyboard_auto_repeat() {
+  Display* display = glfwGetX11Display();
+  if (!display || g_display_lost.load()) return -1;
+  XKeyboardState state;
+  XGetKeyboardControl(display, &state);
+  return state.global_auto_repeat == AutoRepeatModeOn ? 1 : 0;
+}
+
 }  // namespace aumer::app

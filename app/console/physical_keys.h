@@ -9,6 +9,9 @@ namespace aumer::app {
 // down: Up, Down, Left, Right. False (down untouched) where the platform cannot say (not X11).
 bool arrows_physically_down(GLFWwindow* window, bool down[4]);
 
+// The X server's global keyboard auto-repeat (XGetKeyboardControl): 1 on, 0 off, −1 not known (not X11).
+int keyboard_auto_repeat();
+
 // The X server going away (Xvfb stopped, the VNC or xrdp session ended, the SSH tunnel closed): Xlib's
 // default is exit(1) from inside the call that noticed, with the engine still driving, the logs cut mid-row
 // and, as the log thread met the static destructors, a segfault (operator tryout). Watched, the display is
