@@ -1775,6 +1775,14 @@ TEST_F(ConsoleWindow, AnArrowHeldWithXsDefaultAutoRepeatNeverDipsToZero) {
   EXPECT_EQ(std::get<0>(run.speed_runs().back()), 0) << "the release stopped it";
 }
 
+// Operator tryout: a lateral target typed "0,2" was read as 2 m (ImGui's number fields drop the comma), a
+// look-ahead "0,3" as 3 m: a decimal comma is the decimal point.
+TEST_F(ConsoleWindow, ADecimalCommaIsTheDecimalPoint) {
+  const WindowRun run = run_window("decimal-comma");
+  EXPECT_TRUE(std::isfinite(run.event_at("tuning: lateral target 0.200 m"))) << run.output;
+  EXPECT_FALSE(std::isfinite(run.event_at("lateral target 2 m refused"))) << run.output;
+}
+
 // Operator tryout: over x11vnc, which turns X's auto-repeat off while a viewer is connected, a held arrow
 // drove 1.5 s and stopped without a word. In a real window with `xset r off`: it stops after a second without
 // key events, and the notice names the auto-repeat.

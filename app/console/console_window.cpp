@@ -302,6 +302,9 @@ void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
 }
 
 void on_char(GLFWwindow*, unsigned codepoint) {
+  // Every field the console has is a number, and ImGui's number fields drop a ',' unsaid: a look-ahead typed
+  // "0,3" became 3 m, a speed "0,1" the top speed (operator tryout). A decimal comma is the decimal point.
+  if (codepoint == ',') codepoint = '.';
   g_trickle.push({UiInputEvent::Kind::kChar, 0, 0, 0, 0, codepoint});
   g_last_input_us = firmware::monotonic_us();
 }
