@@ -1032,6 +1032,11 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ui.motors = s.motors_enabled;
   if (ImGui::Checkbox("motors enabled", &ui.motors)) c.set_motors_enabled(ui.motors);
   mark(ui, "motors");
+  // The gains and the tick are what the board is told once it answers (the engine sends them at every
+  // link-up); a board that never answered has neither (operator tryout: both looked applied).
+  if (!s.board_answered)
+    text_wrapped_coloured(ImVec4(1, 0.7f, 0.2f, 1),
+                          "not yet on the board: it has never answered; sent when it does");
   if (s.telemetry && s.link != hal::LinkState::kUp)
     ImGui::Text("wheels: link %s\ncounts L %d R %d (last known)", hal::to_string(s.link),
                 s.telemetry->left_counts, s.telemetry->right_counts);
@@ -1094,9 +1099,14 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
   // The motor link's, not the camera's (operator tryout: beside the vision count it read as bad images).
   // Garbled frames only: a board's unchecked frames until it takes <K1> again (after its reset) are none
   // (integrator tryout: "90 bad frames" after a normal restart).
-  fields.push_back({"link: " + std::to_string(s.link_stats.frames_malformed - s.link_stats.frames_unchecked) +
-                        " bad frames",
-                    plain, false});
+  // Nothing received, nothing to count: "0 bad frames" beside board NO ANSWER read as a clean link (operator
+  // tryout, a port with no device).
+  fields.push_back(
+      {s.link_stats.frames_received == 0 && s.link_stats.frames_malformed == 0
+           ? std::string("link: no frames yet")
+           : "link: " + std::to_string(s.link_stats.frames_malformed - s.link_stats.frames_unchecked) +
+                 " bad frames",
+       plain, false});
   fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, true});
   const float gap = ImGui::CalcTextSize("   ").x;
   float width = 0;
