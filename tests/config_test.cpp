@@ -252,8 +252,9 @@ TEST(Config, MotorBoardGainsByPresetOrPair) {
   ASSERT_TRUE(pair.config) << pair.error;
   EXPECT_EQ(pair.config->motor_board.kc, 25);
   EXPECT_EQ(pair.config->motor_board.ki, 10);
-  for (const char* bad : {"motor_board: {gains: stiff}\n", "motor_board: {gains: [8]}\n",
-                          "motor_board: {gains: [8, 300]}\n", "motor_board: {gains: [8, 2.5]}\n"}) {
+  for (const char* bad :
+       {"motor_board: {gains: stiff}\n", "motor_board: {gains: [8]}\n", "motor_board: {gains: [8, 300]}\n",
+        "motor_board: {gains: [8, 2.5]}\n", "motor_board: {gains: [0, 0]}\n"}) {
     const ConfigResult r = parse_config(bad, "t.yaml");
     EXPECT_FALSE(r.config) << bad;
     EXPECT_NE(r.error.find("motor_board.gains"), std::string::npos) << r.error;

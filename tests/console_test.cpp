@@ -869,12 +869,16 @@ TEST_F(ConsoleStack, OutOfRangeTuningAndGainsAreRefusedAndChangeNothing) {
   EXPECT_FALSE(controller_->set_tuning(tuning));
   EXPECT_FALSE(controller_->set_gains(1000000, 5));
   EXPECT_FALSE(controller_->set_gains(8, -5));
+  EXPECT_FALSE(controller_->set_gains(0, 0));  // nothing would ever drive (operator tryout)
   frames_for(100ms);
   std::vector<std::string> refusals;
   std::uint64_t seen = 0;
   for (const EngineEvent& e : runner_->events_since(seen))
     if (e.text.find("refused") != std::string::npos) refusals.push_back(e.text);
-  ASSERT_EQ(refusals.size(), 4u);
+  ASSERT_EQ(refusals.size(), 5u);
+  EXPECT_NE(refusals[4].find("gains Kc 0, Ki 0 refused: the speed loop's output would always be zero"),
+            std::string::npos)
+      << refusals[4];
   EXPECT_NE(refusals[0].find("tension 0.1 m refused: it must be from 1.0 to 5.0 m"), std::string::npos)
       << refusals[0];
   EXPECT_NE(refusals[1].find("lateral target nan m refused: it must be from -0.5 to 0.5 m"),

@@ -255,6 +255,10 @@ AumerConfig parse(const YAML::Node& root) {
                      const auto values = read_list(n, k, 2, 2, 0, 255);
                      for (const double v : values)
                        if (v != std::floor(v)) throw ConfigFailure{"'" + k + "' gains must be integers"};
+                     if (values[0] == 0 && values[1] == 0)
+                       throw ConfigFailure{"'" + k +
+                                           "' [0, 0]: the speed loop's output would always be zero and "
+                                           "nothing would drive"};
                      board.kc = static_cast<std::uint8_t>(values[0]);
                      board.ki = static_cast<std::uint8_t>(values[1]);
                      return;

@@ -124,6 +124,12 @@ bool ConsoleController::set_gains(int kc, int ki) {
            " refused: each must be a whole number from 0 to 255 (the board's 8-bit gains)");
     return false;
   }
+  if (kc == 0 && ki == 0) {
+    // The loop's output is then always zero: every drive command reads as a blocked wheel (operator tryout:
+    // "driving by hand, v +0.20" with the wheels at rest, and the wheel monitor blaming the encoders).
+    refuse("gains Kc 0, Ki 0 refused: the speed loop's output would always be zero and nothing would drive");
+    return false;
+  }
   runner_.post([kc = std::uint8_t(kc), ki = std::uint8_t(ki)](Engine& e) { e.set_gains(kc, ki); });
   return true;
 }

@@ -48,7 +48,7 @@ motor_board:
   baud: 9600                    # 8N1 (PROTOCOL.md)
   check_mode: true              # CRC-checked frames both ways (off: 1 % byte errors let wrong speeds through)
   watchdog_s: 0.5               # the board stops the wheels when commands stop for this long
-  gains: aumer                  # PI gains: aumer (Kc 8, Ki 5) | thesis (the listing's, Kc 2, Ki 1) | [Kc, Ki]
+  gains: aumer                  # PI gains: aumer (Kc 8, Ki 5) | thesis (the listing's, Kc 2, Ki 1) | [Kc, Ki], each 0–255, not both 0
 
 vehicle:                        # the vehicle as the engine models it (Table 4.1); the simulated robot is built so
   wheel_radius_m: 0.088         # drive-wheel radius r
