@@ -1775,6 +1775,24 @@ TEST_F(ConsoleWindow, AnArrowHeldWithXsDefaultAutoRepeatNeverDipsToZero) {
   EXPECT_EQ(std::get<0>(run.speed_runs().back()), 0) << "the release stopped it";
 }
 
+// Operator tryout: a speed typed into the slider (Ctrl+click) took effect keystroke by keystroke, and a Stop
+// in the middle left the half-typed value in force. Typed, it applies when the field is left with Enter; a
+// Stop discards it, as the spinners' edits.
+TEST_F(ConsoleWindow, ASpeedTypedIntoTheSliderAppliesOnEnterAndAStopDiscardsIt) {
+  const WindowRun run = run_window("slider-typing");
+  ASSERT_FALSE(run.rows.empty()) << run.output;
+  std::vector<double> held_speeds;  // the speed of each hold of HOLD TO DRIVE
+  bool moving = false;
+  for (const auto& row : run.rows) {
+    const double v = std::stod(row.at("cmd_v_mps"));
+    if (std::abs(v) > 0.01 && !moving) held_speeds.push_back(v);
+    moving = std::abs(v) > 0.01;
+  }
+  ASSERT_EQ(held_speeds.size(), 2u) << run.output;
+  EXPECT_NEAR(held_speeds[0], 0.2, 1e-6) << "the 0.05 typed before Space applied";
+  EXPECT_NEAR(held_speeds[1], 0.1, 1e-6) << "the 0.1 typed and Enter did not apply";
+}
+
 // Operator tryout: a lateral target typed "0,2" was read as 2 m (ImGui's number fields drop the comma), a
 // look-ahead "0,3" as 3 m: a decimal comma is the decimal point.
 TEST_F(ConsoleWindow, ADecimalCommaIsTheDecimalPoint) {

@@ -112,6 +112,16 @@ struct ConsoleUi {
   std::map<std::string, ImVec4> layout;
 };
 
+// A slider whose value, dragged, applies at once, and typed after Ctrl+click applies as the field is left
+// (Enter, or a click elsewhere), as the spinners' typed values do: ImGui parses the text at every keystroke,
+// so "0.05" passed 0 on its way, and a Stop (Space, Esc) in the middle, which discards the field, left the
+// speed at +0.00 (operator tryout). Clamped to the range, as dragging is.
+void slider_typed_on_enter(const char* label, float* value, float lo, float hi, const char* format) {
+  float edited = *value;
+  ImGui::SliderFloat(label, &edited, lo, hi, format, ImGuiSliderFlags_AlwaysClamp);
+  if (!ImGui::TempInputIsActive(ImGui::GetItemID())) *value = edited;
+}
+
 // Remembers where the last item was drawn, for AUMER_CONSOLE_LAYOUT.
 void mark(ConsoleUi& ui, const char* name) {
   const ImVec2 lo = ImGui::GetItemRectMin(), hi = ImGui::GetItemRectMax();
@@ -863,13 +873,12 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   // (3 m/s, 9 rad/s in an operator tryout) is held to the range, as dragging is.
   const float top_mps =
       float(session.config.vehicle.max_wheel_speed_radps * session.config.vehicle.wheel_radius_m);
-  ImGui::SliderFloat("speed", &ui.drive_v_mps, -top_mps, top_mps, "%+.2f m/s", ImGuiSliderFlags_AlwaysClamp);
+  slider_typed_on_enter("speed", &ui.drive_v_mps, -top_mps, top_mps, "%+.2f m/s");
   mark(ui, "speed slider");
   // Right is a right turn, and its text says which way in words: "+0.50" on the right was a left turn
   // (operator tryout). A value typed after Ctrl+click is the turn to the right too.
   const std::string turn_text = turn_slider_text(ui.drive_turn_right_radps);
-  ImGui::SliderFloat("turn", &ui.drive_turn_right_radps, -1.0f, 1.0f, turn_text.c_str(),
-                     ImGuiSliderFlags_AlwaysClamp);
+  slider_typed_on_enter("turn", &ui.drive_turn_right_radps, -1.0f, 1.0f, turn_text.c_str());
   mark(ui, "turn slider");
   ImGui::PopItemWidth();
   const double arrow_speed_mps = std::max(0.02, std::abs(double(ui.drive_v_mps)));
