@@ -26,7 +26,7 @@ namespace {
 // Figures to the digits they mean (a CLI audit: "duration_s":8.719999999999999).
 double round_to(double value, int decimals) {
   const double scale = std::pow(10.0, decimals);
-  return std::round(value * scale) / scale;
+  return std::round(value * scale) / scale + 0.0;  // + 0.0: a rounded −0.00001 reads 0.0, not "-0.0"
 }
 
 volatile std::sig_atomic_t g_stop = 0;

@@ -916,12 +916,18 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   const StartStopLayout buttons =
       start_stop_layout(ImGui::GetContentRegionAvail().x, ImGui::CalcTextSize(start_label).x,
                         ImGui::CalcTextSize(stop_label).x, style.FramePadding.x, style.ItemSpacing.x);
+  // Each keeps its colour under the pointer and pressed (STOP turned the blue of every other button when
+  // hovered, operator tryout): lighter when hovered, darker when held.
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.15f, 0.5f, 0.2f, 1));
+  ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImVec4(0.2f, 0.62f, 0.27f, 1));
+  ImGui::PushStyleColor(ImGuiCol_ButtonActive, ImVec4(0.1f, 0.4f, 0.15f, 1));
   if (ImGui::Button(start_label, ImVec2(buttons.same_line ? buttons.start_px : -1, 0))) c.start();
   mark(ui, "start");
-  ImGui::PopStyleColor();
+  ImGui::PopStyleColor(3);
   if (buttons.same_line) ImGui::SameLine();
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.6f, 0.15f, 0.15f, 1));
+  ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImVec4(0.75f, 0.2f, 0.2f, 1));
+  ImGui::PushStyleColor(ImGuiCol_ButtonActive, ImVec4(0.45f, 0.1f, 0.1f, 1));
   if (ImGui::Button(stop_label, ImVec2(-1, 0))) {
     if (g_stop_presses_taken > 0)
       --g_stop_presses_taken;
@@ -931,7 +937,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
     g_stop_presses_taken = 0;  // every press handed to ImGui, the button up, no click
   }
   mark(ui, "stop");
-  ImGui::PopStyleColor();
+  ImGui::PopStyleColor(3);
   // The engine's present state, then the last thing that happened, with its age: a past event is never
   // read as the present one (issue 11: "runners are out of view" beside a green pose status).
   const bool driven = std::abs(s.cmd_v_mps) > 1e-3 || std::abs(s.cmd_omega_radps) > 1e-3;
