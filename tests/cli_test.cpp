@@ -2204,7 +2204,9 @@ TEST_F(Cli, ASweepReplacesAnEarlierOnesFilesAndHoldsItsFolderAlone) {
 
 TEST_F(Cli, SweepRejectsABadListInOneLineNamingTheOption) {
   for (const char* bad :
-       {"--tension 1.2,abc", "--seeds 1,-2", "--lookahead 0.8,0.8", "--camera-rate 2,nan"}) {
+       {"--tension 1.2,abc", "--seeds 1,-2", "--lookahead 0.8,0.8", "--camera-rate 2,nan",
+        // the same seed twice is one run counted as two samples (researcher tryout: --seeds 1,1 ran twice)
+        "--seeds 3,1,3"}) {
     const CommandResult r = run("sweep --config " + config_ + " --out " + (dir_ / "x").string() + " " + bad);
     EXPECT_EQ(r.exit_code, 2) << bad;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;

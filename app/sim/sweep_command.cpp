@@ -360,6 +360,13 @@ int run_sweep(const SweepOptions& o) {
                        number_text(axis.values[i]).c_str());
           return 2;
         }
+  // A seed listed twice is the same run twice, which the table's means would count as two samples (researcher
+  // tryout: --seeds 1,1 ran two identical jobs, while --tension 1,1.0 was refused).
+  for (std::size_t i = 0; i < seeds.size(); ++i)
+    if (std::find(seeds.begin(), seeds.begin() + i, seeds[i]) != seeds.begin() + i) {
+      std::fprintf(stderr, "aumer sweep: --seeds lists %u twice\n", seeds[i]);
+      return 2;
+    }
   std::size_t total = seeds.size();
   for (const Axis& axis : axes)
     total *= axis.values.size();
