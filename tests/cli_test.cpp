@@ -30,6 +30,7 @@
 #include <tuple>
 #include <vector>
 
+#include "app/cli/commands.h"
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
 #include "app/version/version.h"
@@ -2067,6 +2068,16 @@ TEST_F(Cli, SweepPrintsItsJobsAsCommandLinesThatRunElsewhereAndCollects) {
     EXPECT_EQ(read_text(out / "sweep.jsonl"), table_before) << differs;
     EXPECT_TRUE(fs::exists(out / "heatmap_tracking_J_m2.png")) << differs;
   }
+}
+
+// Researcher tryout: a sweep of 2 m runs drew "0/1 ok" in every cell of heatmap_heading_rms_after_3m_deg.png
+// while sweep.csv had ok = 1 (the settled RMS is null under 4 m): the cell counted the ok runs with data.
+TEST(SweepHeatmap, ACellCountsItsOkRunsAndSaysHowManyHaveTheMetric) {
+  using Lines = std::vector<std::string>;
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(1, 1, 0), (Lines{"1/1 ok", "no data"}));
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(2, 2, 2), (Lines{"2/2 ok"}));
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(3, 2, 1), (Lines{"2/3 ok", "1 with data"}));
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(2, 0, 0), (Lines{"0/2 ok"}));
 }
 
 TEST_F(Cli, SweepTakesEveryStartHeadingsRunAsItsOwn) {

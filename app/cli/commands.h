@@ -94,6 +94,10 @@ struct SweepOptions {
   bool collect = false;     // build the table from the runs already in --out (run elsewhere)
 };
 int run_sweep(const SweepOptions& options);
+// What a heatmap cell says of its runs: "OK/RUNS ok", and when some ok runs have no value of the metric (the
+// settled heading RMS of a run under 4 m), how many have one ("N with data", or "no data"), over which the
+// cell's mean is taken. It never counts ok runs as failed (researcher tryout: "0/1 ok" over a row ok = 1).
+std::vector<std::string> heatmap_cell_counts(int runs, int ok, int with_data);
 
 // The §7.3 figures of an `aumer sim` output directory: trajectory.png and heading.png.
 int run_plot(const std::string& dir);

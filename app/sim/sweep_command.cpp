@@ -216,13 +216,21 @@ std::string csv_cell(const nlohmann::ordered_json& v) {
   return quoted + "\"";
 }
 
+std::string number_text_4g(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", value);
+  return text;
+}
+
 // Mean of a metric over the ok runs of each (x, y) cell of the first two swept axes; the other axes and the
-// seeds are averaged. NaN where no run of the cell succeeded.
+// seeds are averaged. Grey where no ok run of the cell has the metric, each cell saying how many of its runs
+// were ok and, when some ok ones have no value, how many the mean is over (heatmap_cell_counts).
 bool write_heatmap(const std::vector<nlohmann::ordered_json>& rows, const Axis& x_axis, const Axis* y_axis,
                    const Metric& metric, const std::string& path, std::string& error) {
   const int nx = int(x_axis.values.size()), ny = y_axis ? int(y_axis->values.size()) : 1;
   std::vector<double> sum(size_t(nx * ny), 0.0);
-  std::vector<int> count(size_t(nx * ny), 0), runs(size_t(nx * ny), 0);
+  // count: the ok runs with the metric (the mean's); ok: the ok runs, whether the metric has data or not.
+  std::vector<int> count(size_t(nx * ny), 0), runs(size_t(nx * ny), 0), ok(size_t(nx * ny), 0);
   for (const auto& row : rows) {
     const auto ix = std::find(x_axis.values.begin(), x_axis.values.end(), row[x_axis.column].get<double>()) -
                     x_axis.values.begin();
@@ -232,6 +240,7 @@ bool write_heatmap(const std::vector<nlohmann::ordered_json>& rows, const Axis& 
                : 0;
     const size_t cell = size_t(iy * nx + ix);
     ++runs[cell];
+    ok[cell] += row["ok"].get<bool>();
     if (row["ok"].get<bool>() && row[metric.column].is_number()) {
       sum[cell] += row[metric.column].get<double>();
       ++count[cell];
@@ -252,23 +261,23 @@ bool write_heatmap(const std::vector<nlohmann::ordered_json>& rows, const Axis& 
       const size_t c = size_t(iy * nx + ix);
       // Rows from the top down in increasing y, as a table reads.
       const cv::Rect box(left + ix * cw, top + iy * ch, cw - 2, ch - 2);
-      char text[48];
+      const std::vector<std::string> counts = heatmap_cell_counts(runs[c], ok[c], count[c]);
       if (count[c]) {
         const double mean = sum[c] / count[c];
         level.at<uchar>(0) = uchar(hi > lo ? std::lround(255.0 * (mean - lo) / (hi - lo)) : 128);
         cv::applyColorMap(level, colour, cv::COLORMAP_VIRIDIS);
         cv::rectangle(image, box, cv::Scalar(colour.at<cv::Vec3b>(0)), cv::FILLED);
-        std::snprintf(text, sizeof text, "%.4g", mean);
         const bool dark = level.at<uchar>(0) < 140;
-        cv::putText(image, text, {box.x + 8, box.y + 28}, font, 0.5,
-                    dark ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-        std::snprintf(text, sizeof text, "%d/%d ok", count[c], runs[c]);
-        cv::putText(image, text, {box.x + 8, box.y + 48}, font, 0.4,
-                    dark ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-      } else {  // no successful run: no value, not a made-up one
+        const cv::Scalar ink = dark ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0);
+        cv::putText(image, number_text_4g(mean), {box.x + 8, box.y + 22}, font, 0.5, ink, 1, cv::LINE_AA);
+        for (std::size_t k = 0; k < counts.size(); ++k)
+          cv::putText(image, counts[k], {box.x + 8, box.y + 38 + 15 * int(k)}, font, 0.4, ink, 1,
+                      cv::LINE_AA);
+      } else {  // no ok run with the metric: no value, not a made-up one
         cv::rectangle(image, box, cv::Scalar(190, 190, 190), cv::FILLED);
-        std::snprintf(text, sizeof text, "0/%d ok", runs[c]);
-        cv::putText(image, text, {box.x + 8, box.y + 35}, font, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+        for (std::size_t k = 0; k < counts.size(); ++k)
+          cv::putText(image, counts[k], {box.x + 8, box.y + 28 + 17 * int(k)}, font, 0.45,
+                      cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       }
     }
   for (int ix = 0; ix < nx; ++ix)
@@ -298,6 +307,12 @@ void draw_progress(std::size_t done, std::size_t total, std::size_t failed, std:
 }
 
 }  // namespace
+
+std::vector<std::string> heatmap_cell_counts(int runs, int ok, int with_data) {
+  std::vector<std::string> lines{std::to_string(ok) + "/" + std::to_string(runs) + " ok"};
+  if (with_data < ok) lines.push_back(with_data ? std::to_string(with_data) + " with data" : "no data");
+  return lines;
+}
 
 int run_sweep(const SweepOptions& o) {
   std::vector<Axis> axes;
