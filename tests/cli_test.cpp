@@ -969,6 +969,53 @@ TEST_F(Cli, PlotWritesTheFiguresOfASimRun) {
   EXPECT_NE(r.err.find("has no rows with a finite true pose"), std::string::npos) << r.err;
 }
 
+// Researcher tryout: the plot of a run along −Y (--start-heading 180) said ok and drew nothing useful: its
+// along-corridor axis ran from the first row to the last, so from 0 to −2 m it read 0.0 throughout with the
+// curves off the chart, and the heading near ±180° was drawn as vertical strokes at every wrap.
+TEST_F(Cli, PlotFitsARunAlongMinusYAndDrawsItsHeadingWithoutWrapJumps) {
+  const fs::path back = dir_ / "back";
+  // GIVEN a run set down facing back along the corridor: it drives 2 m along −Y (and ends there, exit 1)
+  ASSERT_EQ(
+      run("sim --config " + config_ + " --distance 2 --start-heading 180 --out " + back.string()).exit_code,
+      1);
+  ASSERT_EQ(run("plot " + back.string()).exit_code, 0);
+  // …and its true pose alone (t_s, x_true_m, y_true_m, heading_true_deg: the first four columns), so that the
+  // true series is the only ink inside the chart's frame (1000 × 520: left 80, right 20, top 40, bottom 50),
+  // left of the legend (from x = 750); the true heading wraps between 180° and −179.9°
+  const fs::path truth = dir_ / "truth";
+  fs::create_directories(truth);
+  {
+    std::stringstream rows(read_text(back / "trajectory.csv"));
+    std::ofstream csv(truth / "trajectory.csv");
+    for (std::string row; std::getline(rows, row);) {
+      std::size_t end = 0;
+      for (int comma = 0; comma < 4; ++comma)
+        end = row.find(',', end) + 1;
+      csv << row.substr(0, end - 1) << "\n";
+    }
+  }
+  ASSERT_EQ(run("plot " + truth.string()).exit_code, 0);
+  for (const char* png : {"trajectory.png", "heading.png"}) {
+    const cv::Mat image = cv::imread((truth / png).string());
+    ASSERT_FALSE(image.empty()) << png;
+    int x_min = image.cols, x_max = -1, tallest_column_px = 0;
+    for (int x = 82; x < 740; ++x) {
+      int y_min = image.rows, y_max = -1;
+      for (int y = 42; y < 468; ++y) {
+        const cv::Vec3b bgr = image.at<cv::Vec3b>(y, x);
+        if (bgr[0] < 80 && bgr[1] < 80 && bgr[2] < 80) y_min = std::min(y_min, y), y_max = std::max(y_max, y);
+      }
+      if (y_max < 0) continue;
+      x_min = std::min(x_min, x), x_max = std::max(x_max, x);
+      tallest_column_px = std::max(tallest_column_px, y_max - y_min);
+    }
+    // THEN the run spans the chart's width, whichever way it went
+    EXPECT_GT(x_max - x_min, 600) << png << ": the true series spans x " << x_min << " to " << x_max;
+    // AND no column holds a stroke across a quarter of its height (a wrap drawn as a jump of 360°)
+    EXPECT_LT(tallest_column_px, 106) << png;
+  }
+}
+
 }  // namespace
 
 namespace {

@@ -26,6 +26,19 @@ struct Series {
   cv::Scalar colour;
 };
 
+// A heading series made continuous: a step of more than 180° between samples (the wrap at ±180°) is taken
+// as the short way round, so a run near 180° is drawn as a line about 180°, not as vertical strokes between
+// the top and the bottom of the chart (researcher tryout). The first sample keeps its reported value.
+void unwrap_degrees(std::vector<double>& values_deg) {
+  double offset_deg = 0.0, last_deg = NAN;
+  for (double& v : values_deg) {
+    if (!std::isfinite(v)) continue;
+    if (std::isfinite(last_deg)) offset_deg -= 360.0 * std::round((v + offset_deg - last_deg) / 360.0);
+    v += offset_deg;
+    last_deg = v;
+  }
+}
+
 // A line chart: y along the horizontal axis (metres along the corridor), the series vertically.
 cv::Mat chart(const std::string& title, const std::string& unit, const std::vector<double>& along,
               const std::vector<Series>& series) {
@@ -38,21 +51,30 @@ cv::Mat chart(const std::string& title, const std::string& unit, const std::vect
   if (!(hi > lo)) hi = lo + 1;
   const double pad = 0.05 * (hi - lo);
   lo -= pad, hi += pad;
-  const double y0 = along.front(), y1 = std::max(along.back(), y0 + 1e-6);
+  // The span of the run, whichever way it went: a run along −Y (set down facing back) ends below its start,
+  // and from front to back its axis read 0.0 throughout, its curves drawn off the chart (researcher tryout).
+  double y0 = INFINITY, y1 = -INFINITY;
+  for (double a : along)
+    if (std::isfinite(a)) y0 = std::min(y0, a), y1 = std::max(y1, a);
+  if (!(y1 > y0)) y1 = y0 + 1e-6;
   auto px = [&](double a, double v) {
     return cv::Point(int(left + (a - y0) / (y1 - y0) * (W - left - right)),
                      int(top + (hi - v) / (hi - lo) * (H - top - bottom)));
   };
   cv::rectangle(img, {left, top}, {W - right, H - bottom}, cv::Scalar(0, 0, 0));
+  // Labels with the decimals their step needs: a heading between 180.00° and 180.15° read "180" at every
+  // line, a 2 m run's 0.5 m marks "0.0" (researcher tryout).
+  auto decimals_for = [](double step) { return std::clamp(int(std::ceil(-std::log10(step))) + 1, 0, 6); };
+  const int value_decimals = decimals_for((hi - lo) / 4), along_decimals = decimals_for((y1 - y0) / 4);
   for (int k = 0; k <= 4; ++k) {
     const double v = lo + k * (hi - lo) / 4;
     char text[32];
-    std::snprintf(text, sizeof text, "%.3g", v);
+    std::snprintf(text, sizeof text, "%.*f", value_decimals, v);
     cv::putText(img, text, {5, px(y0, v).y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
                 cv::LINE_AA);
     cv::line(img, {left, px(y0, v).y}, {W - right, px(y0, v).y}, cv::Scalar(225, 225, 225));
     const double a = y0 + k * (y1 - y0) / 4;
-    std::snprintf(text, sizeof text, "%.1f", a);
+    std::snprintf(text, sizeof text, "%.*f", along_decimals, a);
     cv::putText(img, text, {px(a, lo).x - 10, H - bottom + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
@@ -156,15 +178,18 @@ int run_plot(const std::string& dir) {
       series("x_enc_heading_m", "enc + heading", {0, 160, 0}, 1000),
       series("x_enc_heading_lateral_m", "enc + heading + lateral", {200, 120, 0}, 1000),
       series("x_ekf_m", "EKF", {200, 0, 200}, 1000)};
-  const std::vector<Series> heading = {series("heading_true_deg", "true", {0, 0, 0}),
-                                       series("heading_vision_deg", "vision", {0, 160, 0}),
-                                       series("heading_enc_deg", "encoders", {0, 0, 220}),
-                                       series("heading_vel_deg", "velocity sensors", {0, 140, 255}),
-                                       series("heading_ekf_deg", "EKF", {200, 0, 200})};
+  std::vector<Series> heading = {series("heading_true_deg", "true", {0, 0, 0}),
+                                 series("heading_vision_deg", "vision", {0, 160, 0}),
+                                 series("heading_enc_deg", "encoders", {0, 0, 220}),
+                                 series("heading_vel_deg", "velocity sensors", {0, 140, 255}),
+                                 series("heading_ekf_deg", "EKF", {200, 0, 200})};
+  for (Series& s : heading)
+    unwrap_degrees(s.values);
   const auto out = std::filesystem::path(dir);
   if (!write_image_file((out / "trajectory.png").string(),
                         chart("Lateral position", "x (mm)", along, lateral), error) ||
-      !write_image_file((out / "heading.png").string(), chart("Heading", "degrees", along, heading), error)) {
+      !write_image_file((out / "heading.png").string(),
+                        chart("Heading", "degrees, continuous through +-180", along, heading), error)) {
     // A file that cannot be written whole (a full disk) fails the run, on stderr and stdout.
     std::fprintf(stderr, "aumer plot: cannot write %s\n", error.c_str());
     nlohmann::ordered_json failure;
