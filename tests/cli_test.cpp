@@ -903,6 +903,42 @@ TEST_F(Cli, SimAndSweepTakeTheConfigsControlValuesUnlessNamed) {
   EXPECT_NE(jobs.out.find("--feedback vision --controller pure-pursuit"), std::string::npos) << jobs.out;
 }
 
+// Researcher tryout: --speed 0.2 on a config whose vehicle tops out at 1.5 rad/s × 0.088 m = 0.132 m/s was
+// accepted, drove as --speed 0.132 did (the engine caps the wheels) and summary.json said 0.2. Only the
+// built-in 0.259 m/s was checked; the config's own control.speed_mps was held to its vehicle's.
+TEST_F(Cli, SimAndSweepRefuseASpeedAboveTheConfigsTopSpeed) {
+  const fs::path slow = dir_ / "slow.yaml";
+  std::ofstream(slow) << "vehicle:\n  max_wheel_speed_radps: 1.5\ncontrol:\n  speed_mps: 0.12\n"
+                         "  manual_speed_mps: 0.1\n";
+  const std::string sim = "sim --config " + slow.string() + " --distance 0.3 --out ";
+  // WHEN a run asks for more than the vehicle can do, by the option or by the thesis preset's 0.23 m/s
+  for (const auto& [args, name] : {std::pair<std::string, std::string>{"--speed 0.2", "--speed 0.2 m/s"},
+                                   {"--preset thesis", "--preset thesis's speed 0.23 m/s"}}) {
+    const CommandResult r = run(sim + (dir_ / "fast").string() + " " + args);
+    // THEN it is refused as bad usage, in one line naming the speed, the config and its top speed
+    EXPECT_EQ(r.exit_code, 2) << args << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(
+        r.err.find(name + " is above the top speed of the drive train in " + slow.string() + ", 0.132 m/s"),
+        std::string::npos)
+        << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "fast" / "summary.json")) << args;
+  }
+  // AND the top speed itself runs, and is what the summary reports
+  const CommandResult top = run(sim + (dir_ / "top").string() + " --speed 0.132");
+  ASSERT_EQ(top.exit_code, 0) << top.err;
+  EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "top" / "summary.json"))["speed_mps"], 0.132);
+  // AND a sweep refuses such a speed once, before any job, rather than a table of runs that drove slower
+  for (const auto& [args, name] : {std::pair<std::string, std::string>{"--speed 0.1,0.2", "--speed 0.2 m/s"},
+                                   {"--preset thesis", "--preset thesis's speed 0.23 m/s"}}) {
+    const CommandResult r = run("sweep --config " + slow.string() + " --out " + (dir_ / "sw").string() + " " +
+                                args + " --print-jobs");
+    EXPECT_EQ(r.exit_code, 2) << args << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_NE(r.err.find("aumer sweep: " + name + " is above the top speed"), std::string::npos) << r.err;
+  }
+}
+
 TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {
   // GIVEN the thesis experiment as it ran, with nothing overridden: 13.2 m at 0.23 m/s
   const CommandResult r =

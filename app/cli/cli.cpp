@@ -156,7 +156,10 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   s.sim->add_option("--config", simo.config_path, "Configuration file (YAML)")->required();
   s.sim->add_option("--out", simo.out_dir, "Output directory (trajectory.csv, summary.json)")->required();
   number(s.sim, "--distance", simo.distance_m, "Distance to drive, m (13.2)", {0, 1000, true, "m"});
-  number(s.sim, "--speed", simo.speed_mps, "Driving speed, m/s (control.speed_mps: 0.23)", speed);
+  number(s.sim, "--speed", simo.speed_mps,
+         "Driving speed, m/s (control.speed_mps: 0.23); at most the config's top speed, "
+         "vehicle.max_wheel_speed_radps x vehicle.wheel_radius_m",
+         speed);
   number(s.sim, "--tension", simo.tension_m, "Cardinal-spline tension, m (control.tension_m: 1.524)",
          {0.05, 10, false, "m"});
   number(s.sim, "--lookahead", simo.lookahead_m, "Look-ahead distance, m (control.lookahead_m: 1.2)",
@@ -214,7 +217,8 @@ Subcommands build(CLI::App& app, CommandLine& line) {
   numbers(s.sweep, "--camera-rate", sweep.camera_rate_hz, "Camera frames per second" + list,
           {0.1, 240, false, "Hz"});
   numbers(s.sweep, "--latency", sweep.latency_s, "Capture-to-delivery latency, s" + list, {0, 5, false, "s"});
-  numbers(s.sweep, "--speed", sweep.speed_mps, "Driving speed, m/s" + list, speed);
+  numbers(s.sweep, "--speed", sweep.speed_mps,
+          "Driving speed, m/s" + list + "; at most the config's top speed", speed);
   numbers(s.sweep, "--start-lateral", sweep.start_lateral_m, "Initial lateral position, m" + list,
           {-1, 1, false, "m", "inside the 2 m corridor"});
   numbers(s.sweep, "--start-heading", sweep.start_heading_deg, "Initial heading, degrees" + list,

@@ -20,6 +20,8 @@ namespace aumer::app {
 namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
+// A speed equal to the top speed up to rounding is the top speed (0.088 × 1.5 is 0.13200000000000001).
+constexpr double kTopSpeedSlackMps = 1e-9;
 
 struct ConfigFailure {
   std::string message;
@@ -309,7 +311,7 @@ AumerConfig parse(const YAML::Node& root) {
   read_section(root, "live", {{"open", [&](auto& n, auto& k) { config.live.open = read_bool(n, k); }}});
   // Across keys: a cruise speed above the drive train's top speed (§4.3.4) was taken and silently capped at
   // it (operator tryout: speed_mps 0.8 drove at 0.259), as `aumer sim --speed` refuses it.
-  const double top_mps = config.vehicle.max_wheel_speed_radps * config.vehicle.wheel_radius_m;
+  const double top_mps = top_speed_mps(config);
   struct Speed {
     const char* key;
     double value;
@@ -318,7 +320,7 @@ AumerConfig parse(const YAML::Node& root) {
   for (const Speed& speed :
        {Speed{"control.speed_mps", config.control.speed_mps, speed_set},
         Speed{"control.manual_speed_mps", config.control.manual_speed_mps, manual_speed_set}})
-    if (speed.value > top_mps + 1e-9) {
+    if (speed.value > top_mps + kTopSpeedSlackMps) {
       char text[260];
       std::snprintf(text, sizeof text,
                     "%s %.3g%s is above the drive train's top speed, %.3f m/s (vehicle.max_wheel_speed_radps "
@@ -358,6 +360,23 @@ AumerConfig parse(const YAML::Node& root) {
 }
 
 }  // namespace
+
+double top_speed_mps(const AumerConfig& config) {
+  return config.vehicle.max_wheel_speed_radps * config.vehicle.wheel_radius_m;
+}
+
+std::string speed_above_top(const AumerConfig& config, const std::string& config_path,
+                            const std::string& name, double speed_mps) {
+  if (speed_mps <= top_speed_mps(config) + kTopSpeedSlackMps) return {};
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "%s %g m/s is above the top speed of the drive train in %s, %.4g m/s "
+                "(vehicle.max_wheel_speed_radps %g × vehicle.wheel_radius_m %g, §4.3.4): the wheels would "
+                "be capped at it",
+                name.c_str(), speed_mps, config_path.empty() ? "the built-in config" : config_path.c_str(),
+                top_speed_mps(config), config.vehicle.max_wheel_speed_radps, config.vehicle.wheel_radius_m);
+  return text;
+}
 
 std::string lateral_at_the_wall(const AumerConfig& config, const std::string& name, double value_m) {
   const double half_wheelbase_m = config.vehicle.drive_train().half_wheelbase_m;

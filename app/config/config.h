@@ -132,5 +132,13 @@ constexpr double kHalfCorridorM = 1.0;
 // Why a lateral position puts the robot's wheels at a wall of that corridor (empty when it does not), naming
 // the position as `name`. The config's control.lateral_target_m is held to it as it loads.
 std::string lateral_at_the_wall(const AumerConfig& config, const std::string& name, double value_m);
+// The drive train's top speed in this config: vehicle.max_wheel_speed_radps × vehicle.wheel_radius_m
+// (§4.3.4).
+double top_speed_mps(const AumerConfig& config);
+// Why a speed is above that top speed (empty when it is not), naming the speed as `name` and the config as
+// `config_path`: the engine caps every wheel command at it, so a run asked to go faster drives at the top
+// speed while reporting the speed asked. The config's own control speeds are held to it as it loads.
+std::string speed_above_top(const AumerConfig& config, const std::string& config_path,
+                            const std::string& name, double speed_mps);
 
 }  // namespace aumer::app

@@ -122,7 +122,17 @@ int run_sim(const SimOptions& options) {
     std::fprintf(stderr, "aumer sim: --camera must be realistic, clean or lab\n");
     return 2;
   }
-  // Ranges and finiteness of the numeric options are checked where they are parsed (app/cli.cpp).
+  // Ranges and finiteness of the numeric options are checked where they are parsed (app/cli.cpp), the speed
+  // against the built-in drive train's top speed; here against this config's, which the engine caps every
+  // wheel command at (researcher tryout: --speed 0.2 on a 0.132 m/s vehicle drove as --speed 0.132 did while
+  // summary.json said 0.2). Under --preset thesis an unnamed speed is the preset's 0.23 m/s.
+  const bool speed_named = std::find(o.given.begin(), o.given.end(), "--speed") != o.given.end();
+  if (const std::string too_fast = speed_above_top(
+          config, o.config_path, speed_named ? "--speed" : "--preset " + o.preset + "'s speed", o.speed_mps);
+      !too_fast.empty()) {
+    std::fprintf(stderr, "aumer sim: %s\n", too_fast.c_str());
+    return 2;
+  }
   config.control.speed_mps = o.speed_mps;
   config.control.tension_m = o.tension_m;
   config.control.lookahead_m = o.lookahead_m;

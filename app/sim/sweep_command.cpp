@@ -360,6 +360,15 @@ int run_sweep(const SweepOptions& o) {
       std::fprintf(stderr, "aumer sweep: %s\n", wall.c_str());
       return 2;
     }
+  // A speed above this config's top speed is refused here, once, as aumer sim would refuse its jobs.
+  for (double speed_mps : o.speed_mps.empty() ? std::vector<double>{defaults.speed_mps} : o.speed_mps)
+    if (const std::string too_fast =
+            speed_above_top(*parsed.config, o.config_path,
+                            o.speed_mps.empty() ? "--preset " + o.preset + "'s speed" : "--speed", speed_mps);
+        !too_fast.empty()) {
+      std::fprintf(stderr, "aumer sweep: %s\n", too_fast.c_str());
+      return 2;
+    }
   if (o.preset == "aumer")
     if (const std::string wall = lateral_at_the_wall(
             *parsed.config, "control.lateral_target_m in " + o.config_path + ":", defaults.lateral_target_m);
