@@ -939,6 +939,33 @@ TEST_F(Cli, SimAndSweepRefuseASpeedAboveTheConfigsTopSpeed) {
   }
 }
 
+// Researcher tryout: --lookahead 0.1, 0.3, 0.6, 1.0 and 1.2 gave byte-identical trajectories at tension 1.524
+// m (the spline's law raises L to 1.44 m, control::damped_lookahead_m) while each summary, and each sweep
+// row, recorded the look-ahead asked: a table or heatmap over them showed differences that never ran.
+TEST_F(Cli, SimRecordsTheLookAheadThatSteeredBesideTheOneAsked) {
+  const std::string sim = "sim --config " + config_ + " --distance 0.5 --tension 1.524 ";
+  auto summary_of = [&](const std::string& args, const std::string& name) {
+    const CommandResult r = run(sim + args + " --out " + (dir_ / name).string());
+    EXPECT_EQ(r.exit_code, 0) << args << r.err;
+    return nlohmann::json::parse(read_text(dir_ / name / "summary.json"));
+  };
+  const auto short_l = summary_of("--lookahead 0.1", "l01");
+  const auto thesis_l = summary_of("--lookahead 1.2", "l12");
+  const auto long_l = summary_of("--lookahead 2", "l2");
+  const auto pursuit = summary_of("--lookahead 0.3 --controller pure-pursuit", "pp");
+  // THEN both look-aheads under 1.44 m ran the same, and their summaries say so beside what was asked
+  EXPECT_EQ(read_text(dir_ / "l01" / "trajectory.csv"), read_text(dir_ / "l12" / "trajectory.csv"));
+  EXPECT_EQ(short_l["lookahead_m"], 0.1);
+  EXPECT_EQ(thesis_l["lookahead_m"], 1.2);
+  const double damped_m = 1.524 * (1 + std::sqrt(6.0) * 0.75) / 3;  // ζ = 0.75 (README)
+  EXPECT_NEAR(short_l["steering_lookahead_m"].get<double>(), damped_m, 1e-5)
+      << short_l["steering_lookahead_m"];
+  EXPECT_EQ(short_l["steering_lookahead_m"], thesis_l["steering_lookahead_m"]);
+  // AND a longer one, and pure pursuit's (which takes its look-ahead as given), steer as asked
+  EXPECT_EQ(long_l["steering_lookahead_m"], 2.0);
+  EXPECT_EQ(pursuit["steering_lookahead_m"], 0.3);
+}
+
 TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {
   // GIVEN the thesis experiment as it ran, with nothing overridden: 13.2 m at 0.23 m/s
   const CommandResult r =
@@ -2068,6 +2095,9 @@ TEST_F(Cli, SweepRunsAGridOfSimsOnBothCoresAndWritesItsTableAndHeatmaps) {
     EXPECT_EQ(summary["seed"], row["seed"]);
     EXPECT_EQ(summary["tension_m"], row["tension_m"]);
     EXPECT_EQ(summary["lookahead_m"], row["lookahead_m"]);
+    // …with the look-ahead that steered (the spline raises 0.8 to 1.135 m at tension 1.2)
+    EXPECT_EQ(summary["steering_lookahead_m"], row["steering_lookahead_m"]);
+    EXPECT_GE(row["steering_lookahead_m"].get<double>(), row["lookahead_m"].get<double>()) << row.dump();
     EXPECT_EQ(summary["tracking_J_m2"], row["tracking_J_m2"]);
     EXPECT_EQ(row["aumer"], aumer::app::version()) << "each row names the build that ran it";
     EXPECT_NEAR(summary["distance_m"].get<double>(), 2.0, 0.05);

@@ -21,6 +21,7 @@
 #include "app/sim/sim_experiment.h"
 #include "app/sim/sim_robot.h"
 #include "app/version/version.h"
+#include "core/control/drive_command.h"
 #include "core/model/drive_train.h"
 #include "core/sim/ceiling_renderer.h"
 
@@ -391,6 +392,11 @@ int run_sim(const SimOptions& options) {
   summary["camera"] = o.camera;
   summary["tension_m"] = o.tension_m;
   summary["lookahead_m"] = o.lookahead_m;
+  // The look-ahead that steered: the spline raises the one asked to keep its damping (control::
+  // damped_lookahead_m), so at tension 1.524 m every look-ahead up to 1.44 m steers as 1.44 m (researcher
+  // tryout: --lookahead 0.1 to 1.2 gave byte-identical trajectories, their summaries 0.1 to 1.2).
+  summary["steering_lookahead_m"] =
+      round_to(control::steering_lookahead_m(config.control.controller, o.lookahead_m, o.tension_m), 5);
   summary["lateral_target_m"] = o.lateral_target_m;  // tracking_J_m2 is measured from it
   // What was asked for, beside what was measured (distance_m): `aumer sweep --collect` tells a job's run from
   // another's by them.

@@ -192,6 +192,9 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
   for (const char* key : {"preset", "camera", "estimator", "controller", "feedback", "aumer"})
     row[key] = field(key).is_string() ? nlohmann::ordered_json(field(key).get<std::string>())
                                       : nlohmann::ordered_json(nullptr);
+  // The look-ahead that steered: the spline raises the one asked (control::damped_lookahead_m), so look-ahead
+  // columns whose steering_lookahead_m reads the same ran the same.
+  row["steering_lookahead_m"] = number_or_null(field("steering_lookahead_m"));
   for (const char* key :
        {"distance_m", "duration_s", "tracking_J_m2", "max_abs_heading_deg", "heading_rms_after_3m_deg",
         "lateral_rms_after_3m_m", "final_lateral_m", "vision_ok_fraction", "real_time_factor"})
