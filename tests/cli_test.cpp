@@ -2095,9 +2095,10 @@ TEST_F(Cli, SweepRunsAGridOfSimsOnBothCoresAndWritesItsTableAndHeatmaps) {
     EXPECT_EQ(summary["seed"], row["seed"]);
     EXPECT_EQ(summary["tension_m"], row["tension_m"]);
     EXPECT_EQ(summary["lookahead_m"], row["lookahead_m"]);
-    // …with the look-ahead that steered (the spline raises 0.8 to 1.135 m at tension 1.2)
+    // …with the look-ahead that steered (the spline raises 0.8 to 1.135 m at tension 1.2), and the target
     EXPECT_EQ(summary["steering_lookahead_m"], row["steering_lookahead_m"]);
     EXPECT_GE(row["steering_lookahead_m"].get<double>(), row["lookahead_m"].get<double>()) << row.dump();
+    EXPECT_EQ(row["lateral_target_m"], 0.0) << row.dump();
     EXPECT_EQ(summary["tracking_J_m2"], row["tracking_J_m2"]);
     EXPECT_EQ(row["aumer"], aumer::app::version()) << "each row names the build that ran it";
     EXPECT_NEAR(summary["distance_m"].get<double>(), 2.0, 0.05);
@@ -2181,6 +2182,46 @@ TEST_F(Cli, SweepPrintsItsJobsAsCommandLinesThatRunElsewhereAndCollects) {
     EXPECT_EQ(read_text(out / "sweep.jsonl"), table_before) << differs;
     EXPECT_TRUE(fs::exists(out / "heatmap_tracking_J_m2.png")) << differs;
   }
+}
+
+// Researcher tryout: runs made with lateral_target_m 0 were collected as a grid of a config whose target is
+// 0.2 m (tracking J 0.0079 where its own run gives 0.19): summary.json records the target, the check did not
+// read it. Nor anything else a job takes from the config rather than an axis.
+TEST_F(Cli, SweepCollectTakesNoRunMadeWithAnotherConfigsSettings) {
+  const fs::path out = dir_ / "sweep";
+  const std::string grid = " --tension 1.524,2.286 --distance 0.5 --out " + out.string();
+  ASSERT_EQ(run("sweep --config " + config_ + grid).exit_code, 0);
+  // GIVEN the grid's own config, the runs are its own
+  const CommandResult own = run("sweep --config " + config_ + grid + " --collect");
+  ASSERT_EQ(own.exit_code, 0) << own.err;
+  for (const auto& row : lines_of(own.out)) {
+    EXPECT_TRUE(row["ok"].get<bool>()) << row.dump();
+    EXPECT_EQ(row["lateral_target_m"], 0.0);
+  }
+  const std::string table_before = read_text(out / "sweep.jsonl");
+  // WHEN the same grid is collected with configs that differ in what they set for every job
+  for (const auto& [yaml, key] :
+       {std::pair<std::string, std::string>{"control: {lateral_target_m: 0.2}\n", "lateral_target_m"},
+        {"motor_board: {gains: thesis}\n", "gains"},
+        {"estimator: {method: thesis}\n", "estimator"},
+        {"camera: {source: 'sim:clean'}\n", "camera"},
+        {"control: {controller: pure-pursuit}\n", "controller"}}) {
+    const fs::path other = dir_ / "other.yaml";
+    std::ofstream(other) << yaml;
+    const CommandResult r = run("sweep --config " + other.string() + grid + " --collect");
+    // THEN none of the runs is taken for its own: nothing is written, naming the setting
+    EXPECT_EQ(r.exit_code, 2) << yaml << r.out;
+    EXPECT_NE(r.err.find("another run's (" + key + " differs from the job's)"), std::string::npos)
+        << yaml << r.err;
+    EXPECT_EQ(read_text(out / "sweep.jsonl"), table_before) << yaml;
+  }
+  // AND the thesis preset's runs (its gains, estimator and runner-pair check) are its own when collected
+  const fs::path thesis = dir_ / "thesis";
+  const std::string thesis_grid =
+      " --preset thesis --tension 1.524,2.286 --distance 0.5 --out " + thesis.string();
+  ASSERT_EQ(run("sweep --config " + config_ + thesis_grid).exit_code, 0);
+  const CommandResult thesis_own = run("sweep --config " + config_ + thesis_grid + " --collect");
+  EXPECT_EQ(thesis_own.exit_code, 0) << thesis_own.out << thesis_own.err;
 }
 
 // Researcher tryout: a sweep of 2 m runs drew "0/1 ok" in every cell of heatmap_heading_rms_after_3m_deg.png

@@ -1,6 +1,7 @@
 // The `aumer` subcommands (CONVENTIONS.md "Command-line contracts"). Each returns the process exit code.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,15 @@ SimOptions sim_options_for_preset(const std::string& preset);
 // Under --preset aumer, the options not named on the command line take the config's control values (speed,
 // tension, look-ahead, lateral target, controller, feedback); see sim_command.cpp.
 void apply_config_options(SimOptions& o, const AumerConfig& config);
+// The settings a run of `o` takes, as `aumer sim` resolves them before it runs: its preset, then the config's
+// control values for what is not named, the camera's look, and the checks of the speed and the lateral
+// positions against the config's vehicle. `o` and `config` become the run's; empty when they are a run, else
+// why not (one line, without the command's name).
+std::string resolve_sim_settings(SimOptions& o, AumerConfig& config);
+// The run's settings that come from its preset, its config and the options by word, under the keys of
+// summary.json: preset, controller, feedback, estimator (and thesis_runner_pair_check for a thesis
+// method), camera, lateral_target_m and gains. `aumer sweep --collect` expects them of every job's run.
+nlohmann::ordered_json recorded_settings(const SimOptions& o, const AumerConfig& config);
 
 // `aumer sweep`: the grid of `aumer sim` parameters × seeds (empty lists: the sim's default), each job the
 // real `aumer sim`, up to `jobs` at once (0: one per core).

@@ -89,51 +89,31 @@ SimOptions sim_options_for_preset(const std::string& preset) {
   return o;
 }
 
-int run_sim(const SimOptions& options) {
-  const ConfigResult loaded = load_config(options.config_path);
-  if (!loaded.config) {
-    std::fprintf(stderr, "aumer sim: %s\n", loaded.error.c_str());
-    return 2;
-  }
-  // The experiment's options are engine settings: the config the engine runs with.
-  AumerConfig config = *loaded.config;
-  SimOptions o = options;
+std::string resolve_sim_settings(SimOptions& o, AumerConfig& config) {
   if (o.preset == "thesis")
     apply_thesis_preset(o, config);
   else if (o.preset == "aumer")
     apply_config_options(o, config);
-  else {
-    std::fprintf(stderr, "aumer sim: --preset must be aumer or thesis\n");
-    return 2;
-  }
-  if (!control::parse_controller(o.controller, config.control.controller)) {
-    std::fprintf(stderr, "aumer sim: --controller must be spline, pure-pursuit or thesis-spline\n");
-    return 2;
-  }
-  if (!parse_feedback(o.feedback, config.control.feedback)) {
-    std::fprintf(stderr, "aumer sim: --feedback must be ekf or vision\n");
-    return 2;
-  }
+  else
+    return "--preset must be aumer or thesis";
+  if (!control::parse_controller(o.controller, config.control.controller))
+    return "--controller must be spline, pure-pursuit or thesis-spline";
+  if (!parse_feedback(o.feedback, config.control.feedback)) return "--feedback must be ekf or vision";
   // The camera's look: --camera, else the config's (camera.source: sim, sim:clean or sim:lab).
   const DeviceSource& source = config.camera_source.source;
   if (std::find(o.given.begin(), o.given.end(), "--camera") == o.given.end() && o.preset != "thesis" &&
       source.is_sim() && !source.target.empty())
     o.camera = source.target;
-  if (!sim::camera_look(o.camera)) {
-    std::fprintf(stderr, "aumer sim: --camera must be realistic, clean or lab\n");
-    return 2;
-  }
+  if (!sim::camera_look(o.camera)) return "--camera must be realistic, clean or lab";
   // Ranges and finiteness of the numeric options are checked where they are parsed (app/cli.cpp), the speed
   // against the built-in drive train's top speed; here against this config's, which the engine caps every
   // wheel command at (researcher tryout: --speed 0.2 on a 0.132 m/s vehicle drove as --speed 0.132 did while
   // summary.json said 0.2). Under --preset thesis an unnamed speed is the preset's 0.23 m/s.
   const bool speed_named = std::find(o.given.begin(), o.given.end(), "--speed") != o.given.end();
-  if (const std::string too_fast = speed_above_top(
+  if (std::string too_fast = speed_above_top(
           config, o.config_path, speed_named ? "--speed" : "--preset " + o.preset + "'s speed", o.speed_mps);
-      !too_fast.empty()) {
-    std::fprintf(stderr, "aumer sim: %s\n", too_fast.c_str());
-    return 2;
-  }
+      !too_fast.empty())
+    return too_fast;
   config.control.speed_mps = o.speed_mps;
   config.control.tension_m = o.tension_m;
   config.control.lookahead_m = o.lookahead_m;
@@ -145,11 +125,39 @@ int run_sim(const SimOptions& options) {
   // (`--start-lateral 0.8` ended at t = 0, "the robot reached the wall"; CLI review). A config's target was
   // checked as it loaded (config.cpp, the same rule), so a target refused here is the option's.
   for (const auto& [option, value] : {std::pair<std::string, double>{"--start-lateral", o.start_lateral_m},
-                                      {"--lateral-target", o.lateral_target_m}}) {
-    if (const std::string wall = lateral_at_the_wall(config, option, value); !wall.empty()) {
-      std::fprintf(stderr, "aumer sim: %s\n", wall.c_str());
-      return 2;
-    }
+                                      {"--lateral-target", o.lateral_target_m}})
+    if (std::string wall = lateral_at_the_wall(config, option, value); !wall.empty()) return wall;
+  return {};
+}
+
+nlohmann::ordered_json recorded_settings(const SimOptions& o, const AumerConfig& config) {
+  nlohmann::ordered_json settings;
+  settings["preset"] = o.preset;
+  settings["controller"] = control::to_string(config.control.controller);
+  settings["feedback"] = to_string(config.control.feedback);
+  settings["estimator"] = vision::to_string(config.estimator_method);
+  // Whether the thesis method refuses a pose without a runner pair (off under --preset thesis, as it ran);
+  // only for a thesis method, where it means something.
+  if (vision::is_thesis(config.estimator_method))
+    settings["thesis_runner_pair_check"] = config.thesis_runner_pair_check;
+  settings["camera"] = o.camera;
+  settings["lateral_target_m"] = o.lateral_target_m;  // tracking_J_m2 is measured from it
+  settings["gains"] = {{"kc", config.motor_board.kc}, {"ki", config.motor_board.ki}};
+  return settings;
+}
+
+int run_sim(const SimOptions& options) {
+  const ConfigResult loaded = load_config(options.config_path);
+  if (!loaded.config) {
+    std::fprintf(stderr, "aumer sim: %s\n", loaded.error.c_str());
+    return 2;
+  }
+  // The experiment's options are engine settings: the config the engine runs with.
+  AumerConfig config = *loaded.config;
+  SimOptions o = options;
+  if (const std::string refused = resolve_sim_settings(o, config); !refused.empty()) {
+    std::fprintf(stderr, "aumer sim: %s\n", refused.c_str());
+    return 2;
   }
   std::string why = prepare_output_folder(o.out_dir);
   std::ofstream trajectory;
@@ -382,14 +390,12 @@ int run_sim(const SimOptions& options) {
   summary["camera_rate_hz"] = o.camera_rate_hz;
   summary["latency_s"] = o.latency_s;
   summary["seed"] = o.seed;
-  summary["controller"] = control::to_string(config.control.controller);
-  summary["feedback"] = to_string(config.control.feedback);
-  summary["estimator"] = vision::to_string(config.estimator_method);
-  // Whether the thesis method refuses a pose without a runner pair (off under --preset thesis, as it ran);
-  // only for a thesis method, where it means something.
-  if (vision::is_thesis(config.estimator_method))
-    summary["thesis_runner_pair_check"] = config.thesis_runner_pair_check;
-  summary["camera"] = o.camera;
+  // The settings the run took from its preset, its config and its options, under the keys `aumer sweep
+  // --collect` tells a job's run from another's by (recorded_settings; the preset and the gains are above,
+  // the gains as the engine ran them).
+  const nlohmann::ordered_json settings = recorded_settings(o, config);
+  for (const auto& [key, value] : settings.items())
+    if (!summary.contains(key)) summary[key] = value;
   summary["tension_m"] = o.tension_m;
   summary["lookahead_m"] = o.lookahead_m;
   // The look-ahead that steered: the spline raises the one asked to keep its damping (control::
@@ -397,7 +403,6 @@ int run_sim(const SimOptions& options) {
   // tryout: --lookahead 0.1 to 1.2 gave byte-identical trajectories, their summaries 0.1 to 1.2).
   summary["steering_lookahead_m"] =
       round_to(control::steering_lookahead_m(config.control.controller, o.lookahead_m, o.tension_m), 5);
-  summary["lateral_target_m"] = o.lateral_target_m;  // tracking_J_m2 is measured from it
   // What was asked for, beside what was measured (distance_m): `aumer sweep --collect` tells a job's run from
   // another's by them.
   summary["requested_distance_m"] = o.distance_m;

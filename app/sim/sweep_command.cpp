@@ -32,6 +32,7 @@
 #include <tuple>
 #include <vector>
 
+#include "app/cli/cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
@@ -114,7 +115,9 @@ std::string last_stderr_line(const Job& job) {
 }
 
 // One row of the table from a job's summary.json (null metrics when the run left none).
-nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, const JobOutcome& outcome) {
+// `settings`: what every job's run records of its preset, config and options (recorded_settings).
+nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes,
+                              const nlohmann::ordered_json& settings, const JobOutcome& outcome) {
   nlohmann::ordered_json row;
   row["job"] = job.index;
   for (std::size_t a = 0; a < axes.size(); ++a)
@@ -152,17 +155,16 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
         summary = nlohmann::json();
         break;
       }
-    // And what the job names by word (CLI review: 1 m aumer runs were collected as a thesis-preset lab grid).
-    for (std::size_t i = 0; summary.is_object() && i + 1 < job.argv.size(); ++i) {
-      for (const char* option : {"--preset", "--camera", "--feedback", "--controller"}) {
-        const std::string key = option + 2;
-        if (job.argv[i] != option) continue;
-        if (!summary.contains(key) || !summary[key].is_string() ||
-            summary[key].get<std::string>() != job.argv[i + 1]) {
-          error = job.out_dir + "/summary.json: another run's (" + key + " differs from the job's)";
-          summary = nlohmann::json();
-          break;
-        }
+    // And what the grid fixes without an axis: the preset, and what the job names by word (CLI review: 1 m
+    // aumer runs were collected as a thesis-preset lab grid), and what it takes from the config (researcher
+    // tryout: runs made with lateral_target_m 0 were collected as a 0.2 m config's, tracking J 0.008 for
+    // 0.19).
+    for (const auto& [key, expected] : settings.items()) {
+      if (!summary.is_object()) break;
+      if (!summary.contains(key) || summary[key] != nlohmann::json::parse(expected.dump())) {
+        error = job.out_dir + "/summary.json: another run's (" + key +
+                (summary.contains(key) ? " differs from the job's)" : " is missing)");
+        summary = nlohmann::json();
       }
     }
   }
@@ -192,9 +194,10 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
   for (const char* key : {"preset", "camera", "estimator", "controller", "feedback", "aumer"})
     row[key] = field(key).is_string() ? nlohmann::ordered_json(field(key).get<std::string>())
                                       : nlohmann::ordered_json(nullptr);
-  // The look-ahead that steered: the spline raises the one asked (control::damped_lookahead_m), so look-ahead
-  // columns whose steering_lookahead_m reads the same ran the same.
-  row["steering_lookahead_m"] = number_or_null(field("steering_lookahead_m"));
+  // The target tracking J is measured from (the config's), and the look-ahead that steered: the spline raises
+  // the one asked (control::damped_lookahead_m), so look-ahead columns that read the same ran the same.
+  for (const char* key : {"lateral_target_m", "steering_lookahead_m"})
+    row[key] = number_or_null(field(key));
   for (const char* key :
        {"distance_m", "duration_s", "tracking_J_m2", "max_abs_heading_deg", "heading_rms_after_3m_deg",
         "lateral_rms_after_3m_m", "final_lateral_m", "vision_ok_fraction", "real_time_factor"})
@@ -439,6 +442,22 @@ int run_sweep(const SweepOptions& o) {
         job.argv.insert(job.argv.end(), {option, *unnamed});
     jobs.push_back(std::move(job));
   }
+  // What every job's run records of its preset, config and options (the same for every job: what differs
+  // between jobs is on the axes), resolved from a job's own command line as its aumer sim will resolve it.
+  nlohmann::ordered_json settings;
+  {
+    std::vector<const char*> argv{"aumer"};
+    for (const std::string& arg : jobs.front().argv)
+      argv.push_back(arg.c_str());
+    CommandLine line = parse_command_line(int(argv.size()), argv.data());
+    AumerConfig job_config = *parsed.config;
+    const std::string refused = line.exit_code ? line.error : resolve_sim_settings(line.sim, job_config);
+    if (!refused.empty()) {
+      std::fprintf(stderr, "aumer sweep: %s\n", refused.c_str());
+      return 2;
+    }
+    settings = recorded_settings(line.sim, job_config);
+  }
   const std::string self = executable_path();
 
   if (o.print_jobs) {  // one plain command line per job: stdout for a scheduler, nothing run here
@@ -472,7 +491,7 @@ int run_sweep(const SweepOptions& o) {
     std::size_t own = 0, summaries = 0;
     std::string first_failure;
     for (const Job& job : jobs) {
-      const nlohmann::ordered_json row = row_of(job, axes, JobOutcome{});
+      const nlohmann::ordered_json row = row_of(job, axes, settings, JobOutcome{});
       own += !row["preset"].is_null();
       summaries += fs::exists(fs::path(job.out_dir) / "summary.json", ec);
       if (first_failure.empty() && row["failure"].is_string()) first_failure = row["failure"];
@@ -484,7 +503,7 @@ int run_sweep(const SweepOptions& o) {
                    "aumer sweep: --collect: none of the %zu jobs' folders in %s/runs holds this grid's run "
                    "(%s): %s; nothing was written\n",
                    jobs.size(), out_root.c_str(), first_failure.c_str(),
-                   summaries ? "collect with the options the jobs ran with"
+                   summaries ? "collect with the config and the options the jobs ran with"
                              : "no job has written its summary.json (run the --print-jobs lines first)");
       return 2;
     }
@@ -672,7 +691,7 @@ int run_sweep(const SweepOptions& o) {
 
   std::vector<nlohmann::ordered_json> rows;
   for (const Job& job : jobs)
-    rows.push_back(row_of(job, axes, outcomes[job.index]));
+    rows.push_back(row_of(job, axes, settings, outcomes[job.index]));
   std::ofstream csv(fs::path(out_root) / "sweep.csv"), jsonl(fs::path(out_root) / "sweep.jsonl");
   bool header = true;
   std::size_t ok = 0;
