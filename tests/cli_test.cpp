@@ -30,6 +30,7 @@
 #include <tuple>
 #include <vector>
 
+#include "app/cli/commands.h"
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
 #include "app/version/version.h"
@@ -902,6 +903,69 @@ TEST_F(Cli, SimAndSweepTakeTheConfigsControlValuesUnlessNamed) {
   EXPECT_NE(jobs.out.find("--feedback vision --controller pure-pursuit"), std::string::npos) << jobs.out;
 }
 
+// Researcher tryout: --speed 0.2 on a config whose vehicle tops out at 1.5 rad/s × 0.088 m = 0.132 m/s was
+// accepted, drove as --speed 0.132 did (the engine caps the wheels) and summary.json said 0.2. Only the
+// built-in 0.259 m/s was checked; the config's own control.speed_mps was held to its vehicle's.
+TEST_F(Cli, SimAndSweepRefuseASpeedAboveTheConfigsTopSpeed) {
+  const fs::path slow = dir_ / "slow.yaml";
+  std::ofstream(slow) << "vehicle:\n  max_wheel_speed_radps: 1.5\ncontrol:\n  speed_mps: 0.12\n"
+                         "  manual_speed_mps: 0.1\n";
+  const std::string sim = "sim --config " + slow.string() + " --distance 0.3 --out ";
+  // WHEN a run asks for more than the vehicle can do, by the option or by the thesis preset's 0.23 m/s
+  for (const auto& [args, name] : {std::pair<std::string, std::string>{"--speed 0.2", "--speed 0.2 m/s"},
+                                   {"--preset thesis", "--preset thesis's speed 0.23 m/s"}}) {
+    const CommandResult r = run(sim + (dir_ / "fast").string() + " " + args);
+    // THEN it is refused as bad usage, in one line naming the speed, the config and its top speed
+    EXPECT_EQ(r.exit_code, 2) << args << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(
+        r.err.find(name + " is above the top speed of the drive train in " + slow.string() + ", 0.132 m/s"),
+        std::string::npos)
+        << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "fast" / "summary.json")) << args;
+  }
+  // AND the top speed itself runs, and is what the summary reports
+  const CommandResult top = run(sim + (dir_ / "top").string() + " --speed 0.132");
+  ASSERT_EQ(top.exit_code, 0) << top.err;
+  EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "top" / "summary.json"))["speed_mps"], 0.132);
+  // AND a sweep refuses such a speed once, before any job, rather than a table of runs that drove slower
+  for (const auto& [args, name] : {std::pair<std::string, std::string>{"--speed 0.1,0.2", "--speed 0.2 m/s"},
+                                   {"--preset thesis", "--preset thesis's speed 0.23 m/s"}}) {
+    const CommandResult r = run("sweep --config " + slow.string() + " --out " + (dir_ / "sw").string() + " " +
+                                args + " --print-jobs");
+    EXPECT_EQ(r.exit_code, 2) << args << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_NE(r.err.find("aumer sweep: " + name + " is above the top speed"), std::string::npos) << r.err;
+  }
+}
+
+// Researcher tryout: --lookahead 0.1, 0.3, 0.6, 1.0 and 1.2 gave byte-identical trajectories at tension 1.524
+// m (the spline's law raises L to 1.44 m, control::damped_lookahead_m) while each summary, and each sweep
+// row, recorded the look-ahead asked: a table or heatmap over them showed differences that never ran.
+TEST_F(Cli, SimRecordsTheLookAheadThatSteeredBesideTheOneAsked) {
+  const std::string sim = "sim --config " + config_ + " --distance 0.5 --tension 1.524 ";
+  auto summary_of = [&](const std::string& args, const std::string& name) {
+    const CommandResult r = run(sim + args + " --out " + (dir_ / name).string());
+    EXPECT_EQ(r.exit_code, 0) << args << r.err;
+    return nlohmann::json::parse(read_text(dir_ / name / "summary.json"));
+  };
+  const auto short_l = summary_of("--lookahead 0.1", "l01");
+  const auto thesis_l = summary_of("--lookahead 1.2", "l12");
+  const auto long_l = summary_of("--lookahead 2", "l2");
+  const auto pursuit = summary_of("--lookahead 0.3 --controller pure-pursuit", "pp");
+  // THEN both look-aheads under 1.44 m ran the same, and their summaries say so beside what was asked
+  EXPECT_EQ(read_text(dir_ / "l01" / "trajectory.csv"), read_text(dir_ / "l12" / "trajectory.csv"));
+  EXPECT_EQ(short_l["lookahead_m"], 0.1);
+  EXPECT_EQ(thesis_l["lookahead_m"], 1.2);
+  const double damped_m = 1.524 * (1 + std::sqrt(6.0) * 0.75) / 3;  // ζ = 0.75 (README)
+  EXPECT_NEAR(short_l["steering_lookahead_m"].get<double>(), damped_m, 1e-5)
+      << short_l["steering_lookahead_m"];
+  EXPECT_EQ(short_l["steering_lookahead_m"], thesis_l["steering_lookahead_m"]);
+  // AND a longer one, and pure pursuit's (which takes its look-ahead as given), steer as asked
+  EXPECT_EQ(long_l["steering_lookahead_m"], 2.0);
+  EXPECT_EQ(pursuit["steering_lookahead_m"], 0.3);
+}
+
 TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {
   // GIVEN the thesis experiment as it ran, with nothing overridden: 13.2 m at 0.23 m/s
   const CommandResult r =
@@ -966,6 +1030,53 @@ TEST_F(Cli, PlotWritesTheFiguresOfASimRun) {
   r = run("plot " + (dir_ / "nan").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("has no rows with a finite true pose"), std::string::npos) << r.err;
+}
+
+// Researcher tryout: the plot of a run along −Y (--start-heading 180) said ok and drew nothing useful: its
+// along-corridor axis ran from the first row to the last, so from 0 to −2 m it read 0.0 throughout with the
+// curves off the chart, and the heading near ±180° was drawn as vertical strokes at every wrap.
+TEST_F(Cli, PlotFitsARunAlongMinusYAndDrawsItsHeadingWithoutWrapJumps) {
+  const fs::path back = dir_ / "back";
+  // GIVEN a run set down facing back along the corridor: it drives 2 m along −Y (and ends there, exit 1)
+  ASSERT_EQ(
+      run("sim --config " + config_ + " --distance 2 --start-heading 180 --out " + back.string()).exit_code,
+      1);
+  ASSERT_EQ(run("plot " + back.string()).exit_code, 0);
+  // …and its true pose alone (t_s, x_true_m, y_true_m, heading_true_deg: the first four columns), so that the
+  // true series is the only ink inside the chart's frame (1000 × 520: left 80, right 20, top 40, bottom 50),
+  // left of the legend (from x = 750); the true heading wraps between 180° and −179.9°
+  const fs::path truth = dir_ / "truth";
+  fs::create_directories(truth);
+  {
+    std::stringstream rows(read_text(back / "trajectory.csv"));
+    std::ofstream csv(truth / "trajectory.csv");
+    for (std::string row; std::getline(rows, row);) {
+      std::size_t end = 0;
+      for (int comma = 0; comma < 4; ++comma)
+        end = row.find(',', end) + 1;
+      csv << row.substr(0, end - 1) << "\n";
+    }
+  }
+  ASSERT_EQ(run("plot " + truth.string()).exit_code, 0);
+  for (const char* png : {"trajectory.png", "heading.png"}) {
+    const cv::Mat image = cv::imread((truth / png).string());
+    ASSERT_FALSE(image.empty()) << png;
+    int x_min = image.cols, x_max = -1, tallest_column_px = 0;
+    for (int x = 82; x < 740; ++x) {
+      int y_min = image.rows, y_max = -1;
+      for (int y = 42; y < 468; ++y) {
+        const cv::Vec3b bgr = image.at<cv::Vec3b>(y, x);
+        if (bgr[0] < 80 && bgr[1] < 80 && bgr[2] < 80) y_min = std::min(y_min, y), y_max = std::max(y_max, y);
+      }
+      if (y_max < 0) continue;
+      x_min = std::min(x_min, x), x_max = std::max(x_max, x);
+      tallest_column_px = std::max(tallest_column_px, y_max - y_min);
+    }
+    // THEN the run spans the chart's width, whichever way it went
+    EXPECT_GT(x_max - x_min, 600) << png << ": the true series spans x " << x_min << " to " << x_max;
+    // AND no column holds a stroke across a quarter of its height (a wrap drawn as a jump of 360°)
+    EXPECT_LT(tallest_column_px, 106) << png;
+  }
 }
 
 }  // namespace
@@ -2027,6 +2138,10 @@ TEST_F(Cli, SweepRunsAGridOfSimsOnBothCoresAndWritesItsTableAndHeatmaps) {
     EXPECT_EQ(summary["seed"], row["seed"]);
     EXPECT_EQ(summary["tension_m"], row["tension_m"]);
     EXPECT_EQ(summary["lookahead_m"], row["lookahead_m"]);
+    // …with the look-ahead that steered (the spline raises 0.8 to 1.135 m at tension 1.2), and the target
+    EXPECT_EQ(summary["steering_lookahead_m"], row["steering_lookahead_m"]);
+    EXPECT_GE(row["steering_lookahead_m"].get<double>(), row["lookahead_m"].get<double>()) << row.dump();
+    EXPECT_EQ(row["lateral_target_m"], 0.0) << row.dump();
     EXPECT_EQ(summary["tracking_J_m2"], row["tracking_J_m2"]);
     EXPECT_EQ(row["aumer"], aumer::app::version()) << "each row names the build that ran it";
     EXPECT_NEAR(summary["distance_m"].get<double>(), 2.0, 0.05);
@@ -2110,6 +2225,56 @@ TEST_F(Cli, SweepPrintsItsJobsAsCommandLinesThatRunElsewhereAndCollects) {
     EXPECT_EQ(read_text(out / "sweep.jsonl"), table_before) << differs;
     EXPECT_TRUE(fs::exists(out / "heatmap_tracking_J_m2.png")) << differs;
   }
+}
+
+// Researcher tryout: runs made with lateral_target_m 0 were collected as a grid of a config whose target is
+// 0.2 m (tracking J 0.0079 where its own run gives 0.19): summary.json records the target, the check did not
+// read it. Nor anything else a job takes from the config rather than an axis.
+TEST_F(Cli, SweepCollectTakesNoRunMadeWithAnotherConfigsSettings) {
+  const fs::path out = dir_ / "sweep";
+  const std::string grid = " --tension 1.524,2.286 --distance 0.5 --out " + out.string();
+  ASSERT_EQ(run("sweep --config " + config_ + grid).exit_code, 0);
+  // GIVEN the grid's own config, the runs are its own
+  const CommandResult own = run("sweep --config " + config_ + grid + " --collect");
+  ASSERT_EQ(own.exit_code, 0) << own.err;
+  for (const auto& row : lines_of(own.out)) {
+    EXPECT_TRUE(row["ok"].get<bool>()) << row.dump();
+    EXPECT_EQ(row["lateral_target_m"], 0.0);
+  }
+  const std::string table_before = read_text(out / "sweep.jsonl");
+  // WHEN the same grid is collected with configs that differ in what they set for every job
+  for (const auto& [yaml, key] :
+       {std::pair<std::string, std::string>{"control: {lateral_target_m: 0.2}\n", "lateral_target_m"},
+        {"motor_board: {gains: thesis}\n", "gains"},
+        {"estimator: {method: thesis}\n", "estimator"},
+        {"camera: {source: 'sim:clean'}\n", "camera"},
+        {"control: {controller: pure-pursuit}\n", "controller"}}) {
+    const fs::path other = dir_ / "other.yaml";
+    std::ofstream(other) << yaml;
+    const CommandResult r = run("sweep --config " + other.string() + grid + " --collect");
+    // THEN none of the runs is taken for its own: nothing is written, naming the setting
+    EXPECT_EQ(r.exit_code, 2) << yaml << r.out;
+    EXPECT_NE(r.err.find("another run's (" + key + " differs from the job's)"), std::string::npos)
+        << yaml << r.err;
+    EXPECT_EQ(read_text(out / "sweep.jsonl"), table_before) << yaml;
+  }
+  // AND the thesis preset's runs (its gains, estimator and runner-pair check) are its own when collected
+  const fs::path thesis = dir_ / "thesis";
+  const std::string thesis_grid =
+      " --preset thesis --tension 1.524,2.286 --distance 0.5 --out " + thesis.string();
+  ASSERT_EQ(run("sweep --config " + config_ + thesis_grid).exit_code, 0);
+  const CommandResult thesis_own = run("sweep --config " + config_ + thesis_grid + " --collect");
+  EXPECT_EQ(thesis_own.exit_code, 0) << thesis_own.out << thesis_own.err;
+}
+
+// Researcher tryout: a sweep of 2 m runs drew "0/1 ok" in every cell of heatmap_heading_rms_after_3m_deg.png
+// while sweep.csv had ok = 1 (the settled RMS is null under 4 m): the cell counted the ok runs with data.
+TEST(SweepHeatmap, ACellCountsItsOkRunsAndSaysHowManyHaveTheMetric) {
+  using Lines = std::vector<std::string>;
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(1, 1, 0), (Lines{"1/1 ok", "no data"}));
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(2, 2, 2), (Lines{"2/2 ok"}));
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(3, 2, 1), (Lines{"2/3 ok", "1 with data"}));
+  EXPECT_EQ(aumer::app::heatmap_cell_counts(2, 0, 0), (Lines{"0/2 ok"}));
 }
 
 TEST_F(Cli, SweepTakesEveryStartHeadingsRunAsItsOwn) {
@@ -2247,7 +2412,9 @@ TEST_F(Cli, ASweepReplacesAnEarlierOnesFilesAndHoldsItsFolderAlone) {
 
 TEST_F(Cli, SweepRejectsABadListInOneLineNamingTheOption) {
   for (const char* bad :
-       {"--tension 1.2,abc", "--seeds 1,-2", "--lookahead 0.8,0.8", "--camera-rate 2,nan"}) {
+       {"--tension 1.2,abc", "--seeds 1,-2", "--lookahead 0.8,0.8", "--camera-rate 2,nan",
+        // the same seed twice is one run counted as two samples (researcher tryout: --seeds 1,1 ran twice)
+        "--seeds 3,1,3"}) {
     const CommandResult r = run("sweep --config " + config_ + " --out " + (dir_ / "x").string() + " " + bad);
     EXPECT_EQ(r.exit_code, 2) << bad;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;

@@ -32,6 +32,7 @@
 #include <tuple>
 #include <vector>
 
+#include "app/cli/cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/input_file.h"
 #include "app/config/config.h"
@@ -114,7 +115,9 @@ std::string last_stderr_line(const Job& job) {
 }
 
 // One row of the table from a job's summary.json (null metrics when the run left none).
-nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, const JobOutcome& outcome) {
+// `settings`: what every job's run records of its preset, config and options (recorded_settings).
+nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes,
+                              const nlohmann::ordered_json& settings, const JobOutcome& outcome) {
   nlohmann::ordered_json row;
   row["job"] = job.index;
   for (std::size_t a = 0; a < axes.size(); ++a)
@@ -152,17 +155,16 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
         summary = nlohmann::json();
         break;
       }
-    // And what the job names by word (CLI review: 1 m aumer runs were collected as a thesis-preset lab grid).
-    for (std::size_t i = 0; summary.is_object() && i + 1 < job.argv.size(); ++i) {
-      for (const char* option : {"--preset", "--camera", "--feedback", "--controller"}) {
-        const std::string key = option + 2;
-        if (job.argv[i] != option) continue;
-        if (!summary.contains(key) || !summary[key].is_string() ||
-            summary[key].get<std::string>() != job.argv[i + 1]) {
-          error = job.out_dir + "/summary.json: another run's (" + key + " differs from the job's)";
-          summary = nlohmann::json();
-          break;
-        }
+    // And what the grid fixes without an axis: the preset, and what the job names by word (CLI review: 1 m
+    // aumer runs were collected as a thesis-preset lab grid), and what it takes from the config (researcher
+    // tryout: runs made with lateral_target_m 0 were collected as a 0.2 m config's, tracking J 0.008 for
+    // 0.19).
+    for (const auto& [key, expected] : settings.items()) {
+      if (!summary.is_object()) break;
+      if (!summary.contains(key) || summary[key] != nlohmann::json::parse(expected.dump())) {
+        error = job.out_dir + "/summary.json: another run's (" + key +
+                (summary.contains(key) ? " differs from the job's)" : " is missing)");
+        summary = nlohmann::json();
       }
     }
   }
@@ -192,6 +194,10 @@ nlohmann::ordered_json row_of(const Job& job, const std::vector<Axis>& axes, con
   for (const char* key : {"preset", "camera", "estimator", "controller", "feedback", "aumer"})
     row[key] = field(key).is_string() ? nlohmann::ordered_json(field(key).get<std::string>())
                                       : nlohmann::ordered_json(nullptr);
+  // The target tracking J is measured from (the config's), and the look-ahead that steered: the spline raises
+  // the one asked (control::damped_lookahead_m), so look-ahead columns that read the same ran the same.
+  for (const char* key : {"lateral_target_m", "steering_lookahead_m"})
+    row[key] = number_or_null(field(key));
   for (const char* key :
        {"distance_m", "duration_s", "tracking_J_m2", "max_abs_heading_deg", "heading_rms_after_3m_deg",
         "lateral_rms_after_3m_m", "final_lateral_m", "vision_ok_fraction", "real_time_factor"})
@@ -216,13 +222,21 @@ std::string csv_cell(const nlohmann::ordered_json& v) {
   return quoted + "\"";
 }
 
+std::string number_text_4g(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", value);
+  return text;
+}
+
 // Mean of a metric over the ok runs of each (x, y) cell of the first two swept axes; the other axes and the
-// seeds are averaged. NaN where no run of the cell succeeded.
+// seeds are averaged. Grey where no ok run of the cell has the metric, each cell saying how many of its runs
+// were ok and, when some ok ones have no value, how many the mean is over (heatmap_cell_counts).
 bool write_heatmap(const std::vector<nlohmann::ordered_json>& rows, const Axis& x_axis, const Axis* y_axis,
                    const Metric& metric, const std::string& path, std::string& error) {
   const int nx = int(x_axis.values.size()), ny = y_axis ? int(y_axis->values.size()) : 1;
   std::vector<double> sum(size_t(nx * ny), 0.0);
-  std::vector<int> count(size_t(nx * ny), 0), runs(size_t(nx * ny), 0);
+  // count: the ok runs with the metric (the mean's); ok: the ok runs, whether the metric has data or not.
+  std::vector<int> count(size_t(nx * ny), 0), runs(size_t(nx * ny), 0), ok(size_t(nx * ny), 0);
   for (const auto& row : rows) {
     const auto ix = std::find(x_axis.values.begin(), x_axis.values.end(), row[x_axis.column].get<double>()) -
                     x_axis.values.begin();
@@ -232,6 +246,7 @@ bool write_heatmap(const std::vector<nlohmann::ordered_json>& rows, const Axis& 
                : 0;
     const size_t cell = size_t(iy * nx + ix);
     ++runs[cell];
+    ok[cell] += row["ok"].get<bool>();
     if (row["ok"].get<bool>() && row[metric.column].is_number()) {
       sum[cell] += row[metric.column].get<double>();
       ++count[cell];
@@ -252,23 +267,23 @@ bool write_heatmap(const std::vector<nlohmann::ordered_json>& rows, const Axis& 
       const size_t c = size_t(iy * nx + ix);
       // Rows from the top down in increasing y, as a table reads.
       const cv::Rect box(left + ix * cw, top + iy * ch, cw - 2, ch - 2);
-      char text[48];
+      const std::vector<std::string> counts = heatmap_cell_counts(runs[c], ok[c], count[c]);
       if (count[c]) {
         const double mean = sum[c] / count[c];
         level.at<uchar>(0) = uchar(hi > lo ? std::lround(255.0 * (mean - lo) / (hi - lo)) : 128);
         cv::applyColorMap(level, colour, cv::COLORMAP_VIRIDIS);
         cv::rectangle(image, box, cv::Scalar(colour.at<cv::Vec3b>(0)), cv::FILLED);
-        std::snprintf(text, sizeof text, "%.4g", mean);
         const bool dark = level.at<uchar>(0) < 140;
-        cv::putText(image, text, {box.x + 8, box.y + 28}, font, 0.5,
-                    dark ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-        std::snprintf(text, sizeof text, "%d/%d ok", count[c], runs[c]);
-        cv::putText(image, text, {box.x + 8, box.y + 48}, font, 0.4,
-                    dark ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-      } else {  // no successful run: no value, not a made-up one
+        const cv::Scalar ink = dark ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0);
+        cv::putText(image, number_text_4g(mean), {box.x + 8, box.y + 22}, font, 0.5, ink, 1, cv::LINE_AA);
+        for (std::size_t k = 0; k < counts.size(); ++k)
+          cv::putText(image, counts[k], {box.x + 8, box.y + 38 + 15 * int(k)}, font, 0.4, ink, 1,
+                      cv::LINE_AA);
+      } else {  // no ok run with the metric: no value, not a made-up one
         cv::rectangle(image, box, cv::Scalar(190, 190, 190), cv::FILLED);
-        std::snprintf(text, sizeof text, "0/%d ok", runs[c]);
-        cv::putText(image, text, {box.x + 8, box.y + 35}, font, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+        for (std::size_t k = 0; k < counts.size(); ++k)
+          cv::putText(image, counts[k], {box.x + 8, box.y + 28 + 17 * int(k)}, font, 0.45,
+                      cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       }
     }
   for (int ix = 0; ix < nx; ++ix)
@@ -298,6 +313,12 @@ void draw_progress(std::size_t done, std::size_t total, std::size_t failed, std:
 }
 
 }  // namespace
+
+std::vector<std::string> heatmap_cell_counts(int runs, int ok, int with_data) {
+  std::vector<std::string> lines{std::to_string(ok) + "/" + std::to_string(runs) + " ok"};
+  if (with_data < ok) lines.push_back(with_data ? std::to_string(with_data) + " with data" : "no data");
+  return lines;
+}
 
 int run_sweep(const SweepOptions& o) {
   std::vector<Axis> axes;
@@ -345,6 +366,15 @@ int run_sweep(const SweepOptions& o) {
       std::fprintf(stderr, "aumer sweep: %s\n", wall.c_str());
       return 2;
     }
+  // A speed above this config's top speed is refused here, once, as aumer sim would refuse its jobs.
+  for (double speed_mps : o.speed_mps.empty() ? std::vector<double>{defaults.speed_mps} : o.speed_mps)
+    if (const std::string too_fast =
+            speed_above_top(*parsed.config, o.config_path,
+                            o.speed_mps.empty() ? "--preset " + o.preset + "'s speed" : "--speed", speed_mps);
+        !too_fast.empty()) {
+      std::fprintf(stderr, "aumer sweep: %s\n", too_fast.c_str());
+      return 2;
+    }
   if (o.preset == "aumer")
     if (const std::string wall = lateral_at_the_wall(
             *parsed.config, "control.lateral_target_m in " + o.config_path + ":", defaults.lateral_target_m);
@@ -360,6 +390,13 @@ int run_sweep(const SweepOptions& o) {
                        number_text(axis.values[i]).c_str());
           return 2;
         }
+  // A seed listed twice is the same run twice, which the table's means would count as two samples (researcher
+  // tryout: --seeds 1,1 ran two identical jobs, while --tension 1,1.0 was refused).
+  for (std::size_t i = 0; i < seeds.size(); ++i)
+    if (std::find(seeds.begin(), seeds.begin() + i, seeds[i]) != seeds.begin() + i) {
+      std::fprintf(stderr, "aumer sweep: --seeds lists %u twice\n", seeds[i]);
+      return 2;
+    }
   std::size_t total = seeds.size();
   for (const Axis& axis : axes)
     total *= axis.values.size();
@@ -405,6 +442,22 @@ int run_sweep(const SweepOptions& o) {
         job.argv.insert(job.argv.end(), {option, *unnamed});
     jobs.push_back(std::move(job));
   }
+  // What every job's run records of its preset, config and options (the same for every job: what differs
+  // between jobs is on the axes), resolved from a job's own command line as its aumer sim will resolve it.
+  nlohmann::ordered_json settings;
+  {
+    std::vector<const char*> argv{"aumer"};
+    for (const std::string& arg : jobs.front().argv)
+      argv.push_back(arg.c_str());
+    CommandLine line = parse_command_line(int(argv.size()), argv.data());
+    AumerConfig job_config = *parsed.config;
+    const std::string refused = line.exit_code ? line.error : resolve_sim_settings(line.sim, job_config);
+    if (!refused.empty()) {
+      std::fprintf(stderr, "aumer sweep: %s\n", refused.c_str());
+      return 2;
+    }
+    settings = recorded_settings(line.sim, job_config);
+  }
   const std::string self = executable_path();
 
   if (o.print_jobs) {  // one plain command line per job: stdout for a scheduler, nothing run here
@@ -438,7 +491,7 @@ int run_sweep(const SweepOptions& o) {
     std::size_t own = 0, summaries = 0;
     std::string first_failure;
     for (const Job& job : jobs) {
-      const nlohmann::ordered_json row = row_of(job, axes, JobOutcome{});
+      const nlohmann::ordered_json row = row_of(job, axes, settings, JobOutcome{});
       own += !row["preset"].is_null();
       summaries += fs::exists(fs::path(job.out_dir) / "summary.json", ec);
       if (first_failure.empty() && row["failure"].is_string()) first_failure = row["failure"];
@@ -450,7 +503,7 @@ int run_sweep(const SweepOptions& o) {
                    "aumer sweep: --collect: none of the %zu jobs' folders in %s/runs holds this grid's run "
                    "(%s): %s; nothing was written\n",
                    jobs.size(), out_root.c_str(), first_failure.c_str(),
-                   summaries ? "collect with the options the jobs ran with"
+                   summaries ? "collect with the config and the options the jobs ran with"
                              : "no job has written its summary.json (run the --print-jobs lines first)");
       return 2;
     }
@@ -638,7 +691,7 @@ int run_sweep(const SweepOptions& o) {
 
   std::vector<nlohmann::ordered_json> rows;
   for (const Job& job : jobs)
-    rows.push_back(row_of(job, axes, outcomes[job.index]));
+    rows.push_back(row_of(job, axes, settings, outcomes[job.index]));
   std::ofstream csv(fs::path(out_root) / "sweep.csv"), jsonl(fs::path(out_root) / "sweep.jsonl");
   bool header = true;
   std::size_t ok = 0;
