@@ -344,6 +344,34 @@ TEST(Navigator, StartIsRefusedWithoutAFreshPoseInView) {
   EXPECT_TRUE(nav.start(in, reason)) << reason;
 }
 
+// A frame the filter gates refuses Start (it may be an outlier: the next frame clears it), and two that agree
+// with each other slow autonomous driving at once, named as a dispute; taken again, it tracks, naming that.
+TEST(Navigator, FramesTheFilterGatesRefuseStartAndTwoThatAgreeSlowIt) {
+  control::Navigator nav;
+  control::NavigatorInputs in;
+  in.now_us = 5'000'000;
+  in.pose_valid = true;
+  in.last_vision_us = in.now_us;
+  in.disputing_frames = 1;
+  std::string reason;
+  EXPECT_FALSE(nav.start(in, reason));
+  EXPECT_EQ(reason.rfind("no fresh pose: the filter gates the camera's last frames", 0), 0u) << reason;
+  in.disputing_frames = 0;
+  ASSERT_TRUE(nav.start(in, reason)) << reason;
+  in.disputing_frames = 1;
+  EXPECT_TRUE(nav.step(in).reason.empty()) << "one gated frame: driving on";
+  EXPECT_EQ(nav.state(), control::AutoState::kTracking);
+  in.disputing_frames = 2;
+  in.now_us += 33'000;
+  const control::NavigatorOutput slowed = nav.step(in);
+  EXPECT_EQ(nav.state(), control::AutoState::kSlowing);
+  EXPECT_EQ(slowed.reason, "the camera's frames disagree with the odometry: slowing");
+  in.disputing_frames = 0;
+  in.now_us += 33'000;
+  in.last_vision_us = in.now_us;
+  EXPECT_EQ(nav.step(in).resumed, "camera and odometry agree again: tracking");
+}
+
 // The wheel monitor, by hand: telemetry at the control period (65.6 ms), a command of 2.6 rad/s (0.23 m/s).
 // Returns the time of the first report (NaN when none) for a measured speed given as a function of time.
 template <typename Measured>
@@ -660,16 +688,17 @@ TEST(PoseFilter, DelayedMeasurementsAreAppliedAtTheirCaptureTime) {
 struct StandingRun {
   fusion::PoseFilter filter;
   std::uint64_t t = 0;
+  std::uint64_t frame_period_us = 33000;  // 30 Hz; 495000 for about the thesis' 2 Hz
   int gated = 0, applied = 0, relocalised = 0;
   std::uint64_t relocalised_at_us = 0;
-  StandingRun() {
+  explicit StandingRun(std::uint64_t period_us = 33000) : frame_period_us(period_us) {
     filter.reset(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal().toDenseMatrix());
   }
   template <class Frame>
   void run_to(std::uint64_t end_us, Frame frame) {
-    for (; t < end_us; t += 11000) {  // 1 ms per step of 11 ms: telemetry every 66, a frame every 33
+    for (; t < end_us; t += 11000) {  // steps of 11 ms: telemetry every 66, a frame every period
       if (t % 66000 == 0) filter.predict(t, 0.0, 0.0);
-      if (t % 33000 != 0) continue;
+      if (t % frame_period_us != 0) continue;
       const std::pair<double, double> z = frame(t);
       switch (filter.correct(filter.state().stamp_us, z.first, z.second)) {
         case fusion::PoseFilter::Update::kApplied:
@@ -700,15 +729,62 @@ TEST(PoseFilter, ARobotMovedByHandIsFoundAgainFromFramesThatAgree) {
   run.run_to(4000000, [](std::uint64_t) { return std::make_pair(10 * kDeg, 0.3); });
   EXPECT_EQ(run.relocalised, 1);
   EXPECT_EQ(run.filter.relocalised(), 1u);
-  // the first gated frame at 1.023 s starts the run; one second later it is found again
-  EXPECT_NEAR(run.relocalised_at_us * 1e-6, 2.0, 0.05);
+  // the first gated frame at 1.023 s starts the run; two seconds later it is found again
+  EXPECT_NEAR(run.relocalised_at_us * 1e-6, 3.0, 0.05);
   EXPECT_EQ(run.gated, int(run.filter.gated()));
   EXPECT_NEAR(run.filter.state().mean(0), 0.3, 0.005);
   EXPECT_NEAR(run.filter.state().mean(2), 10 * kDeg, 0.2 * kDeg);
   EXPECT_NEAR(run.filter.last_jump()(0), 0.3, 0.005);
   EXPECT_NEAR(run.filter.last_jump()(2), 10 * kDeg, 0.2 * kDeg);
   EXPECT_EQ(run.filter.disputed_since_us(), 0u) << "the dispute is over";
-  EXPECT_GT(run.applied, 50) << "the frames after it are taken";
+  EXPECT_GT(run.applied, 20) << "the frames after it are taken";
+  EXPECT_GE(std::sqrt(run.filter.state().covariance(1, 1)), 0.3) << "y, unseen, may have moved as far";
+}
+
+// Pseudo-random normal numbers for the noisy runs: the same every run (a test must not flake).
+struct Noise {
+  std::uint64_t state = 12345;
+  double uniform() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) / double(1ull << 53);
+  }
+  double normal() { return std::sqrt(-2 * std::log(1 - uniform())) * std::cos(2 * M_PI * uniform()); }
+};
+
+// GIVEN the move at the thesis' 2 Hz, and at 30 Hz with a webcam's noise (σ 5 mm, 0.2°) and one frame in five
+// an outlier 0.2 m off THEN it is found again, once (review: one outlier in 31 frames restarted the run).
+TEST(PoseFilter, ARobotMovedByHandIsFoundAgainAt2HzAndThroughNoiseAndOutliers) {
+  StandingRun slow(495000);
+  slow.run_to(1000000, [](std::uint64_t) { return std::make_pair(0.0, 0.0); });
+  slow.run_to(6000000, [](std::uint64_t) { return std::make_pair(10 * kDeg, 0.3); });
+  EXPECT_EQ(slow.relocalised, 1);
+  EXPECT_NEAR(slow.filter.state().mean(0), 0.3, 0.005);
+  // At 2 Hz with the webcam's noise the slope stays unknown longer: found, later.
+  StandingRun slow_noisy(495000);
+  Noise slow_noise;
+  const auto slow_seen = [&](double heading_rad, double lateral_m) {
+    return std::make_pair(heading_rad + 0.2 * kDeg * slow_noise.normal(),
+                          lateral_m + 0.005 * slow_noise.normal());
+  };
+  slow_noisy.run_to(1000000, [&](std::uint64_t) { return slow_seen(0.0, 0.0); });
+  slow_noisy.run_to(12000000, [&](std::uint64_t) { return slow_seen(10 * kDeg, 0.3); });
+  EXPECT_EQ(slow_noisy.relocalised, 1);
+  EXPECT_NEAR(slow_noisy.filter.state().mean(0), 0.3, 0.01);
+  std::printf("2 Hz with noise: found %.1f s after the move\n", slow_noisy.relocalised_at_us * 1e-6 - 1.0);
+
+  StandingRun noisy;
+  Noise noise;
+  int frame = 0;
+  const auto seen = [&](double heading_rad, double lateral_m) {
+    if (++frame % 5 == 0) return std::make_pair(heading_rad, lateral_m + 0.2);
+    return std::make_pair(heading_rad + 0.2 * kDeg * noise.normal(), lateral_m + 0.005 * noise.normal());
+  };
+  noisy.run_to(1000000, [&](std::uint64_t) { return seen(0.0, 0.0); });
+  const int relocalised_before = noisy.relocalised;
+  noisy.run_to(8000000, [&](std::uint64_t) { return seen(10 * kDeg, 0.3); });
+  EXPECT_EQ(noisy.relocalised - relocalised_before, 1);
+  EXPECT_NEAR(noisy.filter.state().mean(0), 0.3, 0.01);
+  EXPECT_LT(noisy.relocalised_at_us, 4000000u) << "found within 3 s of the move";
 }
 
 // GIVEN an estimator's outliers: every third frame far off, each elsewhere, for 3 s, and a run of wrong
@@ -733,15 +809,22 @@ TEST(PoseFilter, OutliersThatDisagreeWithEachOtherNeverMoveIt) {
 
 // GIVEN a camera whose error grows, 9 mm of lateral position a second (a bracket turning slowly: each frame
 // passes a second track's gate, a little further off than the last) THEN the filter never moves to it.
+// Also at the thesis' 2 Hz, and at 30 Hz with a webcam's noise (review: at 1 s with the halves' means, both
+// passed).
 TEST(PoseFilter, ACameraDriftingOffIsNeverTakenForARobotMoved) {
-  StandingRun run;
-  run.run_to(1000000, [](std::uint64_t) { return std::make_pair(0.0, 0.0); });
-  run.run_to(8000000, [](std::uint64_t t) {
-    const double s = (t - 1000000) * 1e-6;
-    return std::make_pair(0.1 * kDeg * s, 0.02 + 0.009 * s);
-  });
-  EXPECT_EQ(run.relocalised, 0);
-  EXPECT_NEAR(run.filter.state().mean(0), 0.0, 0.005);
+  for (const std::uint64_t period_us : {33000u, 495000u})
+    for (const double noise_scale : {0.0, 1.0}) {
+      StandingRun run(period_us);
+      Noise noise;
+      const auto drifting = [&](std::uint64_t t) {
+        const double s = t < 1000000 ? 0.0 : (t - 1000000) * 1e-6;
+        return std::make_pair(0.1 * kDeg * s + noise_scale * 0.2 * kDeg * noise.normal(),
+                              (t < 1000000 ? 0.0 : 0.02 + 0.009 * s) + noise_scale * 0.005 * noise.normal());
+      };
+      run.run_to(8000000, drifting);
+      EXPECT_EQ(run.relocalised, 0) << period_us << " µs, noise " << noise_scale;
+      EXPECT_NEAR(run.filter.state().mean(0), 0.0, 0.01) << period_us << " µs, noise " << noise_scale;
+    }
 }
 
 // A frame may arrive up to history_s after its capture: 4 s is taken (--latency allows 5).

@@ -1143,7 +1143,7 @@ TEST(Relocalisation, ARobotLiftedAndSetDownElsewhereIsFoundAgainSayingSo) {
   ASSERT_NE(events.find("vision: pose found again +0.300 m aside and +10.0° round from the odometry's"),
             std::string::npos)
       << events;
-  EXPECT_LE(t - moved_us, 1500000u) << "a second of frames that agree, and their latency";
+  EXPECT_LE(t - moved_us, 2500000u) << "two seconds of frames that agree, and their latency";
   const auto& s = rig.engine.snapshot();
   EXPECT_EQ(s.relocalisations, 1u);
   EXPECT_NEAR(s.pose.x_m, moved.x_m, 0.01);
@@ -1164,11 +1164,18 @@ TEST(Relocalisation, APushWhileDrivingSlowsThenTracksFromTheFoundPose) {
   vision::VehiclePose pushed = rig.pose();
   pushed.x_m += 0.15;
   rig.robot.world().set_pose(pushed);
+  const std::uint64_t pushed_us = t;
   std::string events;
-  for (int i = 0; i < 300; ++i) {
+  std::uint64_t slowed_us = 0;
+  for (int i = 0; i < 400; ++i) {
     rig.step_to(t += 10000);
-    events += take_events(rig.engine);
+    const std::string now = take_events(rig.engine);
+    if (!slowed_us && now.find("disagree with the odometry: slowing") != std::string::npos) slowed_us = t;
+    events += now;
   }
+  // Two frames that agree with each other and not with the filter slow it at once (review: it drove on at
+  // cruise speed until the half-second grace ran out).
+  EXPECT_LE(slowed_us - pushed_us, 200000u) << events;
   const size_t slowing = events.find("autonomous: the camera's frames disagree with the odometry: slowing");
   const size_t found = events.find("vision: pose found again +0.15");
   const size_t tracking = events.find("autonomous: camera and odometry agree again: tracking");

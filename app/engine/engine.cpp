@@ -214,7 +214,7 @@ bool Engine::start_auto(std::string& reason) {
     control::NavigatorInputs in = navigator_inputs(snapshot_.now_us);
     // Only here, not in every control step's inputs: a refusal for want of a pose quotes it.
     if (snapshot_.estimate && !snapshot_.estimate->ok) in.last_frame_error = snapshot_.estimate->error;
-    if (in.vision_disputed) in.last_frame_error = dispute_text();
+    if (in.disputing_frames > 0) in.last_frame_error = dispute_text();
     started = navigator_.start(in, reason);
   }
   snapshot_.reason = started ? "" : reason;
@@ -345,9 +345,10 @@ control::NavigatorInputs Engine::navigator_inputs(std::uint64_t now_us) const {
   in.camera_checking = camera_back_held_ && now_us < snapshot_.frame_capture_us + 1000000;
   in.last_frame_us = snapshot_.frame_capture_us;
   // Only while the last frame's pose was gated: frames that give no pose since are features lost (a knocked
-  // bracket's frames are gated, then refused by the roll check).
-  in.vision_disputed = config_.control.feedback != Feedback::kVision && filter_.disputed_since_us() != 0 &&
-                       snapshot_.estimate && snapshot_.estimate->ok && !snapshot_.estimate_accepted;
+  // bracket's frames are gated, then refused by the roll check), and one too old for the filter is no
+  // dispute (review).
+  in.disputing_frames =
+      config_.control.feedback != Feedback::kVision && last_frame_gated_ ? filter_.disputing_frames() : 0;
   return in;
 }
 
@@ -722,7 +723,7 @@ std::string Engine::dispute_text() const {
   char text[256];
   std::snprintf(text, sizeof text,
                 "it disagrees with the odometry by %+.3f m and %+.1f° (%d frames so far that agree with each "
-                "other: the pose is found again on %d over %.0f s)",
+                "other: the pose is found again on %d or more over %.0f s or more, with no drift)",
                 off(0), off(1) * 180 / M_PI, filter_.disputing_frames(), filter_.settings().relocalise_frames,
                 filter_.settings().relocalise_after_s);
   return text;
@@ -888,6 +889,8 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
       snapshot_.pose_known = true;
       last_vision_capture_us_ = frame.capture_us;
       taken = true;
+      last_frame_gated_ = false;
+      gated_in_a_row_ = 0;
     } else {
       const std::uint64_t capture_us = std::min(frame.capture_us, filter_.state().stamp_us);
       const std::uint64_t disputed_since_us = filter_.disputed_since_us();
@@ -922,13 +925,20 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
       }
       said_too_old_ = update == fusion::PoseFilter::Update::kTooOld;
       // The navigator's freshness counts the frames the filter took (with ekf feedback): a robot moved by
-      // hand had every frame gated, and drove on the odometry's pose as if it were seen.
-      if (taken || config_.control.feedback == Feedback::kVision) last_vision_capture_us_ = frame.capture_us;
+      // hand had every frame gated, and drove on the odometry's pose as if it were seen. A lone gated frame
+      // (an outlier) still counts, as before: at 2 Hz its gap would outlast the grace and slow the robot for
+      // nothing (review); the second gated in a row does not.
+      last_frame_gated_ = update == fusion::PoseFilter::Update::kGated;
+      gated_in_a_row_ = last_frame_gated_ ? gated_in_a_row_ + 1 : taken ? 0 : gated_in_a_row_;
+      if (taken || (last_frame_gated_ && gated_in_a_row_ == 1) ||
+          config_.control.feedback == Feedback::kVision)
+        last_vision_capture_us_ = frame.capture_us;
     }
     snapshot_.filter_gated = filter_.gated();
     const auto& mean = filter_.state().mean;
     snapshot_.pose = {mean.x(), mean.y(), mean.z()};
   }
+  if (!estimate.ok) last_frame_gated_ = false;  // no pose: features lost, not a dispute
   snapshot_.frame = frame.gray;
   snapshot_.frame_sequence = frame.sequence;
   snapshot_.frame_capture_us = frame.capture_us;

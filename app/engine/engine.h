@@ -197,6 +197,8 @@ class Engine {
   // While the filter gates the frames: how far the last one is from it, for a Start refused meanwhile.
   std::string dispute_text() const;
   bool said_too_old_ = false;  // the last frame was older than the filter's history (said once a run of them)
+  bool last_frame_gated_ = false;     // the last frame's pose was gated by the filter
+  std::uint32_t gated_in_a_row_ = 0;  // gated frames since the filter last took one
   cv::Mat previous_picture_;
   odometry::Pose2 odometry_at_picture_;
   std::uint64_t same_picture_frames_ = 0;

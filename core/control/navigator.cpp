@@ -63,7 +63,7 @@ bool Navigator::start(const NavigatorInputs& in, std::string& reason) {
   }
   // Start on a pose the last frame contradicts is Start on a guess (a robot lifted and set down elsewhere:
   // until its frames agree the pose is the odometry's); one outlier frame clears at the next.
-  if (in.vision_disputed) {
+  if (in.disputing_frames > 0) {
     reason = "no fresh pose: the filter gates the camera's last frames" + last_frame;
     return false;
   }
@@ -117,7 +117,9 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
   }
   const double since_vision_s = in.last_vision_us ? (in.now_us - in.last_vision_us) * 1e-6 : 1e9;
   const bool heading_out = std::abs(in.heading_rad) >= settings_.max_heading_rad;
-  const bool features = in.pose_valid && since_vision_s < settings_.features_grace_s && !heading_out;
+  const bool disputed = in.disputing_frames >= 2;
+  const bool features =
+      in.pose_valid && since_vision_s < settings_.features_grace_s && !heading_out && !disputed;
   if (features) {
     if (state_ != AutoState::kTracking && interruption_ != Interruption::kNone)
       out.resumed =
@@ -143,13 +145,13 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
     state_ = AutoState::kSlowing;
     out.drive = true;
     out.speed_mps = settings_.slow_factor * settings_.cruise_speed_mps;
-    out.reason = checking             ? "camera back, checking its roll: slowing"
-                 : camera             ? "camera down: slowing"
-                 : in.vision_disputed ? "the camera's frames disagree with the odometry: slowing"
-                                      : "ceiling features lost: slowing";
-    interruption_ = camera               ? Interruption::kCamera
-                    : in.vision_disputed ? Interruption::kDisputed
-                                         : Interruption::kFeatures;
+    out.reason = checking                  ? "camera back, checking its roll: slowing"
+                 : camera                  ? "camera down: slowing"
+                 : in.disputing_frames > 0 ? "the camera's frames disagree with the odometry: slowing"
+                                           : "ceiling features lost: slowing";
+    interruption_ = camera                    ? Interruption::kCamera
+                    : in.disputing_frames > 0 ? Interruption::kDisputed
+                                              : Interruption::kFeatures;
     return out;
   }
   state_ = AutoState::kStopped;
@@ -163,7 +165,7 @@ NavigatorOutput Navigator::drive_or_stop(const NavigatorInputs& in) {
   } else if (camera) {
     out.reason = "camera down: stopped until its frames return" + at_most_text_;
     interruption_ = Interruption::kCamera;
-  } else if (in.vision_disputed) {
+  } else if (in.disputing_frames > 0) {
     out.reason = "the camera's frames disagree with the odometry: stopped until they agree" + at_most_text_;
     interruption_ = Interruption::kDisputed;
   } else {

@@ -44,9 +44,11 @@ struct NavigatorInputs {
   // What the estimator said of the last frame when it gave no pose (empty otherwise): a Start refused for
   // want of a pose quotes it, since the runners may be in plain view and refused.
   std::string last_frame_error;
-  // The last frames gave poses the filter gated (they disagree with the odometry, PoseFilter): no fresh pose
-  // because of that, named as such rather than as features lost.
-  bool vision_disputed = false;
+  // The last frame's pose was gated by the filter, and this many gated frames agree with it (PoseFilter's
+  // run; 0 when the last frame was taken or gave no pose). One refuses Start (it may be an outlier, and the
+  // next frame clears it); two that agree slow autonomous driving at once, named as a dispute rather than as
+  // features lost (review: it drove at cruise speed on the disputed pose until the grace ran out).
+  int disputing_frames = 0;
 };
 
 struct NavigatorOutput {

@@ -118,6 +118,7 @@ void PoseFilter::restart_at(Track& track, std::uint64_t capture_us, double headi
   size_t index = 0;
   if (!state_at(track, capture_us, index)) return;
   FilterState& s = track.states[index];
+  const double moved_across_m = std::abs(lateral_m - s.mean(0));
   s.mean(0) = lateral_m;
   s.mean(2) = std::remainder(heading_rad, 2 * M_PI);
   for (int k : {0, 2}) {
@@ -126,6 +127,10 @@ void PoseFilter::restart_at(Track& track, std::uint64_t capture_us, double headi
   }
   s.covariance(0, 0) = std::pow(settings_.vision_lateral_sigma_m, 2);
   s.covariance(2, 2) = std::pow(settings_.vision_heading_sigma_rad, 2);
+  // Vision cannot see y, and a robot moved by hand may have moved along the corridor as far as across it:
+  // its σ grows by the move across, 0.1 m at least (review: y kept the odometry's σ of millimetres).
+  const double across_m = std::max(moved_across_m, 0.1);
+  s.covariance(1, 1) += across_m * across_m;
   replay_from(track, index);
 }
 
@@ -135,36 +140,52 @@ void PoseFilter::start_run(std::uint64_t capture_us, double heading_rad, double 
   origin_ = candidate_;
   candidate_first_capture_us_ = capture_us;
   candidate_frames_ = 1;
+  candidate_misses_ = 0;
   run_residuals_.assign(1, Eigen::Vector2d::Zero());
   run_captures_us_.assign(1, capture_us);
 }
 
-bool PoseFilter::run_steady() const {
-  // The means of the run's two halves (θ, x against its first frame carried on by the odometry), and the
-  // scatter about them. A robot moved by hand gives a step and then no trend but the odometry's own error and
-  // the first frame's (0.2° of heading is 0.8 mm of x a second at 0.23 m/s): kSteadyRate allows that much,
-  // and the scatter's 4 σ on top for a noisy camera. A bracket turning at 0.25°/s drifted 9 mm a second.
-  const size_t n = run_residuals_.size(), first = n / 2;
-  if (first == 0) return true;
-  Eigen::Vector2d mean[2] = {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
-  double mean_us[2] = {0, 0};
+PoseFilter::Steadiness PoseFilter::run_steady() const {
+  // A least-squares line through the run's residuals (θ, x against its first frame carried on by the
+  // odometry), each component on its own. A robot moved by hand gives a step and then no slope but the
+  // odometry's own error and the first frame's (0.2° of heading is 0.8 mm of x a second at 0.23 m/s):
+  // kSteadyRate allows that much, and 4 σ of the slope, from the scatter about the line, what the frames'
+  // noise leaves unknown. (Scatter about the halves' means, as first written, grew with the drift itself: a
+  // linear drift always passed at 2 Hz, review.) A bracket turning at 0.25°/s drifted 9 mm of x a second.
+  const size_t n = run_residuals_.size();
+  if (n < 3) return Steadiness::kUndecided;
+  double mean_t = 0;
+  for (const std::uint64_t t : run_captures_us_)
+    mean_t += (t - run_captures_us_.front()) * 1e-6;
+  mean_t /= double(n);
+  Eigen::Vector2d mean_r = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& r : run_residuals_)
+    mean_r += r;
+  mean_r /= double(n);
+  double stt = 0;
+  Eigen::Vector2d str = Eigen::Vector2d::Zero();
   for (size_t i = 0; i < n; ++i) {
-    mean[i >= first] += run_residuals_[i];
-    mean_us[i >= first] += double(run_captures_us_[i]);
+    const double dt = (run_captures_us_[i] - run_captures_us_.front()) * 1e-6 - mean_t;
+    stt += dt * dt;
+    str += dt * (run_residuals_[i] - mean_r);
   }
-  const double count[2] = {double(first), double(n - first)};
-  for (int h = 0; h < 2; ++h) {
-    mean[h] /= count[h];
-    mean_us[h] /= count[h];
-  }
+  if (stt <= 0) return Steadiness::kUndecided;
+  const Eigen::Vector2d slope = str / stt;  // per second
   Eigen::Vector2d squares = Eigen::Vector2d::Zero();
-  for (size_t i = 0; i < n; ++i)
-    squares += (run_residuals_[i] - mean[i >= first]).cwiseAbs2();
-  const Eigen::Vector2d scatter = (squares / double(std::max<size_t>(1, n - 2))).cwiseSqrt();
+  for (size_t i = 0; i < n; ++i) {
+    const double dt = (run_captures_us_[i] - run_captures_us_.front()) * 1e-6 - mean_t;
+    squares += (run_residuals_[i] - mean_r - slope * dt).cwiseAbs2();
+  }
+  const Eigen::Vector2d slope_sigma = (squares / double(n - 2) / stt).cwiseSqrt();
   const Eigen::Vector2d kSteadyRate(0.2 * M_PI / 180, 0.002);  // rad/s, m/s
-  const Eigen::Vector2d allowed = (kSteadyRate * (mean_us[1] - mean_us[0]) * 1e-6)
-                                      .cwiseMax(4 * std::sqrt(1 / count[0] + 1 / count[1]) * scatter);
-  return ((mean[1] - mean[0]).cwiseAbs().array() <= allowed.array()).all();
+  if ((slope.cwiseAbs().array() > (kSteadyRate + 4 * slope_sigma).array()).any())
+    return Steadiness::kDrifting;
+  // Until the slope is known to 0.2°/s and 5 mm/s (4 σ) the run goes on: a noisy camera at 2 Hz needs about
+  // 4.5 s to tell a drift of 9 mm/s from a step; a clean one, the 2 s (review: at 2 Hz with σ 5 mm, 5 frames
+  // left 13 mm/s unknown).
+  const Eigen::Vector2d kKnownRate(0.2 * M_PI / 180, 0.005);
+  return ((4 * slope_sigma).array() <= kKnownRate.array()).all() ? Steadiness::kSteady
+                                                                 : Steadiness::kUndecided;
 }
 
 PoseFilter::Update PoseFilter::correct(std::uint64_t capture_us, double heading_rad, double lateral_m) {
@@ -175,15 +196,21 @@ PoseFilter::Update PoseFilter::correct(std::uint64_t capture_us, double heading_
   }
   if (update != Update::kGated) return update;
   size_t at = 0;
-  if (candidate_ && state_at(*origin_, capture_us, at) &&
-      correct(*candidate_, capture_us, heading_rad, lateral_m) == Update::kApplied) {
+  const Update in_run = candidate_ && state_at(*origin_, capture_us, at)
+                            ? correct(*candidate_, capture_us, heading_rad, lateral_m)
+                            : Update::kTooOld;
+  if (in_run == Update::kApplied) {
     ++candidate_frames_;
     const FilterState& carried = origin_->states[at];
     run_residuals_.emplace_back(std::remainder(heading_rad - carried.mean(2), 2 * M_PI),
                                 lateral_m - carried.mean(0));
     run_captures_us_.push_back(capture_us);
+  } else if (in_run == Update::kGated && 2 * (candidate_misses_ + 1) <= candidate_frames_) {
+    // An outlier within the run: left out of it (review: one frame in 31 at 30 Hz restarted it, and with
+    // 10 % outliers a robot moved by hand was still not found after 9 s).
+    ++candidate_misses_;
   } else {
-    // The first gated frame, or one that disagrees with the run before it too: a new run starts from it.
+    // The first gated frame, or one that disagrees with a run it outnumbers: a new run starts from it.
     start_run(capture_us, heading_rad, lateral_m);
   }
   size_t index = 0;
@@ -192,9 +219,10 @@ PoseFilter::Update PoseFilter::correct(std::uint64_t capture_us, double heading_
                 std::remainder(heading_rad - track_.states[index].mean(2), 2 * M_PI)};
   if (candidate_frames_ >= settings_.relocalise_frames &&
       capture_us >= candidate_first_capture_us_ + std::uint64_t(settings_.relocalise_after_s * 1e6)) {
-    if (!run_steady()) {
+    const Steadiness steadiness = run_steady();
+    if (steadiness == Steadiness::kDrifting) {
       start_run(capture_us, heading_rad, lateral_m);  // a camera drifting off, not a robot moved
-    } else {
+    } else if (steadiness == Steadiness::kSteady) {
       last_jump_ = candidate_->states.back().mean.head<3>() - track_.states.back().mean.head<3>();
       last_jump_(2) = std::remainder(last_jump_(2), 2 * M_PI);
       track_ = std::move(*candidate_);

@@ -6,14 +6,16 @@
 // The gate alone trusted the odometry for ever: a robot lifted and set down 30 cm aside, or turned 10° by
 // hand, had every frame after gated, and its pose stayed where the wheels said with σ 1 mm (engine test,
 // before this). So a run of gated frames that agree with each other restarts the filter from them: the first
-// one starts a second track (the first's odometry, x and θ from the frame at its capture), the next ones must
-// pass that track's own gate, and `relocalise_frames` of them over `relocalise_after_s` replace the first
-// track. Frames that disagree with each other as well (an estimator's outliers) restart the second track and
-// never move the pose. Nor does a camera whose error grows (a bracket turning slowly: its frames pass the
-// second track's gate one by one, each a little further off, and the filter followed them to a roll of 1.47°
-// where the gate alone had stopped at 0.68°): the run's frames, against its first carried on by the odometry,
-// must show no trend beyond the odometry's own error and the frames' scatter (run_steady), or the run starts
-// again.
+// one starts a second track (the first's odometry, x and θ from the frame at its capture, y's σ grown, as a
+// robot moved by hand may have moved along the corridor too), the next ones must pass that track's own gate,
+// and `relocalise_frames` of them over `relocalise_after_s` replace the first track. A frame the second track
+// gates too (an outlier) is left out of the run, which starts again only when such frames outnumber half of
+// its own; outliers that disagree with each other never move the pose. Nor does a camera whose error grows
+// (a bracket turning slowly: its frames pass the second track's gate one by one, each a little further off,
+// and the filter followed them to a roll of 1.47° where the gate alone had stopped at 0.68°): the run's
+// frames, against its first carried on by the odometry alone, must show no trend (a least-squares slope)
+// beyond the odometry's own error and what the frames' scatter about the line leaves unknown, or the run
+// starts again; and it goes on until that scatter leaves little unknown (run_steady).
 #pragma once
 
 #include <Eigen/Core>
@@ -40,11 +42,12 @@ struct PoseFilterSettings {
   // 3.05 s had every frame dropped).
   double history_s = 6.0;
   // Gated frames that agree with each other, this many over this long (capture to capture), restart the
-  // filter from them: 3 frames at the thesis' 2 Hz camera span 1 s; at 30 Hz the second is what counts. The
-  // navigator slows after 0.6 s without a taken frame and stops after 2 s, so a pose found again within
-  // about a second lets autonomous driving resume.
-  int relocalise_frames = 3;
-  double relocalise_after_s = 1.0;
+  // filter from them: 5 frames at the thesis' 2 Hz camera span 2 s; at 30 Hz the 2 s are what counts. Two
+  // seconds, because a slope needs them: at 1 s a camera drifting 9 mm/s passed at 2 Hz, and at 30 Hz with a
+  // webcam's noise (review). Autonomous driving slows meanwhile, and stops at its own limit
+  // (features_stop_s, 2 s past the camera's period and latency), so the robot waits where it stands.
+  int relocalise_frames = 5;
+  double relocalise_after_s = 2.0;
 };
 
 struct FilterState {
@@ -109,9 +112,10 @@ class PoseFilter {
   std::vector<Eigen::Vector2d> run_residuals_;  // each frame of the run (θ, x) against origin_
   std::vector<std::uint64_t> run_captures_us_;
   void start_run(std::uint64_t capture_us, double heading_rad, double lateral_m);
-  bool run_steady() const;
+  enum class Steadiness { kSteady, kDrifting, kUndecided };
+  Steadiness run_steady() const;
   std::uint64_t candidate_first_capture_us_ = 0;
-  int candidate_frames_ = 0;
+  int candidate_frames_ = 0, candidate_misses_ = 0;  // frames of the run, and frames its track gated
   Eigen::Vector2d dispute_{0, 0};
   std::uint32_t gated_ = 0, relocalised_ = 0;
   Eigen::Vector3d last_jump_{0, 0, 0};
