@@ -264,25 +264,37 @@ TEST(DriveLease, AnArrowHeldASecondWithoutKeyEventsStopsAndSaysSoOnce) {
   lease.key(DriveKey::kForward, true, 1'000'000);
   const bool up_held[4] = {true, false, false, false};
   std::uint64_t t = 1'000'000;
-  for (; t <= 1'990'000; t += 33'000) {
-    lease.keys_held(up_held, t);
-    EXPECT_TRUE(lease.request(t).active) << t;
-  }
-  EXPECT_FALSE(lease.take_hold_cut());
+  using Cut = DriveLease::HoldCut;
   int cuts = 0;
   for (; t <= 3'000'000; t += 33'000) {
     lease.keys_held(up_held, t);
-    cuts += lease.take_hold_cut();
+    const Cut cut = lease.take_hold_cut();
+    cuts += cut != Cut::kNone;
+    // said as it stops, not before (review: it was said half a second before the lease ran out)
+    EXPECT_EQ(lease.request(t).active, cuts == 0) << t;
+    if (cut != Cut::kNone) {
+      EXPECT_EQ(cut, Cut::kNoEvents);
+    }
   }
-  EXPECT_FALSE(lease.request(t).active);
   EXPECT_EQ(cuts, 1) << "said once a hold";
   lease.key(DriveKey::kForward, true, t);  // pressed again
   EXPECT_TRUE(lease.request(t).active);
-  for (std::uint64_t end = t + 1'200'000; t <= end; t += 33'000) {
+  for (std::uint64_t end = t + 1'600'000; t <= end; t += 33'000) {
     lease.keys_held(up_held, t);
-    cuts += lease.take_hold_cut();
+    cuts += lease.take_hold_cut() != Cut::kNone;
   }
   EXPECT_EQ(cuts, 2) << "a new hold is said again";
+  // Up held, Left tapped (pressed and let go): X repeats only the key pressed last, so Up sends nothing more,
+  // and the notice says why.
+  lease.key(DriveKey::kForward, true, t);
+  lease.key(DriveKey::kLeft, true, t + 200'000);
+  lease.key(DriveKey::kLeft, false, t + 400'000);
+  Cut orphaned = Cut::kNone;
+  for (std::uint64_t end = t + 2'500'000; t <= end; t += 33'000) {
+    lease.keys_held(up_held, t);
+    if (const Cut cut = lease.take_hold_cut(); cut != Cut::kNone) orphaned = cut;
+  }
+  EXPECT_EQ(orphaned, Cut::kOrphaned);
 }
 
 // An arrow already down when the window gets the focus (pressed elsewhere, or held through a focus loss):

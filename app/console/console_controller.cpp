@@ -162,8 +162,13 @@ void ConsoleController::update(std::uint64_t now_us) {
         "HOLD TO DRIVE stopped: held 3 s with the pointer still (a remote viewer that drops leaves the "
         "button down): let go and press again, and while holding it move the pointer now and then to drive "
         "on");
-  if (lease_.take_hold_cut())
-    refuse(auto_repeat_ == 0
+  const DriveLease::HoldCut cut = lease_.take_hold_cut();
+  if (cut != DriveLease::HoldCut::kNone)
+    refuse(cut == DriveLease::HoldCut::kOrphaned
+               ? "manual driving stopped: an arrow held 1 s with no key event, as X repeats only the key "
+                 "pressed last and that one was let go (a key-up lost looks the same): press the held arrow "
+                 "again to drive on"
+           : auto_repeat_ == 0
                ? "manual driving stopped: an arrow held 1 s with no key event, and the X server's keyboard "
                  "auto-repeat is off (x11vnc turns it off while a viewer is connected unless started with "
                  "-repeat; `xset r on` turns it back on), so a held arrow cannot be told from a lost key-up: "

@@ -2,6 +2,7 @@
 #include "app/console/drive_lease.h"
 
 #include <cmath>
+#include <utility>
 
 namespace aumer::app {
 namespace {
@@ -21,6 +22,7 @@ void DriveLease::key(DriveKey key, bool down, std::uint64_t now_us) {
   if (down) {
     last_event_us_ = last_renewal_us_ = now_us;
     hold_cut_seen_ = false;
+    last_pressed_ = k;
   }
 }
 
@@ -57,14 +59,17 @@ void DriveLease::keys_held(const bool held[4], std::uint64_t now_us) {
   }
   if (any) held_seen_us_ = now_us;
   if (any && last_event_us_ && now_us - last_event_us_ <= max_hold_us_) last_renewal_us_ = now_us;
-  if (any && last_event_us_ && now_us - last_event_us_ > max_hold_us_ && !hold_cut_seen_)
-    hold_cut_ = hold_cut_seen_ = true;
+  // Said when the lease runs out, not when its renewals stop (review: the notice said "stopped" half a
+  // second before it was).
+  if (any && last_event_us_ && now_us - last_event_us_ > max_hold_us_ &&
+      now_us - last_renewal_us_ > lease_us_ && !hold_cut_seen_) {
+    hold_cut_seen_ = true;
+    hold_cut_ = last_pressed_ >= 0 && !held_[last_pressed_] ? HoldCut::kOrphaned : HoldCut::kNoEvents;
+  }
 }
 
-bool DriveLease::take_hold_cut() {
-  const bool was = hold_cut_;
-  hold_cut_ = false;
-  return was;
+DriveLease::HoldCut DriveLease::take_hold_cut() {
+  return std::exchange(hold_cut_, HoldCut::kNone);
 }
 
 void DriveLease::pointer(bool held, double v_mps, double omega_radps, std::uint64_t now_us) {

@@ -87,10 +87,13 @@ class DriveLease {
   void pointer_moved(std::uint64_t now_us);
   // True once after the pointer drive stopped for being held still (for the notice).
   bool take_pointer_held_still();
-  // True once after an arrow the window still reports held stopped driving for want of any key event for
-  // max_hold_s (keys_held): a lost key-up, or an X server with auto-repeat off, as x11vnc sets it while a
-  // viewer is connected (operator tryout: over VNC a held arrow drove 1.5 s and stopped without a word).
-  bool take_hold_cut();
+  // Once, when an arrow the window still reports held stops driving for want of any key event for
+  // max_hold_s (keys_held; the lease runs out lease_s after): a lost key-up, an X server with auto-repeat off
+  // (x11vnc sets it while a viewer is connected: over VNC a held arrow drove 1.5 s and stopped without a
+  // word, operator tryout), or an arrow held while another was pressed and let go (X repeats only the last
+  // key pressed: kOrphaned, review).
+  enum class HoldCut { kNone, kNoEvents, kOrphaned };
+  HoldCut take_hold_cut();
   static constexpr std::uint64_t kPointerStillLimitUs = 3'000'000;
 
   ManualRequest request(std::uint64_t now_us) const;
@@ -108,9 +111,11 @@ class DriveLease {
   bool pointer_held_ = false;
   double pointer_v_mps_ = 0.0, pointer_omega_radps_ = 0.0;
   std::uint64_t pointer_us_ = 0;
-  std::uint64_t pointer_alive_us_ = 0;             // the press, or the last movement while held
-  bool pointer_held_still_ = false;                // see take_pointer_held_still
-  bool hold_cut_ = false, hold_cut_seen_ = false;  // see take_hold_cut; seen: for the present hold
+  std::uint64_t pointer_alive_us_ = 0;  // the press, or the last movement while held
+  bool pointer_held_still_ = false;     // see take_pointer_held_still
+  HoldCut hold_cut_ = HoldCut::kNone;
+  bool hold_cut_seen_ = false;  // said for the present hold
+  int last_pressed_ = -1;       // the arrow pressed last (X auto-repeats it alone)
   GamepadSample pad_;
   bool pad_button_held_ = false;    // the last sample's dead-man button, whatever release_all did with pad_
   std::uint64_t held_seen_us_ = 0;  // the last time any drive input was seen held
