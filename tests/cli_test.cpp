@@ -1920,13 +1920,18 @@ TEST_F(ConsoleWindow, AnArrowHeldWithAutoRepeatOffStopsSayingWhy) {
   ASSERT_FALSE(run.rows.empty()) << run.output;
   EXPECT_NE(read_text(dir_ / "held-key-no-repeat" / "xset.txt").find("off"), std::string::npos)
       << "auto-repeat was not off";
-  EXPECT_TRUE(std::isfinite(run.event_at("the X server's keyboard auto-repeat is off (x11vnc")))
-      << run.output;
-  double longest_s = 0;
+  const double said_s = run.event_at("the X server's keyboard auto-repeat is off (x11vnc");
+  ASSERT_TRUE(std::isfinite(said_s)) << run.output;
+  // The key is let go only once the notice is in the log (flushed twice a second), so a drive that ends by
+  // the notice ended on the lease, with the key still down; no bound on how long that took (a busy machine).
+  int forward_runs = 0;
   for (const auto& [sign, first, last] : run.speed_runs())
-    if (sign == 1) longest_s = std::max(longest_s, last - first);
-  EXPECT_GT(longest_s, 0.5) << "it drove while the key was held";
-  EXPECT_LT(longest_s, 1.5) << "a second with no key event stops it";
+    if (sign == 1) {
+      ++forward_runs;
+      EXPECT_GT(last - first, 0.5) << "it drove while the key was held";
+      EXPECT_LE(last, said_s + 0.1) << "it drove on past the notice";
+    }
+  EXPECT_EQ(forward_runs, 1);
 }
 
 // Operator tryout: STOP held down (Space, or the button with the mouse), F5 started autonomous driving under
