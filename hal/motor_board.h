@@ -72,6 +72,9 @@ class MotorBoard {
   // kSilent when no telemetry arrived within `silence_us` (a broken cable, a dead board).
   virtual LinkState link_state(std::uint64_t now_us) const = 0;
   virtual const LinkStats& stats() const = 0;
+  // Bytes written to the line since the board was made, every frame of every kind: the host paces its speed
+  // commands to what the line carries (Engine::send_speed_paced).
+  virtual std::uint64_t bytes_sent() const = 0;
   // Why the device is closed while it is wanted ("/dev/ttyUSB0 went away (Input/output error)"), empty while
   // it is open or was never opened: a device that vanished is not a board that keeps silent.
   virtual std::string device_fault() const { return {}; }

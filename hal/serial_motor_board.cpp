@@ -12,6 +12,7 @@
 #include <cstring>
 
 #include "firmware/host/pty_link.h"
+#include "firmware/host/termios_speed.h"
 #include "hal/motor_board.h"
 #include "hal/protocol_link.h"
 
@@ -89,31 +90,6 @@ std::string stale_link(const std::string& path) {
                            ": it replaces such a link)";
 }
 
-speed_t to_speed(unsigned baud) {
-  switch (baud) {
-    case 1200:
-      return B1200;
-    case 2400:
-      return B2400;
-    case 4800:
-      return B4800;
-    case 9600:
-      return B9600;
-    case 19200:
-      return B19200;
-    case 38400:
-      return B38400;
-    case 57600:
-      return B57600;
-    case 115200:
-      return B115200;
-    case 230400:
-      return B230400;
-    default:
-      return 0;
-  }
-}
-
 // Whether `fd` is this process's own terminal: /dev/tty (whichever terminal the process has), its controlling
 // terminal by any name (review: /dev/pts/N with the output redirected, `… >log 2>&1 </dev/null &`, was
 // taken), the device its standard input, output or error is, or the system console (/dev/tty0, the
@@ -138,7 +114,7 @@ class SerialMotorBoard final : public MotorBoard {
   ~SerialMotorBoard() override { close(); }
 
   bool open(std::string& error) override {
-    const speed_t speed = to_speed(baud_);
+    const speed_t speed = firmware::termios_speed(baud_);
     if (speed == 0) {
       error = "unsupported baud rate " + std::to_string(baud_);
       return false;
@@ -276,6 +252,7 @@ class SerialMotorBoard final : public MotorBoard {
     return now_us > last + kSilenceUs ? LinkState::kSilent : LinkState::kUp;
   }
   const LinkStats& stats() const override { return link_.stats(); }
+  std::uint64_t bytes_sent() const override { return bytes_sent_; }
   std::string device_fault() const override { return fd_ < 0 && wanted_ ? fault_ : std::string(); }
   std::optional<std::uint8_t> identified_version() const override { return link_.version(); }
 
@@ -284,6 +261,7 @@ class SerialMotorBoard final : public MotorBoard {
     if (fd_ < 0) return;
     // Frames are short and the kernel buffer is large; a short write means the link is gone.
     const ssize_t n = ::write(fd_, frame.data(), frame.size());
+    if (n > 0) bytes_sent_ += std::uint64_t(n);
     if (n < 0 && errno != EAGAIN) drop(std::strerror(errno));
   }
   // The device went away; poll() reopens it while it is wanted. The reason is the one it went away for, not a
@@ -296,6 +274,7 @@ class SerialMotorBoard final : public MotorBoard {
 
   std::string device_;
   unsigned baud_;
+  std::uint64_t bytes_sent_ = 0;
   int fd_ = -1;
   ProtocolLink link_;
   std::uint64_t opened_us_ = 0, now_us_ = 0, last_retry_us_ = 0;

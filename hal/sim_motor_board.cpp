@@ -21,7 +21,9 @@ bool SimMotorBoard::open(std::string&) {
 }
 
 void SimMotorBoard::queue(const std::string& bytes) {
-  if (open_) to_board_ += bytes;
+  if (!open_) return;
+  to_board_ += bytes;
+  bytes_sent_ += bytes.size();
 }
 
 void SimMotorBoard::send_check_mode(bool on) {

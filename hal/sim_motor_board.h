@@ -45,6 +45,7 @@ class SimMotorBoard final : public MotorBoard {
   std::optional<MotorTelemetry> latest() const override { return link_.latest(); }
   LinkState link_state(std::uint64_t now_us) const override;
   const LinkStats& stats() const override { return link_.stats(); }
+  std::uint64_t bytes_sent() const override { return bytes_sent_; }
   std::optional<std::uint8_t> identified_version() const override { return link_.version(); }
 
  private:
@@ -55,6 +56,7 @@ class SimMotorBoard final : public MotorBoard {
   bool line_cut_ = false, telemetry_cut_ = false;
   ProtocolLink link_;
   std::string to_board_;
+  std::uint64_t bytes_sent_ = 0;  // every byte queued for the board since it was made
   bool open_ = false;
   double bytes_per_us_;
   double rx_credit_ = 0, tx_credit_ = 0;

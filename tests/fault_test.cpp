@@ -530,6 +530,41 @@ TEST(BoardFault, ADriveInputIgnoredForABoardThatNeverAnsweredSaysWhy) {
       said("manual driving ignored: the motor board link is down (motor board: no answer on " + port.path));
 }
 
+// Integrator tryout: a recording of 640 × 480 frames on a 320 × 240 config was driven on without a word (the
+// camera scales frames of the config's aspect ratio), while `aumer estimate` refused the same images. The
+// scaling is said, once.
+TEST(CameraFault, FramesScaledToTheConfiguredSizeAreSaidOnce) {
+  const std::filesystem::path folder = std::filesystem::path(::testing::TempDir()) / "aumer-frames-640";
+  std::filesystem::remove_all(folder);
+  std::filesystem::create_directories(folder);
+  cv::Mat frame(480, 640, CV_8UC1);
+  cv::randu(frame, 0, 255);
+  for (int i = 0; i < 3; ++i)
+    ASSERT_TRUE(cv::imwrite((folder / ("f" + std::to_string(i) + ".png")).string(), frame));
+  SilentPort port;
+  ASSERT_FALSE(port.path.empty());
+  EngineOnPort rig(port.path, folder.string());
+  std::string error, events;
+  std::uint64_t t = 1000;
+  ASSERT_TRUE(rig.engine.open(t, error)) << error;
+  for (int i = 0; i < 100; ++i) {
+    rig.engine.step(t += 10000);
+    for (const auto& e : rig.engine.snapshot().events)
+      events += e.text + "\n";
+    rig.engine.clear_events();
+  }
+  ASSERT_GE(rig.engine.snapshot().frames, 3u);
+  const std::string said =
+      "camera: its frames are 640x480, scaled to the configured 320x240 (camera.width, camera.height): the "
+      "intrinsics hold only if that mode is the calibrated view scaled, not a crop of it; calibrate at "
+      "640x480 "
+      "to be sure";
+  const size_t first = events.find(said);
+  ASSERT_NE(first, std::string::npos) << events;
+  EXPECT_EQ(events.find(said, first + 1), std::string::npos) << "said once\n" << events;
+  std::filesystem::remove_all(folder);
+}
+
 // Tryout: a board missing at the start and plugged in later came up (silent → waiting → up) without an
 // event, so the notice still read "link lost" beside "board up". It is said, as its first answer (operator
 // tryout: "link back" for a board that had never been up).
@@ -555,6 +590,38 @@ TEST(BoardFault, ABoardFoundLaterIsALinkBack) {
   // (review: it was told to set check_mode false)
   for (const auto& e : engine.snapshot().events)
     EXPECT_EQ(e.text.find("carry no check"), std::string::npos) << e.text;
+}
+
+// GIVEN the host firmware on a pty at 9600 baud WHEN the host's config says 19200 THEN, as on a serial line,
+// the board is not heard ("no answer", naming the baud as a cause); at the board's own rate it answers. On a
+// pty any rate had worked, so a wrong motor_board.baud could not be rehearsed (stop 38's list).
+TEST(BoardFault, AHostAtAnotherBaudThanTheBoardHearsNoAnswerAsOnASerialLine) {
+  for (const unsigned host_baud : {19200u, 9600u}) {
+    const TempLink temp_link("aumer-baud");
+    const std::string& link = temp_link.path;
+    test::FirmwareProcess board_process(link, "9600");
+    app::AumerConfig config;
+    config.motor_board.port = {app::DeviceSource::Kind::kSerial, link};
+    config.motor_board.baud = host_baud;
+    auto board = hal::make_serial_motor_board(link, host_baud);
+    auto camera = hal::make_file_camera("/nonexistent/recording", config.camera, {});
+    app::Engine engine(config, *board, *camera);
+    std::string error;
+    ASSERT_TRUE(engine.open(now_us(), error)) << error;
+    if (host_baud == 9600) {
+      for (const std::uint64_t end = now_us() + 10000000;
+           now_us() < end && !engine.snapshot().board_answered;) {
+        engine.step(now_us());
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      EXPECT_TRUE(engine.snapshot().board_answered) << "at the board's own rate it answers";
+      EXPECT_EQ(engine.snapshot().link, hal::LinkState::kUp);
+      continue;
+    }
+    EXPECT_TRUE(step_until_event(engine, "another baud rate than motor_board.baud", 10));
+    EXPECT_FALSE(engine.snapshot().board_answered);
+    EXPECT_EQ(engine.snapshot().link, hal::LinkState::kSilent);
+  }
 }
 
 // Review: a board missing at the start that then turned up and stayed silent (another device, the wrong baud)

@@ -42,10 +42,15 @@ struct TempLink {
 // `aumer-firmware --pty LINK` as a child process, terminated with SIGTERM on destruction.
 class FirmwareProcess {
  public:
-  explicit FirmwareProcess(const std::string& link) : link_(link) {
+  explicit FirmwareProcess(const std::string& link, const std::string& baud = "") : link_(link) {
     pid_ = fork();
     if (pid_ == 0) {
-      execl(AUMER_FIRMWARE_BINARY, AUMER_FIRMWARE_BINARY, "--pty", link.c_str(), static_cast<char*>(nullptr));
+      if (baud.empty())
+        execl(AUMER_FIRMWARE_BINARY, AUMER_FIRMWARE_BINARY, "--pty", link.c_str(),
+              static_cast<char*>(nullptr));
+      else
+        execl(AUMER_FIRMWARE_BINARY, AUMER_FIRMWARE_BINARY, "--pty", link.c_str(), "--baud", baud.c_str(),
+              static_cast<char*>(nullptr));
       _exit(127);
     }
     for (int i = 0; i < 200 && !std::filesystem::is_symlink(link); ++i)

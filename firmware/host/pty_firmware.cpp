@@ -2,6 +2,7 @@
 #include "firmware/host/pty_firmware.h"
 
 #include "firmware/host/pty_link.h"
+#include "firmware/host/termios_speed.h"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -35,9 +36,18 @@ PtyFirmware::PtyFirmware(long baud, const sim::WorldSettings& world)
     : port_(world),
       config_(line_config(baud)),
       board_(config_, port_),
-      bytes_per_us_(baud / 10.0 / 1e6) {}  // 8N1: 10 bits
+      bytes_per_us_(baud / 10.0 / 1e6),  // 8N1: 10 bits
+      baud_(baud) {}
 
 namespace {
+
+// A byte as a UART at another rate than its sender's reads it: never the byte sent, and never a frame's '<'
+// (its start bit and a few data bits sampled at the wrong times; here pseudo-random with the top bit set,
+// as a slow receiver reads the idle line's 1s into the high bits).
+char garbled(char byte, std::uint32_t& state) {
+  state = state * 1664525u + 1013904223u + static_cast<unsigned char>(byte);
+  return static_cast<char>(0x80 | (state >> 25));
+}
 
 // Where the symbolic link `link` points; empty when it is not a readable link.
 std::string link_target(const std::string& link) {
@@ -71,6 +81,9 @@ bool PtyFirmware::open(const std::string& link, std::string& error) {
     return false;
   }
   cfmakeraw(&tio);
+  // At this board's rate until a client sets another (a client that never sets one takes the line as it is).
+  cfsetispeed(&tio, termios_speed(baud_));
+  cfsetospeed(&tio, termios_speed(baud_));
   tcsetattr(slave_, TCSANOW, &tio);
   fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
   if (!link.empty()) {
@@ -140,16 +153,29 @@ void PtyFirmware::tick(std::uint64_t now_us) {
     port_.step_physics((next - t) * 1e-6);
     t = next;
   }
+  // The client's line speed (the slave's termios, which the client's tcsetattr sets), at every tick: checked
+  // every 100 ms, a telemetry set went out clean after the host set another rate, and the host heard the
+  // board (one ioctl a millisecond).
+  if (slave_ >= 0) {
+    termios tio{};
+    if (tcgetattr(slave_, &tio) == 0) {
+      const speed_t speed = cfgetospeed(&tio);
+      other_baud_ = speed != termios_speed(baud_) && speed != B0;
+    }
+  }
   while (!cut && rx_credit_ >= 1.0) {
     char byte;
     if (read(master_, &byte, 1) != 1) break;
     rx_credit_ -= 1.0;
-    board_.receive(byte, now_us);
+    board_.receive(other_baud_ ? garbled(byte, garble_state_) : byte, now_us);
   }
   if (cut) {
     port_.take_transmit(port_.transmit_pending());  // lost on the cut line
   } else if (tx_credit_ >= 1.0 && port_.transmit_pending() > 0) {
-    const std::string out = port_.take_transmit(static_cast<std::size_t>(tx_credit_));
+    std::string out = port_.take_transmit(static_cast<std::size_t>(tx_credit_));
+    if (other_baud_)
+      for (char& byte : out)
+        byte = garbled(byte, garble_state_);
     const ssize_t written = write(master_, out.data(), out.size());
     if (written > 0) tx_credit_ -= double(written);
   }

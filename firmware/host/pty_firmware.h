@@ -49,6 +49,12 @@ class PtyFirmware {
   double rx_credit_ = 0, tx_credit_ = 0;
   std::uint64_t last_us_ = 0;
   std::atomic<bool> line_cut_{false};
+  long baud_;
+  // The client last set the pty to another speed than this board's baud (its termios, read at every tick):
+  // the bytes then reach each side as a UART at the wrong rate samples them, garbage, so that a wrong
+  // motor_board.baud is rehearsed on the host as on a serial line (it had simply worked on a pty).
+  bool other_baud_ = false;
+  std::uint32_t garble_state_ = 0x9e3779b9u;  // the wrong-rate bytes' pseudo-random part
   int master_ = -1, slave_ = -1;
   std::string device_, link_;
   int link_lock_ = -1;  // LINK.lock, held while serving: a live instance's link is its own (pty_link.h)
