@@ -23,6 +23,10 @@ struct CameraFrame {
   cv::Mat gray;                  // 8-bit, the configured size
   std::uint64_t capture_us = 0;  // when the exposure happened
   std::uint64_t sequence = 0;
+  // The size the device or file delivered, when it was another of the same aspect ratio and `gray` was scaled
+  // to the configured size (empty otherwise): the intrinsics hold only if that mode is the calibrated field
+  // of view scaled, not a crop of it, so the engine says so.
+  cv::Size scaled_from;
 };
 
 class Camera {

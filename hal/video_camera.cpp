@@ -22,7 +22,9 @@ namespace aumer::hal {
 namespace {
 
 // 8-bit gray at the configured size; an empty Mat with `error` set when the frame cannot be used.
-cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics& camera, std::string& error) {
+cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics& camera, std::string& error,
+                           cv::Size& scaled_from) {
+  scaled_from = cv::Size();
   if (frame.empty()) {
     error = "empty frame";
     return {};
@@ -38,6 +40,7 @@ cv::Mat to_configured_gray(const cv::Mat& frame, const vision::CameraIntrinsics&
   }
   cv::Mat resized;
   cv::resize(gray, resized, cv::Size(camera.width, camera.height), 0, 0, cv::INTER_AREA);
+  scaled_from = gray.size();
   return resized;
 }
 
@@ -198,7 +201,7 @@ class V4l2Camera final : public Camera {
     }
     std::string error;
     CameraFrame out;
-    out.gray = to_configured_gray(frame, intrinsics_, error);
+    out.gray = to_configured_gray(frame, intrinsics_, error, out.scaled_from);
     if (out.gray.empty()) {
       fault_ = "camera v4l2:" + device_ + ": " + error;
       return std::nullopt;
@@ -318,7 +321,7 @@ class FileCamera final : public Camera {
     }
     std::string error;
     CameraFrame out;
-    out.gray = to_configured_gray(frame, intrinsics_, error);
+    out.gray = to_configured_gray(frame, intrinsics_, error, out.scaled_from);
     if (out.gray.empty()) return skip(source + ": " + error);
     fault_.clear();
     out.capture_us = now_us;

@@ -1075,7 +1075,21 @@ TEST(FusionRecorder, AJIsOnlyOverDataItHad) {
   EXPECT_FALSE(still.tracking_J_m2());
 }
 
+// The operator lets go and presses Stop at `t`: the simulated time until the board's references are zero,
+// stepping on from `t` (none when they are not zero within 3 s).
+std::optional<std::uint64_t> us_until_a_stop_reaches_the_board(test::SimulatedRig& rig, std::uint64_t t) {
+  rig.engine.set_manual(0.0, 0.0, t, true);
+  rig.engine.stop_auto("stopped by the operator");
+  for (const std::uint64_t stopped_us = t; t < stopped_us + 3000000; t += 10000) {
+    rig.step_to(t);
+    const firmware::Board& board = rig.robot.board().board();
+    if (board.reference_mradps(0) == 0 && board.reference_mradps(1) == 0) return t - stopped_us;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
+
 // Review: a gamepad's stick changes the manual command every engine step, so the engine sent an <S> every
 // step, 100 a second: 1400 bytes on a 9600-baud line that carries 960. The surplus queued (in the kernel;
 // here in the simulated line's own queue) and a Stop reached the board seconds late. The host now sends no
@@ -1091,17 +1105,29 @@ TEST(ManualOverride, AStickMovingEveryStepNeverQueuesCommandsBehindAStop) {
     rig.step_to(t);
   }
   ASSERT_GT(std::abs(rig.robot.board().board().reference_mradps(0)), 500) << "it was driving";
-  rig.engine.set_manual(0.0, 0.0, t, true);
-  rig.engine.stop_auto("stopped by the operator");
-  const std::uint64_t stopped_us = t;
-  std::uint64_t zero_at_board_us = 0;
-  for (; t < stopped_us + 3000000 && !zero_at_board_us; t += 10000) {
+  const std::optional<std::uint64_t> delay_us = us_until_a_stop_reaches_the_board(rig, t);
+  ASSERT_TRUE(delay_us) << "the Stop never reached the board";
+  EXPECT_LE(*delay_us, 50000u) << "the Stop behind queued commands";
+}
+
+// GIVEN a stick moving every step, whose speed commands fill the 9600-baud line (as in the test above) WHEN
+// the operator sets the gains twenty times meanwhile THEN a Stop reaches the board as fast as without them:
+// the line's pacing counts every frame it carries, not only the <S> frames (stop 38's list: each other frame
+// added its bytes to a queue the <S> frames kept full).
+TEST(ManualOverride, OtherFramesOnAFullLineQueueNoCommandsBehindAStop) {
+  aumer::test::SimulatedRig rig;
+  std::uint64_t t = rig.settle();
+  ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
+  for (int step = 0; step < 500; ++step, t += 10000) {
+    const double wobble = 0.02 * ((step % 7) - 3);  // a stick never quite still
+    rig.engine.set_manual(0.15 + wobble, 0.3 * wobble, t, false);
+    if (step >= 200 && step < 220) rig.engine.set_gains(8, static_cast<std::uint8_t>(5 + step % 2));
     rig.step_to(t);
-    const firmware::Board& board = rig.robot.board().board();
-    if (board.reference_mradps(0) == 0 && board.reference_mradps(1) == 0) zero_at_board_us = t;
   }
-  ASSERT_NE(zero_at_board_us, 0u) << "the Stop never reached the board";
-  EXPECT_LE(zero_at_board_us - stopped_us, 50000u) << "the Stop behind queued commands";
+  ASSERT_GT(std::abs(rig.robot.board().board().reference_mradps(0)), 500) << "it was driving";
+  const std::optional<std::uint64_t> delay_us = us_until_a_stop_reaches_the_board(rig, t);
+  ASSERT_TRUE(delay_us) << "the Stop never reached the board";
+  EXPECT_LE(*delay_us, 50000u) << "the Stop behind queued commands";
 }
 
 // The events since the last call, as one text per line (and forgotten by the engine).
@@ -1212,6 +1238,59 @@ TEST(Relocalisation, FramesOlderThanTheFiltersHistoryAreSaidAndNotTaken) {
   EXPECT_EQ(events.find(said, first + 1), std::string::npos) << "said once\n" << events;
   const auto& s = rig.engine.snapshot();
   EXPECT_GT(s.frames_ok, s.frames_taken);
+  // No fresh pose, and said as its own cause: too old is no dispute with the odometry (review: it read as
+  // one), nor "no camera frame has given one", as every frame gave one.
+  std::string reason;
+  EXPECT_FALSE(rig.engine.start_auto(reason));
+  EXPECT_EQ(reason.find("disagree"), std::string::npos) << reason;
+  EXPECT_EQ(reason.find("gates"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("no fresh pose"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("(last frame: its pose came older than the filter's 6 s of history: the camera's "
+                        "latency is too long)"),
+            std::string::npos)
+      << reason;
+}
+
+// GIVEN autonomous driving at the thesis' 2 Hz WHEN one frame is an outlier (the robot seen 0.2 m aside for
+// that one exposure, as a wrong runner pair would give) THEN the filter gates it, and the robot neither slows
+// nor relocalises: a lone gated frame still counts as fresh vision. Counted as stale, its gap (1 s with the
+// next frame) would outlast the half-second grace and slow the robot for nothing (review).
+TEST(Relocalisation, ALoneOutlierAt2HzNeitherSlowsNorMovesThePose) {
+  app::AumerConfig config;
+  config.camera_source.rate_hz = 2.0;  // as `aumer sim` sets it: the engine's grace follows the camera's
+  config.camera_source.latency_s = 0.5;
+  const app::SimSetup setup = app::SimSetup::from(config);
+  test::SimulatedRig rig(config, setup);
+  std::uint64_t t = drive_autonomously(rig, 600);
+  ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking);
+  take_events(rig.engine);
+  const std::uint32_t gated_before = rig.engine.snapshot().filter_gated;
+  const double cruise_mps = rig.engine.snapshot().cmd_v_mps;
+  // Seen aside for 49 of the 50 steps of one frame period: one exposure, whatever its phase.
+  vision::VehiclePose aside = rig.pose();
+  aside.x_m += 0.2;
+  rig.robot.world().set_pose(aside);
+  for (int i = 0; i < 49; ++i)
+    rig.step_to(t += 10000);
+  vision::VehiclePose back = rig.pose();
+  back.x_m -= 0.2;
+  rig.robot.world().set_pose(back);
+  std::string events;
+  double slowest_mps = cruise_mps;
+  for (int i = 0; i < 300; ++i) {
+    rig.step_to(t += 10000);
+    events += take_events(rig.engine);
+    slowest_mps = std::min(slowest_mps, rig.engine.snapshot().cmd_v_mps);
+    ASSERT_EQ(rig.engine.snapshot().auto_state, control::AutoState::kTracking)
+        << i << " " << rig.engine.snapshot().reason << "\n"
+        << events;
+  }
+  ASSERT_EQ(rig.engine.snapshot().filter_gated, gated_before + 1) << "one frame, and it was gated\n"
+                                                                  << events;
+  EXPECT_EQ(events.find("slowing"), std::string::npos) << events;
+  EXPECT_EQ(events.find("pose found again"), std::string::npos) << events;
+  EXPECT_GT(slowest_mps, 0.9 * cruise_mps);
+  EXPECT_NEAR(rig.engine.snapshot().pose.x_m, rig.pose().x_m, 0.02);
 }
 
 }  // namespace aumer

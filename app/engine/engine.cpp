@@ -215,6 +215,11 @@ bool Engine::start_auto(std::string& reason) {
     // Only here, not in every control step's inputs: a refusal for want of a pose quotes it.
     if (snapshot_.estimate && !snapshot_.estimate->ok) in.last_frame_error = snapshot_.estimate->error;
     if (in.disputing_frames > 0) in.last_frame_error = dispute_text();
+    // Its pose was fine but too late to use: the cause is the camera's latency, not the ceiling.
+    if (said_too_old_ && snapshot_.estimate && snapshot_.estimate->ok)
+      in.last_frame_error = "its pose came older than the filter's " +
+                            std::to_string(int(std::lround(filter_.settings().history_s))) +
+                            " s of history: the camera's latency is too long";
     started = navigator_.start(in, reason);
   }
   snapshot_.reason = started ? "" : reason;
@@ -772,6 +777,20 @@ void Engine::on_frame(hal::CameraFrame&& frame) {
     snapshot_.frame_rate_hz = snapshot_.frame_rate_hz > 0 ? 0.9 * snapshot_.frame_rate_hz + 0.1 * rate : rate;
   }
   previous_frame_capture_us_ = frame.capture_us;
+  // Frames scaled to the configured size, said once a size: `aumer estimate` refuses such an image, and the
+  // console had driven on them without a word (integrator tryout, 640 × 480 frames and a 320 × 240 config).
+  if (!frame.scaled_from.empty() && frame.scaled_from != said_scaled_from_) {
+    said_scaled_from_ = frame.scaled_from;
+    char text[400];
+    std::snprintf(
+        text, sizeof text,
+        "camera: its frames are %dx%d, scaled to the configured %dx%d (camera.width, camera.height): "
+        "the intrinsics hold only if that mode is the calibrated view scaled, not a crop of it; "
+        "calibrate at %dx%d to be sure",
+        frame.scaled_from.width, frame.scaled_from.height, frame.gray.cols, frame.gray.rows,
+        frame.scaled_from.width, frame.scaled_from.height);
+    note(text);
+  }
   const auto started = std::chrono::steady_clock::now();
   const odometry::Pose2& odo = dead_reckoning_.pose();
   vision::PoseEstimate estimate;
@@ -954,6 +973,12 @@ void Engine::send_speed_paced(std::uint64_t now_us) {
   const double frame_bytes =
       protocol::frame_bytes('S', protocol::Direction::kHostToBoard, config_.motor_board.check_mode);
   const double bytes_per_us = config_.motor_board.baud / (protocol::kBitsPerByte * 1e6);
+  // Every byte the line carried since the last call, the <S> frames and the others (<G> as the gains are
+  // set, <E>, <W>, <K>, <Q>): on a line the <S> frames keep full, the others' bytes had queued ahead of the
+  // next Stop for good (stop 38's list; 20 gain changes while a stick moved every step put it 0.18 s behind).
+  const std::uint64_t sent = board_.bytes_sent();
+  line_credit_bytes_ -= double(sent - line_bytes_charged_);
+  line_bytes_charged_ = sent;
   if (now_us > line_credit_us_)
     line_credit_bytes_ =
         std::min(2 * frame_bytes, line_credit_bytes_ + double(now_us - line_credit_us_) * bytes_per_us);
@@ -962,8 +987,7 @@ void Engine::send_speed_paced(std::uint64_t now_us) {
     speed_waiting_ = true;  // the newest command goes at the next step with room
     return;
   }
-  line_credit_bytes_ -= frame_bytes;
-  speed_waiting_ = false;
+  speed_waiting_ = false;  // its bytes are charged at the next call, with any other frame's
   board_.send_speed(snapshot_.cmd_left_mradps, snapshot_.cmd_right_mradps);
 }
 

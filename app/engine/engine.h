@@ -163,6 +163,7 @@ class Engine {
   void send_speed_paced(std::uint64_t now_us);
   double line_credit_bytes_ = 0;
   std::uint64_t line_credit_us_ = 0;
+  std::uint64_t line_bytes_charged_ = 0;  // board_.bytes_sent() as of the last charge
   bool speed_waiting_ = false;
   void command(std::uint64_t now_us, std::uint64_t caused_by_capture_us);
   void note(const std::string& text) { snapshot_.events.push_back({snapshot_.now_us, text}); }
@@ -196,6 +197,8 @@ class Engine {
   std::string frozen_camera(const cv::Mat& gray, const odometry::Pose2& odo);
   // While the filter gates the frames: how far the last one is from it, for a Start refused meanwhile.
   std::string dispute_text() const;
+  cv::Size
+      said_scaled_from_;  // the delivered size of scaled frames last said (camera: scaled to the config's)
   bool said_too_old_ = false;  // the last frame was older than the filter's history (said once a run of them)
   bool last_frame_gated_ = false;     // the last frame's pose was gated by the filter
   std::uint32_t gated_in_a_row_ = 0;  // gated frames since the filter last took one

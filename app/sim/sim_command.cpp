@@ -240,12 +240,14 @@ int run_sim(const SimOptions& options) {
   // before the motors go off are not part of the experiment.
   std::optional<EngineSnapshot> end_snapshot;
   vision::VehiclePose end_truth;
+  std::uint64_t end_frames_dropped = 0;  // the camera's count then (it went on counting over the shutdown)
   runner.add_observer([&](const EngineSnapshot& s) {
     if (end_snapshot) return;
     const vision::VehiclePose truth = robot.pose();
     if (s.shutting_down) {
       end_snapshot = s;
       end_truth = truth;
+      end_frames_dropped = robot.camera().dropped_frames();
     }
     recorder.observe(s, truth);
     RowState& r = last_state;
@@ -386,7 +388,7 @@ int run_sim(const SimOptions& options) {
   summary["frames"] = s.frames;
   // Frames the camera captured while the engine was still to take the one before (a camera faster than the
   // control loop): dropped, the engine given the newest.
-  summary["frames_dropped"] = robot.camera().dropped_frames();
+  summary["frames_dropped"] = end_snapshot ? end_frames_dropped : robot.camera().dropped_frames();
   summary["camera_rate_hz"] = o.camera_rate_hz;
   summary["latency_s"] = o.latency_s;
   summary["seed"] = o.seed;
