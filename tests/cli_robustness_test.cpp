@@ -325,7 +325,9 @@ const std::vector<Case> kNonFiniteCases = {
 // Out of range: one message per option, naming it and its range in readable numbers.
 const std::vector<Case> kRangeCases = {
     {"OutOfRange", "sim_speed_beyond_drive_train", "sim --config {config} --out {dir}/s --speed 100", 2,
-     "--speed: 100 is out of range: must be greater than 0 and at most 0.25872 m/s"},
+     "--speed: 100 is out of range: must be greater than 0 and at most 3.16 m/s (the motor board's largest "
+     "wheel "
+     "speed"},
     {"OutOfRange", "sim_distance_zero", "sim --config {config} --out {dir}/s --distance 0", 2, "--distance",
      "", false, AUMER_BINARY, "", "--camera-rate"},
     {"OutOfRange", "sim_camera_rate_zero", "sim --config {config} --out {dir}/s --camera-rate 0", 2,
@@ -439,8 +441,9 @@ INSTANTIATE_TEST_SUITE_P(CliRobustness, CliRobustness, ::testing::ValuesIn(all_c
 
 TEST(CliRobustnessParser, EveryNumericOptionIsAFiniteNumberInAStatedRange) {
   EXPECT_EQ(aumer::app::numeric_options_without_bounds(), std::vector<std::string>{});
-  // The sim speed limit is the drive train's: 2.94 rad/s at the wheel (§4.3.4) × 0.088 m.
-  EXPECT_NEAR(aumer::app::max_drive_speed_mps(), 2.94 * 0.088, 1e-12);
+  // The option's limit is the fastest any config allows: the board's 3.16 rad/s on a 1 m wheel (the config's
+  // own top speed is checked once it is read: Cli.SimAndSweepRefuseASpeedAboveTheConfigsTopSpeed).
+  EXPECT_NEAR(aumer::app::largest_speed_option_mps(), 3.16, 1e-12);
 }
 
 TEST(CliRobustnessOutput, RenderAndPlotPrintAJsonSummary) {

@@ -143,6 +143,20 @@ INSTANTIATE_TEST_SUITE_P(
                   "control.speed_mps 0.8 is above the drive train's top speed"},
         BadConfig{"control:\n  manual_speed_mps: 0.3\n", "control.manual_speed_mps"},
         BadConfig{"vehicle:\n  max_wheel_speed_radps: 2\n", "control.speed_mps 0.23 (its default) is above"},
+        // Integrator tryout: faster than the board's largest reference (5 rad/s drove at 0.11 m/s, 10 not at
+        // all)
+        BadConfig{
+            "vehicle:\n  max_wheel_speed_radps: 5\n",
+            "'vehicle.max_wheel_speed_radps' 5 rad/s is above the motor board's largest speed reference, "
+            "3.16 rad/s"},
+        // Integrator tryout: a watchdog that braked between the commands of a slow control loop
+        BadConfig{
+            "motor_board:\n  watchdog_s: 0.1\ncontrol:\n  rate_hz: 5\n",
+            "motor_board.watchdog_s 0.1 s is shorter than two of the engine's command periods, 0.4 s at "
+            "control.rate_hz 5: the board would brake the wheels between commands; a watchdog of at "
+            "least 0.4 s, or control.rate_hz 20 or more"},
+        BadConfig{"motor_board:\n  watchdog_s: 0.05\ncontrol:\n  rate_hz: 20\n",
+                  "control.rate_hz 40 or more"},
         BadConfig{"camera: [1, 2\n", "not valid YAML"}, BadConfig{"- just\n- a list\n", "mapping"},
         // A target the wheels reach only through a wall (the console drove towards it; integrator tryout)
         BadConfig{"control:\n  lateral_target_m: 1.0\n",

@@ -9,8 +9,10 @@
 #include <cstdlib>
 #include <type_traits>
 
+#include "app/config/config.h"
 #include "app/version/version.h"
 #include "core/model/drive_train.h"
+#include "firmware/protocol.h"
 
 namespace aumer::app {
 namespace {
@@ -149,8 +151,13 @@ Subcommands build(CLI::App& app, CommandLine& line) {
          {0, 1e6, true, "m"});
 
   SimOptions& simo = line.sim;
-  static const std::string speed_why = "the drive train's top speed at 12 V, §4.3.4";
-  const Bounds speed{0, max_drive_speed_mps(), true, "m/s", speed_why.c_str()};
+  // Here the fastest any config allows; the config's own top speed is checked once it is read
+  // (speed_above_top: this bound was the built-in vehicle's 0.259 m/s, refusing 0.27 on a config whose top
+  // speed was 0.273).
+  static const std::string speed_why =
+      "the motor board's largest wheel speed, 3.16 rad/s, on the largest wheel a config takes, 1 m; the "
+      "config's own top speed is checked once it is read";
+  const Bounds speed{0, largest_speed_option_mps(), true, "m/s", speed_why.c_str()};
   s.sim =
       app.add_subcommand("sim", "Headless closed-loop run of the simulated robot (faster than real time)");
   s.sim->add_option("--config", simo.config_path, "Configuration file (YAML)")->required();
@@ -287,9 +294,8 @@ Subcommands build(CLI::App& app, CommandLine& line) {
 
 }  // namespace
 
-double max_drive_speed_mps() {
-  const model::DriveTrainParams drive;
-  return drive.identified_max_speed_radps * drive.wheel_radius_m;
+double largest_speed_option_mps() {
+  return protocol::kMaxSpeedRefMradps * 1e-3 * kLargestWheelRadiusM;
 }
 
 CommandLine parse_command_line(int argc, const char* const* argv) {

@@ -47,9 +47,10 @@ struct CommandLine {
 
 CommandLine parse_command_line(int argc, const char* const* argv);
 
-// The fastest `aumer sim --speed` the drive train can hold: the wheel speed it reaches at 12 V under load
-// (§4.3.4, DriveTrainParams::identified_max_speed_radps) times the wheel radius, about 0.259 m/s.
-double max_drive_speed_mps();
+// The fastest `aumer sim --speed` (and `sweep --speed`) any config allows: the motor board's largest wheel
+// speed reference (protocol.h) on the largest wheel a config takes (vehicle.wheel_radius_m). The run's own
+// limit, its config's top speed, is checked once the config is read (speed_above_top).
+double largest_speed_option_mps();
 
 // Options that take a number but lack the checked-number validator (a programming error; tests assert none).
 std::vector<std::string> numeric_options_without_bounds();

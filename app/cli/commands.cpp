@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -115,7 +116,12 @@ int run_estimate(const EstimateOptions& options) {
       estimate = vision::estimate_thesis(settings, gray, vision::thesis_variant(*method));
     } else if (options.track && previous && previous->ok) {
       const vision::TrackingPrior prior = previous->predict(0.0, 0.0, settings.ceiling);
-      estimate = estimator.estimate(gray, &prior);
+      estimate = estimator.estimate(gray, &prior, options.measure_roll);
+      // With --measure-roll every answer has its roll read: a tracked one has none, so it is searched again
+      // in full (researcher tryout: after a level image, six rolled 3° were answered 1.4° and 95 mm off, the
+      // search behind them unchecked).
+      if (options.measure_roll && estimate.ok && !std::isfinite(estimate.roll_offset_rad))
+        estimate = estimator.estimate(gray, nullptr, true);
     } else {
       estimate = estimator.estimate(gray, nullptr, options.measure_roll);
     }
@@ -185,7 +191,11 @@ int run_render(const RenderOptions& options) {
     // The configuration the images were rendered with, ready for `aumer estimate --config`.
     vision::CameraIntrinsics camera = config->camera;
     if (preset == "distorted" && !camera.has_distortion()) camera.distortion = kTypicalWebcamDistortion;
+    // 12 significant digits: the values as given (a calibrated fx of 268.0371057 was written 268.037,
+    // researcher tryout), with the degrees converted from radians free of rounding noise (27.9, not
+    // 27.900000000000002).
     std::ostringstream yaml;
+    yaml << std::setprecision(12);
     const auto& d = camera.distortion;
     const auto& p = config->mount.position_m;
     yaml << "camera:\n  width: " << camera.width << "\n  height: " << camera.height << "\n  fx: " << camera.fx

@@ -275,13 +275,29 @@ AumerConfig parse(const YAML::Node& root) {
   auto& vehicle = config.vehicle;
   read_section(
       root, "vehicle",
-      {{"wheel_radius_m", [&](auto& n, auto& k) { vehicle.wheel_radius_m = read_number(n, k, 0.01, 1.0); }},
+      {{"wheel_radius_m",
+        [&](auto& n, auto& k) { vehicle.wheel_radius_m = read_number(n, k, 0.01, kLargestWheelRadiusM); }},
        {"half_wheelbase_m",
         // Under half the 2 m corridor's width, which the wheels must fit (review: 1.5 m was refused as
         // "control.lateral_target_m 0 … within ±-0.500 m", a key never set).
         [&](auto& n, auto& k) { vehicle.half_wheelbase_m = read_number(n, k, 0.02, 0.9); }},
-       {"max_wheel_speed_radps",
-        [&](auto& n, auto& k) { vehicle.max_wheel_speed_radps = read_number(n, k, 0.1, 100.0); }}});
+       // At most the board's largest speed reference, the gearmotor's unloaded speed (protocol.h, Table 4.3):
+       // the board refuses more, so the host caps its commands there (integrator tryout: at 5 rad/s the
+       // summary said 0.23 m/s and the robot drove 0.11 m/s, and at 10 it never moved, as the simulated drive
+       // train's friction, identified from this speed, was then beyond the motor's free speed).
+       {"max_wheel_speed_radps", [&](auto& n, auto& k) {
+          const double limit_radps = protocol::kMaxSpeedRefMradps * 1e-3;
+          const double value = read_number(n, k, 0.1, 100.0);
+          if (value > limit_radps) {
+            char text[320];
+            std::snprintf(text, sizeof text,
+                          "'%s' %g rad/s is above the motor board's largest speed reference, %.2f rad/s (the "
+                          "gearmotor's unloaded speed, PROTOCOL.md): the wheels cannot be commanded faster",
+                          k.c_str(), value, limit_radps);
+            throw ConfigFailure{text};
+          }
+          vehicle.max_wheel_speed_radps = value;
+        }}});
   auto& control = config.control;
   bool speed_set = false, manual_speed_set = false;
   read_section(
@@ -352,6 +368,23 @@ AumerConfig parse(const YAML::Node& root) {
               ? ", or motor_board.check_mode: false"
               : "");
     if (text[0]) throw ConfigFailure{text};
+  }
+  // A watchdog shorter than two of the engine's command periods brakes the wheels between commands
+  // (integrator tryout: watchdog_s 0.1 at control.rate_hz 5 crept 0.13 m in 5 s, and the wheel monitor blamed
+  // the encoders); two, so that one late step does not brake.
+  {
+    const double command_period_s = 1.0 / config.control.rate_hz;
+    if (config.motor_board.watchdog_s < 2 * command_period_s - 1e-9) {
+      char text[400];
+      std::snprintf(
+          text, sizeof text,
+          "motor_board.watchdog_s %g s is shorter than two of the engine's command periods, %g s at "
+          "control.rate_hz %g: the board would brake the wheels between commands; a watchdog of at "
+          "least %g s, or control.rate_hz %g or more",
+          config.motor_board.watchdog_s, 2 * command_period_s, config.control.rate_hz, 2 * command_period_s,
+          2 / config.motor_board.watchdog_s);
+      throw ConfigFailure{text};
+    }
   }
   // A lateral target the wheels cannot reach without touching a wall: `aumer sim` refused it, while the
   // console drove towards it (integrator tryout: 3 m turned the robot until the ±20° view stop, 1 m put its

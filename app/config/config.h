@@ -132,6 +132,9 @@ constexpr double kHalfCorridorM = 1.0;
 // Why a lateral position puts the robot's wheels at a wall of that corridor (empty when it does not), naming
 // the position as `name`. The config's control.lateral_target_m is held to it as it loads.
 std::string lateral_at_the_wall(const AumerConfig& config, const std::string& name, double value_m);
+// The largest vehicle.wheel_radius_m a config takes.
+inline constexpr double kLargestWheelRadiusM = 1.0;
+
 // The drive train's top speed in this config: vehicle.max_wheel_speed_radps × vehicle.wheel_radius_m
 // (§4.3.4).
 double top_speed_mps(const AumerConfig& config);

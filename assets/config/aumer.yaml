@@ -47,13 +47,13 @@ motor_board:
   port: sim                     # sim (the firmware on a pseudo-terminal, simulated drive train) | /dev/ttyUSB0
   baud: 9600                    # 8N1 (PROTOCOL.md)
   check_mode: true              # CRC-checked frames both ways (off: 1 % byte errors let wrong speeds through)
-  watchdog_s: 0.5               # the board stops the wheels when commands stop for this long
+  watchdog_s: 0.5               # the board stops the wheels when commands stop for this long; 0.05–5, and at least two control periods (2 / control.rate_hz)
   gains: aumer                  # PI gains: aumer (Kc 8, Ki 5) | thesis (the listing's, Kc 2, Ki 1) | [Kc, Ki], each 0–255, not both 0
 
 vehicle:                        # the vehicle as the engine models it (Table 4.1); the simulated robot is built so
   wheel_radius_m: 0.088         # drive-wheel radius r
   half_wheelbase_m: 0.2064      # half the distance between the drive wheels, b
-  max_wheel_speed_radps: 2.94   # steady wheel speed at 12 V under load (§4.3.4): the wheel commands' limit
+  max_wheel_speed_radps: 2.94   # steady wheel speed at 12 V under load (§4.3.4): the wheel commands' limit; at most the board's 3.16
 control:                        # aumer sim and aumer sweep take these unless an option names another
   controller: spline            # spline (guarded Cardinal spline, §6.6) | pure-pursuit | thesis-spline (C.3)
   feedback: ekf                 # ekf (the filter: aumer's default) | vision (the last frame's pose, as the thesis steered)

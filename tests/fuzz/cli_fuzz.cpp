@@ -45,7 +45,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   const auto& s = line.sim;
-  if (!in(s.distance_m, 1e-12, 1000) || !in(s.speed_mps, 1e-12, aumer::app::max_drive_speed_mps()) ||
+  if (!in(s.distance_m, 1e-12, 1000) || !in(s.speed_mps, 1e-12, aumer::app::largest_speed_option_mps()) ||
       !in(s.tension_m, 0.05, 10) || !in(s.lookahead_m, 0.1, 10) || !in(s.lateral_target_m, -1, 1) ||
       !in(s.start_lateral_m, -1, 1) || !in(s.start_heading_deg, -180, 180) ||
       !in(s.camera_rate_hz, 0.1, 240) || !in(s.latency_s, 0, 5) || !in(s.radius_error, -0.1, 0.1) ||
