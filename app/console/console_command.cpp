@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -149,10 +150,15 @@ int run_console(const ConsoleOptions& options) {
     std::fprintf(stderr, "aumer console: --clock sim runs without a window; add --headless\n");
     return 2;
   }
-  if (simulated_clock && !(options.duration_s > 0) && script.empty()) {
+  // A script without a quit would run for ever, as fast as it can (integrator tryout: "2 stop" ran 1083
+  // simulated seconds a wall second at full load until killed).
+  const bool script_quits =
+      std::any_of(script.begin(), script.end(), [](const ScriptStep& s) { return s.action == "quit"; });
+  if (simulated_clock && !(options.duration_s > 0) && !script_quits) {
     std::fprintf(stderr,
                  "aumer console: --clock sim runs as fast as it can; give --duration or a --script "
-                 "that quits\n");
+                 "that quits%s\n",
+                 script.empty() ? "" : (" (" + options.script_path + " has no quit step)").c_str());
     return 2;
   }
   const ClockKind clock_kind = simulated_clock ? ClockKind::kSimulated : ClockKind::kMonotonic;

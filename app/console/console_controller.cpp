@@ -2,6 +2,7 @@
 #include "app/console/console_controller.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -236,13 +237,19 @@ bool parse_console_script(const std::string& path, std::vector<ScriptStep>& step
   std::string line;
   for (int number = 1; std::getline(file, line); ++number) {
     line = line.substr(0, line.find('#'));
+    // Errors quote the line's words: none of its bytes reaches the terminal as a control, nor past ASCII (a
+    // binary file's 0x9B is CSI to an 8-bit terminal; every word of a script is ASCII). Whitespace stays: it
+    // separates the words.
+    for (char& c : line)
+      if ((static_cast<unsigned char>(c) < 0x20 && !std::isspace(static_cast<unsigned char>(c))) ||
+          static_cast<unsigned char>(c) >= 0x7F)
+        c = '?';
     std::istringstream words(line);
     ScriptStep step;
     std::string time_text;
     if (!(words >> time_text)) continue;
     const auto fail = [&](std::string what) {
-      for (char& c : what)  // the line's own bytes are quoted: no control byte reaches the terminal
-        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) c = '?';
+      if (what.size() > 160) what = what.substr(0, 150) + "... (cut)";  // a quoted word is no page
       error = path + ":" + std::to_string(number) + ": " + what;
       return false;
     };
