@@ -163,6 +163,36 @@ TEST_F(Cli, EstimateMeasuresTheRollOnlyWhenAskedAndRefusesWhatItShows) {
   EXPECT_NE(thesis.err.find("--measure-roll"), std::string::npos) << thesis.err;
 }
 
+// Researcher tryout: with --track, after a level image, images from a camera rolled 3° were answered 1.4° and
+// 95 mm off: the search behind a tracked image ran without the roll check. Every image is checked now.
+TEST_F(Cli, EstimateTrackedWithMeasureRollChecksEveryImage) {
+  // GIVEN a level frame, then four from a camera rolled 3° on its mount, the config saying 0°
+  std::vector<std::string> paths;
+  for (int i = 0; i < 5; ++i) {
+    aumer::sim::CameraPoseInWorld pose;
+    pose.x_m = 0.05 + 0.01 * i;
+    pose.y_m = 0.1 * i;
+    pose.roll_rad = i == 0 ? 0.0 : 3.0 * M_PI / 180;
+    paths.push_back((dir_ / ("frame" + std::to_string(i) + ".png")).string());
+    cv::imwrite(paths.back(), aumer::sim::render_ceiling({}, pose, aumer::sim::CeilingScene::corridor(),
+                                                         aumer::sim::SensorEffects::realistic()));
+  }
+  std::string images;
+  for (const std::string& path : paths)
+    images += " " + path;
+  const CommandResult r = run("estimate --track --measure-roll --config " + config_ + images);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto lines = lines_of(r.out);
+  ASSERT_EQ(lines.size(), 5u) << r.out;
+  // THEN the level one is answered with its reading, and every rolled one refused for its roll
+  EXPECT_TRUE(lines[0]["ok"]) << lines[0];
+  EXPECT_NEAR(lines[0]["roll_offset_deg"].get<double>(), 0.0, 0.6) << lines[0];
+  for (size_t i = 1; i < lines.size(); ++i) {
+    EXPECT_FALSE(lines[i]["ok"]) << lines[i];
+    EXPECT_NE(lines[i].value("error", std::string()).find("mount.roll_deg"), std::string::npos) << lines[i];
+  }
+}
+
 // The engine checks the mount's roll on its full searches until its first pose: the simulated camera rolled
 // 3° beyond what the config says never gives one, and the run says why; told the roll, the robot drives.
 TEST_F(Cli, SimWithARollTheConfigDoesNotKnowHasNoPoseAndSaysWhy) {
@@ -568,6 +598,26 @@ TEST_F(Cli, OutputFilesThatCannotBeWrittenInFullFailTheRunWithExit1) {
 
 // A second render into a folder left the first one's extra images beside its truth.csv (researcher tryout):
 // a render's images are replaced, other files are left alone.
+// Researcher tryout: render's config.yaml held 6 significant digits (fx 268.037 for a calibrated
+// 268.0371057), so it was not quite the config the images were made with. It reads back as given.
+TEST_F(Cli, RenderWritesTheConfigItRenderedWithAsGiven) {
+  const fs::path calibrated = dir_ / "calibrated.yaml";
+  std::ofstream(calibrated) << "camera:\n  fx: 268.0371057\n  fy: 268.4125903\n  cx: 170.9351\n"
+                               "mount:\n  elevation_deg: 27.123456789\n";
+  const fs::path out = dir_ / "calibrated";
+  ASSERT_EQ(run("render --config " + calibrated.string() + " --out " + out.string() + " --count 1").exit_code,
+            0);
+  const auto given = aumer::app::load_config(calibrated.string());
+  const auto written = aumer::app::load_config((out / "config.yaml").string());
+  ASSERT_TRUE(given.config && written.config) << written.error;
+  EXPECT_EQ(written.config->camera.fx, given.config->camera.fx);
+  EXPECT_EQ(written.config->camera.fy, given.config->camera.fy);
+  EXPECT_EQ(written.config->camera.cx, given.config->camera.cx);
+  EXPECT_NEAR(written.config->mount.elevation_rad, given.config->mount.elevation_rad, 1e-12);
+  EXPECT_NE(read_text(out / "config.yaml").find("elevation_deg: 27.123456789\n"), std::string::npos)
+      << read_text(out / "config.yaml");
+}
+
 TEST_F(Cli, RenderReplacesAnEarlierRendersImagesInItsFolder) {
   const fs::path out = dir_ / "rr";
   ASSERT_EQ(run("render --out " + out.string() + " --count 3 --seed 1").exit_code, 0);
@@ -928,6 +978,16 @@ TEST_F(Cli, SimAndSweepRefuseASpeedAboveTheConfigsTopSpeed) {
   const CommandResult top = run(sim + (dir_ / "top").string() + " --speed 0.132");
   ASSERT_EQ(top.exit_code, 0) << top.err;
   EXPECT_EQ(nlohmann::json::parse(read_text(dir_ / "top" / "summary.json"))["speed_mps"], 0.132);
+  // AND a config whose top speed is above the built-in vehicle's takes a speed up to its own (the option's
+  // bound was the built-in 0.259 m/s, while the same speed in the config ran: integrator tryout)
+  const fs::path fast = dir_ / "fast.yaml";
+  std::ofstream(fast) << "vehicle:\n  max_wheel_speed_radps: 3.1\n";  // 0.273 m/s on the 0.088 m wheels
+  const CommandResult faster = run("sim --config " + fast.string() + " --distance 0.3 --speed 0.27 --out " +
+                                   (dir_ / "faster").string());
+  EXPECT_EQ(faster.exit_code, 0) << faster.err;
+  const CommandResult faster_sweep = run("sweep --config " + fast.string() + " --out " +
+                                         (dir_ / "sw-fast").string() + " --speed 0.2,0.27 --print-jobs");
+  EXPECT_EQ(faster_sweep.exit_code, 0) << faster_sweep.err;
   // AND a sweep refuses such a speed once, before any job, rather than a table of runs that drove slower
   for (const auto& [args, name] : {std::pair<std::string, std::string>{"--speed 0.1,0.2", "--speed 0.2 m/s"},
                                    {"--preset thesis", "--preset thesis's speed 0.23 m/s"}}) {
@@ -964,6 +1024,20 @@ TEST_F(Cli, SimRecordsTheLookAheadThatSteeredBesideTheOneAsked) {
   // AND a longer one, and pure pursuit's (which takes its look-ahead as given), steer as asked
   EXPECT_EQ(long_l["steering_lookahead_m"], 2.0);
   EXPECT_EQ(pursuit["steering_lookahead_m"], 0.3);
+}
+
+// GIVEN a camera faster than the 100 Hz control loop THEN the frames dropped are counted over the run, as the
+// frames taken are: together no more than the camera captured in its duration (researcher tryout: the count
+// went on over the shutdown's braking, 464 frames and 542 dropped of the 932 captured in 4.66 s).
+TEST_F(Cli, SimCountsTheFramesDroppedOverTheRunAlone) {
+  const CommandResult r =
+      run("sim --config " + config_ + " --distance 1 --camera-rate 200 --latency 0.01 --out " +
+          (dir_ / "fast").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(read_text(dir_ / "fast" / "summary.json"));
+  const double frames = summary["frames"].get<double>(), dropped = summary["frames_dropped"].get<double>();
+  EXPECT_GT(dropped, 0.3 * frames) << "a camera at twice the loop's rate: about one in two dropped";
+  EXPECT_LE(frames + dropped, 200 * summary["duration_s"].get<double>() + 2) << summary.dump();
 }
 
 TEST_F(Cli, SimThesisPresetDrivesTheWholeExperiment) {
@@ -1154,6 +1228,21 @@ TEST_F(Cli, HeadlessAutoThatNeverStartsSaysWhyAndIsNoSession) {
   EXPECT_EQ(silent.exit_code, 1);
   EXPECT_NE(silent.err.find("no frame arrived in"), std::string::npos) << silent.err;
   EXPECT_EQ(silent.err.find("--auto"), std::string::npos) << silent.err;
+}
+
+// Integrator tryout: on the simulated clock a script without a quit ran for ever at full load ("2 stop": 1083
+// simulated seconds until killed), as the check took any script for one that quits.
+TEST_F(Cli, ASimulatedClockConsoleRefusesAScriptThatNeverQuits) {
+  const fs::path script = dir_ / "stop.txt";
+  std::ofstream(script) << "2 stop\n";
+  const CommandResult r = run("console --headless --clock sim --script " + script.string());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--clock sim runs as fast as it can; give --duration or a --script that quits (" +
+                       script.string() + " has no quit step)"),
+            std::string::npos)
+      << r.err;
+  // AND with a duration it runs (the script need not quit then)
+  EXPECT_EQ(run("console --headless --clock sim --duration 2.5 --script " + script.string()).exit_code, 0);
 }
 
 TEST_F(Cli, HeadlessConsoleFollowsAScriptAndLogsEveryStep) {
@@ -1362,8 +1451,9 @@ TEST_F(Cli, AHangUpEndsTheConsoleLikeAQuit) {
     ::dup2(out_fd, 1);
     ::dup2(err_fd, 2);
     ::signal(SIGHUP, SIG_DFL);
-    ::execl(AUMER_BINARY, AUMER_BINARY, "console", "--headless", "--clock", "sim", "--script", script.c_str(),
-            "--log", log.c_str(), static_cast<char*>(nullptr));
+    // A bound it never reaches (a simulated clock needs one): the hang-up ends it.
+    ::execl(AUMER_BINARY, AUMER_BINARY, "console", "--headless", "--clock", "sim", "--duration", "4000",
+            "--script", script.c_str(), "--log", log.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   // Once it drives: a few simulated seconds in its log (a hang guard of 60 s, not a timing assertion).
@@ -2045,6 +2135,82 @@ TEST_F(ConsoleWindow, OnAn800By600ScreenStopIsWholeAndNoNarrowerThanStart) {
   EXPECT_GE(stop[2].get<double>(), stop_label_px) << layout.dump();
   EXPECT_GE(stop[2].get<double>(), start[2].get<double>()) << layout.dump();
   EXPECT_LE(stop[0].get<double>() + stop[2].get<double>(), 800) << "inside the screen";
+}
+
+// Operator tryout on a 640 × 480 screen: the Controls panel scrolled STOP below its foot (Esc and Space still
+// stopped, but the button was gone). The status bar has one then: clicked where the window drew it, it stops,
+// once. The status bar also says the battery then (at 1280 × 600 the Power section was scrolled away), inside
+// the screen (review: it ran past the edge).
+TEST_F(ConsoleWindow, OnA640By480ScreenAStopButtonIsInViewAndStops) {
+  const WindowRun run = run_window("small-screen", "640x480");
+  const double started = run.event_at("autonomous: started");
+  ASSERT_TRUE(std::isfinite(started)) << run.output;
+  const auto layout = nlohmann::json::parse(read_text(dir_ / "small-screen" / "layout.json"));
+  EXPECT_FALSE(layout.contains("stop")) << "the panel's STOP, scrolled away, is not clickable unseen\n"
+                                        << layout.dump();
+  const auto stop = layout.at("status stop");
+  EXPECT_GE(stop[1].get<double>(), 0) << layout.dump();
+  EXPECT_LE(stop[1].get<double>() + stop[3].get<double>(), 480) << "inside the screen: " << layout.dump();
+  EXPECT_LE(stop[0].get<double>() + stop[2].get<double>(), 640) << layout.dump();
+  // Drawn there, red (a rectangle below the panel's foot, under the status bar's text, was clickable unseen).
+  const cv::Mat shot = cv::imread((dir_ / "small-screen" / "small-screen.png").string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(shot.empty());
+  const cv::Rect button(int(stop[0].get<double>()), int(stop[1].get<double>()), int(stop[2].get<double>()),
+                        int(stop[3].get<double>()));
+  const cv::Scalar bgr = cv::mean(shot(button & cv::Rect(0, 0, shot.cols, shot.rows)));
+  EXPECT_GT(bgr[2], 100) << "the STOP button's red, at " << button;
+  EXPECT_GT(bgr[2], 2 * bgr[1]) << "the STOP button's red, at " << button;
+  // AND the battery, its Power section scrolled away too, is said in the status bar, within the screen
+  ASSERT_TRUE(layout.contains("status battery")) << layout.dump();
+  const auto battery = layout.at("status battery");
+  EXPECT_LE(battery[0].get<double>() + battery[2].get<double>(), 640) << layout.dump();
+  const double stopped = run.event_at("autonomous: stopped: stopped by the operator", started);
+  ASSERT_TRUE(std::isfinite(stopped)) << "the click on STOP did not stop";
+  EXPECT_FALSE(std::isfinite(run.event_at("stop: stopped by the operator", stopped + 1e-6)))
+      << "one click, one Stop (review: the release stopped again)";
+  int after = 0;
+  for (const auto& row : run.rows)
+    if (std::stod(row.at("t_s")) > stopped + 0.1) {
+      ++after;
+      EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << row.at("t_s");
+    }
+  EXPECT_GT(after, 3);
+}
+
+// Review: at 640 × 520 the Controls panel's foot cuts its STOP, and the status bar has one too; a press on
+// the panel's part in view stopped only at the release (the window's hit test knew only the status bar's).
+// Here the button is held down until the robot has stopped, then let go: the script waits for that stop.
+TEST_F(ConsoleWindow, APressOnAStopCutByThePanelsFootStopsAtThePress) {
+  const WindowRun run = run_window("partial-stop", "640x520");
+  const double started = run.event_at("autonomous: started");
+  ASSERT_TRUE(std::isfinite(started)) << run.output;
+  const auto layout = nlohmann::json::parse(read_text(dir_ / "partial-stop" / "layout-at-press.json"));
+  ASSERT_TRUE(layout.contains("stop") && layout.contains("status stop"))
+      << "this size no longer cuts the panel's STOP: choose one that does\n"
+      << layout.dump();
+  EXPECT_TRUE(std::isfinite(run.event_at("autonomous: stopped: stopped by the operator", started)))
+      << run.output;
+}
+
+// Review: three presses on STOP that a frame's delay misread. (1) The press, a wheel notch and the release
+// together: the notch scrolled Start under the press before ImGui saw it, and the release started autonomous
+// driving again (6 tries in 6). (2) The press, the pointer moved onto Start and the release together: the
+// press was hit-tested where the pointer had gone (2 in 5). (3) A click on STOP behind a burst of typing:
+// ImGui read the button live a frame early, then again when handed over, and stopped twice. Mouse tryout:
+// (4) a notch and at once a press on the STOP as drawn: the notch was drawn first, so the press landed on
+// Start (3 in 3); (5) a notch and a click together on text a notch above Start started autonomous driving
+// (4 in 4). Each stops once now, and nothing starts but the script's own four F5s.
+TEST_F(ConsoleWindow, PressesOnStopThatAFramesDelayMisreadStopOnceAndStartNothing) {
+  const WindowRun run = run_window("stop-races", "640x520");
+  int started = 0, stopped = 0, stops = 0;
+  for (const auto& [t, text] : run.events) {
+    started += text == "autonomous: started";
+    stopped += text == "autonomous: stopped: stopped by the operator";
+    stops += text == "stop: stopped by the operator";
+  }
+  EXPECT_EQ(started, 4) << run.output;
+  EXPECT_EQ(stopped, 4) << run.output;
+  EXPECT_EQ(stops, 0) << "a second Stop for one click\n" << run.output;
 }
 
 TEST_F(ConsoleWindow, TheMouseAloneDrivesForwardAndInReverseOnlyWhileTheButtonIsHeld) {

@@ -214,6 +214,20 @@ TEST(ConsoleWindowRules, ADriveScaledToTheWheelsTopSpeedSaysSo) {
 
 // Operator tryout: a refused Start was cut at three lines just before its remedy ("...: the runners are out
 // of vie..."). A refusal is shown whole; other notices may be cut.
+TEST(ConsoleWindowRules, EventsTogetherJoinNewestFirstAndTheSameOneTwiceIsSaidOnce) {
+  EXPECT_EQ(app::joined_notice("", -1, "a", 1.0), "a");
+  EXPECT_EQ(app::joined_notice("a", 1.0, "b", 1.2), "b; a");
+  EXPECT_EQ(app::joined_notice("a", 1.0, "b", 1.6), "b") << "half a second later: a new notice";
+  const std::string stop = "stop: stopped by the operator";
+  EXPECT_EQ(app::joined_notice(stop, 1.0, stop, 1.1), stop) << "two Stops, one notice";
+  EXPECT_EQ(app::joined_notice(stop + "; gains set", 1.0, stop, 1.1), stop + "; gains set");
+  EXPECT_EQ(app::joined_notice("b; " + stop, 1.0, stop, 1.1), stop + "; b; " + stop)
+      << "a repeat of an older one is news again";
+  EXPECT_EQ(app::joined_notice(stop + "ped", 1.0, stop, 1.1), stop + "; " + stop + "ped")
+      << "a longer event that begins alike is another";
+  EXPECT_EQ(app::joined_notice(stop, 1.0, stop, 2.0), stop) << "again later: said anew (its age restarts)";
+}
+
 TEST(ConsoleWindowRules, ARefusalIsShownWhole) {
   EXPECT_TRUE(
       notice_is_refusal("autonomous: Start refused: no fresh pose, heading by odometry +40.5°, "
@@ -479,6 +493,28 @@ TEST(InputTrickle, RepeatsAndTextShareAFrameAndAFocusChangeEndsOne) {
   trickle.feed_frame([&](const UiInputEvent&) { ++delivered; });
   EXPECT_EQ(delivered, 5) << "four characters and the focus loss, then the frame ends";
   EXPECT_EQ(trickle.size(), 1u);
+}
+
+// Review: a wheel notch right after a press on STOP was handed to ImGui at once, so the press landed on the
+// scrolled panel (Start) and its release started autonomous driving again. The wheel goes through the trickle
+// and never shares a frame with a button change, either way round.
+TEST(InputTrickle, AWheelNotchNeverSharesAFrameWithAButtonChange) {
+  using K = UiInputEvent::Kind;
+  constexpr int kPress = 1, kRelease = 0, kLeft = 0;
+  InputTrickle trickle;
+  trickle.push({K::kMouseButton, kLeft, 0, kPress, 0, 0, 435, 479});
+  trickle.push({K::kScroll, 0, 0, 0, 0, 0, 0, 1});
+  trickle.push({K::kMouseButton, kLeft, 0, kRelease, 0, 0, 435, 479});
+  trickle.push({K::kScroll, 0, 0, 0, 0, 0, 0, -1});
+  trickle.push({K::kScroll, 0, 0, 0, 0, 0, 0, -1});
+  std::vector<std::vector<K>> frames;
+  while (!trickle.empty()) {
+    frames.emplace_back();
+    trickle.feed_frame([&](const UiInputEvent& e) { frames.back().push_back(e.kind); });
+  }
+  const std::vector<std::vector<K>> expected = {
+      {K::kMouseButton}, {K::kScroll}, {K::kMouseButton}, {K::kScroll, K::kScroll}};
+  EXPECT_EQ(frames, expected) << "the press, the notch, the release, then the two notches together";
 }
 
 // Reviews: the engine frees an input held through a fault only on a release, which the lease reports. Not for
@@ -1057,6 +1093,23 @@ TEST(ConsoleScript, BadLinesAreNamed) {
   steps.clear();
   EXPECT_FALSE(parse_console_script(path, steps, error));
   EXPECT_NE(error.find("bad_script.txt:1: '1e12' is later than a day"), std::string::npos) << error;
+  // A binary file's bytes are quoted as '?', none past ASCII (0x9B is CSI to an 8-bit terminal), and cut
+  // (integrator tryout: the bytes of an executable given as the script reached the terminal)
+  std::ofstream(path, std::ios::binary) << std::string(
+                                               "\x7f"
+                                               "ELF\x9b\x1b[2J\xc3\xa9") +
+                                               std::string(400, 'x') + " quit\n";
+  steps.clear();
+  EXPECT_FALSE(parse_console_script(path, steps, error));
+  EXPECT_NE(error.find("bad_script.txt:1: '?ELF??[2J??xxx"), std::string::npos) << error;
+  EXPECT_LT(error.size(), path.size() + 180) << error;
+  for (const char c : error)
+    EXPECT_TRUE(c >= 0x20 && c < 0x7F) << int(static_cast<unsigned char>(c));
+  // AND the parser's own words stay whole (review: its "±" became "??")
+  std::ofstream(path) << "1 pointer-hold 5 0 1\n2 quit\n";
+  steps.clear();
+  EXPECT_FALSE(parse_console_script(path, steps, error));
+  EXPECT_NE(error.find("speed within ±1 m/s"), std::string::npos) << error;
 }
 
 }  // namespace

@@ -108,6 +108,9 @@ struct ConsoleUi {
   // the right (omega_from_turn_right_radps: the slider's right is a right turn).
   float drive_v_mps = 0.2f, drive_turn_right_radps = 0.0f;
   float power_block_px = 70;  // the Power section's height at the last frame (the notice's room ends there)
+  // The Controls panel's STOP, and its battery bar, wholly in view (else the status bar has them).
+  bool stop_in_view = true, battery_in_view = true;
+  std::optional<ImVec4> stop_drawn_before;  // the panel's STOP as the frame before drew it (stop_button)
   // Screen rectangles of the widgets a test clicks (AUMER_CONSOLE_LAYOUT=FILE writes them as JSON).
   std::map<std::string, ImVec4> layout;
 };
@@ -231,14 +234,34 @@ bool g_drop_text_field = false;
 // ImGui 1.86's GLFW backend takes a press as "held this frame" at the pointer's position at the frame's
 // start, not at the press: a press handed over late would land wherever the pointer is by then (review: a
 // click on STOP behind typed text, the pointer then moved onto Start, restarted the robot). Its frame gets
-// the position of the press (after ImGui_ImplGlfw_NewFrame).
+// the position of the press (after ImGui_ImplGlfw_NewFrame), and a wheel notch's frame the notch's (one
+// handed over behind typing zoomed wherever the pointer had gone, or nothing: mouse tryout).
 std::optional<ImVec2> g_press_position;
+
+// The mouse buttons as the trickle has handed them to ImGui: ImGui 1.86's backend reads each button live
+// (glfwGetMouseButton) at every frame, so a press still queued behind typed text was seen a frame early, at
+// wherever the pointer was by then, and again when handed over (review: one click on STOP stopped twice, and
+// a press on STOP slid onto Start clicked Start). Each frame a button is down for ImGui only when its press
+// has been handed over and it is still down (a release is never held back).
+bool g_button_handed_down[ImGuiMouseButton_COUNT] = {}, g_button_handed_press[ImGuiMouseButton_COUNT] = {};
+// The pointer as the window's events have moved it, in their order: a press is hit-tested where it was made,
+// not where the pointer is when its callback runs (review: with the pointer moved on within the same poll,
+// a press on STOP was taken on Start, 2 tries in 5).
+double g_pointer_x = NAN, g_pointer_y = NAN;
 
 void feed_imgui(GLFWwindow* window) {
   g_trickle.feed_frame([window](const UiInputEvent& e) {
     if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS)
       g_press_position = ImVec2(e.x, e.y);
+    if (e.kind == UiInputEvent::Kind::kMouseButton && e.code >= 0 && e.code < ImGuiMouseButton_COUNT) {
+      g_button_handed_down[e.code] = e.action == GLFW_PRESS;
+      g_button_handed_press[e.code] |= e.action == GLFW_PRESS;
+    }
     switch (e.kind) {
+      case UiInputEvent::Kind::kScroll:
+        g_press_position = ImVec2(e.x, e.y);
+        ImGui_ImplGlfw_ScrollCallback(window, e.dx, e.dy);
+        break;
       case UiInputEvent::Kind::kKey:
         ImGui_ImplGlfw_KeyCallback(window, e.code, e.scancode, e.action, e.mods);
         break;
@@ -286,9 +309,38 @@ void tell_stop_held() {
                                     g_stop_pad_down);
 }
 
+// Whether the last press of the left button was taken as a Stop (on a STOP button): a click that press makes
+// on Start is no Start (review: a wheel notch, or the pointer slid, between the press and ImGui's frame put
+// Start under it, and its release started autonomous driving again).
+bool g_last_press_was_stop = false;
+// A press within this long of a wheel notch: what is under the pointer may have moved since the operator saw
+// it (mouse tryout: a notch and a click together on text 65 px above Start scrolled Start under the pointer
+// and started autonomous driving, 4 in 4; a click on the STOP as drawn landed on Start, 3 in 3). Such a press
+// is also a Stop where a STOP was drawn in that time, and its click on Start is no Start.
+constexpr std::uint64_t kScrollSettleUs = 300000;
+std::uint64_t g_last_scroll_us = 0;
+bool g_last_press_near_scroll = false;
+// Where the STOP buttons were drawn before they moved, for kScrollSettleUs: (rectangle, until).
+std::vector<std::pair<ImVec4, std::uint64_t>> g_recent_stop_rects;
+// The left button as the hardware has it now, once a frame: HOLD TO DRIVE drives only while it is down (a
+// press and release handed over late, behind typed text, drove 70 ms after the release: mouse tryout).
+bool g_left_physically_down = false;
+
+void on_cursor_pos(GLFWwindow*, double x, double y) {
+  g_pointer_x = x;
+  g_pointer_y = y;
+}
+
+void on_scroll(GLFWwindow* window, double dx, double dy) {
+  double x = g_pointer_x, y = g_pointer_y;
+  if (!std::isfinite(x) || !std::isfinite(y)) glfwGetCursorPos(window, &x, &y);
+  g_trickle.push({UiInputEvent::Kind::kScroll, 0, 0, 0, 0, 0, float(x), float(y), float(dx), float(dy)});
+  g_last_input_us = g_last_scroll_us = firmware::monotonic_us();
+}
+
 void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
-  double x = 0, y = 0;
-  glfwGetCursorPos(window, &x, &y);
+  double x = g_pointer_x, y = g_pointer_y;
+  if (!std::isfinite(x) || !std::isfinite(y)) glfwGetCursorPos(window, &x, &y);  // no motion seen yet
   g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0, float(x), float(y)});
   g_last_input_us = firmware::monotonic_us();
   // A press on the STOP button stops at once, as Esc does: ImGui sees the click only when the input queued
@@ -300,14 +352,26 @@ void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
     return;
   }
   if (action != GLFW_PRESS) return;
-  const auto stop = g_ui->layout.find("stop");
-  if (stop == g_ui->layout.end()) return;
-  const ImVec4& r = stop->second;
-  if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) {
-    g_stop_button_down = true;
-    ++g_stop_presses_taken;
-    tell_stop_held();
-    g_session->controller.stop();
+  const std::uint64_t now = firmware::monotonic_us();
+  g_last_press_was_stop = false;
+  g_last_press_near_scroll = g_last_scroll_us && now < g_last_scroll_us + kScrollSettleUs;
+  // The Controls panel's STOP (its part in view) and the status bar's, where the last frame drew them, and
+  // after a notch where they were drawn just before.
+  std::vector<ImVec4> stops;
+  for (const char* name : {"stop", "status stop"})
+    if (const auto stop = g_ui->layout.find(name); stop != g_ui->layout.end()) stops.push_back(stop->second);
+  if (g_last_press_near_scroll)
+    for (const auto& [r, until_us] : g_recent_stop_rects)
+      if (now < until_us) stops.push_back(r);
+  for (const ImVec4& r : stops) {
+    if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) {
+      g_stop_button_down = true;
+      g_last_press_was_stop = true;
+      ++g_stop_presses_taken;
+      tell_stop_held();
+      g_session->controller.stop();
+      return;
+    }
   }
 }
 
@@ -847,6 +911,10 @@ void draw_map(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& sess
   draw->PopClipRect();
 }
 
+const char* battery_state_name(char state) {
+  return state == 'F' ? "full" : state == 'H' ? "half" : state == 'L' ? "LOW" : "EMPTY";
+}
+
 ImVec4 battery_colour(char state) {
   switch (state) {
     case 'F':
@@ -860,8 +928,63 @@ ImVec4 battery_colour(char state) {
   }
 }
 
+// The STOP button, red whatever the pointer does (it turned the blue of every other button when hovered,
+// operator tryout): lighter when hovered, darker when held. Its press has stopped already (on_mouse_button,
+// which finds it under `name` in the layout: the part of it in view, and nothing when none is); the click on
+// its release is that Stop, not a second one.
+bool g_stop_clicked_this_frame = false;  // a STOP's click this frame (end_stop_buttons_frame)
+void stop_button(ConsoleUi& ui, ConsoleController& c, const char* name, const char* label, ImVec2 size) {
+  ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.6f, 0.15f, 0.15f, 1));
+  ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImVec4(0.75f, 0.2f, 0.2f, 1));
+  ImGui::PushStyleColor(ImGuiCol_ButtonActive, ImVec4(0.45f, 0.1f, 0.1f, 1));
+  if (ImGui::Button(label, size)) {
+    g_stop_clicked_this_frame = true;
+    if (g_stop_presses_taken > 0)
+      --g_stop_presses_taken;
+    else
+      c.stop();
+  }
+  ImGui::PopStyleColor(3);
+  ImRect shown(ImGui::GetItemRectMin(), ImGui::GetItemRectMax());
+  shown.ClipWithFull(ImGui::GetCurrentWindow()->InnerClipRect);
+  // Where it was drawn at the last frame (the panel's was taken out of the layout as its frame began).
+  std::optional<ImVec4> before = std::strcmp(name, "stop") == 0 ? ui.stop_drawn_before : std::nullopt;
+  if (const auto it = ui.layout.find(name); it != ui.layout.end()) before = it->second;
+  const bool visible = shown.GetWidth() > 0 && shown.GetHeight() > 0;
+  const ImVec4 now_r(shown.Min.x, shown.Min.y, shown.GetWidth(), shown.GetHeight());
+  if (before && (!visible || before->x != now_r.x || before->y != now_r.y || before->z != now_r.z ||
+                 before->w != now_r.w)) {
+    // Moved (scrolled): where it was drawn still stops for a moment (g_recent_stop_rects).
+    const std::uint64_t now = firmware::monotonic_us();
+    std::erase_if(g_recent_stop_rects, [&](const auto& seen) { return seen.second <= now; });
+    g_recent_stop_rects.emplace_back(*before, now + kScrollSettleUs);
+  }
+  if (visible)
+    ui.layout[name] = now_r;
+  else
+    ui.layout.erase(name);  // scrolled away: not clickable unseen
+}
+// After every STOP of the frame is drawn: the presses taken are forgotten at a frame with every input handed
+// over, the button up and no click (a press slid off STOP has none), so no later click is taken for one.
+// Once a frame, not in each button (review: with two STOPs, the panel's forgot the press before the status
+// bar's saw its click, and one click stopped twice).
+void end_stop_buttons_frame() {
+  if (!g_stop_clicked_this_frame && !ImGui::IsMouseDown(ImGuiMouseButton_Left) && g_trickle.empty())
+    g_stop_presses_taken = 0;
+  g_stop_clicked_this_frame = false;
+}
+
 void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& session) {
   ConsoleController& c = session.controller;
+  // Until drawn below: a panel that draws nothing leaves the status bar's STOP and battery, and no stale
+  // rectangle to click.
+  ui.stop_in_view = ui.battery_in_view = false;
+  if (const auto stop = ui.layout.find("stop"); stop != ui.layout.end()) {
+    ui.stop_drawn_before = stop->second;
+    ui.layout.erase(stop);
+  } else {
+    ui.stop_drawn_before.reset();
+  }
   if (!ImGui::BeginTable("controls", 2, ImGuiTableFlags_SizingStretchSame)) return;
   ImGui::TableNextColumn();
   // Manual driving. The thesis' two sliders (listing C.2) are the mouse-only drive: speed with reverse and
@@ -887,7 +1010,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   mark(ui, "hold to drive");
   // Held on the button: slid off it, it is let go (operator tryout: it drove on, the button drawn released);
   // back on it with the button still down, a press again.
-  const bool drive_held = ImGui::IsItemActive() && ImGui::IsItemHovered();
+  const bool drive_held = ImGui::IsItemActive() && ImGui::IsItemHovered() && g_left_physically_down;
   const ImVec2 pointer_delta = ImGui::GetIO().MouseDelta;
   if (drive_held && (pointer_delta.x != 0 || pointer_delta.y != 0)) c.pointer_moved(now_us());
   c.pointer(drive_held, ui.drive_v_mps, omega_from_turn_right_radps(ui.drive_turn_right_radps), now_us());
@@ -921,23 +1044,23 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.15f, 0.5f, 0.2f, 1));
   ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImVec4(0.2f, 0.62f, 0.27f, 1));
   ImGui::PushStyleColor(ImGuiCol_ButtonActive, ImVec4(0.1f, 0.4f, 0.15f, 1));
-  if (ImGui::Button(start_label, ImVec2(buttons.same_line ? buttons.start_px : -1, 0))) c.start();
+  if (ImGui::Button(start_label, ImVec2(buttons.same_line ? buttons.start_px : -1, 0)) &&
+      !g_last_press_was_stop) {
+    if (g_last_press_near_scroll)
+      session.runner.post([](Engine& e) {
+        e.operator_notice("Start not taken: the panel was scrolling under the pointer; click Start again");
+      });
+    else
+      c.start();
+  }
   mark(ui, "start");
   ImGui::PopStyleColor(3);
   if (buttons.same_line) ImGui::SameLine();
-  ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.6f, 0.15f, 0.15f, 1));
-  ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImVec4(0.75f, 0.2f, 0.2f, 1));
-  ImGui::PushStyleColor(ImGuiCol_ButtonActive, ImVec4(0.45f, 0.1f, 0.1f, 1));
-  if (ImGui::Button(stop_label, ImVec2(-1, 0))) {
-    if (g_stop_presses_taken > 0)
-      --g_stop_presses_taken;
-    else
-      c.stop();
-  } else if (!ImGui::IsMouseDown(ImGuiMouseButton_Left) && g_trickle.empty()) {
-    g_stop_presses_taken = 0;  // every press handed to ImGui, the button up, no click
-  }
-  mark(ui, "stop");
-  ImGui::PopStyleColor(3);
+  stop_button(ui, c, "stop", stop_label, ImVec2(-1, 0));
+  // Wholly inside the panel, or the status bar has one too (on a 640 × 480 screen the panel scrolled it below
+  // its foot, operator tryout).
+  const ImRect panel = ImGui::GetCurrentWindow()->InnerClipRect;
+  ui.stop_in_view = panel.Contains(ImRect(ImGui::GetItemRectMin(), ImGui::GetItemRectMax()));
   // The engine's present state, then the last thing that happened, with its age: a past event is never
   // read as the present one (issue 11: "runners are out of view" beside a green pose status).
   const bool driven = std::abs(s.cmd_v_mps) > 1e-3 || std::abs(s.cmd_omega_radps) > 1e-3;
@@ -972,15 +1095,13 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   section("Power");
   ImGui::PushStyleColor(ImGuiCol_PlotHistogram, battery_colour(s.power.known ? s.power.state : 'E'));
   char label[64];
-  const char* state_name = s.power.state == 'F'   ? "full"
-                           : s.power.state == 'H' ? "half"
-                           : s.power.state == 'L' ? "LOW"
-                                                  : "EMPTY";
-  std::snprintf(label, sizeof label, "%.2f V  %s", s.power.voltage_v, state_name);
+  std::snprintf(label, sizeof label, "%.2f V  %s", s.power.voltage_v, battery_state_name(s.power.state));
   ImGui::ProgressBar(float(s.power.known ? s.power.fraction : 0.0), ImVec2(-1, 0),
                      s.power.known ? label : "no battery telemetry");
   ImGui::PopStyleColor();
   mark(ui, "battery bar");
+  ui.battery_in_view = ImGui::GetCurrentWindow()->InnerClipRect.Contains(
+      ImRect(ImGui::GetItemRectMin(), ImGui::GetItemRectMax()));
   // The warning's line is kept when there is none: the section's height, the notice's room, stays put.
   if (s.power.warning)
     ImGui::TextColored(ImVec4(1, 0.5f, 0.2f, 1), s.power.state == 'E'
@@ -1068,24 +1189,37 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
 
 // The status bar: short fields in a fixed order; a field that would not fit whole is left out rather than cut
 // (at 1024 px the camera's long name goes first; its state stays), so a unit is never cut off.
-void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSession& session) {
+void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& session) {
+  // A STOP that is always in view: where the Controls panel's is scrolled or cut away, the bar's first field.
+  if (!ui.stop_in_view) {
+    ImGui::PushStyleVar(ImGuiStyleVar_FramePadding, ImVec2(6, 1));
+    stop_button(ui, session.controller, "status stop", "STOP (Esc)", ImVec2(0, 0));
+    ImGui::PopStyleVar();
+    ImGui::SameLine();
+  } else {
+    ui.layout.erase("status stop");
+  }
   std::time_t t = std::time(nullptr);
   char clock[16];
   std::strftime(clock, sizeof clock, "%H:%M:%S", std::localtime(&t));
   const ImVec4 good(0.4f, 1, 0.4f, 1), bad(1, 0.4f, 0.3f, 1), plain(0.9f, 0.9f, 0.9f, 1);
+  // Fields that do not fit are left out whole, never cut: first the optional ones (kExtra), then the counts
+  // and the clock (kCount); the board, the camera and the battery always stay (review: at 640 px the battery
+  // ran past the edge, and "link" was not drawn at all).
+  enum Drop { kNever = 0, kCount = 1, kExtra = 2 };
   struct Field {
     std::string text;
     ImVec4 colour;
-    bool optional;
+    Drop drop;
     std::string why = {};  // a tooltip: why the board's link is down, or what the camera reported
   };
   std::vector<Field> fields;
-  fields.push_back({clock, plain, false});
+  fields.push_back({clock, plain, kCount});
   if (std::isfinite(ui.cursor_world.x)) {
     char cursor[64];
     std::snprintf(cursor, sizeof cursor, "cursor x %+.2f m  y %.2f m", readout(ui.cursor_world.x, 2),
                   readout(ui.cursor_world.y, 2));
-    fields.push_back({cursor, plain, true});
+    fields.push_back({cursor, plain, kExtra});
   }
   const hal::LinkState link = s.link;
   // A board that never answered has no link to lose (operator tryout: "LINK LOST" for a port that was never
@@ -1094,13 +1228,13 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
                         (link == hal::LinkState::kSilent ? (s.board_answered ? "LINK LOST" : "NO ANSWER")
                                                          : hal::to_string(link)) +
                         (session.robot.sim ? " (sim)" : ""),
-                    link == hal::LinkState::kUp ? good : bad, false, s.link_fault});
+                    link == hal::LinkState::kUp ? good : bad, kNever, s.link_fault});
   const bool camera_down = !camera_live(s);
   fields.push_back(
       {camera_down ? (s.camera_fault.empty() ? "camera: NO FRAMES" : "CAMERA DOWN") : "camera up",
-       camera_down ? bad : good, false, s.camera_fault});
+       camera_down ? bad : good, kNever, s.camera_fault});
   if (!camera_down && !s.camera_name.empty())
-    fields.push_back({s.camera_name.substr(0, s.camera_name.find(',')), plain, true});
+    fields.push_back({s.camera_name.substr(0, s.camera_name.find(',')), plain, kExtra});
   const double ok_fraction = s.frames ? double(s.frames_ok) / s.frames : 0.0;
   char vision[96];
   // Answered by the estimator, and of those taken by the filter when fewer (tryout: "vision 100% of 20" while
@@ -1110,7 +1244,15 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
   if (s.frames_taken < s.frames_ok && n > 0 && n < int(sizeof vision))
     std::snprintf(vision + n, sizeof vision - n, ", %llu taken",
                   static_cast<unsigned long long>(s.frames_taken));
-  fields.push_back({vision, plain, false});
+  fields.push_back({vision, plain, kCount});
+  // The battery where the Power section is scrolled away (at 1280 × 600, operator tryout).
+  if (!ui.battery_in_view) {
+    char battery[64] = "battery: no telemetry";
+    if (s.power.known)
+      std::snprintf(battery, sizeof battery, "battery %.1f V %s", s.power.voltage_v,
+                    battery_state_name(s.power.state));
+    fields.push_back({battery, s.power.known ? battery_colour(s.power.state) : bad, kNever});
+  }
   // The motor link's, not the camera's (operator tryout: beside the vision count it read as bad images).
   // Garbled frames only: a board's unchecked frames until it takes <K1> again (after its reset) are none
   // (integrator tryout: "90 bad frames" after a normal restart).
@@ -1121,23 +1263,30 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, const ConsoleSessio
            ? std::string("link: no frames yet")
            : "link: " + std::to_string(s.link_stats.frames_malformed - s.link_stats.frames_unchecked) +
                  " bad frames",
-       plain, false});
-  fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, true});
+       plain, kCount});
+  fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, kExtra});
   const float gap = ImGui::CalcTextSize("   ").x;
+  const auto width_of = [&](const Field& f) { return ImGui::CalcTextSize(f.text.c_str()).x + gap; };
   float width = 0;
   for (const Field& f : fields)
-    width += ImGui::CalcTextSize(f.text.c_str()).x + gap;
+    width += width_of(f);
   const float room = ImGui::GetContentRegionAvail().x;
+  for (const Drop level : {kExtra, kCount})
+    for (auto f = fields.begin(); f != fields.end() && width > room;) {
+      if (f->drop != level) {
+        ++f;
+        continue;
+      }
+      width -= width_of(*f);
+      f = fields.erase(f);
+    }
+  ui.layout.erase("status battery");  // drawn again below, or gone
   bool first = true;
   for (const Field& f : fields) {
-    const float w = ImGui::CalcTextSize(f.text.c_str()).x + gap;
-    if (f.optional && width > room) {
-      width -= w;
-      continue;
-    }
     if (!first) ImGui::SameLine(0, gap);
     first = false;
     ImGui::TextColored(f.colour, "%s", f.text.c_str());
+    if (f.text.rfind("battery", 0) == 0) mark(ui, "status battery");
     // The notice shows only the latest events: the board's reason can be hidden by the camera's (integrator
     // tryout: with both missing, the window never said why the link was down).
     if (!f.why.empty() && ImGui::IsItemHovered()) wrapped_tooltip(f.why);
@@ -1189,7 +1338,8 @@ int run_console_window(ConsoleSession& session) {
   glfwSetKeyCallback(window, on_key);
   glfwSetWindowFocusCallback(window, on_focus);
   glfwSetMouseButtonCallback(window, on_mouse_button);
-  glfwSetScrollCallback(window, ImGui_ImplGlfw_ScrollCallback);
+  glfwSetScrollCallback(window, on_scroll);
+  glfwSetCursorPosCallback(window, on_cursor_pos);
   glfwSetCharCallback(window, on_char);
   glfwSetCursorEnterCallback(window, ImGui_ImplGlfw_CursorEnterCallback);
 
@@ -1279,14 +1429,10 @@ int run_console_window(ConsoleSession& session) {
       session.runner.post([text](Engine& e) { e.operator_notice(text); });
     }
     for (const EngineEvent& event : session.runner.events_since(ui.events_seen)) {
-      // Start refused, autonomous stopped, gains set: the engine's own word. Events within half a second of
-      // the one shown join it, newest first (operator tryout: "motor board link back" hid the simultaneous
-      // "autonomous: stopped: the motor board restarted"); the tooltip and the log hold them whole.
+      // Start refused, autonomous stopped, gains set: the engine's own word (joined_notice); the tooltip and
+      // the log hold them whole.
       const double event_s = event.t_us * 1e-6;
-      if (!ui.notice.empty() && event_s - ui.notice_t_s < 0.5 && ui.notice.size() < 600)
-        ui.notice = event.text + "; " + ui.notice;
-      else
-        ui.notice = event.text;
+      ui.notice = joined_notice(ui.notice, ui.notice_t_s, event.text, event_s);
       ui.notice_t_s = event_s;
     }
     // At most 30 frames a second.
@@ -1301,6 +1447,11 @@ int run_console_window(ConsoleSession& session) {
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
     if (g_press_position) ImGui::GetIO().MousePos = *std::exchange(g_press_position, std::nullopt);
+    g_left_physically_down = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+    for (int b = 0; b < ImGuiMouseButton_COUNT; ++b) {  // the buttons as handed over (g_button_handed_down)
+      ImGui::GetIO().MouseDown[b] = std::exchange(g_button_handed_press[b], false) ||
+                                    (g_button_handed_down[b] && glfwGetMouseButton(window, b) == GLFW_PRESS);
+    }
     ImGui::NewFrame();
     if (g_drop_text_field) {  // the field's edit is discarded: it applies only on Enter
       ImGui::ClearActiveID();
@@ -1368,6 +1519,7 @@ int run_console_window(ConsoleSession& session) {
     ImGui::Begin("Status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar);
     draw_status_bar(ui, s, session);
     ImGui::End();
+    end_stop_buttons_frame();
 
     ImGui::Render();
     if (layout_path && t_s - last_layout_s >= 0.5) {

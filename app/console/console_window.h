@@ -44,6 +44,19 @@ inline StartStopLayout start_stop_layout(float row_px, float start_label_px, flo
   return {false, 0, 0};
 }
 
+// The notice after an event at `event_s`. Events within half a second of the one shown join it, newest first
+// (operator tryout: "motor board link back" hid the simultaneous "autonomous: stopped: the motor board
+// restarted"), up to 600 characters; the same event as the newest shown is said once (two Stops typed into a
+// spinner read "stop: stopped by the operator; stop: stopped by the operator", operator tryout).
+inline std::string joined_notice(const std::string& notice, double notice_s, const std::string& event,
+                                 double event_s) {
+  const bool again = notice.compare(0, event.size(), event) == 0 &&
+                     (notice.size() == event.size() || notice.compare(event.size(), 2, "; ") == 0);
+  if (again && event_s - notice_s < 0.5) return notice;
+  if (!notice.empty() && event_s - notice_s < 0.5 && notice.size() < 600) return event + "; " + notice;
+  return event;
+}
+
 // The map's pose readout. Before the first fix the pose is dead reckoning from wherever the robot was set
 // down: no numbers, which would read as a measured pose (tryout: "x +0.000 m y 0.00 m" with the camera
 // missing). Both coordinates to the millimetre (y was to the centimetre beside x's millimetre).

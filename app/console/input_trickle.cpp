@@ -21,7 +21,7 @@ bool read_as_state(const UiInputEvent& event) {
 void InputTrickle::feed_frame(const std::function<void(const UiInputEvent&)>& deliver) {
   constexpr int kRepeat = 2;  // GLFW_REPEAT: no change of state (ImGui 1.86's backend ignores it)
   std::set<int> keys_changed;
-  bool state_key_changed = false, button_changed = false, text_typed = false;
+  bool state_key_changed = false, button_changed = false, text_typed = false, scrolled = false;
   while (!queue_.empty()) {
     const UiInputEvent& event = queue_.front();
     switch (event.kind) {
@@ -34,8 +34,13 @@ void InputTrickle::feed_frame(const std::function<void(const UiInputEvent&)>& de
         }
         break;
       case UiInputEvent::Kind::kMouseButton:
-        if (text_typed || button_changed) return;
+        if (text_typed || button_changed || scrolled) return;
         button_changed = true;
+        break;
+      case UiInputEvent::Kind::kScroll:
+        if (button_changed)
+          return;  // a notch after a press: the press is handed over on the layout it was made on
+        scrolled = true;
         break;
       case UiInputEvent::Kind::kChar:
         if (state_key_changed || button_changed) return;

@@ -8,7 +8,10 @@
 // reads as state (all but the printable keys, whose own press and release may come with their text: a
 // frame a character), and a change of focus
 // ends its frame (ImGui clears its keys at the next frame's start: a key after it belongs to the frame
-// after). Pure logic; the window's own safety actions (Stop, Start, the drive lease) do not wait for it.
+// after). The mouse wheel goes through it too, and never shares a frame with a button change (review: a
+// notch right after a press on STOP scrolled the panel under the press before ImGui saw it, and its release
+// clicked Start). Pure logic; the window's own safety actions (Stop, Start, the drive lease) do not wait for
+// it.
 #pragma once
 
 #include <cstdint>
@@ -18,7 +21,7 @@
 namespace aumer::app {
 
 struct UiInputEvent {
-  enum class Kind { kKey, kChar, kMouseButton, kFocus };
+  enum class Kind { kKey, kChar, kMouseButton, kFocus, kScroll };
   Kind kind = Kind::kKey;
   int code = 0;            // kKey: the GLFW key; kMouseButton: the button
   int scancode = 0;        // kKey only
@@ -26,7 +29,8 @@ struct UiInputEvent {
                            // kFocus: 1 gained, 0 lost
   int mods = 0;            // kKey, kMouseButton
   unsigned codepoint = 0;  // kChar only
-  float x = 0, y = 0;      // kMouseButton: the pointer at the event, window coordinates
+  float x = 0, y = 0;      // kMouseButton, kScroll: the pointer at the event, window coordinates
+  float dx = 0, dy = 0;    // kScroll: the wheel's offsets
 };
 
 class InputTrickle {
