@@ -1088,6 +1088,20 @@ std::optional<std::uint64_t> us_until_a_stop_reaches_the_board(test::SimulatedRi
   return std::nullopt;
 }
 
+// A gamepad's stick never quite still, moving the manual command every 10 ms engine step for `steps` steps
+// from `t`, `each_step(step)` called before each step is taken; the time after the last.
+template <typename EachStep>
+std::uint64_t drive_a_wobbling_stick(test::SimulatedRig& rig, std::uint64_t t, int steps,
+                                     EachStep each_step) {
+  for (int step = 0; step < steps; ++step, t += 10000) {
+    const double wobble = 0.02 * ((step % 7) - 3);
+    rig.engine.set_manual(0.15 + wobble, 0.3 * wobble, t, false);
+    each_step(step);
+    rig.step_to(t);
+  }
+  return t;
+}
+
 }  // namespace
 
 // Review: a gamepad's stick changes the manual command every engine step, so the engine sent an <S> every
@@ -1099,11 +1113,7 @@ TEST(ManualOverride, AStickMovingEveryStepNeverQueuesCommandsBehindAStop) {
   aumer::test::SimulatedRig rig;
   std::uint64_t t = rig.settle();
   ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  for (int step = 0; step < 1000; ++step, t += 10000) {
-    const double wobble = 0.02 * ((step % 7) - 3);  // a stick never quite still
-    rig.engine.set_manual(0.15 + wobble, 0.3 * wobble, t, false);
-    rig.step_to(t);
-  }
+  t = drive_a_wobbling_stick(rig, t, 1000, [](int) {});
   ASSERT_GT(std::abs(rig.robot.board().board().reference_mradps(0)), 500) << "it was driving";
   const std::optional<std::uint64_t> delay_us = us_until_a_stop_reaches_the_board(rig, t);
   ASSERT_TRUE(delay_us) << "the Stop never reached the board";
@@ -1118,12 +1128,9 @@ TEST(ManualOverride, OtherFramesOnAFullLineQueueNoCommandsBehindAStop) {
   aumer::test::SimulatedRig rig;
   std::uint64_t t = rig.settle();
   ASSERT_TRUE(rig.open_error.empty()) << rig.open_error;
-  for (int step = 0; step < 500; ++step, t += 10000) {
-    const double wobble = 0.02 * ((step % 7) - 3);  // a stick never quite still
-    rig.engine.set_manual(0.15 + wobble, 0.3 * wobble, t, false);
+  t = drive_a_wobbling_stick(rig, t, 500, [&](int step) {
     if (step >= 200 && step < 220) rig.engine.set_gains(8, static_cast<std::uint8_t>(5 + step % 2));
-    rig.step_to(t);
-  }
+  });
   ASSERT_GT(std::abs(rig.robot.board().board().reference_mradps(0)), 500) << "it was driving";
   const std::optional<std::uint64_t> delay_us = us_until_a_stop_reaches_the_board(rig, t);
   ASSERT_TRUE(delay_us) << "the Stop never reached the board";
