@@ -1812,6 +1812,17 @@ struct WindowRun {
       if (t >= after_s && e.find(text) != std::string::npos) return t;
     return NAN;
   }
+  // The rows logged more than 0.1 s after `stopped_s`, each checked to command no speed (a failure names
+  // its time); how many there were.
+  int rows_stopped_after(double stopped_s) const {
+    int after = 0;
+    for (const auto& row : rows)
+      if (std::stod(row.at("t_s")) > stopped_s + 0.1) {
+        ++after;
+        EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << "driving at " << row.at("t_s") << " s";
+      }
+    return after;
+  }
   // Rows as runs of the sign of the speed command (+1 above 0.1 m/s, −1 below −0.1 m/s, 0 at zero): one
   // (sign, first t_s, last t_s) per run; rows in between (ramping) are skipped.
   std::vector<std::tuple<int, double, double>> speed_runs() const {
@@ -1902,13 +1913,7 @@ TEST_F(ConsoleWindow, AClickOnStopBehindABurstOfTypingStops) {
   ASSERT_TRUE(std::isfinite(started)) << run.output;
   const double stopped = run.event_at("autonomous: stopped: stopped by the operator", started);
   ASSERT_TRUE(std::isfinite(stopped)) << "the click on STOP did not stop";
-  int after = 0;
-  for (const auto& row : run.rows)
-    if (std::stod(row.at("t_s")) > stopped + 0.1) {
-      ++after;
-      EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << row.at("t_s");
-    }
-  EXPECT_GT(after, 5);
+  EXPECT_GT(run.rows_stopped_after(stopped), 5);
   EXPECT_FALSE(std::isfinite(run.event_at("lateral target 0.000", started))) << "nothing typed was applied";
   EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started", stopped)))
       << "the click, handed to ImGui late, was taken where the pointer was by then: on Start (review)";
@@ -2168,13 +2173,7 @@ TEST_F(ConsoleWindow, OnA640By480ScreenAStopButtonIsInViewAndStops) {
   ASSERT_TRUE(std::isfinite(stopped)) << "the click on STOP did not stop";
   EXPECT_FALSE(std::isfinite(run.event_at("stop: stopped by the operator", stopped + 1e-6)))
       << "one click, one Stop (review: the release stopped again)";
-  int after = 0;
-  for (const auto& row : run.rows)
-    if (std::stod(row.at("t_s")) > stopped + 0.1) {
-      ++after;
-      EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << row.at("t_s");
-    }
-  EXPECT_GT(after, 3);
+  EXPECT_GT(run.rows_stopped_after(stopped), 3);
 }
 
 // Review: at 640 × 520 the Controls panel's foot cuts its STOP, and the status bar has one too; a press on
