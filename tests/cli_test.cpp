@@ -2198,7 +2198,11 @@ TEST_F(ConsoleWindow, APressOnAStopCutByThePanelsFootStopsAtThePress) {
 // ImGui read the button live a frame early, then again when handed over, and stopped twice. Mouse tryout:
 // (4) a notch and at once a press on the STOP as drawn: the notch was drawn first, so the press landed on
 // Start (3 in 3); (5) a notch and a click together on text a notch above Start started autonomous driving
-// (4 in 4). Each stops once now, and nothing starts but the script's own four F5s.
+// (4 in 4). Review of those fixes: (6) as (5), the notch handed over behind typed text and the click 0.4 s
+// after it, started (4 in 4: the 0.3 s rule was timed from the notch's callback); (7) behind typed text, a
+// click on STOP and then one elsewhere restarted it (2 in 2: the second press reset the first's "was a Stop");
+// (8) a press where the status bar's STOP was drawn, 0.12 s after a notch took it away, did not stop (2 in 2).
+// Each stops once now, and nothing starts but the script's own six F5s.
 TEST_F(ConsoleWindow, PressesOnStopThatAFramesDelayMisreadStopOnceAndStartNothing) {
   const WindowRun run = run_window("stop-races", "640x520");
   int started = 0, stopped = 0, stops = 0;
@@ -2207,8 +2211,8 @@ TEST_F(ConsoleWindow, PressesOnStopThatAFramesDelayMisreadStopOnceAndStartNothin
     stopped += text == "autonomous: stopped: stopped by the operator";
     stops += text == "stop: stopped by the operator";
   }
-  EXPECT_EQ(started, 4) << run.output;
-  EXPECT_EQ(stopped, 4) << run.output;
+  EXPECT_EQ(started, 6) << run.output;
+  EXPECT_EQ(stopped, 6) << run.output;
   EXPECT_EQ(stops, 0) << "a second Stop for one click\n" << run.output;
 }
 

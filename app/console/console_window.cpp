@@ -130,6 +130,25 @@ void mark(ConsoleUi& ui, const char* name) {
   const ImVec2 lo = ImGui::GetItemRectMin(), hi = ImGui::GetItemRectMax();
   ui.layout[name] = ImVec4(lo.x, lo.y, hi.x - lo.x, hi.y - lo.y);
 }
+// Where each button marked with mark_shown was drawn, and since when it has been drawn just there.
+std::map<std::string, std::pair<ImVec4, std::uint64_t>, std::less<>> g_shown_since;
+// The part of the last item in view (clipped to its window), or no entry when none is: a press is hit-tested
+// against it (press_target), and a button scrolled away is not there to press.
+void mark_shown(ConsoleUi& ui, const char* name) {
+  ImRect shown(ImGui::GetItemRectMin(), ImGui::GetItemRectMax());
+  shown.ClipWithFull(ImGui::GetCurrentWindow()->InnerClipRect);
+  if (!(shown.GetWidth() > 0 && shown.GetHeight() > 0)) {
+    ui.layout.erase(name);
+    g_shown_since.erase(name);
+    return;
+  }
+  const ImVec4 r(shown.Min.x, shown.Min.y, shown.GetWidth(), shown.GetHeight());
+  ui.layout[name] = r;
+  const auto seen = g_shown_since.find(name);
+  if (seen == g_shown_since.end() || seen->second.first.x != r.x || seen->second.first.y != r.y ||
+      seen->second.first.z != r.z || seen->second.first.w != r.w)
+    g_shown_since[name] = {r, firmware::monotonic_us()};
+}
 
 void write_layout(const ConsoleUi& ui, const char* path) {
   const std::string temporary = std::string(path) + ".tmp";
@@ -249,10 +268,24 @@ bool g_button_handed_down[ImGuiMouseButton_COUNT] = {}, g_button_handed_press[Im
 // a press on STOP was taken on Start, 2 tries in 5).
 double g_pointer_x = NAN, g_pointer_y = NAN;
 
+// What a press of the left button was on as the window showed it when the press was made (on_mouse_button's
+// hit test of the last frame drawn, the one on screen), carried with the press through the trickle: ImGui may
+// take the press on a later layout (a wheel notch or a resize handed over first), so its click on Start, and
+// its hold on HOLD TO DRIVE, count only when the press was made on that button as shown, and shown there
+// for kMovedGraceUs at least (review: with typed text queued, a press on plain text 0.35 s after a notch
+// started autonomous driving; a second click elsewhere turned a STOP press's click into a Start; a notch
+// handed over just before a press put Start under it).
+enum PressTarget : int { kPressOnOther = 0, kPressOnStop, kPressOnStart, kPressOnHoldToDrive, kPressOnMoved };
+// The target of the left press ImGui was handed last: the one whose click or hold it is processing.
+int g_handed_left_press_target = kPressOnOther;
+
 void feed_imgui(GLFWwindow* window) {
   g_trickle.feed_frame([window](const UiInputEvent& e) {
     if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS)
       g_press_position = ImVec2(e.x, e.y);
+    if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS &&
+        e.code == GLFW_MOUSE_BUTTON_LEFT)
+      g_handed_left_press_target = e.tag;
     if (e.kind == UiInputEvent::Kind::kMouseButton && e.code >= 0 && e.code < ImGuiMouseButton_COUNT) {
       g_button_handed_down[e.code] = e.action == GLFW_PRESS;
       g_button_handed_press[e.code] |= e.action == GLFW_PRESS;
@@ -309,19 +342,23 @@ void tell_stop_held() {
                                     g_stop_pad_down);
 }
 
-// Whether the last press of the left button was taken as a Stop (on a STOP button): a click that press makes
-// on Start is no Start (review: a wheel notch, or the pointer slid, between the press and ImGui's frame put
-// Start under it, and its release started autonomous driving again).
-bool g_last_press_was_stop = false;
-// A press within this long of a wheel notch: what is under the pointer may have moved since the operator saw
-// it (mouse tryout: a notch and a click together on text 65 px above Start scrolled Start under the pointer
-// and started autonomous driving, 4 in 4; a click on the STOP as drawn landed on Start, 3 in 3). Such a press
-// is also a Stop where a STOP was drawn in that time, and its click on Start is no Start.
-constexpr std::uint64_t kScrollSettleUs = 300000;
-std::uint64_t g_last_scroll_us = 0;
-bool g_last_press_near_scroll = false;
-// Where the STOP buttons were drawn before they moved, for kScrollSettleUs: (rectangle, until).
+// A STOP that moved or went (a wheel notch scrolled the panel, the status bar's went as the panel's came into
+// view) still stops where it was drawn for this long, and Start or HOLD TO DRIVE just moved under the pointer
+// is not yet taken as pressed: the operator aims at what was on screen a moment ago (mouse tryout: a click on
+// the STOP as drawn, with a notch, landed on Start, 3 in 3; a notch and a click together on text 65 px above
+// Start started autonomous driving, 4 in 4). Timed from the frame that moved it, not from the notch's
+// callback: a notch queued behind typed text moves it seconds later.
+constexpr std::uint64_t kMovedGraceUs = 300000;
+// Where the STOP buttons were drawn before they moved or went: (rectangle, until).
 std::vector<std::pair<ImVec4, std::uint64_t>> g_recent_stop_rects;
+void remember_moved_stop(const ImVec4& drawn) {
+  const std::uint64_t now = firmware::monotonic_us();
+  std::erase_if(g_recent_stop_rects, [&](const auto& seen) { return seen.second <= now; });
+  g_recent_stop_rects.emplace_back(drawn, now + kMovedGraceUs);
+}
+bool contains(const ImVec4& r, double x, double y) {
+  return x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w;
+}
 // The left button as the hardware has it now, once a frame: HOLD TO DRIVE drives only while it is down (a
 // press and release handed over late, behind typed text, drove 70 ms after the release: mouse tryout).
 bool g_left_physically_down = false;
@@ -335,13 +372,35 @@ void on_scroll(GLFWwindow* window, double dx, double dy) {
   double x = g_pointer_x, y = g_pointer_y;
   if (!std::isfinite(x) || !std::isfinite(y)) glfwGetCursorPos(window, &x, &y);
   g_trickle.push({UiInputEvent::Kind::kScroll, 0, 0, 0, 0, 0, float(x), float(y), float(dx), float(dy)});
-  g_last_input_us = g_last_scroll_us = firmware::monotonic_us();
+  g_last_input_us = firmware::monotonic_us();
+}
+
+// What a left press at (x, y) is on, as the last frame drew the window: a STOP (the Controls panel's part in
+// view, the status bar's, or one drawn there a moment before it moved or went), Start, HOLD TO DRIVE.
+int press_target(const ConsoleUi& ui, double x, double y) {
+  const std::uint64_t now = firmware::monotonic_us();
+  for (const char* name : {"stop", "status stop"})
+    if (const auto r = ui.layout.find(name); r != ui.layout.end() && contains(r->second, x, y))
+      return kPressOnStop;
+  for (const auto& [r, until_us] : g_recent_stop_rects)
+    if (now < until_us && contains(r, x, y)) return kPressOnStop;
+  for (const auto& [name, target] :
+       {std::pair{"start", kPressOnStart}, {"hold to drive", kPressOnHoldToDrive}})
+    if (const auto r = ui.layout.find(name); r != ui.layout.end() && contains(r->second, x, y)) {
+      const auto since = g_shown_since.find(name);
+      const bool settled = since != g_shown_since.end() && now >= since->second.second + kMovedGraceUs;
+      return settled ? target : kPressOnMoved;
+    }
+  return kPressOnOther;
 }
 
 void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
   double x = g_pointer_x, y = g_pointer_y;
   if (!std::isfinite(x) || !std::isfinite(y)) glfwGetCursorPos(window, &x, &y);  // no motion seen yet
-  g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0, float(x), float(y)});
+  const bool left_press = button == GLFW_MOUSE_BUTTON_LEFT && action == GLFW_PRESS;
+  const int target = left_press && g_ui ? press_target(*g_ui, x, y) : kPressOnOther;
+  g_trickle.push(
+      {UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0, float(x), float(y), 0, 0, target});
   g_last_input_us = firmware::monotonic_us();
   // A press on the STOP button stops at once, as Esc does: ImGui sees the click only when the input queued
   // before it has been handed over, a frame a character of typed text (review). Held, it refuses Start.
@@ -351,28 +410,11 @@ void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
     tell_stop_held();
     return;
   }
-  if (action != GLFW_PRESS) return;
-  const std::uint64_t now = firmware::monotonic_us();
-  g_last_press_was_stop = false;
-  g_last_press_near_scroll = g_last_scroll_us && now < g_last_scroll_us + kScrollSettleUs;
-  // The Controls panel's STOP (its part in view) and the status bar's, where the last frame drew them, and
-  // after a notch where they were drawn just before.
-  std::vector<ImVec4> stops;
-  for (const char* name : {"stop", "status stop"})
-    if (const auto stop = g_ui->layout.find(name); stop != g_ui->layout.end()) stops.push_back(stop->second);
-  if (g_last_press_near_scroll)
-    for (const auto& [r, until_us] : g_recent_stop_rects)
-      if (now < until_us) stops.push_back(r);
-  for (const ImVec4& r : stops) {
-    if (x >= r.x && x < r.x + r.z && y >= r.y && y < r.y + r.w) {
-      g_stop_button_down = true;
-      g_last_press_was_stop = true;
-      ++g_stop_presses_taken;
-      tell_stop_held();
-      g_session->controller.stop();
-      return;
-    }
-  }
+  if (target != kPressOnStop) return;
+  g_stop_button_down = true;
+  ++g_stop_presses_taken;
+  tell_stop_held();
+  g_session->controller.stop();
 }
 
 void on_char(GLFWwindow*, unsigned codepoint) {
@@ -954,10 +996,7 @@ void stop_button(ConsoleUi& ui, ConsoleController& c, const char* name, const ch
   const ImVec4 now_r(shown.Min.x, shown.Min.y, shown.GetWidth(), shown.GetHeight());
   if (before && (!visible || before->x != now_r.x || before->y != now_r.y || before->z != now_r.z ||
                  before->w != now_r.w)) {
-    // Moved (scrolled): where it was drawn still stops for a moment (g_recent_stop_rects).
-    const std::uint64_t now = firmware::monotonic_us();
-    std::erase_if(g_recent_stop_rects, [&](const auto& seen) { return seen.second <= now; });
-    g_recent_stop_rects.emplace_back(*before, now + kScrollSettleUs);
+    remember_moved_stop(*before);  // moved (scrolled): where it was drawn still stops for a moment
   }
   if (visible)
     ui.layout[name] = now_r;
@@ -985,6 +1024,8 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   } else {
     ui.stop_drawn_before.reset();
   }
+  ui.layout.erase("start");  // pressed only where drawn this frame (press_target)
+  ui.layout.erase("hold to drive");
   if (!ImGui::BeginTable("controls", 2, ImGuiTableFlags_SizingStretchSame)) return;
   ImGui::TableNextColumn();
   // Manual driving. The thesis' two sliders (listing C.2) are the mouse-only drive: speed with reverse and
@@ -1007,10 +1048,13 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   const double arrow_speed_mps = std::max(0.02, std::abs(double(ui.drive_v_mps)));
   c.lease().set_speed(arrow_speed_mps);  // the arrows' speed
   ImGui::Button("HOLD TO DRIVE", ImVec2(-1, 0));
-  mark(ui, "hold to drive");
+  mark_shown(ui, "hold to drive");
   // Held on the button: slid off it, it is let go (operator tryout: it drove on, the button drawn released);
   // back on it with the button still down, a press again.
-  const bool drive_held = ImGui::IsItemActive() && ImGui::IsItemHovered() && g_left_physically_down;
+  // And only for a press made on it as shown (g_handed_left_press_target): one made elsewhere, taken by ImGui
+  // on a layout scrolled since, drives nothing.
+  const bool drive_held = ImGui::IsItemActive() && ImGui::IsItemHovered() && g_left_physically_down &&
+                          g_handed_left_press_target == kPressOnHoldToDrive;
   const ImVec2 pointer_delta = ImGui::GetIO().MouseDelta;
   if (drive_held && (pointer_delta.x != 0 || pointer_delta.y != 0)) c.pointer_moved(now_us());
   c.pointer(drive_held, ui.drive_v_mps, omega_from_turn_right_radps(ui.drive_turn_right_radps), now_us());
@@ -1044,16 +1088,18 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.15f, 0.5f, 0.2f, 1));
   ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImVec4(0.2f, 0.62f, 0.27f, 1));
   ImGui::PushStyleColor(ImGuiCol_ButtonActive, ImVec4(0.1f, 0.4f, 0.15f, 1));
+  // Its click starts only when its press was made on Start as shown; a STOP press's click is that Stop alone.
   if (ImGui::Button(start_label, ImVec2(buttons.same_line ? buttons.start_px : -1, 0)) &&
-      !g_last_press_was_stop) {
-    if (g_last_press_near_scroll)
-      session.runner.post([](Engine& e) {
-        e.operator_notice("Start not taken: the panel was scrolling under the pointer; click Start again");
-      });
-    else
+      g_handed_left_press_target != kPressOnStop) {
+    if (g_handed_left_press_target == kPressOnStart)
       c.start();
+    else
+      session.runner.post([](Engine& e) {
+        e.operator_notice(
+            "Start not taken: the panel had just moved Start under the pointer; click Start again");
+      });
   }
-  mark(ui, "start");
+  mark_shown(ui, "start");
   ImGui::PopStyleColor(3);
   if (buttons.same_line) ImGui::SameLine();
   stop_button(ui, c, "stop", stop_label, ImVec2(-1, 0));
@@ -1193,11 +1239,12 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
   // A STOP that is always in view: where the Controls panel's is scrolled or cut away, the bar's first field.
   if (!ui.stop_in_view) {
     ImGui::PushStyleVar(ImGuiStyleVar_FramePadding, ImVec2(6, 1));
-    stop_button(ui, session.controller, "status stop", "STOP (Esc)", ImVec2(0, 0));
+    stop_button(ui, session.controller, "status stop", "STOP (Esc, Space)", ImVec2(0, 0));
     ImGui::PopStyleVar();
     ImGui::SameLine();
-  } else {
-    ui.layout.erase("status stop");
+  } else if (const auto gone = ui.layout.find("status stop"); gone != ui.layout.end()) {
+    remember_moved_stop(gone->second);  // went as the panel's came into view: it still stops for a moment
+    ui.layout.erase(gone);
   }
   std::time_t t = std::time(nullptr);
   char clock[16];
@@ -1265,20 +1312,28 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
                  " bad frames",
        plain, kCount});
   fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, kExtra});
+  // Each field with the gap before it; the first has none.
   const float gap = ImGui::CalcTextSize("   ").x;
   const auto width_of = [&](const Field& f) { return ImGui::CalcTextSize(f.text.c_str()).x + gap; };
-  float width = 0;
+  float width = -gap;
   for (const Field& f : fields)
     width += width_of(f);
   const float room = ImGui::GetContentRegionAvail().x;
+  // Within a level, the one field whose going makes the rest fit, the narrowest such (review: at 640 × 520
+  // the clock and the vision count both went where the vision count alone made room); else the first, and
+  // again.
   for (const Drop level : {kExtra, kCount})
-    for (auto f = fields.begin(); f != fields.end() && width > room;) {
-      if (f->drop != level) {
-        ++f;
-        continue;
-      }
-      width -= width_of(*f);
-      f = fields.erase(f);
+    while (width > room) {
+      auto drop = fields.end();
+      for (auto f = fields.begin(); f != fields.end(); ++f)
+        if (f->drop == level && width - width_of(*f) <= room &&
+            (drop == fields.end() || width_of(*f) < width_of(*drop)))
+          drop = f;
+      if (drop == fields.end())
+        drop = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.drop == level; });
+      if (drop == fields.end()) break;
+      width -= width_of(*drop);
+      fields.erase(drop);
     }
   ui.layout.erase("status battery");  // drawn again below, or gone
   bool first = true;

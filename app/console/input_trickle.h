@@ -31,6 +31,7 @@ struct UiInputEvent {
   unsigned codepoint = 0;  // kChar only
   float x = 0, y = 0;      // kMouseButton, kScroll: the pointer at the event, window coordinates
   float dx = 0, dy = 0;    // kScroll: the wheel's offsets
+  int tag = 0;             // kMouseButton: the window's own note on the press, carried to its handing over
 };
 
 class InputTrickle {
