@@ -2153,6 +2153,10 @@ TEST_F(ConsoleWindow, OnA640By480ScreenAStopButtonIsInViewAndStops) {
   const auto layout = nlohmann::json::parse(read_text(dir_ / "small-screen" / "layout.json"));
   EXPECT_FALSE(layout.contains("stop")) << "the panel's STOP, scrolled away, is not clickable unseen\n"
                                         << layout.dump();
+  // The notice too, with the panel's below its foot (review: a refusal could not be seen anywhere), inside.
+  const auto notice = layout.at("status notice");
+  EXPECT_LE(notice[0].get<double>() + notice[2].get<double>(), 640) << layout.dump();
+  EXPECT_GT(notice[2].get<double>(), 100) << layout.dump();
   const auto stop = layout.at("status stop");
   EXPECT_GE(stop[1].get<double>(), 0) << layout.dump();
   EXPECT_LE(stop[1].get<double>() + stop[3].get<double>(), 480) << "inside the screen: " << layout.dump();
@@ -2200,9 +2204,9 @@ TEST_F(ConsoleWindow, APressOnAStopCutByThePanelsFootStopsAtThePress) {
 // Start (3 in 3); (5) a notch and a click together on text a notch above Start started autonomous driving
 // (4 in 4). Review of those fixes: (6) as (5), the notch handed over behind typed text and the click 0.4 s
 // after it, started (4 in 4: the 0.3 s rule was timed from the notch's callback); (7) behind typed text, a
-// click on STOP and then one elsewhere restarted it (2 in 2: the second press reset the first's "was a Stop");
-// (8) a press where the status bar's STOP was drawn, 0.12 s after a notch took it away, did not stop (2 in 2).
-// Each stops once now, and nothing starts but the script's own six F5s.
+// click on STOP and then one elsewhere restarted it (2 in 2: the second press reset the first's "was a
+// Stop"); (8) a press where the status bar's STOP was drawn, 0.12 s after a notch took it away, did not stop
+// (2 in 2). Each stops once now, and nothing starts but the script's own six F5s.
 TEST_F(ConsoleWindow, PressesOnStopThatAFramesDelayMisreadStopOnceAndStartNothing) {
   const WindowRun run = run_window("stop-races", "640x520");
   int started = 0, stopped = 0, stops = 0;

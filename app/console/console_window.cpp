@@ -110,6 +110,7 @@ struct ConsoleUi {
   float power_block_px = 70;  // the Power section's height at the last frame (the notice's room ends there)
   // The Controls panel's STOP, and its battery bar, wholly in view (else the status bar has them).
   bool stop_in_view = true, battery_in_view = true;
+  bool notice_in_view = true;  // the notice's first line (else the status bar has it, cut to its room)
   std::optional<ImVec4> stop_drawn_before;  // the panel's STOP as the frame before drew it (stop_button)
   // Screen rectangles of the widgets a test clicks (AUMER_CONSOLE_LAYOUT=FILE writes them as JSON).
   std::map<std::string, ImVec4> layout;
@@ -1017,7 +1018,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ConsoleController& c = session.controller;
   // Until drawn below: a panel that draws nothing leaves the status bar's STOP and battery, and no stale
   // rectangle to click.
-  ui.stop_in_view = ui.battery_in_view = false;
+  ui.stop_in_view = ui.battery_in_view = ui.notice_in_view = false;
   if (const auto stop = ui.layout.find("stop"); stop != ui.layout.end()) {
     ui.stop_drawn_before = stop->second;
     ui.layout.erase(stop);
@@ -1129,11 +1130,16 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
     const std::string text = age + ui.notice;
     // A refusal whole, even past the room (then, on a small screen, Power moves down); other notices cut
     // to the room, whole in a tooltip.
+    const ImVec2 notice_min = ImGui::GetCursorScreenPos();
     if (notice_is_refusal(ui.notice))
       ImGui::TextWrapped("%s", text.c_str());
     else
       text_wrapped_at_most(text,
                            std::max(3, int((power_top_y - notice_top_y - style.ItemSpacing.y) / line_px)));
+    ui.notice_in_view = ImGui::GetCurrentWindow()->InnerClipRect.Contains(
+        ImRect(notice_min, ImVec2(notice_min.x + 1, notice_min.y + line_px)));
+  } else {
+    ui.notice_in_view = true;
   }
   ImGui::SetCursorPosY(std::max(ImGui::GetCursorPosY(), power_top_y));
   // Power.
@@ -1259,7 +1265,11 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
     ImVec4 colour;
     Drop drop;
     std::string why = {};  // a tooltip: why the board's link is down, or what the camera reported
+    bool cut_to_room =
+        false;  // the notice: cut to the room left (at least kNoticeMinPx), whole in the tooltip
   };
+  // Enough to say that something happened, whole in the tooltip: at 640 px the bar has about 150 px left.
+  const float kNoticeMinPx = ImGui::CalcTextSize("9 s ago: Start...").x;
   std::vector<Field> fields;
   fields.push_back({clock, plain, kCount});
   if (std::isfinite(ui.cursor_world.x)) {
@@ -1312,23 +1322,42 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
                  " bad frames",
        plain, kCount});
   fields.push_back({session.usb_status.rfind("USB ", 0) == 0 ? session.usb_status : "no USB", plain, kExtra});
+  // The notice where the panel's is scrolled or cut away (review: at 640 × 480 a refusal, "Start not taken",
+  // could not be seen anywhere): last, cut to the room, whole in its tooltip. It goes before the board, the
+  // camera and the battery do, but after the counts.
+  if (!ui.notice_in_view && !ui.notice.empty()) {
+    char age[32];
+    std::snprintf(age, sizeof age, "%.0f s ago: ", std::max(0.0, s.now_us * 1e-6 - ui.notice_t_s));
+    // Without the "autonomous: " every engine notice begins with: the room is short ("started", "Start
+    // refused: ...").
+    const std::string shown =
+        ui.notice.rfind("autonomous: ", 0) == 0 ? ui.notice.substr(std::strlen("autonomous: ")) : ui.notice;
+    fields.push_back(
+        {age + shown, notice_is_refusal(ui.notice) ? bad : plain, kCount, age + ui.notice, true});
+  }
   // Each field with the gap before it; the first has none.
   const float gap = ImGui::CalcTextSize("   ").x;
-  const auto width_of = [&](const Field& f) { return ImGui::CalcTextSize(f.text.c_str()).x + gap; };
+  const auto width_of = [&](const Field& f) {
+    const float text_px = ImGui::CalcTextSize(f.text.c_str()).x;
+    return (f.cut_to_room ? std::min(text_px, kNoticeMinPx) : text_px) + gap;
+  };
   float width = -gap;
   for (const Field& f : fields)
     width += width_of(f);
   const float room = ImGui::GetContentRegionAvail().x;
   // Within a level, the one field whose going makes the rest fit, the narrowest such (review: at 640 × 520
   // the clock and the vision count both went where the vision count alone made room); else the first, and
-  // again.
+  // again, the notice last of its level.
   for (const Drop level : {kExtra, kCount})
     while (width > room) {
       auto drop = fields.end();
       for (auto f = fields.begin(); f != fields.end(); ++f)
-        if (f->drop == level && width - width_of(*f) <= room &&
+        if (f->drop == level && !f->cut_to_room && width - width_of(*f) <= room &&
             (drop == fields.end() || width_of(*f) < width_of(*drop)))
           drop = f;
+      if (drop == fields.end())
+        drop = std::find_if(fields.begin(), fields.end(),
+                            [&](const Field& f) { return f.drop == level && !f.cut_to_room; });
       if (drop == fields.end())
         drop = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.drop == level; });
       if (drop == fields.end()) break;
@@ -1336,11 +1365,30 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
       fields.erase(drop);
     }
   ui.layout.erase("status battery");  // drawn again below, or gone
+  ui.layout.erase("status notice");
   bool first = true;
   for (const Field& f : fields) {
     if (!first) ImGui::SameLine(0, gap);
     first = false;
-    ImGui::TextColored(f.colour, "%s", f.text.c_str());
+    if (f.cut_to_room) {
+      // Cut at a character to what is left of the bar, "..." at the cut.
+      const float left_px = ImGui::GetContentRegionAvail().x;
+      std::string text = f.text;
+      if (ImGui::CalcTextSize(text.c_str()).x > left_px) {
+        while (!text.empty() && ImGui::CalcTextSize((text + "...").c_str()).x > left_px)
+          while (
+              !text.empty()) {  // a whole UTF-8 character ("°", "×"): its continuation bytes, then its lead
+            const auto byte = static_cast<unsigned char>(text.back());
+            text.pop_back();
+            if ((byte & 0xC0) != 0x80) break;
+          }
+        text += "...";
+      }
+      ImGui::TextColored(f.colour, "%s", text.c_str());
+      mark(ui, "status notice");
+    } else {
+      ImGui::TextColored(f.colour, "%s", f.text.c_str());
+    }
     if (f.text.rfind("battery", 0) == 0) mark(ui, "status battery");
     // The notice shows only the latest events: the board's reason can be hidden by the camera's (integrator
     // tryout: with both missing, the window never said why the link was down).
