@@ -112,6 +112,23 @@ std::string config_case_name(const ::testing::TestParamInfo<BadConfig>& info) {
   return name + "_" + std::to_string(info.index);
 }
 
+// GIVEN a watchdog at twice the engine's longest gap between commands (70 ms at 100 Hz) THEN it loads; WHEN
+// no control rate can make a watchdog long enough (under twice the 66 ms telemetry period) THEN the refusal
+// names none (review: "or control.rate_hz 40 or more" was advised, and 40 Hz failed too).
+TEST(Config, AWatchdogIsHeldToTwiceTheLongestGapBetweenCommands) {
+  EXPECT_TRUE(parse_config("motor_board: {watchdog_s: 0.14}\n", "w.yaml").config);
+  EXPECT_NEAR(aumer::app::longest_command_gap_s(*parse_config("", "d.yaml").config), 0.070, 1e-12);
+  EXPECT_FALSE(parse_config("motor_board: {watchdog_s: 0.139}\n", "w.yaml").config);
+  for (const char* rate : {"5", "20", "100", "1000"}) {
+    const ConfigResult r = parse_config(
+        std::string("motor_board: {watchdog_s: 0.1}\ncontrol: {rate_hz: ") + rate + "}\n", "w.yaml");
+    ASSERT_FALSE(r.config) << rate;
+    EXPECT_EQ(r.error.find("or 'control.rate_hz'"), std::string::npos) << r.error;
+  }
+  // And where it names one, that rate loads.
+  EXPECT_TRUE(parse_config("motor_board: {watchdog_s: 0.2}\ncontrol: {rate_hz: 30}\n", "w.yaml").config);
+}
+
 TEST_P(ConfigErrors, NameTheFileAndTheKey) {
   const ConfigResult result = parse_config(GetParam().yaml, "robot.yaml");
   EXPECT_FALSE(result.config);
@@ -150,13 +167,17 @@ INSTANTIATE_TEST_SUITE_P(
             "'vehicle.max_wheel_speed_radps' 5 rad/s is above the motor board's largest speed reference, "
             "3.16 rad/s"},
         // Integrator tryout: a watchdog that braked between the commands of a slow control loop
-        BadConfig{
-            "motor_board:\n  watchdog_s: 0.1\ncontrol:\n  rate_hz: 5\n",
-            "motor_board.watchdog_s 0.1 s is shorter than two of the engine's command periods, 0.4 s at "
-            "control.rate_hz 5: the board would brake the wheels between commands; a watchdog of at "
-            "least 0.4 s, or control.rate_hz 20 or more"},
-        BadConfig{"motor_board:\n  watchdog_s: 0.05\ncontrol:\n  rate_hz: 20\n",
-                  "control.rate_hz 40 or more"},
+        BadConfig{"motor_board:\n  watchdog_s: 0.1\ncontrol:\n  rate_hz: 5\n",
+                  "'motor_board.watchdog_s' 0.1 s is shorter than two of the engine's longest gaps between "
+                  "commands, 0.4 s at 'control.rate_hz' 5 (a command every 66 ms, at the first control step "
+                  "after): the board would brake the wheels between commands; a watchdog of at least 0.4 s"},
+        // Review: at the default 100 Hz a command goes every 70 ms (the telemetry period's 66 at the first
+        // step after), and 0.05 s had loaded and stopped every run after 0.07 m.
+        BadConfig{"motor_board:\n  watchdog_s: 0.05\n", "0.14 s at 'control.rate_hz' 100"},
+        BadConfig{"motor_board:\n  watchdog_s: 0.05\ncontrol:\n  rate_hz: 20\n", "at least 0.2 s"},
+        // A faster loop is named only where it would do: steps of 33 ms put a command every 67 ms.
+        BadConfig{"motor_board:\n  watchdog_s: 0.2\ncontrol:\n  rate_hz: 5\n",
+                  "at least 0.4 s, or 'control.rate_hz' 30 or more"},
         BadConfig{"camera: [1, 2\n", "not valid YAML"}, BadConfig{"- just\n- a list\n", "mapping"},
         // A target the wheels reach only through a wall (the console drove towards it; integrator tryout)
         BadConfig{"control:\n  lateral_target_m: 1.0\n",

@@ -369,20 +369,28 @@ AumerConfig parse(const YAML::Node& root) {
               : "");
     if (text[0]) throw ConfigFailure{text};
   }
-  // A watchdog shorter than two of the engine's command periods brakes the wheels between commands
-  // (integrator tryout: watchdog_s 0.1 at control.rate_hz 5 crept 0.13 m in 5 s, and the wheel monitor blamed
-  // the encoders); two, so that one late step does not brake.
+  // A watchdog shorter than two of the engine's longest gaps between commands brakes the wheels between
+  // them (integrator tryout: watchdog_s 0.1 at control.rate_hz 5 crept 0.13 m in 5 s, and the wheel monitor
+  // blamed the encoders); two, so that one late step does not brake. The gap is the telemetry period's, at
+  // the first step after it (review: a bound on the step alone let 0.05 s through at 100 Hz, which stopped
+  // every run after 0.07 m).
   {
-    const double command_period_s = 1.0 / config.control.rate_hz;
-    if (config.motor_board.watchdog_s < 2 * command_period_s - 1e-9) {
-      char text[400];
-      std::snprintf(
-          text, sizeof text,
-          "motor_board.watchdog_s %g s is shorter than two of the engine's command periods, %g s at "
-          "control.rate_hz %g: the board would brake the wheels between commands; a watchdog of at "
-          "least %g s, or control.rate_hz %g or more",
-          config.motor_board.watchdog_s, 2 * command_period_s, config.control.rate_hz, 2 * command_period_s,
-          2 / config.motor_board.watchdog_s);
+    const double gap_s = longest_command_gap_s(config);
+    if (config.motor_board.watchdog_s < 2 * gap_s - 1e-9) {
+      // A faster loop helps only down to the telemetry period: steps at most half the watchdog less it.
+      const double largest_step_s = config.motor_board.watchdog_s / 2 - protocol::kDefaultTelemetryMs * 1e-3;
+      char faster[96] = "";
+      if (largest_step_s > 1e-6 && std::ceil(1 / largest_step_s) > config.control.rate_hz)
+        std::snprintf(faster, sizeof faster, ", or 'control.rate_hz' %.0f or more",
+                      std::ceil(1 / largest_step_s));
+      char text[480];
+      std::snprintf(text, sizeof text,
+                    "'motor_board.watchdog_s' %g s is shorter than two of the engine's longest gaps between "
+                    "commands, %.3g s at 'control.rate_hz' %g (a command every %u ms, at the first control "
+                    "step after): the board would brake the wheels between commands; a watchdog of at least "
+                    "%.3g s%s",
+                    config.motor_board.watchdog_s, 2 * gap_s, config.control.rate_hz,
+                    unsigned(protocol::kDefaultTelemetryMs), 2 * gap_s, faster);
       throw ConfigFailure{text};
     }
   }
@@ -397,6 +405,14 @@ AumerConfig parse(const YAML::Node& root) {
 }
 
 }  // namespace
+
+double longest_command_gap_s(const AumerConfig& config) {
+  // In whole microseconds, as the runner steps and the engine counts.
+  const auto step_us = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(1e6 / config.control.rate_hz));
+  const std::uint64_t telemetry_us = protocol::kDefaultTelemetryMs * 1000u;
+  const std::uint64_t steps = (telemetry_us + step_us - 1) / step_us;
+  return double(std::max<std::uint64_t>(1, steps) * step_us) * 1e-6;
+}
 
 double top_speed_mps(const AumerConfig& config) {
   return config.vehicle.max_wheel_speed_radps * config.vehicle.wheel_radius_m;

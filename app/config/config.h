@@ -135,6 +135,12 @@ std::string lateral_at_the_wall(const AumerConfig& config, const std::string& na
 // The largest vehicle.wheel_radius_m a config takes.
 inline constexpr double kLargestWheelRadiusM = 1.0;
 
+// The longest the engine goes between two speed commands while nothing changes: one each telemetry period
+// (protocol::kDefaultTelemetryMs, the Engine's command_period_us_), sent at the first control step after it
+// (EngineRunner's period, 1e6 / control.rate_hz µs): 70 ms at 100 Hz, 200 ms at 5 Hz. Camera poses and drive
+// changes add commands in between, never fewer.
+double longest_command_gap_s(const AumerConfig& config);
+
 // The drive train's top speed in this config: vehicle.max_wheel_speed_radps × vehicle.wheel_radius_m
 // (§4.3.4).
 double top_speed_mps(const AumerConfig& config);

@@ -47,7 +47,7 @@ motor_board:
   port: sim                     # sim (the firmware on a pseudo-terminal, simulated drive train) | /dev/ttyUSB0
   baud: 9600                    # 8N1 (PROTOCOL.md)
   check_mode: true              # CRC-checked frames both ways (off: 1 % byte errors let wrong speeds through)
-  watchdog_s: 0.5               # the board stops the wheels when commands stop for this long; 0.05–5, and at least two control periods (2 / control.rate_hz)
+  watchdog_s: 0.5               # the board stops the wheels when commands stop for this long; 0.05–5, and at least twice the engine's longest gap between commands (0.14 s at control.rate_hz 100)
   gains: aumer                  # PI gains: aumer (Kc 8, Ki 5) | thesis (the listing's, Kc 2, Ki 1) | [Kc, Ki], each 0–255, not both 0
 
 vehicle:                        # the vehicle as the engine models it (Table 4.1); the simulated robot is built so
