@@ -3,7 +3,8 @@
 add_library(aumer_firmware STATIC board.cpp)
 target_include_directories(aumer_firmware PUBLIC ${PROJECT_SOURCE_DIR})
 
-add_library(aumer_firmware_host STATIC host/sim_port.cpp host/pty_firmware.cpp host/pty_link.cpp)
+add_library(aumer_firmware_host STATIC host/sim_port.cpp host/pty_firmware.cpp host/pty_link.cpp
+                                       host/line_speed.cpp)
 target_link_libraries(aumer_firmware_host PUBLIC aumer_firmware aumer_world)
 
 add_executable(aumer-firmware host/main.cpp)

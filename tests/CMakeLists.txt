@@ -19,6 +19,7 @@ add_executable(aumer_tests
   fault_test.cpp
   engine_test.cpp
   ceiling_renderer_test.cpp
+  termios2_support.cpp
 )
 target_link_libraries(aumer_tests PRIVATE aumer_app aumer_hal GTest::gtest_main)
 # The npm reference clients (tests/node/) come from this cache, filled by tools/install-deps.

@@ -17,6 +17,7 @@
 #include "app/engine/engine.h"
 #include "app/engine/engine_runner.h"
 #include "core/model/drive_train.h"
+#include "firmware/host/line_speed.h"
 #include "firmware/host/pty_firmware.h"
 #include "hal/camera.h"
 #include "hal/motor_board.h"
@@ -24,6 +25,7 @@
 #include "hal/sim_motor_board.h"
 #include "tests/sim_rig.h"
 #include "tests/support.h"
+#include "tests/termios2_support.h"
 
 namespace aumer {
 namespace {
@@ -622,6 +624,39 @@ TEST(BoardFault, AHostAtAnotherBaudThanTheBoardHearsNoAnswerAsOnASerialLine) {
     EXPECT_FALSE(engine.snapshot().board_answered);
     EXPECT_EQ(engine.snapshot().link, hal::LinkState::kSilent);
   }
+}
+
+// Review: a client that sets its rate through termios2 with BOTHER (some serial libraries do for every rate)
+// reads back as BOTHER from cfgetospeed(), and at exactly the board's 9600 was garbled both ways. The rate is
+// compared as a number now: its telemetry comes through clean.
+TEST(BoardFault, AClientAtTheBoardsRateSetThroughBotherHearsItClean) {
+  const TempLink temp_link("aumer-bother");
+  test::FirmwareProcess board_process(temp_link.path, "9600");
+  const int fd = ::open(temp_link.path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  ASSERT_GE(fd, 0);
+  termios raw{};
+  ASSERT_EQ(tcgetattr(fd, &raw), 0);
+  cfmakeraw(&raw);
+  ASSERT_EQ(tcsetattr(fd, TCSANOW, &raw), 0);
+  ASSERT_TRUE(test::set_speed_through_bother(fd, 9600));
+  EXPECT_EQ(firmware::line_output_speed_bps(fd), 9600);
+  termios read_back{};
+  ASSERT_EQ(tcgetattr(fd, &read_back), 0);
+  // What made it a case: glibc does not read this rate as B9600.
+  EXPECT_NE(cfgetospeed(&read_back), speed_t(B9600));
+  // The board's telemetry, unasked, as it comes (it sends a set every 66 ms): whole frames, never a byte with
+  // the top bit set (a UART at the wrong rate reads garbage).
+  std::string heard;
+  for (int i = 0; i < 300 && heard.find('>') == std::string::npos; ++i) {
+    char buffer[256];
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n > 0) heard.append(buffer, std::size_t(n));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::close(fd);
+  ASSERT_NE(heard.find('<'), std::string::npos) << "no frame in " << heard.size() << " bytes";
+  for (const char c : heard)
+    EXPECT_EQ(static_cast<unsigned char>(c) & 0x80, 0) << "a garbled byte among " << heard.size();
 }
 
 // Review: a board missing at the start that then turned up and stayed silent (another device, the wrong baud)

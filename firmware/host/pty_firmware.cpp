@@ -1,6 +1,7 @@
 // See pty_firmware.h.
 #include "firmware/host/pty_firmware.h"
 
+#include "firmware/host/line_speed.h"
 #include "firmware/host/pty_link.h"
 #include "firmware/host/termios_speed.h"
 
@@ -156,12 +157,10 @@ void PtyFirmware::tick(std::uint64_t now_us) {
   // The client's line speed (the slave's termios, which the client's tcsetattr sets), at every tick: checked
   // every 100 ms, a telemetry set went out clean after the host set another rate, and the host heard the
   // board (one ioctl a millisecond).
+  // Compared as numbers, from the kernel's termios2: a rate set through BOTHER is its number there.
   if (slave_ >= 0) {
-    termios tio{};
-    if (tcgetattr(slave_, &tio) == 0) {
-      const speed_t speed = cfgetospeed(&tio);
-      other_baud_ = speed != termios_speed(baud_) && speed != B0;
-    }
+    const long speed_bps = line_output_speed_bps(slave_);
+    if (speed_bps >= 0) other_baud_ = speed_bps != baud_ && speed_bps != 0;
   }
   while (!cut && rx_credit_ >= 1.0) {
     char byte;
