@@ -166,6 +166,8 @@ INSTANTIATE_TEST_SUITE_P(
             "vehicle:\n  max_wheel_speed_radps: 5\n",
             "'vehicle.max_wheel_speed_radps' 5 rad/s is above the motor board's largest speed reference, "
             "3.16 rad/s"},
+        // Review: %g read 3.1600001 as "3.16 rad/s is above … 3.16 rad/s".
+        BadConfig{"vehicle:\n  max_wheel_speed_radps: 3.1600001\n", "3.1600001 rad/s is above"},
         // Integrator tryout: a watchdog that braked between the commands of a slow control loop
         BadConfig{"motor_board:\n  watchdog_s: 0.1\ncontrol:\n  rate_hz: 5\n",
                   "'motor_board.watchdog_s' 0.1 s is shorter than two of the engine's longest gaps between "

@@ -290,10 +290,11 @@ AumerConfig parse(const YAML::Node& root) {
           const double value = read_number(n, k, 0.1, 100.0);
           if (value > limit_radps) {
             char text[320];
-            std::snprintf(text, sizeof text,
-                          "'%s' %g rad/s is above the motor board's largest speed reference, %.2f rad/s (the "
-                          "gearmotor's unloaded speed, PROTOCOL.md): the wheels cannot be commanded faster",
-                          k.c_str(), value, limit_radps);
+            std::snprintf(
+                text, sizeof text,
+                "'%s' %.10g rad/s is above the motor board's largest speed reference, %.2f rad/s (the "
+                "gearmotor's unloaded speed, PROTOCOL.md): the wheels cannot be commanded faster",
+                k.c_str(), value, limit_radps);
             throw ConfigFailure{text};
           }
           vehicle.max_wheel_speed_radps = value;
