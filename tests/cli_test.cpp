@@ -2220,6 +2220,26 @@ TEST_F(ConsoleWindow, PressesOnStopThatAFramesDelayMisreadStopOnceAndStartNothin
   EXPECT_EQ(stops, 0) << "a second Stop for one click\n" << run.output;
 }
 
+// Review: ImGui sees a click seconds late behind typed text, and a Stop in between did not win: Start clicked
+// and then Esc, Space or STOP 0.3 s later stopped, and the Start's late click started autonomous driving
+// again (3 in 3 with STOP); HOLD TO DRIVE pressed and then Esc drove after the Esc. A click on Start with the
+// mouse starts (no window test had clicked it: every Start was F5).
+TEST_F(ConsoleWindow, AStopAfterAPressOnStartOrHoldToDriveWinsOverItsLateClick) {
+  const WindowRun run = run_window("late-clicks");
+  const double started = run.event_at("autonomous: started");
+  ASSERT_TRUE(std::isfinite(started)) << "a mouse click on Start did not start\n" << run.output;
+  const double stopped = run.event_at("autonomous: stopped: stopped by the operator", started);
+  ASSERT_TRUE(std::isfinite(stopped)) << run.output;
+  EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started", stopped)))
+      << "a Start's late click won over the Stop after it\n"
+      << run.output;
+  EXPECT_GT(run.rows_stopped_after(stopped), 100) << "nothing drives after the Stops";
+  EXPECT_TRUE(std::isfinite(run.event_at("Start not taken: a Stop came after its press", stopped)))
+      << run.output;
+  EXPECT_TRUE(std::isfinite(run.event_at("HOLD TO DRIVE not taken: a Stop came after its press", stopped)))
+      << run.output;
+}
+
 TEST_F(ConsoleWindow, TheMouseAloneDrivesForwardAndInReverseOnlyWhileTheButtonIsHeld) {
   const WindowRun run = run_window("mouse");
   ASSERT_FALSE(run.rows.empty()) << run.output;

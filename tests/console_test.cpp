@@ -236,6 +236,7 @@ TEST(ConsoleWindowRules, ARefusalIsShownWhole) {
   EXPECT_TRUE(notice_is_refusal("motor board link back; autonomous: Start refused: motor board link down"))
       << "joined with an event of the same half second";
   EXPECT_TRUE(notice_is_refusal("tension 0.1 m refused: it must be from 1.0 to 5.0 m"));
+  EXPECT_TRUE(notice_is_refusal("Start not taken: a Stop came after its press; click Start again"));
   EXPECT_FALSE(notice_is_refusal("window lost focus: manual driving released"));
 }
 

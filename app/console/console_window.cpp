@@ -277,16 +277,35 @@ double g_pointer_x = NAN, g_pointer_y = NAN;
 // started autonomous driving; a second click elsewhere turned a STOP press's click into a Start; a notch
 // handed over just before a press put Start under it).
 enum PressTarget : int { kPressOnOther = 0, kPressOnStop, kPressOnStart, kPressOnHoldToDrive, kPressOnMoved };
-// The target of the left press ImGui was handed last: the one whose click or hold it is processing.
+// The target of the left press ImGui was handed last: the one whose click or hold it is processing (none
+// once its release has been processed: end_stop_buttons_frame).
 int g_handed_left_press_target = kPressOnOther;
+// The operator's Stops in the window (Esc, Space, a STOP, the gamepad's B), counted as they come, and the
+// count when the press ImGui was handed last was made: a click on Start, or a hold on HOLD TO DRIVE, whose
+// press came before a Stop is no Start and no drive (review: behind typed text, Start clicked and then Esc,
+// or STOP, 0.3 s later stopped, and the Start's late click started autonomous driving again; a hold pressed
+// before Esc drove after it).
+std::uint64_t g_operator_stops = 0, g_handed_left_press_stops = 0;
+bool stopped_since_handed_press() {
+  return g_operator_stops != g_handed_left_press_stops;
+}
+// Whether the press ImGui was handed last has had its "HOLD TO DRIVE not taken" said.
+bool g_said_hold_not_taken = false;
+void operator_stop(ConsoleController& c) {
+  ++g_operator_stops;
+  c.stop();
+}
 
 void feed_imgui(GLFWwindow* window) {
   g_trickle.feed_frame([window](const UiInputEvent& e) {
     if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS)
       g_press_position = ImVec2(e.x, e.y);
     if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS &&
-        e.code == GLFW_MOUSE_BUTTON_LEFT)
+        e.code == GLFW_MOUSE_BUTTON_LEFT) {
       g_handed_left_press_target = e.tag;
+      g_handed_left_press_stops = e.tag_serial;
+      g_said_hold_not_taken = false;
+    }
     if (e.kind == UiInputEvent::Kind::kMouseButton && e.code >= 0 && e.code < ImGuiMouseButton_COUNT) {
       g_button_handed_down[e.code] = e.action == GLFW_PRESS;
       g_button_handed_press[e.code] |= e.action == GLFW_PRESS;
@@ -400,8 +419,8 @@ void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
   if (!std::isfinite(x) || !std::isfinite(y)) glfwGetCursorPos(window, &x, &y);  // no motion seen yet
   const bool left_press = button == GLFW_MOUSE_BUTTON_LEFT && action == GLFW_PRESS;
   const int target = left_press && g_ui ? press_target(*g_ui, x, y) : kPressOnOther;
-  g_trickle.push(
-      {UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0, float(x), float(y), 0, 0, target});
+  g_trickle.push({UiInputEvent::Kind::kMouseButton, button, 0, action, mods, 0, float(x), float(y), 0, 0,
+                  target, g_operator_stops});
   g_last_input_us = firmware::monotonic_us();
   // A press on the STOP button stops at once, as Esc does: ImGui sees the click only when the input queued
   // before it has been handed over, a frame a character of typed text (review). Held, it refuses Start.
@@ -415,7 +434,7 @@ void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
   g_stop_button_down = true;
   ++g_stop_presses_taken;
   tell_stop_held();
-  g_session->controller.stop();
+  operator_stop(g_session->controller);
 }
 
 void on_char(GLFWwindow*, unsigned codepoint) {
@@ -438,7 +457,7 @@ void on_key(GLFWwindow* window, int key, int scancode, int action, int mods) {
     g_stop_keys_down[key == GLFW_KEY_SPACE] = action != GLFW_RELEASE;
     tell_stop_held();
     if (action == GLFW_PRESS) {
-      c.stop();
+      operator_stop(c);
       g_drop_text_field = text_field_has_keyboard();
     }
     return;
@@ -985,7 +1004,7 @@ void stop_button(ConsoleUi& ui, ConsoleController& c, const char* name, const ch
     if (g_stop_presses_taken > 0)
       --g_stop_presses_taken;
     else
-      c.stop();
+      operator_stop(c);
   }
   ImGui::PopStyleColor(3);
   ImRect shown(ImGui::GetItemRectMin(), ImGui::GetItemRectMax());
@@ -1012,6 +1031,8 @@ void end_stop_buttons_frame() {
   if (!g_stop_clicked_this_frame && !ImGui::IsMouseDown(ImGuiMouseButton_Left) && g_trickle.empty())
     g_stop_presses_taken = 0;
   g_stop_clicked_this_frame = false;
+  // The handed press's release has been processed: no later click or hold is that press's.
+  if (!g_button_handed_down[ImGuiMouseButton_Left]) g_handed_left_press_target = kPressOnOther;
 }
 
 void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& session) {
@@ -1027,7 +1048,12 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   }
   ui.layout.erase("start");  // pressed only where drawn this frame (press_target)
   ui.layout.erase("hold to drive");
-  if (!ImGui::BeginTable("controls", 2, ImGuiTableFlags_SizingStretchSame)) return;
+  if (!ImGui::BeginTable("controls", 2, ImGuiTableFlags_SizingStretchSame)) {
+    // Nothing drawn: the STOP that was there still stops for a moment, and nothing else is there to press.
+    if (ui.stop_drawn_before) remember_moved_stop(*ui.stop_drawn_before);
+    g_shown_since.clear();
+    return;
+  }
   ImGui::TableNextColumn();
   // Manual driving. The thesis' two sliders (listing C.2) are the mouse-only drive: speed with reverse and
   // steering, driving only while the button under them is held (the same lease as a key).
@@ -1054,8 +1080,19 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   // back on it with the button still down, a press again.
   // And only for a press made on it as shown (g_handed_left_press_target): one made elsewhere, taken by ImGui
   // on a layout scrolled since, drives nothing.
-  const bool drive_held = ImGui::IsItemActive() && ImGui::IsItemHovered() && g_left_physically_down &&
-                          g_handed_left_press_target == kPressOnHoldToDrive;
+  const bool hold_pressed = ImGui::IsItemActive() && ImGui::IsItemHovered() && g_left_physically_down;
+  const bool hold_taken = g_handed_left_press_target == kPressOnHoldToDrive && !stopped_since_handed_press();
+  const bool drive_held = hold_pressed && hold_taken;
+  // Held and not taken: said once a press, as Start's click is (review: it was drawn held, and nothing said
+  // why the robot did not move).
+  if (hold_pressed && !hold_taken && !g_said_hold_not_taken) {
+    g_said_hold_not_taken = true;
+    const char* why =
+        stopped_since_handed_press() ? "a Stop came after its press" : "it had just moved under the pointer";
+    session.runner.post([why](Engine& e) {
+      e.operator_notice(std::string("HOLD TO DRIVE not taken: ") + why + "; let go and press again");
+    });
+  }
   const ImVec2 pointer_delta = ImGui::GetIO().MouseDelta;
   if (drive_held && (pointer_delta.x != 0 || pointer_delta.y != 0)) c.pointer_moved(now_us());
   c.pointer(drive_held, ui.drive_v_mps, omega_from_turn_right_radps(ui.drive_turn_right_radps), now_us());
@@ -1089,15 +1126,17 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.15f, 0.5f, 0.2f, 1));
   ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImVec4(0.2f, 0.62f, 0.27f, 1));
   ImGui::PushStyleColor(ImGuiCol_ButtonActive, ImVec4(0.1f, 0.4f, 0.15f, 1));
-  // Its click starts only when its press was made on Start as shown; a STOP press's click is that Stop alone.
+  // Its click starts only when its press was made on Start as shown, and no Stop came after the press; a
+  // STOP press's click is that Stop alone.
   if (ImGui::Button(start_label, ImVec2(buttons.same_line ? buttons.start_px : -1, 0)) &&
       g_handed_left_press_target != kPressOnStop) {
-    if (g_handed_left_press_target == kPressOnStart)
+    if (g_handed_left_press_target == kPressOnStart && !stopped_since_handed_press())
       c.start();
     else
-      session.runner.post([](Engine& e) {
-        e.operator_notice(
-            "Start not taken: the panel had just moved Start under the pointer; click Start again");
+      session.runner.post([why = stopped_since_handed_press()
+                                     ? "a Stop came after its press"
+                                     : "it had just moved under the pointer"](Engine& e) {
+        e.operator_notice(std::string("Start not taken: ") + why + "; click Start again");
       });
   }
   mark_shown(ui, "start");
@@ -1325,7 +1364,9 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
   // The notice where the panel's is scrolled or cut away (review: at 640 × 480 a refusal, "Start not taken",
   // could not be seen anywhere): last, cut to the room, whole in its tooltip. It goes before the board, the
   // camera and the battery do, but after the counts.
-  if (!ui.notice_in_view && !ui.notice.empty()) {
+  // A notice of the last 30 s only: past that it is history (the panel and the log keep it), and the counts
+  // have their room back.
+  if (!ui.notice_in_view && !ui.notice.empty() && s.now_us * 1e-6 - ui.notice_t_s < 30) {
     char age[32];
     std::snprintf(age, sizeof age, "%.0f s ago: ", std::max(0.0, s.now_us * 1e-6 - ui.notice_t_s));
     // Without the "autonomous: " every engine notice begins with: the room is short ("started", "Start
@@ -1486,7 +1527,7 @@ int run_console_window(ConsoleSession& session) {
       if (stop_down != g_stop_pad_down) {  // held, it refuses Start; pressed, it stops
         g_stop_pad_down = stop_down;
         tell_stop_held();
-        if (stop_down) session.controller.stop();
+        if (stop_down) operator_stop(session.controller);
       }
     } else if (g_stop_pad_down) {
       // Unplugged with B down (review): its Stop is no longer held, or every drive input stayed latched.

@@ -104,9 +104,10 @@ inline const char* map_footer(bool pose_known, bool odometry_up, double vision_a
 }
 
 // A refusal is shown whole: what to do comes at its end ("...: turn back towards the line first"), and a cut
-// at three lines hid it in a tooltip (operator tryout).
+// at three lines hid it in a tooltip (operator tryout). A press not taken is one ("Start not taken: ...;
+// click Start again"), and the status bar shows it red (review: cut to "Start...", it read as a Start).
 inline bool notice_is_refusal(const std::string& notice) {
-  return notice.find("refused") != std::string::npos;
+  return notice.find("refused") != std::string::npos || notice.find("not taken") != std::string::npos;
 }
 
 }  // namespace aumer::app

@@ -31,7 +31,10 @@ struct UiInputEvent {
   unsigned codepoint = 0;  // kChar only
   float x = 0, y = 0;      // kMouseButton, kScroll: the pointer at the event, window coordinates
   float dx = 0, dy = 0;    // kScroll: the wheel's offsets
-  int tag = 0;             // kMouseButton: the window's own note on the press, carried to its handing over
+  // kMouseButton: the window's own notes on the press (what it was on, how many Stops had come before it),
+  // carried to its handing over.
+  int tag = 0;
+  std::uint64_t tag_serial = 0;
 };
 
 class InputTrickle {
