@@ -134,21 +134,24 @@ void mark(ConsoleUi& ui, const char* name) {
 // Where each button marked with mark_shown was drawn, and since when it has been drawn just there.
 std::map<std::string, std::pair<ImVec4, std::uint64_t>, std::less<>> g_shown_since;
 // The part of the last item in view (clipped to its window), or no entry when none is: a press is hit-tested
-// against it (press_target), and a button scrolled away is not there to press.
-void mark_shown(ConsoleUi& ui, const char* name) {
+// against it (press_target), and a button scrolled away is not there to press. Whether it moved (or came into
+// view) at this frame.
+bool mark_shown(ConsoleUi& ui, const char* name) {
   ImRect shown(ImGui::GetItemRectMin(), ImGui::GetItemRectMax());
   shown.ClipWithFull(ImGui::GetCurrentWindow()->InnerClipRect);
   if (!(shown.GetWidth() > 0 && shown.GetHeight() > 0)) {
     ui.layout.erase(name);
     g_shown_since.erase(name);
-    return;
+    return false;
   }
   const ImVec4 r(shown.Min.x, shown.Min.y, shown.GetWidth(), shown.GetHeight());
   ui.layout[name] = r;
   const auto seen = g_shown_since.find(name);
-  if (seen == g_shown_since.end() || seen->second.first.x != r.x || seen->second.first.y != r.y ||
-      seen->second.first.z != r.z || seen->second.first.w != r.w)
-    g_shown_since[name] = {r, firmware::monotonic_us()};
+  if (seen != g_shown_since.end() && seen->second.first.x == r.x && seen->second.first.y == r.y &&
+      seen->second.first.z == r.z && seen->second.first.w == r.w)
+    return false;
+  g_shown_since[name] = {r, firmware::monotonic_us()};
+  return true;
 }
 
 void write_layout(const ConsoleUi& ui, const char* path) {
@@ -1075,7 +1078,8 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   const double arrow_speed_mps = std::max(0.02, std::abs(double(ui.drive_v_mps)));
   c.lease().set_speed(arrow_speed_mps);  // the arrows' speed
   ImGui::Button("HOLD TO DRIVE", ImVec2(-1, 0));
-  mark_shown(ui, "hold to drive");
+  if (mark_shown(ui, "hold to drive") && g_handed_left_press_target == kPressOnHoldToDrive)
+    g_handed_left_press_target = kPressOnMoved;  // moved under a held press (review: it drove again at once)
   // Held on the button: slid off it, it is let go (operator tryout: it drove on, the button drawn released);
   // back on it with the button still down, a press again.
   // And only for a press made on it as shown (g_handed_left_press_target): one made elsewhere, taken by ImGui
@@ -1139,7 +1143,9 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
         e.operator_notice(std::string("Start not taken: ") + why + "; click Start again");
       });
   }
-  mark_shown(ui, "start");
+  // Moved while its press is held (a notch, the pointer slid off and back): that press is no longer on it.
+  if (mark_shown(ui, "start") && g_handed_left_press_target == kPressOnStart)
+    g_handed_left_press_target = kPressOnMoved;
   ImGui::PopStyleColor(3);
   if (buttons.same_line) ImGui::SameLine();
   stop_button(ui, c, "stop", stop_label, ImVec2(-1, 0));
