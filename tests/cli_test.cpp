@@ -2230,14 +2230,29 @@ TEST_F(ConsoleWindow, AStopAfterAPressOnStartOrHoldToDriveWinsOverItsLateClick) 
   ASSERT_TRUE(std::isfinite(started)) << "a mouse click on Start did not start\n" << run.output;
   const double stopped = run.event_at("autonomous: stopped: stopped by the operator", started);
   ASSERT_TRUE(std::isfinite(stopped)) << run.output;
-  EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started", stopped)))
-      << "a Start's late click won over the Stop after it\n"
-      << run.output;
-  EXPECT_GT(run.rows_stopped_after(stopped), 100) << "nothing drives after the Stops";
+  const double hold_refused = run.event_at("HOLD TO DRIVE not taken: a Stop came after its press", stopped);
+  ASSERT_TRUE(std::isfinite(hold_refused)) << run.output;
   EXPECT_TRUE(std::isfinite(run.event_at("Start not taken: a Stop came after its press", stopped)))
       << run.output;
-  EXPECT_TRUE(std::isfinite(run.event_at("HOLD TO DRIVE not taken: a Stop came after its press", stopped)))
-      << run.output;
+  // Third review: ImGui read a late release where the pointer had gone, so a click on Start behind typing,
+  // the pointer moved off after it, was lost, and a press slid off Start and let go there, the pointer
+  // brought back, started. Only the last case's late click starts, and nothing drove before it.
+  const double late_start = run.event_at("autonomous: started", stopped);
+  ASSERT_TRUE(std::isfinite(late_start)) << "the late click on Start was lost\n" << run.output;
+  // After the script's marker (F5 refused with Space held), which comes after the slid-off press.
+  const double marker = run.event_at("autonomous: Start refused: Stop is held", hold_refused);
+  ASSERT_TRUE(std::isfinite(marker)) << run.output;
+  EXPECT_GT(late_start, marker) << "a Start's late click won over the Stop after it, or the slid-off press "
+                                   "started\n"
+                                << run.output;
+  int between = 0;
+  for (const auto& row : run.rows)
+    if (const double t = std::stod(row.at("t_s")); t > stopped + 0.1 && t < late_start) {
+      ++between;
+      EXPECT_EQ(std::stod(row.at("cmd_v_mps")), 0.0) << "driving at " << t << " s, after the Stops";
+    }
+  EXPECT_GT(between, 100);
+  EXPECT_FALSE(std::isfinite(run.event_at("autonomous: started", late_start + 1e-6))) << run.output;
 }
 
 TEST_F(ConsoleWindow, TheMouseAloneDrivesForwardAndInReverseOnlyWhileTheButtonIsHeld) {

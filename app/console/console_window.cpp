@@ -260,6 +260,13 @@ bool g_drop_text_field = false;
 // the position of the press (after ImGui_ImplGlfw_NewFrame), and a wheel notch's frame the notch's (one
 // handed over behind typing zoomed wherever the pointer had gone, or nothing: mouse tryout).
 std::optional<ImVec2> g_press_position;
+// Where the left button was let go, in order, as the window's events had the pointer (on_mouse_button): ImGui
+// takes a release at the first frame it sees the button up, which behind typed text is seconds later, and
+// read it where the pointer had gone by then (review: a click on Start, the pointer moved off after it, was
+// lost; pressed on Start, slid off, let go there and brought back, it started). That frame gets the
+// release's own position.
+std::deque<ImVec2> g_left_release_positions;
+bool g_imgui_left_down = false;  // the left button as ImGui had it at the last frame
 
 // The mouse buttons as the trickle has handed them to ImGui: ImGui 1.86's backend reads each button live
 // (glfwGetMouseButton) at every frame, so a press still queued behind typed text was seen a frame early, at
@@ -292,7 +299,8 @@ std::uint64_t g_operator_stops = 0, g_handed_left_press_stops = 0;
 bool stopped_since_handed_press() {
   return g_operator_stops != g_handed_left_press_stops;
 }
-// Whether the press ImGui was handed last has had its "HOLD TO DRIVE not taken" said.
+// Whether the press ImGui was handed last has had its "HOLD TO DRIVE not taken" said, or has driven (a Stop
+// during a hold that drove is the controller's to say: "let go and press again", once).
 bool g_said_hold_not_taken = false;
 void operator_stop(ConsoleController& c) {
   ++g_operator_stops;
@@ -429,6 +437,7 @@ void on_mouse_button(GLFWwindow* window, int button, int action, int mods) {
   // before it has been handed over, a frame a character of typed text (review). Held, it refuses Start.
   if (button != GLFW_MOUSE_BUTTON_LEFT || !g_session || !g_ui) return;
   if (action == GLFW_RELEASE) {
+    if (g_left_release_positions.size() < 16) g_left_release_positions.emplace_back(float(x), float(y));
     g_stop_button_down = false;
     tell_stop_held();
     return;
@@ -1087,6 +1096,7 @@ void draw_controls(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& sessi
   const bool hold_pressed = ImGui::IsItemActive() && ImGui::IsItemHovered() && g_left_physically_down;
   const bool hold_taken = g_handed_left_press_target == kPressOnHoldToDrive && !stopped_since_handed_press();
   const bool drive_held = hold_pressed && hold_taken;
+  if (drive_held) g_said_hold_not_taken = true;
   // Held and not taken: said once a press, as Start's click is (review: it was drawn held, and nothing said
   // why the robot did not move).
   if (hold_pressed && !hold_taken && !g_said_hold_not_taken) {
@@ -1596,12 +1606,22 @@ int run_console_window(ConsoleSession& session) {
     feed_imgui(window);
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
+    const bool press_positioned = g_press_position.has_value();
     if (g_press_position) ImGui::GetIO().MousePos = *std::exchange(g_press_position, std::nullopt);
     g_left_physically_down = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
     for (int b = 0; b < ImGuiMouseButton_COUNT; ++b) {  // the buttons as handed over (g_button_handed_down)
       ImGui::GetIO().MouseDown[b] = std::exchange(g_button_handed_press[b], false) ||
                                     (g_button_handed_down[b] && glfwGetMouseButton(window, b) == GLFW_PRESS);
     }
+    // The left button's release, at the frame ImGui first sees it: where it was let go.
+    const bool left_down = ImGui::GetIO().MouseDown[ImGuiMouseButton_Left];
+    if (g_imgui_left_down && !left_down && !g_left_release_positions.empty()) {
+      if (!press_positioned) ImGui::GetIO().MousePos = g_left_release_positions.front();
+      g_left_release_positions.pop_front();
+    }
+    g_imgui_left_down = left_down;
+    // Nothing held or queued: no release is still to come (a press ImGui never saw, as focus went).
+    if (!left_down && !g_left_physically_down && g_trickle.empty()) g_left_release_positions.clear();
     ImGui::NewFrame();
     if (g_drop_text_field) {  // the field's edit is discarded: it applies only on Enter
       ImGui::ClearActiveID();
