@@ -1320,8 +1320,8 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
     ImVec4 colour;
     Drop drop;
     std::string why = {};  // a tooltip: why the board's link is down, or what the camera reported
-    bool cut_to_room =
-        false;  // the notice: cut to the room left (at least kNoticeMinPx), whole in the tooltip
+    // The notice: cut to the room left (at least kNoticeMinPx), whole in the tooltip.
+    bool cut_to_room = false;
   };
   // Enough to say that something happened, whole in the tooltip: at 640 px the bar has about 150 px left.
   const float kNoticeMinPx = ImGui::CalcTextSize("9 s ago: Start...").x;
@@ -1432,9 +1432,9 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
       const float left_px = ImGui::GetContentRegionAvail().x;
       std::string text = f.text;
       if (ImGui::CalcTextSize(text.c_str()).x > left_px) {
+        // A whole UTF-8 character at a time ("°", "×"): its continuation bytes, then its lead.
         while (!text.empty() && ImGui::CalcTextSize((text + "...").c_str()).x > left_px)
-          while (
-              !text.empty()) {  // a whole UTF-8 character ("°", "×"): its continuation bytes, then its lead
+          while (!text.empty()) {
             const auto byte = static_cast<unsigned char>(text.back());
             text.pop_back();
             if ((byte & 0xC0) != 0x80) break;
