@@ -131,26 +131,33 @@ void mark(ConsoleUi& ui, const char* name) {
   const ImVec2 lo = ImGui::GetItemRectMin(), hi = ImGui::GetItemRectMax();
   ui.layout[name] = ImVec4(lo.x, lo.y, hi.x - lo.x, hi.y - lo.y);
 }
-// Where each button marked with mark_shown was drawn, and since when it has been drawn just there.
-std::map<std::string, std::pair<ImVec4, std::uint64_t>, std::less<>> g_shown_since;
-// The part of the last item in view (clipped to its window), or no entry when none is: a press is hit-tested
-// against it (press_target), and a button scrolled away is not there to press. Whether it moved (or came into
-// view) at this frame.
-bool mark_shown(ConsoleUi& ui, const char* name) {
+// The part of the last item in view (clipped to its window) as (x, y, width, height); none when no part is.
+std::optional<ImVec4> shown_item_rect() {
   ImRect shown(ImGui::GetItemRectMin(), ImGui::GetItemRectMax());
   shown.ClipWithFull(ImGui::GetCurrentWindow()->InnerClipRect);
-  if (!(shown.GetWidth() > 0 && shown.GetHeight() > 0)) {
+  if (!(shown.GetWidth() > 0 && shown.GetHeight() > 0)) return std::nullopt;
+  return ImVec4(shown.Min.x, shown.Min.y, shown.GetWidth(), shown.GetHeight());
+}
+bool same_rect(const ImVec4& a, const ImVec4& b) {
+  return a.x == b.x && a.y == b.y && a.z == b.z && a.w == b.w;
+}
+// Where each button marked with mark_shown was drawn, and since when it has been drawn just there.
+std::map<std::string, std::pair<ImVec4, std::uint64_t>, std::less<>> g_shown_since;
+// The part of the last item in view, or no entry when none is: a press is hit-tested against it
+// (press_target), and a button scrolled away is not there to press. Whether it moved (or came into view) at
+// this frame.
+bool mark_shown(ConsoleUi& ui, const char* name) {
+  const std::optional<ImVec4> r = shown_item_rect();
+  if (!r) {
     ui.layout.erase(name);
     g_shown_since.erase(name);
     return false;
   }
-  const ImVec4 r(shown.Min.x, shown.Min.y, shown.GetWidth(), shown.GetHeight());
-  ui.layout[name] = r;
-  const auto seen = g_shown_since.find(name);
-  if (seen != g_shown_since.end() && seen->second.first.x == r.x && seen->second.first.y == r.y &&
-      seen->second.first.z == r.z && seen->second.first.w == r.w)
+  ui.layout[name] = *r;
+  if (const auto seen = g_shown_since.find(name);
+      seen != g_shown_since.end() && same_rect(seen->second.first, *r))
     return false;
-  g_shown_since[name] = {r, firmware::monotonic_us()};
+  g_shown_since[name] = {*r, firmware::monotonic_us()};
   return true;
 }
 
@@ -309,17 +316,18 @@ void operator_stop(ConsoleController& c) {
 
 void feed_imgui(GLFWwindow* window) {
   g_trickle.feed_frame([window](const UiInputEvent& e) {
-    if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS)
-      g_press_position = ImVec2(e.x, e.y);
-    if (e.kind == UiInputEvent::Kind::kMouseButton && e.action == GLFW_PRESS &&
-        e.code == GLFW_MOUSE_BUTTON_LEFT) {
-      g_handed_left_press_target = e.tag;
-      g_handed_left_press_stops = e.tag_serial;
-      g_said_hold_not_taken = false;
-    }
-    if (e.kind == UiInputEvent::Kind::kMouseButton && e.code >= 0 && e.code < ImGuiMouseButton_COUNT) {
-      g_button_handed_down[e.code] = e.action == GLFW_PRESS;
-      g_button_handed_press[e.code] |= e.action == GLFW_PRESS;
+    if (e.kind == UiInputEvent::Kind::kMouseButton) {
+      const bool press = e.action == GLFW_PRESS;
+      if (press) g_press_position = ImVec2(e.x, e.y);
+      if (press && e.code == GLFW_MOUSE_BUTTON_LEFT) {
+        g_handed_left_press_target = e.tag;
+        g_handed_left_press_stops = e.tag_serial;
+        g_said_hold_not_taken = false;
+      }
+      if (e.code >= 0 && e.code < ImGuiMouseButton_COUNT) {
+        g_button_handed_down[e.code] = press;
+        g_button_handed_press[e.code] |= press;
+      }
     }
     switch (e.kind) {
       case UiInputEvent::Kind::kScroll:
@@ -1019,19 +1027,14 @@ void stop_button(ConsoleUi& ui, ConsoleController& c, const char* name, const ch
       operator_stop(c);
   }
   ImGui::PopStyleColor(3);
-  ImRect shown(ImGui::GetItemRectMin(), ImGui::GetItemRectMax());
-  shown.ClipWithFull(ImGui::GetCurrentWindow()->InnerClipRect);
+  const std::optional<ImVec4> shown = shown_item_rect();
   // Where it was drawn at the last frame (the panel's was taken out of the layout as its frame began).
   std::optional<ImVec4> before = std::strcmp(name, "stop") == 0 ? ui.stop_drawn_before : std::nullopt;
   if (const auto it = ui.layout.find(name); it != ui.layout.end()) before = it->second;
-  const bool visible = shown.GetWidth() > 0 && shown.GetHeight() > 0;
-  const ImVec4 now_r(shown.Min.x, shown.Min.y, shown.GetWidth(), shown.GetHeight());
-  if (before && (!visible || before->x != now_r.x || before->y != now_r.y || before->z != now_r.z ||
-                 before->w != now_r.w)) {
+  if (before && (!shown || !same_rect(*before, *shown)))
     remember_moved_stop(*before);  // moved (scrolled): where it was drawn still stops for a moment
-  }
-  if (visible)
-    ui.layout[name] = now_r;
+  if (shown)
+    ui.layout[name] = *shown;
   else
     ui.layout.erase(name);  // scrolled away: not clickable unseen
 }
@@ -1428,18 +1431,15 @@ void draw_status_bar(ConsoleUi& ui, const EngineSnapshot& s, ConsoleSession& ses
     if (!first) ImGui::SameLine(0, gap);
     first = false;
     if (f.cut_to_room) {
-      // Cut at a character to what is left of the bar, "..." at the cut.
+      // Cut at a character to what is left of the bar, "..." at the cut: the font measures it in one pass and
+      // stops at a whole UTF-8 character ("°", "×").
       const float left_px = ImGui::GetContentRegionAvail().x;
       std::string text = f.text;
       if (ImGui::CalcTextSize(text.c_str()).x > left_px) {
-        // A whole UTF-8 character at a time ("°", "×"): its continuation bytes, then its lead.
-        while (!text.empty() && ImGui::CalcTextSize((text + "...").c_str()).x > left_px)
-          while (!text.empty()) {
-            const auto byte = static_cast<unsigned char>(text.back());
-            text.pop_back();
-            if ((byte & 0xC0) != 0x80) break;
-          }
-        text += "...";
+        const char* cut = text.c_str();
+        ImGui::GetFont()->CalcTextSizeA(ImGui::GetFontSize(), left_px - ImGui::CalcTextSize("...").x, 0.0f,
+                                        text.c_str(), nullptr, &cut);
+        text = text.substr(0, std::size_t(cut - text.c_str())) + "...";
       }
       ImGui::TextColored(f.colour, "%s", text.c_str());
       mark(ui, "status notice");
